@@ -1,0 +1,152 @@
+"""Gaps, tooth pairs and the interference margin (MODEL.md §7).
+
+gap_R(phi) = r_c * min over R of (theta_CS(R) - theta_FS(R; phi)), R over the radii both flanks span
+(theta clockwise from +y2). The FS flank is sampled along u and mapped to S2; the minimum is taken over
+those samples that lie in the common span, over the two ends of the span (interpolated on the FS
+flank) and, where the least sample is interior, over the vertex of the parabola through it and its
+neighbours. gap_L(phi) = gap_R(-phi).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .profile import FlexsplineTooth
+from .roots import bracketed_roots
+from .spline import FlankTable
+from .wave import EllipticWave, to_s2
+
+
+@dataclass(frozen=True)
+class PairBacklash:
+    phi: np.ndarray          # pose of pair j, rad
+    gap_left: np.ndarray     # mm, NaN where the flank is not engaged
+    gap_right: np.ndarray
+    backlash: np.ndarray
+    engaged: np.ndarray
+
+
+@dataclass(frozen=True)
+class BacklashResult:
+    pairs: PairBacklash
+    max: float
+    mean: float
+    std: float
+    margin: float            # least gap of either flank over all poses (mm; NaN: never engaged)
+    margin_phi: float        # pose of the right flank's least gap (rad)
+    engaged_pairs: int
+    curve_phi: np.ndarray    # the right flank's gap on the pose grid, for figures
+    curve_gap: np.ndarray
+
+
+class GapModel:
+    """The right flank's gap against one CS flank, at any poses."""
+
+    def __init__(self, tooth: FlexsplineTooth, wave: EllipticWave, cs: FlankTable, r_c: float, n_u: int):
+        self.tooth, self.wave, self.cs, self.r_c = tooth, wave, cs, r_c
+        self.u = np.linspace(0.0, tooth.l3, n_u)
+        self.x1, self.y1 = tooth.point(self.u)
+
+    def _flank_s2(self, phi1):
+        kin = self.wave.kinematics(np.asarray(phi1, dtype=float)[:, None])
+        x2, y2 = to_s2(kin, self.x1[None, :], self.y1[None, :])
+        return np.hypot(x2, y2), np.arctan2(x2, y2)
+
+    def overlap(self, phi1):
+        """Length of the common radial span (negative: no overlap)."""
+        R, _ = self._flank_s2(np.atleast_1d(phi1))
+        lo_cs, hi_cs = self.cs.span
+        return np.minimum(R.max(axis=1), hi_cs) - np.maximum(R.min(axis=1), lo_cs)
+
+    def gap(self, phi1):
+        """gap_R at poses phi1 (mm), NaN where the flanks share no radius."""
+        phi1 = np.atleast_1d(np.asarray(phi1, dtype=float))
+        R, th = self._flank_s2(phi1)
+        lo_cs, hi_cs = self.cs.span
+        lo = np.maximum(R.min(axis=1), lo_cs)
+        hi = np.minimum(R.max(axis=1), hi_cs)
+        engaged = hi >= lo
+        d = self.cs.theta_at(R) - th
+        inside = (R >= lo[:, None]) & (R <= hi[:, None])
+        dm = np.where(inside, d, np.inf)
+        best = dm.min(axis=1)
+        # interior minimum: the vertex of the parabola through the least sample and its neighbours
+        k = np.argmin(dm, axis=1)
+        rows = np.arange(len(phi1))
+        kk = np.clip(k, 1, R.shape[1] - 2)
+        y0, y1, y2 = dm[rows, kk - 1], dm[rows, kk], dm[rows, kk + 1]
+        with np.errstate(invalid="ignore"):
+            curv = y0 - 2.0 * y1 + y2
+            vertex = y1 - (y2 - y0) ** 2 / (8.0 * curv)
+        ok = (k == kk) & np.isfinite(y0) & np.isfinite(y2) & (curv > 0.0)
+        best = np.where(ok, np.minimum(best, vertex), best)
+        # the two ends of the common span, on the FS flank (R falls along u)
+        for edge in (lo, hi):
+            best = np.minimum(best, self._edge_value(R, th, edge))
+        return np.where(engaged, self.r_c * best, np.nan)
+
+    def _edge_value(self, R, th, edge):
+        n = R.shape[1]
+        k = np.clip((R > edge[:, None]).sum(axis=1), 1, n - 1)   # R[k-1] > edge >= R[k] where monotone
+        rows = np.arange(R.shape[0])
+        Ra, Rb = R[rows, k - 1], R[rows, k]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            w = np.clip((Ra - edge) / (Ra - Rb), 0.0, 1.0)
+        th_fs = th[rows, k - 1] + w * (th[rows, k] - th[rows, k - 1])
+        val = self.cs.theta_at(edge) - th_fs
+        valid = (Ra >= edge) & (Rb <= edge) & np.isfinite(val)
+        return np.where(valid, val, np.inf)
+
+
+def analyse_backlash(model: GapModel, z_f: int, n_pose: int) -> BacklashResult:
+    wave = model.wave
+    # tooth pairs j = 0 .. Zf/4
+    j = np.arange(z_f // 4 + 1)
+    phi_j = j * 2.0 * math.pi / z_f
+    phi1_j = wave.phi1_of_phi(phi_j)
+    g_r = model.gap(phi1_j)
+    g_l = model.gap(-phi1_j)
+    engaged = np.isfinite(g_r) & np.isfinite(g_l)
+    blash = np.where(engaged, g_r + g_l, np.nan)
+    pairs = PairBacklash(phi_j, g_l, g_r, blash, engaged)
+    e = blash[engaged]
+    # the least gap over every pose: a grid, then each low local minimum and each end of engagement refined
+    grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, n_pose)
+    curve = model.gap(grid)
+    margin, at = math.nan, math.nan
+    if np.any(np.isfinite(curve)):
+        cands = _refine_minima(model, grid, curve)
+        margin, at = min(cands, key=lambda c: c[0])
+    return BacklashResult(pairs, float(e.max()) if e.size else math.nan,
+                          float(e.mean()) if e.size else math.nan, float(e.std()) if e.size else math.nan,
+                          margin, float(wave.phi_of_phi1(at)) if math.isfinite(at) else math.nan,
+                          int(engaged.sum()), wave.phi_of_phi1(grid), curve)
+
+
+def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
+    finite = np.isfinite(curve)
+    c = np.where(finite, curve, np.inf)
+    cands = [(float(c[i]), float(grid[i])) for i in np.nonzero(finite)[0]]
+    # ends of engagement: the pose where the common span closes, found exactly
+    edges = np.nonzero(np.diff(finite.astype(int)) != 0)[0]
+    if edges.size:
+        a, b = grid[edges], grid[edges + 1]
+        roots = bracketed_roots(model.overlap, a, b)
+        # evaluate just inside the engaged side
+        for r, lo_in in zip(roots, finite[edges]):
+            for x in (r, r - 1e-12 if lo_in else r + 1e-12):
+                g = model.gap(np.array([x]))[0]
+                if np.isfinite(g):
+                    cands.append((float(g), float(x)))
+                    break
+    # interior local minima
+    loc = [i for i in range(1, len(c) - 1) if finite[i] and c[i] <= c[i - 1] and c[i] <= c[i + 1]]
+    for i in sorted(loc, key=lambda i: c[i])[:n_local]:
+        f = lambda x: float(np.nan_to_num(model.gap(np.array([x]))[0], nan=np.inf))  # noqa: E731
+        res = minimize_scalar(f, bounds=(grid[i - 1], grid[i + 1]), method="bounded", options={"xatol": 1e-10})
+        if np.isfinite(res.fun):
+            cands.append((float(res.fun), float(res.x)))
+    return cands

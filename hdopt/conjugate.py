@@ -1,0 +1,273 @@
+"""Conjugate points, branches and zones of the right flank (MODEL.md §5).
+
+The conjugate condition f(u, phi1) = n1 . (W21^T dM21/dphi1 r1) = 0 has, for a fixed pose, a closed
+form on every segment. The relative velocity of an S1 point r per radian of phi1 is beta' (y, -x) + V
+(V from `wave.velocity_s1`), so f = beta' (n_x y - n_y x) + n . V, and
+- on an arc r = O + s rho n(psi): n_x y - n_y x = n_x O_y - n_y O_x does not depend on the radius, so
+  f = A cos psi + B sin psi with A = beta' O_y + V_x, B = V_y - beta' O_x: one root psi per pose on the
+  arc's side (the normal through the instantaneous centre);
+- on the line r = B + s (sin gamma, -cos gamma): f = beta' (cos gamma B_y - sin gamma B_x - s) + n . V,
+  linear in s.
+So every segment gives its contact as a function u_s(phi1) of the pose. Its runs inside the segment and
+the radial band are the contact curves; turning points of u_s(phi1) split them into monotone pieces,
+each of which meets a flank point u at most once. The contacts of a point u are then exact roots on
+those pieces, and the zone lengths are measures of unions of the pieces' u-intervals.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .profile import FlexsplineTooth
+from .roots import bracketed_roots
+from .wave import EllipticWave, to_s2, velocity_s1
+
+HALF_PI = 0.5 * math.pi
+
+
+@dataclass(frozen=True)
+class Piece:
+    """A monotone run of one segment's contact curve: u(phi1) sampled at knots (phi1 ascending)."""
+
+    segment: int
+    phi1: np.ndarray
+    u: np.ndarray
+
+    @property
+    def u_range(self) -> tuple[float, float]:
+        return float(min(self.u[0], self.u[-1])), float(max(self.u[0], self.u[-1]))
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Every contact on a set of flank points, ordered by (u, phi); branch 1 is the primary."""
+
+    u: np.ndarray
+    segment: np.ndarray
+    branch: np.ndarray
+    phi: np.ndarray
+    phi1: np.ndarray
+    x2: np.ndarray
+    y2: np.ndarray
+
+
+@dataclass(frozen=True)
+class Zones:
+    """Zone metrics (mm and rad) and the pose intervals with contact."""
+
+    conjugate_length: float
+    by_segment: tuple[float, float, float]
+    secondary_length: float
+    blank_zone: float
+    blank_between: tuple[float, float] | None
+    contact_poses: float
+    pose_intervals: tuple[tuple[float, float], ...]
+
+
+class ConjugateSolver:
+    """Closed-form contacts of one flexspline tooth on one wave generator, poses phi in [-90, 90] deg."""
+
+    def __init__(self, tooth: FlexsplineTooth, wave: EllipticWave, band: tuple[float, float]):
+        self.tooth, self.wave, self.band = tooth, wave, band
+        t = tooth
+        self._bounds = ((0.0, t.l1), (t.l1, t.l2), (t.l2, t.l3))
+
+    # -- the closed forms ------------------------------------------------------------------------------
+    def _arc_root(self, centre, psi_lo, psi_hi, kin):
+        """psi in (mid - pi/2, mid + pi/2) with A cos psi + B sin psi = 0 on an arc with centre O."""
+        vx, vy = velocity_s1(kin)
+        A = kin.dbeta * centre[1] + vx
+        B = vy - kin.dbeta * centre[0]
+        mid = 0.5 * (psi_lo + psi_hi)
+        cm, sm = math.cos(mid), math.sin(mid)
+        P = A * cm + B * sm
+        Q = B * cm - A * sm
+        return mid + np.arctan2(-P * np.sign(Q), np.abs(Q))
+
+    def contact_on_segment(self, seg: int, phi1):
+        """(u, x1, y1) of the contact of segment seg at pose phi1, from the segment's own formula.
+
+        u may lie outside the segment; x1, y1 continue the segment's circle or line there.
+        """
+        t = self.tooth
+        phi1 = np.asarray(phi1, dtype=float)
+        kin = self.wave.kinematics(phi1)
+        if seg == 0:
+            psi = self._arc_root(t.O_a, t.gamma, t.psi_a, kin)
+            u = t.rho_a * (t.psi_a - psi)
+            x, y = t.O_a[0] + t.rho_a * np.cos(psi), t.O_a[1] + t.rho_a * np.sin(psi)
+        elif seg == 2:
+            psi = self._arc_root(t.O_f, t.gamma, t.psi_d, kin)
+            u = t.l2 + t.rho_f * (psi - t.gamma)
+            x, y = t.O_f[0] - t.rho_f * np.cos(psi), t.O_f[1] - t.rho_f * np.sin(psi)
+        else:
+            cg, sg = math.cos(t.gamma), math.sin(t.gamma)
+            vx, vy = velocity_s1(kin)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s = cg * t.B[1] - sg * t.B[0] + (cg * vx + sg * vy) / kin.dbeta
+            u = t.l1 + s
+            x, y = t.B[0] + s * sg, t.B[1] - s * cg
+        return u, x, y, kin
+
+    def margin(self, seg: int, phi1):
+        """>= 0 where segment seg's contact lies on the segment and in the band (mm)."""
+        u, x, y, kin = self.contact_on_segment(seg, phi1)
+        x2, y2 = to_s2(kin, x, y)
+        r = np.hypot(x2, y2)
+        lo, hi = self._bounds[seg]
+        return np.minimum(np.minimum(u - lo, hi - u), np.minimum(r - self.band[0], self.band[1] - r))
+
+    def residual(self, u, phi1):
+        """The conjugate condition f(u, phi1) evaluated from r1(u), n1(u) and M21 (mm per rad)."""
+        x, y, nx, ny = self.tooth.point_normal(u)
+        kin = self.wave.kinematics(np.asarray(phi1, dtype=float))
+        vx, vy = velocity_s1(kin)
+        return nx * (kin.dbeta * y + vx) + ny * (vy - kin.dbeta * x)
+
+    # -- contact curves ------------------------------------------------------------------------------------
+    def pieces(self, n_pose: int) -> list[Piece]:
+        grid = np.linspace(-HALF_PI, HALF_PI, n_pose)
+        out: list[Piece] = []
+        for seg in range(3):
+            H = self.margin(seg, grid)
+            inside = np.nan_to_num(H, nan=-1.0) >= 0.0
+            runs = _runs(inside)
+            if not runs:
+                continue
+            # refine the ends of the runs where they are not the ends of the pose range
+            fun = lambda x: self.margin(seg, x)  # noqa: E731
+            lo_idx = [i0 for i0, _ in runs if i0 > 0]
+            hi_idx = [i1 for _, i1 in runs if i1 < n_pose - 1]
+            starts = dict(zip(lo_idx, bracketed_roots(fun, grid[np.array(lo_idx, int) - 1], grid[lo_idx])))
+            ends = dict(zip(hi_idx, bracketed_roots(fun, grid[hi_idx], grid[np.array(hi_idx, int) + 1])))
+            lo_b, hi_b = self._bounds[seg]
+            for i0, i1 in runs:
+                knots = grid[i0:i1 + 1]
+                if i0 in starts:
+                    knots = np.r_[starts[i0], knots]
+                if i1 in ends:
+                    knots = np.r_[knots, ends[i1]]
+                knots = np.unique(knots)
+                u = np.clip(self.contact_on_segment(seg, knots)[0], lo_b, hi_b)
+                out.extend(self._monotone(seg, knots, u))
+        return out
+
+    def _monotone(self, seg: int, knots: np.ndarray, u: np.ndarray) -> list[Piece]:
+        """Split a run at the turning points of u(phi1), each moved to the exact extremum."""
+        du = np.sign(np.diff(u))
+        turns = [k for k in range(1, len(du)) if du[k] != 0 and du[k - 1] != 0 and du[k] != du[k - 1]]
+        knots, u = knots.copy(), u.copy()
+        lo_b, hi_b = self._bounds[seg]
+        for k in turns:
+            sgn = du[k - 1]       # +1: a maximum of u
+            res = minimize_scalar(lambda x: -sgn * float(self.contact_on_segment(seg, x)[0]),
+                                  bounds=(knots[k - 1], knots[k + 1]), method="bounded",
+                                  options={"xatol": 1e-13})
+            knots[k], u[k] = float(res.x), float(np.clip(-sgn * res.fun, lo_b, hi_b))
+        cuts = [0, *turns, len(knots) - 1]
+        return [Piece(seg, knots[i:j + 1], u[i:j + 1]) for i, j in zip(cuts[:-1], cuts[1:]) if j > i]
+
+    # -- contacts at given flank points ------------------------------------------------------------------
+    def contacts(self, pieces: list[Piece], u_values: np.ndarray) -> Contacts:
+        u_values = np.asarray(u_values, dtype=float)
+        tasks = {0: ([], [], []), 1: ([], [], []), 2: ([], [], [])}
+        for p in pieces:
+            lo, hi = p.u_range
+            sel = u_values[(u_values >= lo) & (u_values <= hi)]
+            if sel.size == 0:
+                continue
+            asc = p.u[-1] >= p.u[0]
+            uu = p.u if asc else p.u[::-1]
+            ff = p.phi1 if asc else p.phi1[::-1]
+            k = np.clip(np.searchsorted(uu, sel, side="right") - 1, 0, len(uu) - 2)
+            a, b = ff[k], ff[k + 1]
+            ua, ub = uu[k], uu[k + 1]
+            # a point exactly on a knot: take the knot
+            exact_a, exact_b = sel == ua, sel == ub
+            ta, tb, tu = tasks[p.segment]
+            ta.append(np.where(exact_a, a, np.where(exact_b, b, np.minimum(a, b))))
+            tb.append(np.where(exact_a, a, np.where(exact_b, b, np.maximum(a, b))))
+            tu.append(sel)
+        U, S, F = [], [], []
+        for seg, (ta, tb, tu) in tasks.items():
+            if not ta:
+                continue
+            a, b, uj = np.concatenate(ta), np.concatenate(tb), np.concatenate(tu)
+            root = a.copy()
+            open_ = a != b
+            lo_b, hi_b = self._bounds[seg]
+            target = uj[open_]
+            root[open_] = bracketed_roots(
+                lambda x: np.clip(self.contact_on_segment(seg, x)[0], lo_b, hi_b) - target, a[open_], b[open_])
+            U.append(uj)
+            S.append(np.full(uj.shape, seg))
+            F.append(root)
+        if not U:
+            empty = np.zeros(0)
+            return Contacts(empty, empty.astype(int), empty.astype(int), empty, empty, empty, empty)
+        u, seg, phi1 = np.concatenate(U), np.concatenate(S), np.concatenate(F)
+        order = np.lexsort((phi1, u))
+        u, seg, phi1 = u[order], seg[order], phi1[order]
+        # the same contact reached from two pieces (a junction or a turning point): keep one
+        dup = np.r_[False, (np.diff(u) == 0.0) & (np.abs(np.diff(phi1)) < 1e-9)]
+        u, seg, phi1 = u[~dup], seg[~dup], phi1[~dup]
+        first = np.r_[True, np.diff(u) != 0.0]
+        idx = np.arange(len(u))
+        start = np.maximum.accumulate(np.where(first, idx, 0))
+        branch = idx - start + 1
+        x1, y1 = self.tooth.point(u)
+        x2, y2 = to_s2(self.wave.kinematics(phi1), x1, y1)
+        return Contacts(u, seg, branch, self.wave.phi_of_phi1(phi1), phi1, x2, y2)
+
+    # -- zones ---------------------------------------------------------------------------------------------
+    def zones(self, pieces: list[Piece]) -> Zones:
+        by_seg = []
+        for seg in range(3):
+            by_seg.append(measure_covered([p.u_range for p in pieces if p.segment == seg], 1))
+        secondary = measure_covered([p.u_range for p in pieces], 2)
+        spans = [tuple(self.wave.phi_of_phi1(np.array([p.phi1[0], p.phi1[-1]]))) for p in pieces]
+        union = union_intervals(spans)
+        gaps = [(union[i][1], union[i + 1][0]) for i in range(len(union) - 1)]
+        widest = max(gaps, key=lambda g: g[1] - g[0]) if gaps else None
+        return Zones(
+            conjugate_length=float(sum(by_seg)),
+            by_segment=tuple(by_seg),
+            secondary_length=secondary,
+            blank_zone=float(widest[1] - widest[0]) if widest else 0.0,
+            blank_between=widest,
+            contact_poses=float(sum(b - a for a, b in union)),
+            pose_intervals=tuple(union),
+        )
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Maximal runs of True as (first, last) indices."""
+    m = np.r_[False, mask, False].astype(int)
+    d = np.diff(m)
+    starts, ends = np.nonzero(d == 1)[0], np.nonzero(d == -1)[0] - 1
+    return list(zip(starts.tolist(), ends.tolist()))
+
+
+def union_intervals(intervals) -> list[tuple[float, float]]:
+    out: list[list[float]] = []
+    for a, b in sorted((min(i), max(i)) for i in intervals):
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return [(float(a), float(b)) for a, b in out]
+
+
+def measure_covered(intervals, k: int) -> float:
+    """Measure of the points covered by at least k of the closed intervals."""
+    events = sorted([(a, 1) for a, _ in intervals] + [(b, -1) for _, b in intervals])
+    total, depth, last = 0.0, 0, None
+    for x, step in events:
+        if depth >= k and last is not None:
+            total += x - last
+        depth += step
+        last = x
+    return float(total)

@@ -1,0 +1,73 @@
+"""The inputs of the meshing model in the units of the core: millimetres and radians (MODEL.md §1).
+
+The configuration (hdopt.config) is the only place where degrees and coefficients of the user's YAML
+become these numbers; the core never sees a degree.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+
+@dataclass(frozen=True)
+class Design:
+    """One harmonic drive: gear set, flexspline tooth and circular spline band. Lengths in mm."""
+
+    m: float                 # module
+    z_f: int                 # flexspline teeth
+    z_c: int                 # circular spline teeth
+    w0: float                # radial deformation on the major axis, mm
+    ha: float                # FS addendum coefficient ha*
+    hf: float                # FS dedendum coefficient hf*
+    ks: float                # FS arc tooth thickness on the pitch circle / (pi m)
+    tb: float                # common tangent above the pitch point, modules
+    tc: float                # common tangent below the pitch point, modules
+    rim: float               # rim thickness under the root delta*, modules
+    ha_c: float              # CS addendum coefficient
+    hf_c: float              # CS dedendum coefficient
+    rho_a: float             # convex (tip) arc radius, mm
+    rho_f: float             # concave (root) arc radius, mm
+    gamma: float             # common tangent inclination to the tooth axis, rad
+
+    @property
+    def r_f(self) -> float:
+        """FS pitch radius."""
+        return self.m * self.z_f / 2.0
+
+    @property
+    def r_c(self) -> float:
+        """CS pitch radius."""
+        return self.m * self.z_c / 2.0
+
+    @property
+    def r_tip(self) -> float:
+        return self.r_f + self.ha * self.m
+
+    @property
+    def r_root(self) -> float:
+        return self.r_f - self.hf * self.m
+
+    @property
+    def r_m(self) -> float:
+        """Radius of the undeformed neutral circle."""
+        return self.r_root + self.rim * self.m / 2.0
+
+    @property
+    def band(self) -> tuple[float, float]:
+        """Radial band of the CS flank in S2: (CS tip circle, CS root circle)."""
+        return self.r_c - self.ha_c * self.m, self.r_c + self.hf_c * self.m
+
+    def scaled(self, k: float) -> "Design":
+        """The same design with every length multiplied by k (angles and coefficients unchanged)."""
+        return replace(self, m=self.m * k, w0=self.w0 * k, rho_a=self.rho_a * k, rho_f=self.rho_f * k)
+
+    def with_variables(self, rho_a: float, rho_f: float, gamma: float) -> "Design":
+        return replace(self, rho_a=rho_a, rho_f=rho_f, gamma=gamma)
+
+
+def seed_base() -> Design:
+    """The seed paper's base design (MODEL.md §1 defaults)."""
+    m, z_f, z_c = 0.32, 160, 162
+    return Design(m=m, z_f=z_f, z_c=z_c, w0=1.0 * m * (z_c - z_f) / 2.0, ha=0.6, hf=0.8, ks=0.5,
+                  tb=0.15, tc=0.15, rim=1.6, ha_c=0.6, hf_c=0.8, rho_a=0.62, rho_f=0.62,
+                  gamma=math.radians(11.8))

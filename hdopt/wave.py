@@ -1,0 +1,134 @@
+"""Wave generator, deformed neutral curve and the motion of a flexspline tooth (MODEL.md §2, §4).
+
+Angles in radians, lengths in mm. `phi` is a tooth's angle on the undeformed neutral circle, `phi1`
+the polar angle of the same point on the deformed neutral curve (both from the major axis, clockwise
+from +y). The elementwise formulas take an array namespace `xp` (numpy by default) so that another
+backend can evaluate the same expressions.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipeinc
+
+from .design import Design
+
+
+class Kinematics(NamedTuple):
+    """Pose quantities at phi1, each an array like phi1 (per radian of phi1 for the derivatives)."""
+
+    rho: object      # radius of the neutral curve
+    drho: object     # d rho / d phi1
+    g: object        # polar angle of the tooth's origin in S2: phi1 - phi2
+    beta: object     # rotation of S1 relative to S2: phi1 + mu - phi2
+    mu: object       # tilt of the tooth axis beyond the radius
+    dg: object       # d g / d phi1
+    dbeta: object    # d beta / d phi1
+
+
+@dataclass(frozen=True)
+class EllipticWave:
+    """Inextensible elliptical neutral curve rho(phi1) = a / sqrt(1 + eps^2 sin^2 phi1), major axis on +y."""
+
+    r_m: float
+    a: float
+    b: float
+    ratio: float      # Zf / Zc: phi2 = ratio * phi
+
+    @classmethod
+    def from_design(cls, d: Design) -> "EllipticWave":
+        r_m = d.r_m
+        a = r_m + d.w0
+        return cls(r_m=r_m, a=a, b=ellipse_minor_axis(a, r_m), ratio=d.z_f / d.z_c)
+
+    @property
+    def eps(self) -> float:
+        """Second eccentricity: eps^2 = a^2 / b^2 - 1."""
+        return math.sqrt(self.a ** 2 / self.b ** 2 - 1.0)
+
+    # -- the curve ---------------------------------------------------------------------------------
+    def radius(self, phi1, xp=np):
+        """rho, rho', rho'' at phi1."""
+        e2 = self.eps ** 2
+        s, c = xp.sin(phi1), xp.cos(phi1)
+        w = 1.0 + e2 * s * s
+        rho = self.a / xp.sqrt(w)
+        q = e2 * s * c / w                     # -rho'/rho = tan(mu)
+        dq = e2 * ((c * c - s * s) * w - 2.0 * e2 * s * s * c * c) / (w * w)
+        drho = -rho * q
+        d2rho = rho * q * q - rho * dq
+        return rho, drho, d2rho
+
+    def phi_of_phi1(self, phi1):
+        """phi(phi1) = arc length of the ellipse from the major axis / r_m (incomplete elliptic integral).
+
+        The point at phi1 is (b sin t, a cos t) with tan t = (a/b) tan phi1; its arc length from t = 0 is
+        a [E(m) - E(pi/2 - t | m)], m = 1 - b^2/a^2.
+        """
+        phi1 = np.asarray(phi1, dtype=float)
+        m = 1.0 - (self.b / self.a) ** 2
+        t = np.arctan2(self.a * np.sin(phi1), self.b * np.cos(phi1))
+        return self.a * (ellipe(m) - ellipeinc(np.pi / 2.0 - t, m)) / self.r_m
+
+    def dphi_dphi1(self, phi1, xp=np):
+        rho, drho, _ = self.radius(phi1, xp)
+        return xp.sqrt(rho * rho + drho * drho) / self.r_m
+
+    def phi1_of_phi(self, phi, tol: float = 1e-15, maxiter: int = 50):
+        """Inverse of phi_of_phi1 by Newton's method (phi' > 0, so it converges from phi1 = phi)."""
+        phi = np.asarray(phi, dtype=float)
+        x = phi.copy()
+        for _ in range(maxiter):
+            step = (self.phi_of_phi1(x) - phi) / self.dphi_dphi1(x)
+            x = x - step
+            if np.all(np.abs(step) <= tol):
+                break
+        return x
+
+    # -- the motion of S1 in S2 ----------------------------------------------------------------------
+    def kinematics(self, phi1, xp=np) -> Kinematics:
+        rho, drho, d2rho = self.radius(phi1, xp)
+        phi = self.phi_of_phi1(phi1) if xp is np else self.phi_of_phi1_xp(phi1, xp)
+        mu = xp.arctan(-drho / rho)
+        dmu = -(d2rho * rho - drho * drho) / (rho * rho + drho * drho)
+        dg = 1.0 - self.ratio * xp.sqrt(rho * rho + drho * drho) / self.r_m
+        g = phi1 - self.ratio * phi
+        return Kinematics(rho, drho, g, g + mu, mu, dg, dg + dmu)
+
+    def phi_of_phi1_xp(self, phi1, xp, nodes: int = 32):
+        """phi(phi1) by Gauss-Legendre quadrature of the arc length, in any array namespace."""
+        x, w = np.polynomial.legendre.leggauss(nodes)
+        total = 0.0
+        for xi, wi in zip(x, w):
+            t = 0.5 * (xi + 1.0) * phi1
+            rho, drho, _ = self.radius(t, xp)
+            total = total + wi * xp.sqrt(rho * rho + drho * drho)
+        return 0.5 * phi1 * total / self.r_m
+
+
+def ellipse_minor_axis(a: float, r_m: float) -> float:
+    """b such that the ellipse (a, b) has the perimeter 2 pi r_m: 4 a E(1 - b^2/a^2) = 2 pi r_m."""
+    if not 0.0 < r_m < a:
+        raise ValueError(f"need 0 < r_m < a, got r_m={r_m}, a={a}")
+    return brentq(lambda b: 4.0 * a * ellipe(1.0 - (b / a) ** 2) - 2.0 * math.pi * r_m,
+                  1e-9 * a, a, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+
+
+def to_s2(kin: Kinematics, x1, y1, xp=np):
+    """r2 = M21(phi1) r1: the S1 point (x1, y1) in S2 (MODEL.md §4)."""
+    cb, sb = xp.cos(kin.beta), xp.sin(kin.beta)
+    return (cb * x1 + sb * y1 + kin.rho * xp.sin(kin.g),
+            -sb * x1 + cb * y1 + kin.rho * xp.cos(kin.g))
+
+
+def velocity_s1(kin: Kinematics, xp=np):
+    """Translational part of W21^T dM21/dphi1, in S1: (rho g' cos mu - rho' sin mu, rho' cos mu + rho g' sin mu).
+
+    The full relative velocity of the S1 point (x, y) per radian of phi1 is beta' (y, -x) + V.
+    """
+    cm, sm = xp.cos(kin.mu), xp.sin(kin.mu)
+    return (kin.rho * kin.dg * cm - kin.drho * sm, kin.drho * cm + kin.rho * kin.dg * sm)
