@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from .profile import FlexsplineTooth
 from .roots import bracketed_roots
@@ -142,11 +141,27 @@ def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
                 if np.isfinite(g):
                     cands.append((float(g), float(x)))
                     break
-    # interior local minima
+    # interior local minima: zoom in on all of them at once
     loc = [i for i in range(1, len(c) - 1) if finite[i] and c[i] <= c[i - 1] and c[i] <= c[i + 1]]
-    for i in sorted(loc, key=lambda i: c[i])[:n_local]:
-        f = lambda x: float(np.nan_to_num(model.gap(np.array([x]))[0], nan=np.inf))  # noqa: E731
-        res = minimize_scalar(f, bounds=(grid[i - 1], grid[i + 1]), method="bounded", options={"xatol": 1e-10})
-        if np.isfinite(res.fun):
-            cands.append((float(res.fun), float(res.x)))
+    loc = sorted(loc, key=lambda i: c[i])[:n_local]
+    if loc:
+        cands.extend(_zoom_minima(model, grid[np.array(loc) - 1], grid[np.array(loc) + 1]))
     return cands
+
+
+def _zoom_minima(model: GapModel, lo, hi, n: int = 17, rounds: int = 5):
+    """Minimise the gap in each bracket [lo_i, hi_i]: sample, shrink around the least sample, repeat."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    t = np.linspace(0.0, 1.0, n)
+    best_x, best_g = 0.5 * (lo + hi), np.full(lo.shape, np.inf)
+    for _ in range(rounds):
+        x = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+        g = np.nan_to_num(model.gap(x.ravel()).reshape(x.shape), nan=np.inf)
+        k = np.argmin(g, axis=1)
+        rows = np.arange(len(lo))
+        better = g[rows, k] < best_g
+        best_g = np.where(better, g[rows, k], best_g)
+        best_x = np.where(better, x[rows, k], best_x)
+        step = (hi - lo) / (n - 1)
+        lo, hi = np.maximum(lo, x[rows, k] - step), np.minimum(hi, x[rows, k] + step)
+    return [(float(g), float(x)) for g, x in zip(best_g, best_x) if np.isfinite(g)]

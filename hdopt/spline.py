@@ -57,7 +57,7 @@ class ConjugateCS:
         m = c.branch == 1
         x, y, u, phi, seg = c.x2[m], c.y2[m], c.u[m], c.phi[m], c.segment[m]
         R, th = np.hypot(x, y), np.arctan2(x, y)
-        undercut = bool(len(R) > 1 and np.any(np.diff(R) >= 0.0))
+        undercut = bool(len(R) > 1 and np.any(np.diff(R) > 1e-12 * R[0]))
         keep = np.ones(len(R), dtype=bool)
         if undercut:
             env = _upper_envelope(R, th)

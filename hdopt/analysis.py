@@ -1,0 +1,143 @@
+"""One full analysis of a design: contacts, zones, CS profiles and backlash (MODEL.md §3-§7).
+
+`analyse` computes; `Analysis.metrics` is the single place where its numbers become the reported units
+(µm for backlash and deviations, degrees for poses).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .backlash import BacklashResult, GapModel, analyse_backlash
+from .conjugate import ConjugateSolver, Contacts, Piece, Zones
+from .design import Design
+from .errors import InvalidDesign
+from .profile import SEGMENTS, FlexsplineTooth
+from .spline import ConjugateCS, FittedCS, fit_cs
+from .wave import EllipticWave
+
+CS_PROFILES = ("conjugate", "fitted")
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Resolutions of the analysis (grids bracket exact roots; they are not the answer's precision)."""
+
+    n_pose: int = 1801                # poses over [-90, 90] deg bracketing the contact curves' ends
+    n_flank: int = 481                # flank points u at which contacts are reported
+    n_gap_flank: int = 481            # FS flank samples for the gaps
+    n_gap_pose: int = 361             # poses over [-90, 90] deg for the least gap, refined between
+    contact_tolerance: float = 1e-3   # mm: a secondary contact this close to the conjugate CS touches it
+
+
+@dataclass(frozen=True)
+class Analysis:
+    design: Design
+    numerics: Numerics
+    tooth: FlexsplineTooth
+    wave: EllipticWave
+    pieces: tuple[Piece, ...]
+    contacts: Contacts
+    zones: Zones
+    double_contact_length: float
+    secondary_distance: np.ndarray      # per secondary contact (branch 2), mm to the conjugate CS
+    conjugate_cs: ConjugateCS
+    fitted_cs: FittedCS | None
+    fitted_error: InvalidDesign | None
+    backlash: dict[str, BacklashResult | None]
+
+    def metrics(self) -> dict:
+        """The metrics of OUTPUTS.md (summary.json's `metrics`), in reported units."""
+        z = self.zones
+        out = {
+            "conjugate_length_mm": z.conjugate_length,
+            "conjugate_length_by_segment_mm": dict(zip(SEGMENTS, z.by_segment)),
+            "secondary_length_mm": z.secondary_length,
+            "double_contact_length_mm": self.double_contact_length,
+            "blank_zone_deg": math.degrees(z.blank_zone),
+            "contact_poses_deg": math.degrees(z.contact_poses),
+            "cs_undercut": self.conjugate_cs.undercut,
+        }
+        for name in CS_PROFILES:
+            b = self.backlash.get(name)
+            out[name] = None if b is None else {
+                "backlash_max_um": b.max * 1e3,
+                "backlash_mean_um": b.mean * 1e3,
+                "backlash_std_um": b.std * 1e3,
+                "interference_margin_um": b.margin * 1e3,
+                "interference_at_phi_deg": math.degrees(b.margin_phi),
+                "engaged_pairs": b.engaged_pairs,
+            }
+        return out
+
+    def fitted_summary(self) -> dict | None:
+        f = self.fitted_cs
+        if f is None:
+            return None
+        return {
+            "concave": {"radius": f.concave_radius, "centre": list(f.concave_centre)},
+            "convex": {"radius": f.convex_radius, "centre": list(f.convex_centre)},
+            "max_dev_um": f.max_dev * 1e3,
+            "rms_dev_um": f.rms_dev * 1e3,
+            "max_dev_signed_um": [v * 1e3 for v in f.max_dev_signed],
+            "tangent_points": [list(p) for p in f.tangent_points],
+            "n_fit_points": list(f.n_fit),
+        }
+
+    def derived(self) -> dict:
+        d, w = self.design, self.wave
+        return {"r_f": d.r_f, "r_c": d.r_c, "r_m": d.r_m, "w0": d.w0, "a": w.a, "b": w.b, "eps": w.eps}
+
+
+def flank_points(tooth: FlexsplineTooth, pieces, n: int) -> np.ndarray:
+    """A uniform grid on the flank plus every junction and every end of a contact piece."""
+    extra = [tooth.l1, tooth.l2] + [v for p in pieces for v in p.u_range]
+    u = np.unique(np.r_[np.linspace(0.0, tooth.l3, n), extra])
+    return u[np.r_[True, np.diff(u) > 1e-9 * tooth.l3]]
+
+
+def analyse(design: Design, numerics: Numerics = Numerics()) -> Analysis:
+    """The full analysis; raises InvalidDesign where the flexspline tooth does not exist."""
+    tooth = FlexsplineTooth.from_design(design)
+    wave = EllipticWave.from_design(design)
+    solver = ConjugateSolver(tooth, wave, design.band)
+    pieces = solver.pieces(numerics.n_pose)
+    u = flank_points(tooth, pieces, numerics.n_flank)
+    contacts = solver.contacts(pieces, u)
+    zones = solver.zones(pieces)
+    conj = ConjugateCS.from_contacts(contacts)
+    if len(conj.u) < 2:
+        raise InvalidDesign("no_conjugate_profile", "the flank has no primary contact inside the band")
+    double, sec_dist = _double_contact(contacts, conj, numerics.contact_tolerance)
+    fitted, fit_err = None, None
+    try:
+        fitted = fit_cs(conj, design.band)
+    except InvalidDesign as exc:
+        fit_err = exc
+    backlash: dict[str, BacklashResult | None] = {}
+    for name, table in (("conjugate", conj.table), ("fitted", fitted.table if fitted else None)):
+        if table is None:
+            backlash[name] = None
+            continue
+        model = GapModel(tooth, wave, table, design.r_c, numerics.n_gap_flank)
+        backlash[name] = analyse_backlash(model, design.z_f, numerics.n_gap_pose)
+    return Analysis(design, numerics, tooth, wave, tuple(pieces), contacts, zones, double, sec_dist,
+                    conj, fitted, fit_err, backlash)
+
+
+def _double_contact(c: Contacts, conj: ConjugateCS, tol: float):
+    """Arc length of flank whose secondary contact lies within tol of the conjugate CS (trapezoid in u)."""
+    sec = c.branch == 2
+    dist = conj.distance(c.x2[sec], c.y2[sec]) if sec.any() else np.zeros(0)
+    us = c.u[sec]
+    close = (dist <= tol).astype(float)
+    if len(us) < 2:
+        return 0.0, dist
+    # neighbouring secondary points are one stretch when no flank point without one lies between them
+    all_u = np.unique(c.u)
+    pos = np.searchsorted(all_u, us)
+    adjacent = np.diff(pos) == 1
+    length = float(np.sum(np.diff(us) * 0.5 * (close[:-1] + close[1:]) * adjacent))
+    return length, dist
