@@ -1,0 +1,214 @@
+"""YAML configuration: validated, frozen settings (MODEL.md §1 keys and defaults).
+
+This is the only place where the user's degrees and coefficients become the core's millimetres and
+radians (`Config.design`, `Config.numerics`). Every rule broken by a file, a dict or a `--set` override
+raises `ConfigError` naming the key, the value and the rule.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import os
+import re
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from .analysis import Numerics
+from .design import Design
+from .errors import ConfigError
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+
+class GearConfig(_Section):
+    module: float = Field(0.32, gt=0.0, le=50.0, description="module m, mm")
+    z_flexspline: int = Field(160, ge=8, le=20000, description="flexspline teeth Zf")
+    z_circular: int = Field(162, ge=9, le=20000, description="circular spline teeth Zc (> Zf)")
+    w0_coefficient: float = Field(1.0, gt=0.0, le=10.0, description="w0* with w0 = w0* m (Zc - Zf) / 2")
+
+
+class FlexsplineConfig(_Section):
+    addendum: float = Field(0.6, gt=0.0, le=3.0, description="ha*: tip circle r_f + ha* m")
+    dedendum: float = Field(0.8, gt=0.0, le=3.0, description="hf*: root circle r_f - hf* m")
+    thickness_ratio: float = Field(0.5, gt=0.0, lt=1.0, description="ks: pitch-circle arc thickness / (pi m)")
+    tangent_above: float = Field(0.15, ge=0.0, le=3.0, description="tb: common tangent above the pitch point, modules")
+    tangent_below: float = Field(0.15, ge=0.0, le=3.0, description="tc: common tangent below the pitch point, modules")
+    rim: float = Field(1.6, gt=0.0, le=20.0, description="delta*: rim thickness under the root, modules")
+    rho_a: float = Field(0.62, gt=0.0, le=100.0, description="convex (tip) arc radius, mm")
+    rho_f: float = Field(0.62, gt=0.0, le=100.0, description="concave (root) arc radius, mm")
+    gamma_deg: float = Field(11.8, gt=-90.0, lt=90.0, description="common tangent inclination to the tooth axis, deg")
+
+
+class CircularConfig(_Section):
+    addendum: float = Field(0.6, gt=0.0, le=3.0, description="ha_c*: CS tip circle r_c - ha_c* m")
+    dedendum: float = Field(0.8, gt=0.0, le=3.0, description="hf_c*: CS root circle r_c + hf_c* m")
+
+
+class AnalysisConfig(_Section):
+    cs_profile: Literal["conjugate", "fitted"] = Field("fitted", description="CS profile the objectives use")
+    contact_tolerance_um: float = Field(1.0, gt=0.0, le=1000.0,
+                                        description="a secondary contact this close to the conjugate CS carries load")
+    pose_samples: int = Field(1801, ge=181, le=200001, description="poses over [-90, 90] deg bracketing contacts")
+    flank_samples: int = Field(481, ge=41, le=100001, description="flank points at which contacts are reported")
+    gap_flank_samples: int = Field(481, ge=41, le=100001, description="flank samples for the gaps")
+    gap_pose_samples: int = Field(361, ge=37, le=200001, description="poses for the least gap (refined between)")
+    plot_pose_deg: float = Field(0.0, ge=-90.0, le=90.0, description="pose of the tooth-pair figure, deg")
+
+
+class Config(_Section):
+    gear: GearConfig = GearConfig()
+    flexspline: FlexsplineConfig = FlexsplineConfig()
+    circular: CircularConfig = CircularConfig()
+    analysis: AnalysisConfig = AnalysisConfig()
+
+    def design(self) -> Design:
+        g, f, c = self.gear, self.flexspline, self.circular
+        return Design(m=g.module, z_f=g.z_flexspline, z_c=g.z_circular,
+                      w0=g.w0_coefficient * g.module * (g.z_circular - g.z_flexspline) / 2.0,
+                      ha=f.addendum, hf=f.dedendum, ks=f.thickness_ratio, tb=f.tangent_above,
+                      tc=f.tangent_below, rim=f.rim, ha_c=c.addendum, hf_c=c.dedendum,
+                      rho_a=f.rho_a, rho_f=f.rho_f, gamma=math.radians(f.gamma_deg))
+
+    def numerics(self) -> Numerics:
+        a = self.analysis
+        return Numerics(n_pose=a.pose_samples, n_flank=a.flank_samples, n_gap_flank=a.gap_flank_samples,
+                        n_gap_pose=a.gap_pose_samples, contact_tolerance=a.contact_tolerance_um * 1e-3)
+
+    def as_dict(self) -> dict:
+        return self.model_dump(mode="json")
+
+
+def _cross_checks(cfg: Config) -> None:
+    g, f = cfg.gear, cfg.flexspline
+    if g.z_circular <= g.z_flexspline:
+        raise ConfigError("gear.z_circular", g.z_circular,
+                          f"must be greater than gear.z_flexspline ({g.z_flexspline})")
+    if f.dedendum + f.rim / 2.0 <= 0.0 or cfg.design().r_m <= 0.0:
+        raise ConfigError("flexspline.dedendum", f.dedendum, "the neutral circle must have a positive radius")
+    w0 = cfg.design().w0
+    if w0 >= cfg.design().r_m:
+        raise ConfigError("gear.w0_coefficient", g.w0_coefficient, "w0 must be smaller than the neutral radius")
+
+
+# ----------------------------------------------------------------------------------------- loading
+class _Loader(yaml.SafeLoader):
+    """Safe YAML that refuses duplicate keys and reads 1e-3 as a number."""
+
+
+def _mapping(loader: _Loader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    out: dict = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in out:
+            raise ConfigError(str(key), None, f"duplicate key (line {key_node.start_mark.line + 1})")
+        out[key] = loader.construct_object(value_node, deep=deep)
+    return out
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                 |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                 |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                 |[-+]?\.(?:inf|Inf|INF)
+                 |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def read_yaml(path: str | os.PathLike) -> dict:
+    """The top-level mapping of a YAML file, or ConfigError saying what is wrong with the file."""
+    p = Path(path)
+    if p.is_dir():
+        raise ConfigError("", str(p), f"config '{p}' is a directory, not a YAML file")
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError("", str(p), f"config file '{p}' does not exist") from None
+    except OSError as exc:
+        raise ConfigError("", str(p), f"cannot read config file '{p}': {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError("", str(p), f"config file '{p}' is not UTF-8 text (byte {exc.start})") from None
+    try:
+        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError("", str(p), f"YAML syntax error{where}: {exc.problem}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError("", str(p), f"YAML error: {exc}") from None
+    if data is None:
+        raise ConfigError("", str(p), f"config file '{p}' is empty: expected sections such as gear, flexspline")
+    if not isinstance(data, dict):
+        raise ConfigError("", type(data).__name__,
+                          "the top level must be a mapping of sections (gear, flexspline, circular, analysis)")
+    return data
+
+
+def apply_override(data: dict, assignment: str) -> dict:
+    """data with one `section.key=value` applied (value read as YAML); a new dict."""
+    if "=" not in assignment:
+        raise ConfigError("--set", assignment, "expected KEY=VALUE, e.g. flexspline.rho_a=0.7")
+    key, text = assignment.split("=", 1)
+    key = key.strip()
+    parts = key.split(".")
+    if not key or any(not part for part in parts):
+        raise ConfigError("--set", assignment, "the key must be dotted names, e.g. flexspline.rho_a")
+    try:
+        value = yaml.load(text, Loader=_Loader) if text.strip() else None  # noqa: S506
+    except (yaml.YAMLError, ConfigError):
+        raise ConfigError(key, text, "the value is not a valid YAML scalar") from None
+    out = copy.deepcopy(data)
+    node = out
+    for i, part in enumerate(parts[:-1]):
+        nxt = node.setdefault(part, {})
+        if not isinstance(nxt, dict):
+            raise ConfigError(".".join(parts[:i + 1]), nxt, "is a value, not a section")
+        node = nxt
+    node[parts[-1]] = value
+    return out
+
+
+def load_config(source: str | os.PathLike | dict | Config, overrides: list[str] | tuple[str, ...] = ()) -> Config:
+    """A validated Config from a YAML path, a dict or a Config, with `KEY=VALUE` overrides applied."""
+    if isinstance(source, Config):
+        data = source.as_dict()
+    elif isinstance(source, dict):
+        data = copy.deepcopy(source)
+    else:
+        data = read_yaml(source)
+    for item in overrides:
+        data = apply_override(data, item)
+    try:
+        cfg = Config.model_validate(data)
+    except ValidationError as exc:
+        raise _to_config_error(exc) from None
+    _cross_checks(cfg)
+    return cfg
+
+
+def _to_config_error(exc: ValidationError) -> ConfigError:
+    err = exc.errors(include_url=False)[0]
+    loc = [str(p) for p in err["loc"]]
+    key = ".".join(loc)
+    kind, msg = err["type"], err["msg"]
+    value: Any = err.get("input")
+    if kind == "extra_forbidden":
+        model: type[BaseModel] = Config
+        for part in loc[:-1]:
+            ann = model.model_fields[part].annotation
+            model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else model
+        allowed = ", ".join(model.model_fields)
+        return ConfigError(key, value, f"unknown key (allowed here: {allowed})")
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return ConfigError(key, value, "must be a mapping of keys (a section)")
+    if kind == "finite_number":
+        return ConfigError(key, value, "must be a finite number (not NaN or infinity)")
+    return ConfigError(key, value, msg[0].lower() + msg[1:] if msg else kind)
