@@ -1,0 +1,142 @@
+"""Figures of an analysis (PNG, matplotlib Agg): the tooth pair, the conjugate zones, the backlash."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .analysis import Analysis  # noqa: E402
+from .results import atomic_write  # noqa: E402
+from .wave import to_s2  # noqa: E402
+
+STYLE = {
+    "figure.dpi": 110, "savefig.dpi": 130, "font.size": 9.5, "axes.grid": True, "grid.alpha": 0.3,
+    "axes.spines.top": False, "axes.spines.right": False, "legend.frameon": False,
+}
+COLOURS = {"fs": "#1f4e79", "conjugate": "#c0392b", "fitted": "#27ae60", "band": "#7f8c8d",
+           1: "#1f77b4", 2: "#ff7f0e", 3: "#9467bd"}
+FIGURES = ("tooth_pair.png", "conjugate_zones.png", "backlash.png")
+
+
+def _save(fig, path: Path) -> Path:
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", bbox_inches="tight"))
+    plt.close(fig)
+    return path
+
+
+def tooth_pair(a: Analysis, phi_deg: float = 0.0):
+    """The FS tooth at pose phi in S2 with the conjugate and fitted CS flanks of its tooth space."""
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(6.4, 5.6))
+        t, d = a.tooth, a.design
+        phi1 = float(a.wave.phi1_of_phi(np.array([math.radians(phi_deg)]))[0])
+        kin = a.wave.kinematics(np.array([phi1]))
+        u = np.linspace(0.0, t.l3, 300)
+        x1, y1 = t.point(u)
+        # tip land between the two A points, on the tip circle about c0 = (0, -r_m)
+        ang = np.linspace(-math.atan2(x1[0], y1[0] + t.r_m), math.atan2(x1[0], y1[0] + t.r_m), 40)
+        tx, ty = d.r_tip * np.sin(ang), d.r_tip * np.cos(ang) - t.r_m
+        xs = np.r_[-x1[::-1], tx, x1]
+        ys = np.r_[y1[::-1], ty, y1]
+        X, Y = to_s2(kin, xs, ys)
+        ax.plot(X, Y, color=COLOURS["fs"], lw=1.3, zorder=3, label=f"flexspline tooth at φ = {phi_deg:g}°")
+        cs = a.conjugate_cs
+        for sgn in (1, -1):
+            ax.plot(sgn * cs.x2, cs.y2, color=COLOURS["conjugate"], lw=3.2, ls="-", alpha=0.55, zorder=1,
+                    label="conjugate circular spline" if sgn == 1 else None)
+            if a.fitted_cs is not None:
+                fx, fy = a.fitted_cs.polyline()
+                ax.plot(sgn * fx, fy, color=COLOURS["fitted"], lw=1.0, ls="--",
+                        label="fitted circular spline (double arc)" if sgn == 1 else None)
+        lo, hi = d.band
+        span = max(abs(X).max(), abs(cs.x2).max()) * 1.4
+        th = np.linspace(-span / lo, span / lo, 100)
+        for r, lab in ((lo, "CS band"), (hi, None)):
+            ax.plot(r * np.sin(th), r * np.cos(th), color=COLOURS["band"], lw=0.7, ls=":", label=lab)
+        ax.set_xlim(-span, span)
+        ax.set_ylim(min(Y.min(), lo) - 0.05 * span, max(Y.max(), hi) + 0.05 * span)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x2 [mm]")
+        ax.set_ylabel("y2 [mm]")
+        ax.set_title("Tooth pair in the circular spline frame S2")
+        ax.legend(loc="lower center", fontsize=8)
+        return fig
+
+
+def conjugate_zones(a: Analysis):
+    """Contact map: flank arc length u against pose phi, one colour per branch, blank zone shaded."""
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(1, 2, figsize=(9.6, 4.2), sharey=True,
+                                 gridspec_kw={"width_ratios": [1, 2.2]})
+        c, t, z = a.contacts, a.tooth, a.zones
+        phi = np.degrees(c.phi)
+        prim = c.branch == 1
+        for ax in axes:
+            for b in sorted(set(c.branch.tolist())):
+                m = c.branch == b
+                name = {1: "primary", 2: "secondary"}.get(b, f"branch {b}")
+                ax.plot(phi[m], c.u[m], ".", ms=2.2, color=COLOURS.get(b, "k"), label=f"{name} contacts")
+            for lvl in (t.l1, t.l2):
+                ax.axhline(lvl, color="0.5", lw=0.6, ls="--")
+            if z.blank_between:
+                lo, hi = np.degrees(z.blank_between)
+                ax.axvspan(lo, hi, color="0.85", alpha=0.6, lw=0,
+                           label=f"blank zone {hi - lo:.2f}°")
+        if prim.any():
+            lo, hi = phi[prim].min(), phi[prim].max()
+            pad = 0.15 * (hi - lo) + 0.05
+            axes[0].set_xlim(lo - pad, hi + pad)
+        for lvl, lab in ((0.5 * t.l1, "convex"), (0.5 * (t.l1 + t.l2), "tangent"), (0.5 * (t.l2 + t.l3), "concave")):
+            axes[1].text(0.99, lvl, lab, transform=axes[1].get_yaxis_transform(), ha="right", va="center",
+                         fontsize=7.5, color="0.35")
+        axes[0].set_title("primary zone (zoom)")
+        axes[1].set_title("all poses with contact")
+        axes[0].set_ylabel("flank arc length u from the tip [mm]")
+        for ax in axes:
+            ax.set_xlabel("pose φ [deg]")
+            ax.set_ylim(t.l3, 0.0)
+        axes[1].legend(loc="lower right", fontsize=8, markerscale=4)
+        fig.suptitle(f"Conjugate zones: conjugate length {z.conjugate_length:.4f} mm, "
+                     f"secondary {z.secondary_length:.4f} mm of a {t.l3:.4f} mm flank", fontsize=10)
+        return fig
+
+
+def backlash(a: Analysis):
+    """Backlash of each tooth pair for both CS profiles, and the right flank's gap over all poses."""
+    with plt.rc_context(STYLE):
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10.0, 4.0))
+        for name in ("conjugate", "fitted"):
+            b = a.backlash.get(name)
+            if b is None:
+                continue
+            p = b.pairs
+            m = p.engaged
+            big = name == "conjugate"
+            ax1.plot(np.degrees(p.phi[m]), p.backlash[m] * 1e3, "o-" if big else "s--", ms=6 if big else 3,
+                     lw=1.0, color=COLOURS[name], mfc="none" if big else COLOURS[name],
+                     label=f"{name} CS: mean {b.mean * 1e3:.2f} µm, std {b.std * 1e3:.2f} µm")
+            ax2.plot(np.degrees(b.curve_phi), b.curve_gap * 1e3, lw=1.0, color=COLOURS[name],
+                     label=f"{name} CS: least gap {b.margin * 1e3:.3f} µm at {math.degrees(b.margin_phi):.2f}°")
+            ax2.plot([math.degrees(b.margin_phi)], [b.margin * 1e3], "v", color=COLOURS[name])
+        ax1.set_xlabel("pose of tooth pair φ_j [deg]")
+        ax1.set_ylabel("backlash [µm]")
+        ax1.set_title("Backlash per engaged tooth pair")
+        ax1.legend(fontsize=8)
+        ax2.axhline(0.0, color="k", lw=0.6)
+        ax2.set_xlabel("pose φ [deg]")
+        ax2.set_ylabel("right-flank gap [µm]  (< 0: interference)")
+        ax2.set_yscale("symlog", linthresh=1.0)
+        ax2.set_title("Gap of the right flank over the path")
+        ax2.legend(fontsize=8)
+        return fig
+
+
+def write_figures(a: Analysis, out, phi_deg: float = 0.0) -> list[Path]:
+    out = Path(out)
+    return [_save(tooth_pair(a, phi_deg), out / FIGURES[0]), _save(conjugate_zones(a), out / FIGURES[1]),
+            _save(backlash(a), out / FIGURES[2])]
