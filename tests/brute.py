@@ -1,0 +1,125 @@
+"""A deliberately simple, independent implementation of MODEL.md §2-§7 for cross-checks.
+
+No closed forms, no elliptic integrals, no M21: the ellipse's minor axis from a quadrature of its
+perimeter; phi(phi1) by a cumulative trapezoid on a dense pose grid; each tooth frame from finite
+differences of the neutral curve; the conjugate condition as n . dr2/dphi1 by central differences
+along the grid; roots by sign change and linear interpolation; the gap by interpolation on the brute
+conjugate curve over a dense set of flank points. Only the flank shape r1(u) is taken from hdopt.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+
+def rot_cw(x, y, a):
+    """Rotate (x, y) clockwise by a (angles clockwise from +y)."""
+    return x * np.cos(a) + y * np.sin(a), y * np.cos(a) - x * np.sin(a)
+
+
+@dataclass
+class BruteMesh:
+    design: object
+    tooth: object
+    n_pose: int = 20001
+
+    def __post_init__(self):
+        d = self.design
+        self.r_m = d.r_root + d.rim * d.m / 2.0
+        self.a = self.r_m + d.w0
+        t = np.linspace(0.0, 2 * math.pi, 4097)[:-1]       # trapezoid rule: exact for a periodic integrand
+        per = lambda b: float(np.mean(np.sqrt(self.a ** 2 * np.sin(t) ** 2 + b ** 2 * np.cos(t) ** 2))) * 2 * math.pi
+        self.b = brentq(lambda b: per(b) - 2 * math.pi * self.r_m, 0.5 * self.a, self.a, xtol=1e-14)
+        self.grid = np.linspace(-math.pi / 2, math.pi / 2, self.n_pose)
+        x, y = self.curve(self.grid)
+        seg = np.hypot(np.diff(x), np.diff(y))
+        s = np.r_[0.0, np.cumsum(seg)]
+        s -= np.interp(0.0, self.grid, s)
+        self.phi = s / self.r_m                       # undeformed angle on the grid
+
+    def curve(self, phi1):
+        """Neutral curve points (clockwise angle phi1 from +y)."""
+        e2 = self.a ** 2 / self.b ** 2 - 1.0
+        rho = self.a / np.sqrt(1.0 + e2 * np.sin(phi1) ** 2)
+        return rho * np.sin(phi1), rho * np.cos(phi1)
+
+    def frame(self, phi1, h=1e-6):
+        """Origin and axes of S1 in the wave-generator frame, from finite differences of the curve."""
+        ox, oy = self.curve(phi1)
+        xp, yp = self.curve(phi1 + h)
+        xm, ym = self.curve(phi1 - h)
+        tx, ty = xp - xm, yp - ym
+        n = np.hypot(tx, ty)
+        tx, ty = tx / n, ty / n
+        ey = (-ty, tx)                                # outward normal
+        ex = (ey[1], -ey[0])
+        return (ox, oy), ex, ey
+
+    def phi1_of_phi(self, phi):
+        return np.interp(phi, self.phi, self.grid)
+
+    def to_s2(self, phi1, x1, y1):
+        """S1 points (x1, y1) at poses phi1 (broadcast) in S2."""
+        (ox, oy), ex, ey = self.frame(phi1)
+        X = ox + x1 * ex[0] + y1 * ey[0]
+        Y = oy + x1 * ex[1] + y1 * ey[1]
+        phi = np.interp(phi1, self.grid, self.phi)
+        return rot_cw(X, Y, -phi * self.design.z_f / self.design.z_c)
+
+    def flank(self, u, h=1e-7):
+        x, y = self.tooth.point(u)
+        xp, yp = self.tooth.point(np.minimum(u + h, self.tooth.l3))
+        xm, ym = self.tooth.point(np.maximum(u - h, 0.0))
+        tx, ty = xp - xm, yp - ym
+        n = np.hypot(tx, ty)
+        return x, y, ty / n, -tx / n                  # outward normal: tangent (towards the root) turned
+
+    def contacts(self, u):
+        """All roots of n . dr2/dphi1 = 0 in the band, per flank point: list of (u, phi, x2, y2)."""
+        x, y, nx, ny = self.flank(np.asarray(u, float))
+        g = self.grid[:, None]
+        X, Y = self.to_s2(g, x[None, :], y[None, :])
+        NX0, NY0 = self.to_s2(g, (x + nx)[None, :], (y + ny)[None, :])
+        NX, NY = NX0 - X, NY0 - Y
+        vX, vY = np.gradient(X, self.grid, axis=0), np.gradient(Y, self.grid, axis=0)
+        f = NX * vX + NY * vY
+        lo, hi = self.design.band
+        out = []
+        i, j = np.nonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)
+        w = f[i, j] / (f[i, j] - f[i + 1, j])
+        px = X[i, j] + w * (X[i + 1, j] - X[i, j])
+        py = Y[i, j] + w * (Y[i + 1, j] - Y[i, j])
+        ph = self.phi[i] + w * (self.phi[i + 1] - self.phi[i])
+        R = np.hypot(px, py)
+        keep = (R >= lo) & (R <= hi)
+        for k in np.nonzero(keep)[0]:
+            out.append((float(np.asarray(u)[j[k]]), float(ph[k]), float(px[k]), float(py[k])))
+        return sorted(out)
+
+    def primary(self, u):
+        """The first contact by pose for each flank point: arrays u, phi, x2, y2."""
+        first = {}
+        for uu, ph, x2, y2 in self.contacts(u):
+            if uu not in first or ph < first[uu][0]:
+                first[uu] = (ph, x2, y2)
+        us = np.array(sorted(first))
+        vals = np.array([first[k] for k in us]).reshape(-1, 3)
+        return us, vals[:, 0], vals[:, 1], vals[:, 2]
+
+    def gap_right(self, phi, cs_x, cs_y, n_flank=4001):
+        """r_c * min over FS points inside the CS span of theta_CS(R) - theta_FS (mm), NaN: no overlap."""
+        u = np.linspace(0.0, self.tooth.l3, n_flank)
+        x1, y1 = self.tooth.point(u)
+        Rc, tc = np.hypot(cs_x, cs_y), np.arctan2(cs_x, cs_y)
+        o = np.argsort(Rc)
+        Rc, tc = Rc[o], tc[o]
+        phi1 = self.phi1_of_phi(np.atleast_1d(phi))[:, None]
+        X, Y = self.to_s2(phi1, x1[None, :], y1[None, :])
+        R, th = np.hypot(X, Y), np.arctan2(X, Y)
+        d = np.interp(R, Rc, tc) - th
+        d = np.where((R >= Rc[0]) & (R <= Rc[-1]), d, np.inf)
+        g = d.min(axis=1) * self.design.r_c
+        return np.where(np.isfinite(g), g, np.nan)

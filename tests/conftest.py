@@ -1,0 +1,52 @@
+"""Shared fixtures: reference designs as small functions returning fresh objects, analyses cached."""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from functools import lru_cache
+from pathlib import Path
+
+import pytest
+
+from hdopt.analysis import Numerics, analyse
+from hdopt.design import Design, seed_base
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared"
+REFERENCE = SHARED / "reference" / "seed_base.json"
+
+
+def other_gear_set() -> Design:
+    """m 0.5, Zf 100, Zc 102 (the gear set of Liu et al. 2025) with a double-arc tooth of our own."""
+    return Design(m=0.5, z_f=100, z_c=102, w0=0.5, ha=0.55, hf=0.75, ks=0.5, tb=0.12, tc=0.18, rim=1.8,
+                  ha_c=0.55, hf_c=0.75, rho_a=0.95, rho_f=1.05, gamma=math.radians(9.0))
+
+
+def four_tooth_difference() -> Design:
+    """m 0.25, Zf 200, Zc 204: a larger tooth difference and deformation."""
+    return Design(m=0.25, z_f=200, z_c=204, w0=0.5, ha=0.6, hf=0.8, ks=0.5, tb=0.15, tc=0.15, rim=1.6,
+                  ha_c=0.6, hf_c=0.8, rho_a=0.45, rho_f=0.5, gamma=math.radians(14.0))
+
+
+def seed_variant() -> Design:
+    return replace(seed_base(), rho_a=0.5, rho_f=0.75, gamma=math.radians(9.0))
+
+
+DESIGNS = {"seed_base": seed_base, "seed_variant": seed_variant, "other_gear_set": other_gear_set,
+           "four_tooth_difference": four_tooth_difference}
+
+
+@lru_cache(maxsize=None)
+def cached_analysis(name: str):
+    return analyse(DESIGNS[name](), Numerics())
+
+
+@pytest.fixture(scope="session")
+def seed_analysis():
+    return cached_analysis("seed_base")
+
+
+@pytest.fixture(scope="session")
+def reference():
+    return json.loads(REFERENCE.read_text())

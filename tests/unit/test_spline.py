@@ -1,0 +1,82 @@
+"""Circular spline profiles (MODEL.md §6): the conjugate curve and the fitted double arc."""
+import math
+
+import numpy as np
+import pytest
+
+from conftest import DESIGNS, cached_analysis
+from hdopt.spline import fit_circle
+
+
+def test_fit_circle_recovers_a_circle():
+    t = np.linspace(0.2, 1.1, 40)
+    x, y = 0.3 + 0.7 * np.cos(t), -25.0 + 0.7 * np.sin(t)
+    (cx, cy), r = fit_circle(x, y)
+    assert (cx, cy, r) == pytest.approx((0.3, -25.0, 0.7), abs=1e-11)
+
+
+def test_fitted_profile_against_reference(seed_analysis, reference):
+    f, r = seed_analysis.fitted_cs, reference["fitted_cs"]
+    for arc, rad, centre in (("concave", f.concave_radius, f.concave_centre),
+                             ("convex", f.convex_radius, f.convex_centre)):
+        assert rad == pytest.approx(r[arc]["radius"], rel=1e-4)
+        assert math.dist(centre, r[arc]["centre"]) < 0.2e-3
+    assert f.max_dev * 1e3 == pytest.approx(r["max_dev_um"], abs=0.002)
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_fitted_flank_is_tangent_continuous_and_spans_the_band(name):
+    a = cached_analysis(name)
+    f = a.fitted_cs
+    P1, P2 = f.tangent_points
+    line = np.subtract(P2, P1)
+    line /= np.hypot(*line)
+    for centre, radius, p in ((f.concave_centre, f.concave_radius, P1), (f.convex_centre, f.convex_radius, P2)):
+        assert math.dist(centre, p) == pytest.approx(radius, abs=1e-12)
+        assert abs(np.dot(np.subtract(p, centre), line)) < 1e-12      # radius normal to the line
+    lo, hi = a.design.band
+    assert f.table.span == pytest.approx((lo, hi), abs=1e-12)
+    assert np.all(np.diff(f.table.R) > 0)
+    assert f.max_dev >= f.rms_dev >= 0
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_flank_touches_the_conjugate_profile_at_each_conjugate_point(name):
+    """Envelope: the FS flank at the generating pose has the CS point and the CS tangent there."""
+    a = cached_analysis(name)
+    cs = a.conjugate_cs
+    k = a.wave.kinematics(a.wave.phi1_of_phi(cs.phi))
+    x, y, nx, ny = a.tooth.point_normal(cs.u)
+    cb, sb = np.cos(k.beta), np.sin(k.beta)
+    from hdopt.wave import to_s2
+    X, Y = to_s2(k, x, y)
+    assert np.max(np.hypot(X - cs.x2, Y - cs.y2)) < 1e-12
+    tx, ty = -ny, nx                                   # FS tangent, turned into S2 below
+    t2x, t2y = cb * tx + sb * ty, -sb * tx + cb * ty
+    # CS tangent d r2 / du by the three-point formula on the (non-uniform) u of the curve
+    h1, h2 = np.diff(cs.u)[:-1], np.diff(cs.u)[1:]
+    def d_du(v):
+        return (-h2 / (h1 * (h1 + h2)) * v[:-2] + (h2 - h1) / (h1 * h2) * v[1:-1] + h1 / (h2 * (h1 + h2)) * v[2:])
+    dx, dy = d_du(cs.x2), d_du(cs.y2)
+    same_segment = (cs.segment[:-2] == cs.segment[1:-1]) & (cs.segment[2:] == cs.segment[1:-1])
+    junction = np.isin(cs.u[1:-1], [a.tooth.l1, a.tooth.l2])      # curvature jumps there
+    ok = (h1 < 2e-3) & (h2 < 2e-3) & (np.hypot(dx, dy) > 1e-9) & same_segment & ~junction
+    cross = (t2x[1:-1] * dy - t2y[1:-1] * dx) / np.hypot(dx, dy)
+    assert ok.sum() > 0.9 * len(ok)
+    assert np.max(np.abs(cross[ok])) < 1e-5
+
+
+def test_undercut_keeps_the_larger_theta():
+    from hdopt.conjugate import Contacts
+    from hdopt.spline import ConjugateCS
+    # an S-shaped curve in radius: R goes 1.0 -> 0.8 -> 0.9 -> 0.7 with theta growing slowly
+    R = np.array([1.0, 0.9, 0.8, 0.85, 0.9, 0.8, 0.7])
+    th = np.array([0.0, 0.01, 0.02, 0.015, 0.03, 0.04, 0.05])
+    n = len(R)
+    c = Contacts(np.arange(n) * 0.1, np.zeros(n, int), np.ones(n, int), np.zeros(n), np.zeros(n),
+                 R * np.sin(th), R * np.cos(th))
+    cs = ConjugateCS.from_contacts(c)
+    assert cs.undercut
+    assert np.all(np.diff(cs.table.R) > 0)
+    # at R = 0.9 the kept theta is the larger one (0.03)
+    assert cs.table.theta_at(0.9) == pytest.approx(0.03)

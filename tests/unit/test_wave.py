@@ -1,0 +1,98 @@
+"""Wave generator and motion (MODEL.md §2, §4): exact values and properties."""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from hdopt.design import seed_base
+from hdopt.wave import EllipticWave, ellipse_minor_axis, to_s2
+
+
+@pytest.fixture(scope="module")
+def wave():
+    return EllipticWave.from_design(seed_base())
+
+
+def test_base_design_axes(wave):
+    # MODEL.md §2: a = 25.92, b = 25.277987 (+-1e-6), eps = 0.226807 (printed to 6 decimals)
+    assert wave.a == pytest.approx(25.92, abs=1e-12)
+    assert wave.b == pytest.approx(25.277987, abs=1e-6)
+    assert wave.eps == pytest.approx(0.226807, abs=5e-7)
+
+
+def test_perimeter_is_that_of_the_neutral_circle(wave):
+    per, _ = quad(lambda t: math.hypot(wave.a * math.sin(t), wave.b * math.cos(t)), 0, 2 * math.pi,
+                  epsabs=1e-13, limit=200)
+    assert per == pytest.approx(2 * math.pi * wave.r_m, rel=1e-13)
+
+
+def test_minor_axis_rejects_impossible_input():
+    with pytest.raises(ValueError):
+        ellipse_minor_axis(10.0, 11.0)
+
+
+def test_phi_of_phi1_equals_the_arc_length_integral(wave):
+    for phi1 in (-1.3, -0.2, 0.0, 0.4, 1.0, math.pi / 2):
+        s, _ = quad(lambda t: math.hypot(*wave.radius(t)[:2]), 0.0, phi1, epsabs=1e-11, epsrel=0.0, limit=200)
+        assert float(wave.phi_of_phi1(phi1)) == pytest.approx(s / wave.r_m, abs=1e-12)
+
+
+def test_quarter_perimeter_maps_to_quarter_turn(wave):
+    assert float(wave.phi_of_phi1(math.pi / 2)) == pytest.approx(math.pi / 2, abs=1e-14)
+    assert float(wave.phi_of_phi1(-math.pi / 2)) == pytest.approx(-math.pi / 2, abs=1e-14)
+
+
+def test_inverse_round_trip(wave):
+    phi = np.linspace(-math.pi / 2, math.pi / 2, 101)
+    assert np.max(np.abs(wave.phi_of_phi1(wave.phi1_of_phi(phi)) - phi)) < 1e-14
+
+
+def test_quadrature_backend_agrees_with_elliptic_integral(wave):
+    phi1 = np.linspace(-1.5, 1.5, 31)
+    assert np.max(np.abs(wave.phi_of_phi1_xp(phi1, np) - wave.phi_of_phi1(phi1))) < 1e-13
+
+
+def test_g_at_minor_axis_is_half_a_cs_pitch(wave):
+    d = seed_base()
+    k = wave.kinematics(np.array([math.pi / 2]))
+    assert float(k.g[0]) == pytest.approx(math.pi / d.z_c, abs=1e-14)
+    assert float(k.g[0]) == pytest.approx(math.radians(90.0) * (1 - d.z_f / d.z_c), abs=1e-14)
+
+
+def test_radius_derivatives_match_finite_differences(wave):
+    x, h = np.linspace(-1.4, 1.4, 15), 1e-5
+    rho, drho, d2rho = wave.radius(x)
+    rp, rm = wave.radius(x + h)[0], wave.radius(x - h)[0]
+    assert np.allclose(drho, (rp - rm) / (2 * h), atol=1e-8)
+    assert np.allclose(d2rho, (rp - 2 * rho + rm) / h ** 2, atol=1e-4)
+
+
+def test_mu_is_the_tilt_of_the_normal(wave):
+    x, h = np.linspace(0.05, 1.5, 12), 1e-6
+    def pt(t):
+        r = wave.radius(t)[0]
+        return r * np.sin(t), r * np.cos(t)
+    (xp, yp), (xm, ym) = pt(x + h), pt(x - h)
+    normal_angle = np.arctan2(-(yp - ym), (xp - xm)) + math.pi / 2   # clockwise from +y: tangent turned
+    tangent_cw = np.arctan2(xp - xm, yp - ym)
+    normal_cw = tangent_cw - math.pi / 2
+    mu = wave.kinematics(x).mu
+    assert np.all(mu > 0)
+    assert np.allclose(normal_cw - x, mu, atol=1e-9)
+    del normal_angle
+
+
+def test_pose_derivatives_match_finite_differences(wave):
+    x, h = np.linspace(-1.4, 1.4, 15), 1e-6
+    k, kp, km = wave.kinematics(x), wave.kinematics(x + h), wave.kinematics(x - h)
+    assert np.allclose(k.dg, (kp.g - km.g) / (2 * h), atol=1e-8)
+    assert np.allclose(k.dbeta, (kp.beta - km.beta) / (2 * h), atol=1e-8)
+
+
+def test_m21_puts_the_tooth_axis_along_beta(wave):
+    k = wave.kinematics(np.float64(0.3))
+    x0, y0 = to_s2(k, 0.0, 0.0)
+    x1, y1 = to_s2(k, 0.0, 1.0)
+    assert math.atan2(x1 - x0, y1 - y0) == pytest.approx(float(k.beta), abs=1e-14)
+    assert math.hypot(x0, y0) == pytest.approx(float(k.rho), abs=1e-12)
