@@ -112,6 +112,13 @@ class ConjugateSolver:
             x, y = t.B[0] + s * sg, t.B[1] - s * cg
         return u, x, y, kin
 
+    def _on_segment(self, seg: int, u):
+        """u clipped to the segment, ends within roundoff of a bound snapped onto it."""
+        lo_b, hi_b = self._bounds[seg]
+        eps = 1e-12 * self.tooth.l3
+        u = np.clip(u, lo_b, hi_b)
+        return np.where(u - lo_b < eps, lo_b, np.where(hi_b - u < eps, hi_b, u))
+
     def margin(self, seg: int, phi1):
         """>= 0 where segment seg's contact lies on the segment and in the band (mm)."""
         u, x, y, kin = self.contact_on_segment(seg, phi1)
@@ -151,7 +158,7 @@ class ConjugateSolver:
                 if i1 in ends:
                     knots = np.r_[knots, ends[i1]]
                 knots = np.unique(knots)
-                u = np.clip(self.contact_on_segment(seg, knots)[0], lo_b, hi_b)
+                u = self._on_segment(seg, self.contact_on_segment(seg, knots)[0])
                 out.extend(self._monotone(seg, knots, u))
         return out
 
@@ -160,13 +167,12 @@ class ConjugateSolver:
         du = np.sign(np.diff(u))
         turns = [k for k in range(1, len(du)) if du[k] != 0 and du[k - 1] != 0 and du[k] != du[k - 1]]
         knots, u = knots.copy(), u.copy()
-        lo_b, hi_b = self._bounds[seg]
         for k in turns:
             sgn = du[k - 1]       # +1: a maximum of u
             res = minimize_scalar(lambda x: -sgn * float(self.contact_on_segment(seg, x)[0]),
                                   bounds=(knots[k - 1], knots[k + 1]), method="bounded",
                                   options={"xatol": 1e-13})
-            knots[k], u[k] = float(res.x), float(np.clip(-sgn * res.fun, lo_b, hi_b))
+            knots[k], u[k] = float(res.x), float(self._on_segment(seg, -sgn * res.fun))
         cuts = [0, *turns, len(knots) - 1]
         return [Piece(seg, knots[i:j + 1], u[i:j + 1]) for i, j in zip(cuts[:-1], cuts[1:]) if j > i]
 
@@ -198,10 +204,9 @@ class ConjugateSolver:
             a, b, uj = np.concatenate(ta), np.concatenate(tb), np.concatenate(tu)
             root = a.copy()
             open_ = a != b
-            lo_b, hi_b = self._bounds[seg]
             target = uj[open_]
             root[open_] = bracketed_roots(
-                lambda x: np.clip(self.contact_on_segment(seg, x)[0], lo_b, hi_b) - target, a[open_], b[open_])
+                lambda x: self._on_segment(seg, self.contact_on_segment(seg, x)[0]) - target, a[open_], b[open_])
             U.append(uj)
             S.append(np.full(uj.shape, seg))
             F.append(root)
@@ -213,7 +218,8 @@ class ConjugateSolver:
         u, seg, phi1 = u[order], seg[order], phi1[order]
         # the same contact reached from two pieces (a junction or a turning point): keep one
         dup = np.r_[False, (np.diff(u) == 0.0) & (np.abs(np.diff(phi1)) < 1e-9)]
-        u, seg, phi1 = u[~dup], seg[~dup], phi1[~dup]
+        u, phi1 = u[~dup], phi1[~dup]
+        seg = self.tooth.segment_index(u)          # a junction point belongs to the segment above it
         first = np.r_[True, np.diff(u) != 0.0]
         idx = np.arange(len(u))
         start = np.maximum.accumulate(np.where(first, idx, 0))

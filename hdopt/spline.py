@@ -157,21 +157,29 @@ def _dist_to_arc(P, centre, radius, sign, xi_a, xi_b):
 
 
 def fit_circle(x, y) -> tuple[tuple[float, float], float]:
-    """Geometric least-squares circle (minimises the sum of squared radial distances)."""
-    A = np.c_[x, y, np.ones_like(x)]
-    sol, *_ = np.linalg.lstsq(A, x * x + y * y, rcond=None)        # Kasa fit as the start
+    """Geometric least-squares circle (minimises the sum of squared radial distances).
+
+    Solved in coordinates centred on the points and scaled by their spread, so that the answer does
+    not depend on where the arc lies or on the unit of length.
+    """
+    x0, y0 = float(np.mean(x)), float(np.mean(y))
+    s = float(np.sqrt(np.mean((x - x0) ** 2 + (y - y0) ** 2)))
+    X, Y = (x - x0) / s, (y - y0) / s
+    A = np.c_[X, Y, np.ones_like(X)]
+    sol, *_ = np.linalg.lstsq(A, X * X + Y * Y, rcond=None)        # Kasa fit as the start
     cx, cy = sol[0] / 2.0, sol[1] / 2.0
     r0 = math.sqrt(max(sol[2] + cx * cx + cy * cy, 1e-300))
 
     def res(p):
-        return np.hypot(x - p[0], y - p[1]) - p[2]
+        return np.hypot(X - p[0], Y - p[1]) - p[2]
 
     def jac(p):
-        d = np.maximum(np.hypot(x - p[0], y - p[1]), 1e-300)
-        return np.c_[-(x - p[0]) / d, -(y - p[1]) / d, -np.ones_like(x)]
+        d = np.maximum(np.hypot(X - p[0], Y - p[1]), 1e-300)
+        return np.c_[-(X - p[0]) / d, -(Y - p[1]) / d, -np.ones_like(X)]
 
     out = least_squares(res, [cx, cy, r0], jac=jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    return (float(out.x[0]), float(out.x[1])), float(abs(out.x[2]))
+    cx, cy, r = out.x
+    return (float(x0 + s * cx), float(y0 + s * cy)), float(s * abs(r))
 
 
 def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> FittedCS:

@@ -1,0 +1,93 @@
+"""Backlash (MODEL.md §7): reference values, the zero gap of the contacting flank, mirror symmetry."""
+import math
+
+import numpy as np
+import pytest
+
+from conftest import DESIGNS, cached_analysis
+from hdopt.backlash import GapModel
+from hdopt.wave import to_s2
+
+
+def _model(a, profile="conjugate"):
+    table = a.conjugate_cs.table if profile == "conjugate" else a.fitted_cs.table
+    return GapModel(a.tooth, a.wave, table, a.design.r_c, a.numerics.n_gap_flank)
+
+
+def test_pairs_against_reference(seed_analysis, reference):
+    ref = {(r["cs_profile"], r["j"]): r for r in reference["backlash"]}
+    for name in ("conjugate", "fitted"):
+        p = seed_analysis.backlash[name].pairs
+        assert len(p.phi) == 41
+        for j in range(41):
+            r = ref[(name, j)]
+            assert bool(p.engaged[j]) == r["engaged"]
+            if r["engaged"]:
+                # reference's own error <= 0.02 um; the profiles are sampled a little differently
+                assert p.backlash[j] * 1e3 == pytest.approx(r["backlash_um"], abs=0.05)
+                assert p.gap_right[j] * 1e3 == pytest.approx(r["gap_right_um"], abs=0.05)
+
+
+def test_summary_against_reference(seed_analysis, reference):
+    m = seed_analysis.metrics()
+    for name in ("conjugate", "fitted"):
+        for key in ("backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um"):
+            assert m[name][key] == pytest.approx(reference["metrics"][name][key], abs=0.01)
+        assert m[name]["interference_at_phi_deg"] == pytest.approx(
+            reference["metrics"][name]["interference_at_phi_deg"], abs=0.01)
+        assert m[name]["engaged_pairs"] == reference["metrics"][name]["engaged_pairs"]
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_contacting_flank_has_zero_gap_at_primary_contact_poses(name):
+    a = cached_analysis(name)
+    model = _model(a)
+    prim = a.contacts.branch == 1
+    phi1 = a.contacts.phi1[prim][::5]
+    gap = model.gap(phi1) * 1e3
+    # the contact point itself is on both flanks: the gap can never be positive there
+    assert np.all(gap <= 1e-3)
+    # and where nothing else of the tooth overlaps the CS, it is zero
+    assert np.median(np.abs(gap)) < 1e-3
+    assert np.mean(np.abs(gap) < 1e-3) > 0.8
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_left_flank_is_the_mirrored_right_flank(name):
+    """gap_L(phi), computed on the mirrored left flank against the mirrored CS, equals gap_R(-phi)."""
+    a = cached_analysis(name)
+    model = _model(a, "fitted")
+    phi1 = np.linspace(-1.0, 1.0, 41)
+    k = a.wave.kinematics(phi1[:, None])
+    X, Y = to_s2(k, -model.x1[None, :], model.y1[None, :])       # left flank: x1 -> -x1
+    R, th = np.hypot(X, Y), np.arctan2(X, Y)
+    cs = model.cs
+    inside = (R >= cs.R[0]) & (R <= cs.R[-1])
+    # the left CS flank is at -theta_CS(R); the left gap is the rotation the other way
+    d = np.where(inside, th - (-cs.theta_at(R)), np.inf)
+    gap_l = np.where(np.isfinite(d.min(axis=1)), d.min(axis=1) * a.design.r_c, np.nan)
+    gap_r_mirror = model.gap(-phi1)
+    both = np.isfinite(gap_l) & np.isfinite(gap_r_mirror)
+    assert both.sum() > 10
+    # the explicit left flank uses the samples only (no edge/parabola refinement): within 0.05 um
+    assert np.max(np.abs(gap_l[both] - gap_r_mirror[both])) * 1e3 < 0.05
+    assert np.array_equal(np.isfinite(gap_l), np.isfinite(gap_r_mirror))
+
+
+def test_pairs_are_the_poses_of_teeth(seed_analysis):
+    p = seed_analysis.backlash["fitted"].pairs
+    d = seed_analysis.design
+    assert np.allclose(p.phi, np.arange(d.z_f // 4 + 1) * 2 * math.pi / d.z_f)
+    e = p.engaged
+    assert np.allclose(p.backlash[e], p.gap_left[e] + p.gap_right[e])
+    assert np.all(np.isnan(p.backlash[~e]))
+
+
+def test_margin_is_the_least_gap_over_the_path(seed_analysis):
+    for name in ("conjugate", "fitted"):
+        b = seed_analysis.backlash[name]
+        assert b.margin <= np.nanmin(b.curve_gap) + 1e-15
+        assert b.margin <= np.nanmin(b.pairs.gap_right) + 1e-15
+        model = _model(seed_analysis, name)
+        fine = np.linspace(-math.pi / 2, math.pi / 2, 20001)
+        assert np.nanmin(model.gap(fine)) >= b.margin - 2e-6        # nothing below it, to 0.002 um
