@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
@@ -13,7 +14,7 @@ from hdopt.analysis import Numerics, analyse
 from hdopt.design import Design, seed_base
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
+SHARED = Path(os.environ.get("HDOPT_SHARED", REPO.parent / "shared"))
 REFERENCE = SHARED / "reference" / "seed_base.json"
 
 
@@ -49,4 +50,6 @@ def seed_analysis():
 
 @pytest.fixture(scope="session")
 def reference():
+    if not REFERENCE.exists():
+        pytest.skip(f"the reference results are not at {REFERENCE} (set HDOPT_SHARED to the shared folder)")
     return json.loads(REFERENCE.read_text())
