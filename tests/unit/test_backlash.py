@@ -59,7 +59,8 @@ def test_left_flank_is_the_mirrored_right_flank(name):
     model = _model(a, "fitted")
     phi1 = np.linspace(-1.0, 1.0, 41)
     k = a.wave.kinematics(phi1[:, None])
-    X, Y = to_s2(k, -model.x1[None, :], model.y1[None, :])       # left flank: x1 -> -x1
+    x1, y1 = a.tooth.point(np.linspace(0.0, a.tooth.l3, 6001))
+    X, Y = to_s2(k, -x1[None, :], y1[None, :])                   # left flank: x1 -> -x1, densely
     R, th = np.hypot(X, Y), np.arctan2(X, Y)
     cs = model.cs
     inside = (R >= cs.R[0]) & (R <= cs.R[-1])
@@ -69,8 +70,8 @@ def test_left_flank_is_the_mirrored_right_flank(name):
     gap_r_mirror = model.gap(-phi1)
     both = np.isfinite(gap_l) & np.isfinite(gap_r_mirror)
     assert both.sum() > 10
-    # the explicit left flank uses the samples only (no edge/parabola refinement): within 0.05 um
-    assert np.max(np.abs(gap_l[both] - gap_r_mirror[both])) * 1e3 < 0.05
+    # the explicit left flank uses dense samples only (no edge or parabola refinement): within 0.02 um
+    assert np.max(np.abs(gap_l[both] - gap_r_mirror[both])) * 1e3 < 0.02
     assert np.array_equal(np.isfinite(gap_l), np.isfinite(gap_r_mirror))
 
 
