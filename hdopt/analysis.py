@@ -107,7 +107,7 @@ def analyse(design: Design, numerics: Numerics = Numerics()) -> Analysis:
     u = flank_points(tooth, pieces, numerics.n_flank)
     contacts = solver.contacts(pieces, u)
     zones = solver.zones(pieces)
-    conj = ConjugateCS.from_contacts(contacts)
+    conj = ConjugateCS.from_contacts(contacts, u)
     if len(conj.u) < 2:
         raise InvalidDesign("no_conjugate_profile", "the flank has no primary contact inside the band")
     double, sec_dist = _double_contact(contacts, conj, numerics.contact_tolerance)

@@ -29,7 +29,7 @@ class FlankTable:
         R, th = np.hypot(x, y), np.arctan2(x, y)
         order = np.argsort(R, kind="stable")
         R, th = R[order], th[order]
-        keep = np.r_[True, np.diff(R) > 0.0]
+        keep = np.r_[True, np.diff(R) > 0.0][: len(R)]
         return cls(R[keep], th[keep])
 
     @property
@@ -40,46 +40,70 @@ class FlankTable:
         return np.interp(R, self.R, self.theta)
 
 
+PHI_JUMP = math.radians(1.0)     # consecutive primary points further apart in pose belong to different pieces
+HIDE_TOL = 1e-6                  # mm: a point this far behind another piece at its radius is hidden
+
+
 @dataclass(frozen=True)
 class ConjugateCS:
-    """The curve of the primary contacts, one point per u (ordered by u), undercut parts removed."""
+    """The curve of the primary contacts, one point per u (ordered by u), undercut parts removed.
+
+    The primary branch may jump from one contact curve to another (a new, earlier contact appears):
+    consecutive points are joined only when they are neighbours on the flank and close in pose, so
+    the curve is a set of pieces. Where the curve folds back in radius (R not monotone along u) it
+    undercuts itself; at each radius the point of larger theta (less CS material) is kept.
+    """
 
     x2: np.ndarray
     y2: np.ndarray
     u: np.ndarray
     phi: np.ndarray
     segment: np.ndarray
+    joined: np.ndarray        # joined[i]: point i and i+1 are on one piece
     undercut: bool
     table: FlankTable
 
     @classmethod
-    def from_contacts(cls, c: Contacts) -> "ConjugateCS":
+    def from_contacts(cls, c: Contacts, flank_u: np.ndarray | None = None) -> "ConjugateCS":
         m = c.branch == 1
         x, y, u, phi, seg = c.x2[m], c.y2[m], c.u[m], c.phi[m], c.segment[m]
         R, th = np.hypot(x, y), np.arctan2(x, y)
+        grid = np.unique(c.u) if flank_u is None else np.asarray(flank_u)
+        pos = np.searchsorted(grid, u)
+        joined = (np.diff(pos) == 1) & (np.abs(np.diff(phi)) <= PHI_JUMP)
         undercut = bool(len(R) > 1 and np.any(np.diff(R) > 1e-12 * R[0]))
         keep = np.ones(len(R), dtype=bool)
         if undercut:
-            env = _upper_envelope(R, th)
-            keep = th >= env - 1e-12
+            env = _upper_envelope(R, th, joined)
+            keep = th >= env - HIDE_TOL / R
+        idx = np.nonzero(keep)[0]
+        joined_kept = joined[idx[:-1]] & (np.diff(idx) == 1) if len(idx) > 1 else np.zeros(0, bool)
         table = FlankTable.from_points(x[keep], y[keep])
-        return cls(x[keep], y[keep], u[keep], phi[keep], seg[keep], undercut, table)
+        return cls(x[keep], y[keep], u[keep], phi[keep], seg[keep], joined_kept, undercut, table)
 
     def distance(self, x, y):
-        """Unsigned distance of S2 points to the curve (polyline of the kept points, in u order)."""
-        return _dist_to_polyline(np.c_[x, y], np.c_[self.x2, self.y2])
+        """Unsigned distance of S2 points to the curve (its pieces as polylines, isolated points as points)."""
+        P = np.c_[x, y]
+        V = np.c_[self.x2, self.y2]
+        cuts = np.nonzero(~self.joined)[0] + 1
+        best = np.full(len(P), np.inf)
+        for piece in np.split(np.arange(len(V)), cuts):
+            if len(piece):
+                best = np.minimum(best, _dist_to_polyline(P, V[piece]))
+        return best
 
 
-def _upper_envelope(R, th):
-    """At each vertex radius, the largest theta of the polyline (R, th) over every edge that spans it."""
+def _upper_envelope(R, th, joined):
+    """At each point's radius, the largest theta of the curve over its points and joined edges."""
     env = th.copy()
-    for i in range(len(R) - 1):
+    for i in np.nonzero(joined)[0]:
         r0, r1 = sorted((R[i], R[i + 1]))
         if r1 == r0:
             continue
         inside = (R >= r0) & (R <= r1)
         w = (R[inside] - R[i]) / (R[i + 1] - R[i])
         env[inside] = np.maximum(env[inside], th[i] + w * (th[i + 1] - th[i]))
+    # an isolated point, or a piece's end, hides what lies behind it at the same radius only
     return env
 
 
