@@ -138,5 +138,6 @@ def backlash(a: Analysis):
 
 def write_figures(a: Analysis, out, phi_deg: float = 0.0) -> list[Path]:
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     return [_save(tooth_pair(a, phi_deg), out / FIGURES[0]), _save(conjugate_zones(a), out / FIGURES[1]),
             _save(backlash(a), out / FIGURES[2])]

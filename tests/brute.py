@@ -109,13 +109,29 @@ class BruteMesh:
         vals = np.array([first[k] for k in us]).reshape(-1, 3)
         return us, vals[:, 0], vals[:, 1], vals[:, 2]
 
-    def gap_right(self, phi, cs_x, cs_y, n_flank=4001):
+    @staticmethod
+    def envelope(cs_x, cs_y, cs_phi=None, n_radii=6001):
+        """theta_CS(R) on a dense radius grid: the largest theta of the curve at each radius.
+
+        The curve is the points in flank order, joined where consecutive poses differ by < 1 deg.
+        """
+        R, th = np.hypot(cs_x, cs_y), np.arctan2(cs_x, cs_y)
+        grid = np.linspace(R.min(), R.max(), n_radii)
+        env = np.full(n_radii, -np.inf)
+        joined = np.ones(len(R) - 1, bool) if cs_phi is None else np.abs(np.diff(cs_phi)) < math.radians(1.0)
+        for i in np.nonzero(joined)[0]:
+            r0, r1 = sorted((R[i], R[i + 1]))
+            m = (grid >= r0) & (grid <= r1)
+            if r1 > r0 and m.any():
+                env[m] = np.maximum(env[m], th[i] + (grid[m] - R[i]) / (R[i + 1] - R[i]) * (th[i + 1] - th[i]))
+        ok = np.isfinite(env)
+        return grid[ok], env[ok]
+
+    def gap_right(self, phi, cs_x, cs_y, n_flank=4001, cs_phi=None):
         """r_c * min over FS points inside the CS span of theta_CS(R) - theta_FS (mm), NaN: no overlap."""
         u = np.linspace(0.0, self.tooth.l3, n_flank)
         x1, y1 = self.tooth.point(u)
-        Rc, tc = np.hypot(cs_x, cs_y), np.arctan2(cs_x, cs_y)
-        o = np.argsort(Rc)
-        Rc, tc = Rc[o], tc[o]
+        Rc, tc = self.envelope(cs_x, cs_y, cs_phi)
         phi1 = self.phi1_of_phi(np.atleast_1d(phi))[:, None]
         X, Y = self.to_s2(phi1, x1[None, :], y1[None, :])
         R, th = np.hypot(X, Y), np.arctan2(X, Y)

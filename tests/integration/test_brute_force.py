@@ -78,3 +78,48 @@ def test_backlash(pair):
         phi = np.linspace(-math.pi / 2, math.pi / 2, 6001)
         g = bm.gap_right(phi, cx, cy, n_flank=801)
         assert np.nanmin(g) == pytest.approx(res.margin, abs=TOL_MM)
+
+
+def _random_designs(n=6, seed=11):
+    """Designs across the optimisation bounds (rho 0.45-0.85 mm at m 0.32, gamma 7-16 deg), other gear sets."""
+    from dataclasses import replace
+
+    from hdopt.design import seed_base
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        m = float(rng.choice([0.25, 0.32, 0.5]))
+        z_f, dz = int(rng.choice([100, 160, 200])), int(rng.choice([2, 4]))
+        out.append(replace(seed_base(), m=m, z_f=z_f, z_c=z_f + dz, w0=rng.uniform(0.9, 1.1) * m * dz / 2,
+                           rho_a=rng.uniform(0.45, 0.85) * m / 0.32, rho_f=rng.uniform(0.45, 0.85) * m / 0.32,
+                           gamma=math.radians(rng.uniform(7, 16))))
+    return out
+
+
+@pytest.mark.parametrize("design", _random_designs(), ids=lambda d: f"m{d.m}-z{d.z_f}+{d.z_c - d.z_f}")
+def test_random_designs_agree_with_the_brute_force(design):
+    from hdopt.analysis import analyse
+    a = analyse(design)
+    bm = BruteMesh(design, a.tooth)
+    c = a.contacts
+    u = np.unique(c.u)[::8]
+    brute = bm.contacts(u)
+    bu = np.array([b[0] for b in brute])
+    bxy = np.array([(b[2], b[3]) for b in brute]).reshape(-1, 2)
+    # a contact exactly on the band's edge (a piece's end) may fall either side of it in the brute force
+    R = np.hypot(c.x2, c.y2)
+    sel = np.isin(c.u, u) & (np.min(np.abs(R[:, None] - np.array(design.band)[None, :]), axis=1) > 1e-6)
+    found = [np.hypot(*(bxy[bu == uu] - (x, y)).T).min() for uu, x, y in zip(c.u[sel], c.x2[sel], c.y2[sel])
+             if np.any(bu == uu)]
+    assert len(found) >= 0.97 * sel.sum()
+    assert max(found) < TOL_MM
+    _, bphi, bx, by = bm.primary(np.linspace(0.0, a.tooth.l3, 481))
+    fitted = a.fitted_cs.polyline(1500) + (None,) if a.fitted_cs else (None, None, None)
+    for name, (cx, cy, cphi) in (("conjugate", (bx, by, bphi)), ("fitted", fitted)):
+        if cx is None:
+            continue
+        p = a.backlash[name].pairs
+        g_r, g_l = bm.gap_right(p.phi, cx, cy, cs_phi=cphi), bm.gap_right(-p.phi, cx, cy, cs_phi=cphi)
+        e = p.engaged & np.isfinite(g_r) & np.isfinite(g_l)
+        assert e.sum() >= p.engaged.sum() - 1
+        assert np.max(np.abs(g_r[e] + g_l[e] - p.backlash[e])) < TOL_MM
