@@ -150,7 +150,6 @@ class ConjugateSolver:
             hi_idx = [i1 for _, i1 in runs if i1 < n_pose - 1]
             starts = dict(zip(lo_idx, bracketed_roots(fun, grid[np.array(lo_idx, int) - 1], grid[lo_idx])))
             ends = dict(zip(hi_idx, bracketed_roots(fun, grid[hi_idx], grid[np.array(hi_idx, int) + 1])))
-            lo_b, hi_b = self._bounds[seg]
             for i0, i1 in runs:
                 knots = grid[i0:i1 + 1]
                 if i0 in starts:
