@@ -74,42 +74,15 @@ class ConjugateSolver:
         self.tooth, self.wave, self.band = tooth, wave, band
         t = tooth
         self._bounds = ((0.0, t.l1), (t.l1, t.l2), (t.l2, t.l3))
+        self._mids = (0.5 * (t.gamma + t.psi_a), None, 0.5 * (t.gamma + t.psi_d))
 
     # -- the closed forms ------------------------------------------------------------------------------
-    def _arc_root(self, centre, psi_lo, psi_hi, kin):
-        """psi in (mid - pi/2, mid + pi/2) with A cos psi + B sin psi = 0 on an arc with centre O."""
-        vx, vy = velocity_s1(kin)
-        A = kin.dbeta * centre[1] + vx
-        B = vy - kin.dbeta * centre[0]
-        mid = 0.5 * (psi_lo + psi_hi)
-        cm, sm = math.cos(mid), math.sin(mid)
-        P = A * cm + B * sm
-        Q = B * cm - A * sm
-        return mid + np.arctan2(-P * np.sign(Q), np.abs(Q))
-
     def contact_on_segment(self, seg: int, phi1):
-        """(u, x1, y1) of the contact of segment seg at pose phi1, from the segment's own formula.
-
-        u may lie outside the segment; x1, y1 continue the segment's circle or line there.
-        """
-        t = self.tooth
+        """(u, x1, y1, kin) of the contact of segment seg at pose phi1 (see `segment_contact`)."""
         phi1 = np.asarray(phi1, dtype=float)
         kin = self.wave.kinematics(phi1)
-        if seg == 0:
-            psi = self._arc_root(t.O_a, t.gamma, t.psi_a, kin)
-            u = t.rho_a * (t.psi_a - psi)
-            x, y = t.O_a[0] + t.rho_a * np.cos(psi), t.O_a[1] + t.rho_a * np.sin(psi)
-        elif seg == 2:
-            psi = self._arc_root(t.O_f, t.gamma, t.psi_d, kin)
-            u = t.l2 + t.rho_f * (psi - t.gamma)
-            x, y = t.O_f[0] - t.rho_f * np.cos(psi), t.O_f[1] - t.rho_f * np.sin(psi)
-        else:
-            cg, sg = math.cos(t.gamma), math.sin(t.gamma)
-            vx, vy = velocity_s1(kin)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                s = cg * t.B[1] - sg * t.B[0] + (cg * vx + sg * vy) / kin.dbeta
-            u = t.l1 + s
-            x, y = t.B[0] + s * sg, t.B[1] - s * cg
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u, x, y = segment_contact(seg, self.tooth, kin, self._mids[seg])
         return u, x, y, kin
 
     def _on_segment(self, seg: int, u):
@@ -246,6 +219,30 @@ class ConjugateSolver:
             contact_poses=float(sum(b - a for a, b in union)),
             pose_intervals=tuple(union),
         )
+
+
+def segment_contact(seg: int, t, kin, mid, xp=np):
+    """(u, x1, y1): the contact of segment seg of tooth t at the pose of `kin`, in closed form.
+
+    Arcs: the root psi of A cos psi + B sin psi = 0 within pi/2 of the arc's middle angle `mid` (a
+    constant that only selects the root); the line: linear in its parameter. u may lie outside the
+    segment, and x1, y1 continue the segment's circle or line there. Any namespace `xp`.
+    """
+    vx, vy = velocity_s1(kin, xp)
+    if seg == 1:
+        sg, cg = xp.sin(t.gamma), xp.cos(t.gamma)
+        s = cg * t.B[1] - sg * t.B[0] + (cg * vx + sg * vy) / kin.dbeta
+        return t.l1 + s, t.B[0] + s * sg, t.B[1] - s * cg
+    centre = t.O_a if seg == 0 else t.O_f
+    A = kin.dbeta * centre[1] + vx
+    B = vy - kin.dbeta * centre[0]
+    cm, sm = math.cos(mid), math.sin(mid)
+    P = A * cm + B * sm
+    Q = B * cm - A * sm
+    psi = mid + xp.arctan2(-P * xp.sign(Q), xp.abs(Q))
+    if seg == 0:
+        return t.rho_a * (t.psi_a - psi), centre[0] + t.rho_a * xp.cos(psi), centre[1] + t.rho_a * xp.sin(psi)
+    return t.l2 + t.rho_f * (psi - t.gamma), centre[0] - t.rho_f * xp.cos(psi), centre[1] - t.rho_f * xp.sin(psi)
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -17,20 +18,81 @@ from .errors import InvalidDesign
 SEGMENTS = ("convex", "tangent", "concave")
 
 
-def first_crossing(centre, radius: float, sign: float, target: float, psi0: float) -> float | None:
-    """First psi > psi0 at which p(psi) = centre + sign*radius*(cos psi, sin psi) is at |p| = target.
+def crossing_angle(dx, dy, radius, sign: float, target: float, xp=np):
+    """The angle psi at which p(psi) = d + sign*radius*(cos psi, sin psi) enters |p| = target (mod 2 pi).
 
-    With d = centre, |p|^2 = target^2 reads d.e(psi) = K; the caller starts on the side where
-    d.e(psi0) < K, so the crossing is where d.e(psi) - K = |d| cos(psi - delta) - K turns positive:
-    psi = delta - arccos(K/|d|) (mod 2 pi). None where the circle never reaches that radius.
+    |p|^2 = target^2 reads d.e(psi) = K with K = sign (target^2 - |d|^2 - radius^2) / (2 radius); from
+    the side where d.e(psi) < K the crossing is where |d| cos(psi - delta) - K turns positive:
+    psi = delta - arccos(K/|d|). Used by the flank construction, and with any array namespace.
+    """
+    dn = xp.sqrt(dx * dx + dy * dy)
+    k = sign * (target * target - dn * dn - radius * radius) / (2.0 * radius)
+    return xp.arctan2(dy, dx) - xp.arccos(k / dn)
+
+
+def first_crossing(centre, radius: float, sign: float, target: float, psi0: float) -> float | None:
+    """First psi > psi0 at which centre + sign*radius*(cos psi, sin psi) is at |p| = target.
+
+    The caller starts on the inner side (d.e(psi0) < K, see crossing_angle); None where the circle
+    never reaches that radius.
     """
     dx, dy = float(centre[0]), float(centre[1])
     dn = math.hypot(dx, dy)
     k = sign * (target ** 2 - dn ** 2 - radius ** 2) / (2.0 * radius)
     if dn == 0.0 or abs(k) > dn or dx * math.cos(psi0) + dy * math.sin(psi0) >= k:
         return None
-    psi = math.atan2(dy, dx) - math.acos(k / dn)
+    psi = crossing_angle(dx, dy, radius, sign, target, xp=math_ns)
     return psi0 + (psi - psi0) % (2.0 * math.pi)
+
+
+class _MathNS:
+    """math as an array namespace, for scalar use of the shared formulas."""
+
+    sin, cos, sqrt, arctan2, arccos = math.sin, math.cos, math.sqrt, math.atan2, math.acos
+
+
+math_ns = _MathNS()
+
+
+def tooth_formulas(d: Design, rho_a, rho_f, gamma, turns: tuple[int, int] | None, xp=np) -> SimpleNamespace:
+    """MODEL.md §3 as formulas of (rho_a, rho_f, gamma): the right flank's construction in S1.
+
+    `turns` (whole turns added to the crossing angles of A and D) selects the crossings that the
+    numeric construction found (None: stop before A and D); any namespace `xp` (numpy, math, CasADi)
+    evaluates the same formulas.
+    """
+    r_m = d.r_m
+    tau = d.ks * math.pi * d.m / (2.0 * d.r_f)
+    P = (d.r_f * math.sin(tau), d.r_f * math.cos(tau) - r_m)
+    sg, cg = xp.sin(gamma), xp.cos(gamma)
+    B = (P[0] - d.tb * d.m * sg, P[1] + d.tb * d.m * cg)
+    C = (P[0] + d.tc * d.m * sg, P[1] - d.tc * d.m * cg)
+    O_a = (B[0] - rho_a * cg, B[1] - rho_a * sg)
+    O_f = (C[0] + rho_f * cg, C[1] + rho_f * sg)
+    if turns is None:
+        return SimpleNamespace(rho_a=rho_a, rho_f=rho_f, gamma=gamma, r_m=r_m, P=P, B=B, C=C, O_a=O_a, O_f=O_f)
+    psi_a = crossing_angle(O_a[0], O_a[1] + r_m, rho_a, +1.0, d.r_tip, xp) + 2.0 * math.pi * turns[0]
+    psi_d = crossing_angle(O_f[0], O_f[1] + r_m, rho_f, -1.0, d.r_root, xp) + 2.0 * math.pi * turns[1]
+    l1 = rho_a * (psi_a - gamma)
+    l2 = l1 + (d.tb + d.tc) * d.m
+    l3 = l2 + rho_f * (psi_d - gamma)
+    return SimpleNamespace(rho_a=rho_a, rho_f=rho_f, gamma=gamma, r_m=r_m, P=P, B=B, C=C, O_a=O_a, O_f=O_f,
+                           psi_a=psi_a, psi_d=psi_d, l1=l1, l2=l2, l3=l3)
+
+
+def segment_point(seg: int, t, u, xp=np):
+    """r1(u) and the outward unit normal on segment seg of the tooth t (any namespace): (x, y, nx, ny)."""
+    if seg == 0:
+        psi = t.psi_a - u / t.rho_a
+        nx, ny = xp.cos(psi), xp.sin(psi)
+        return t.O_a[0] + t.rho_a * nx, t.O_a[1] + t.rho_a * ny, nx, ny
+    if seg == 2:
+        psi = t.gamma + (u - t.l2) / t.rho_f
+        nx, ny = xp.cos(psi), xp.sin(psi)
+        return t.O_f[0] - t.rho_f * nx, t.O_f[1] - t.rho_f * ny, nx, ny
+    s = u - t.l1
+    sg, cg = xp.sin(t.gamma), xp.cos(t.gamma)
+    return t.B[0] + s * sg, t.B[1] - s * cg, cg + 0.0 * s, sg + 0.0 * s
 
 
 @dataclass(frozen=True)
@@ -51,6 +113,7 @@ class FlexsplineTooth:
     l1: float
     l2: float
     l3: float
+    turns: tuple[int, int]   # whole turns of the crossing angles of A and D (see tooth_formulas)
 
     @classmethod
     def from_design(cls, d: Design) -> "FlexsplineTooth":
@@ -59,30 +122,24 @@ class FlexsplineTooth:
                 raise InvalidDesign("radius_not_positive", f"{name} = {value} mm must be > 0")
         if not abs(d.gamma) < math.pi / 2:
             raise InvalidDesign("gamma_out_of_range", f"gamma = {math.degrees(d.gamma):.6g} deg must be in (-90, 90)")
-        r_m, g = d.r_m, d.gamma
-        tau = d.ks * math.pi * d.m / (2.0 * d.r_f)
-        P = (d.r_f * math.sin(tau), d.r_f * math.cos(tau) - r_m)
-        t = (-math.sin(g), math.cos(g))
-        n = (math.cos(g), math.sin(g))
-        B = (P[0] + d.tb * d.m * t[0], P[1] + d.tb * d.m * t[1])
-        C = (P[0] - d.tc * d.m * t[0], P[1] - d.tc * d.m * t[1])
-        O_a = (B[0] - d.rho_a * n[0], B[1] - d.rho_a * n[1])
-        O_f = (C[0] + d.rho_f * n[0], C[1] + d.rho_f * n[1])
-        c0y = -r_m
-        if math.hypot(B[0], B[1] - c0y) >= d.r_tip:
+        g = d.gamma
+        geo = tooth_formulas(d, d.rho_a, d.rho_f, g, None, xp=math_ns)
+        B, C, O_a, O_f, r_m = geo.B, geo.C, geo.O_a, geo.O_f, geo.r_m
+        if math.hypot(B[0], B[1] + r_m) >= d.r_tip:
             raise InvalidDesign("tangent_beyond_tip", "the common tangent reaches the tip circle (B outside it)")
-        if math.hypot(C[0], C[1] - c0y) <= d.r_root:
+        if math.hypot(C[0], C[1] + r_m) <= d.r_root:
             raise InvalidDesign("tangent_beyond_root", "the common tangent reaches the root circle (C inside it)")
-        psi_a = first_crossing((O_a[0], O_a[1] - c0y), d.rho_a, +1.0, d.r_tip, g)
+        psi_a = first_crossing((O_a[0], O_a[1] + r_m), d.rho_a, +1.0, d.r_tip, g)
         if psi_a is None or psi_a - g >= math.pi:
             raise InvalidDesign("tip_not_reached", "the convex arc does not meet the tip circle (no point A)")
-        psi_d = first_crossing((O_f[0], O_f[1] - c0y), d.rho_f, -1.0, d.r_root, g)
+        psi_d = first_crossing((O_f[0], O_f[1] + r_m), d.rho_f, -1.0, d.r_root, g)
         if psi_d is None or psi_d - g >= math.pi:
             raise InvalidDesign("root_not_reached", "the concave arc does not meet the root circle (no point D)")
-        l1 = d.rho_a * (psi_a - g)
-        l2 = l1 + (d.tb + d.tc) * d.m
-        l3 = l2 + d.rho_f * (psi_d - g)
-        tooth = cls(d.rho_a, d.rho_f, g, r_m, P, B, C, O_a, O_f, psi_a, psi_d, l1, l2, l3)
+        geo = tooth_formulas(d, d.rho_a, d.rho_f, g, (0, 0), xp=math_ns)
+        turns = (round((psi_a - geo.psi_a) / (2 * math.pi)), round((psi_d - geo.psi_d) / (2 * math.pi)))
+        geo = tooth_formulas(d, d.rho_a, d.rho_f, g, turns, xp=math_ns)
+        P, psi_a, psi_d, l1, l2, l3 = geo.P, geo.psi_a, geo.psi_d, geo.l1, geo.l2, geo.l3
+        tooth = cls(d.rho_a, d.rho_f, g, r_m, P, B, C, O_a, O_f, psi_a, psi_d, l1, l2, l3, turns)
         tooth._check(d)
         return tooth
 
@@ -116,15 +173,8 @@ class FlexsplineTooth:
         """r1(u) and the outward unit normal n1(u) of the right flank: (x, y, nx, ny)."""
         u = np.asarray(u, dtype=float)
         seg = self.segment_index(u)
-        g = self.gamma
-        psi_cv = self.psi_a - u / self.rho_a
-        psi_cc = g + (u - self.l2) / self.rho_f
-        s = u - self.l1
-        nx = np.choose(seg, [np.cos(psi_cv), np.full_like(u, math.cos(g)), np.cos(psi_cc)])
-        ny = np.choose(seg, [np.sin(psi_cv), np.full_like(u, math.sin(g)), np.sin(psi_cc)])
-        x = np.choose(seg, [self.O_a[0] + self.rho_a * nx, self.B[0] + s * math.sin(g), self.O_f[0] - self.rho_f * nx])
-        y = np.choose(seg, [self.O_a[1] + self.rho_a * ny, self.B[1] - s * math.cos(g), self.O_f[1] - self.rho_f * ny])
-        return x, y, nx, ny
+        parts = [segment_point(k, self, u) for k in range(3)]
+        return tuple(np.choose(seg, [p[i] for p in parts]) for i in range(4))
 
     def point(self, u):
         x, y, _, _ = self.point_normal(u)
