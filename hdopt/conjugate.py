@@ -26,6 +26,7 @@ from .roots import bracketed_roots
 from .wave import EllipticWave, to_s2, velocity_s1
 
 HALF_PI = 0.5 * math.pi
+END_KINDS = ("seg_lo", "seg_hi", "band_lo", "band_hi")
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,7 @@ class Piece:
     segment: int
     phi1: np.ndarray
     u: np.ndarray
+    kinds: tuple[str, str] = ("range", "range")   # what ends it: range, turn, seg_lo, seg_hi, band_lo, band_hi
 
     @property
     def u_range(self) -> tuple[float, float]:
@@ -92,13 +94,17 @@ class ConjugateSolver:
         u = np.clip(u, lo_b, hi_b)
         return np.where(u - lo_b < eps, lo_b, np.where(hi_b - u < eps, hi_b, u))
 
-    def margin(self, seg: int, phi1):
-        """>= 0 where segment seg's contact lies on the segment and in the band (mm)."""
+    def margin_terms(self, seg: int, phi1):
+        """The four conditions of a contact (>= 0 each): on the segment (u - lo, hi - u) and in the band."""
         u, x, y, kin = self.contact_on_segment(seg, phi1)
         x2, y2 = to_s2(kin, x, y)
         r = np.hypot(x2, y2)
         lo, hi = self._bounds[seg]
-        return np.minimum(np.minimum(u - lo, hi - u), np.minimum(r - self.band[0], self.band[1] - r))
+        return np.stack([u - lo, hi - u, r - self.band[0], self.band[1] - r])
+
+    def margin(self, seg: int, phi1):
+        """>= 0 where segment seg's contact lies on the segment and in the band (mm)."""
+        return self.margin_terms(seg, phi1).min(axis=0)
 
     def residual(self, u, phi1):
         """The conjugate condition f(u, phi1) evaluated from r1(u), n1(u) and M21 (mm per rad)."""
@@ -125,16 +131,24 @@ class ConjugateSolver:
             ends = dict(zip(hi_idx, bracketed_roots(fun, grid[hi_idx], grid[np.array(hi_idx, int) + 1])))
             for i0, i1 in runs:
                 knots = grid[i0:i1 + 1]
+                kinds = ["range", "range"]
                 if i0 in starts:
                     knots = np.r_[starts[i0], knots]
+                    kinds[0] = self._end_kind(seg, starts[i0])
                 if i1 in ends:
                     knots = np.r_[knots, ends[i1]]
+                    kinds[1] = self._end_kind(seg, ends[i1])
                 knots = np.unique(knots)
                 u = self._on_segment(seg, self.contact_on_segment(seg, knots)[0])
-                out.extend(self._monotone(seg, knots, u))
+                out.extend(self._monotone(seg, knots, u, tuple(kinds)))
         return out
 
-    def _monotone(self, seg: int, knots: np.ndarray, u: np.ndarray) -> list[Piece]:
+    def _end_kind(self, seg: int, phi1: float) -> str:
+        """Which condition ends a run at its refined end pose: the term that is zero there."""
+        terms = self.margin_terms(seg, np.array([phi1]))[:, 0]
+        return END_KINDS[int(np.argmin(np.abs(terms)))]
+
+    def _monotone(self, seg: int, knots: np.ndarray, u: np.ndarray, kinds: tuple[str, str]) -> list[Piece]:
         """Split a run at the turning points of u(phi1), each moved to the exact extremum."""
         du = np.sign(np.diff(u))
         turns = [k for k in range(1, len(du)) if du[k] != 0 and du[k - 1] != 0 and du[k] != du[k - 1]]
@@ -146,7 +160,9 @@ class ConjugateSolver:
                                   options={"xatol": 1e-13})
             knots[k], u[k] = float(res.x), float(self._on_segment(seg, -sgn * res.fun))
         cuts = [0, *turns, len(knots) - 1]
-        return [Piece(seg, knots[i:j + 1], u[i:j + 1]) for i, j in zip(cuts[:-1], cuts[1:]) if j > i]
+        ends = [kinds[0], *["turn"] * len(turns), kinds[1]]
+        return [Piece(seg, knots[i:j + 1], u[i:j + 1], (ends[n], ends[n + 1]))
+                for n, (i, j) in enumerate(zip(cuts[:-1], cuts[1:])) if j > i]
 
     # -- contacts at given flank points ------------------------------------------------------------------
     def contacts(self, pieces: list[Piece], u_values: np.ndarray) -> Contacts:
@@ -236,7 +252,7 @@ def segment_contact(seg: int, t, kin, mid, xp=np):
     centre = t.O_a if seg == 0 else t.O_f
     A = kin.dbeta * centre[1] + vx
     B = vy - kin.dbeta * centre[0]
-    cm, sm = math.cos(mid), math.sin(mid)
+    cm, sm = xp.cos(mid), xp.sin(mid)
     P = A * cm + B * sm
     Q = B * cm - A * sm
     psi = mid + xp.arctan2(-P * xp.sign(Q), xp.abs(Q))
