@@ -36,6 +36,8 @@ class BacklashResult:
     std: float
     margin: float            # least gap of either flank over all poses (mm; NaN: never engaged)
     margin_phi: float        # pose of the right flank's least gap (rad)
+    margin_kind: str         # "grid", "zoom" (an interior minimum) or "edge" (an end of engagement)
+    margin_phi1: float       # its phi1
     engaged_pairs: int
     curve_phi: np.ndarray    # the right flank's gap on the pose grid, for figures
     curve_gap: np.ndarray
@@ -60,19 +62,23 @@ class GapModel:
         lo_cs, hi_cs = self.cs.span
         return np.minimum(R.max(axis=1), hi_cs) - np.maximum(R.min(axis=1), lo_cs)
 
-    def gap(self, phi1):
-        """gap_R at poses phi1 (mm), NaN where the flanks share no radius."""
+    def candidates(self, phi1):
+        """The values the gap is the least of, at poses phi1 (rad), as (kind, values (n_pose, m), index):
+
+        - "sample": theta_CS(R) - theta_FS at each FS sample inside the common span (index: the sample);
+        - "vertex": the parabola through the least sample and its neighbours (index: the middle sample);
+        - "edge_lo", "edge_hi": the ends of the common span, the FS flank interpolated between the
+          samples k-1 and k (index: k).
+        Values are +inf where a candidate does not apply; the gap is r_c times the least of them.
+        """
         phi1 = np.atleast_1d(np.asarray(phi1, dtype=float))
         R, th = self._flank_s2(phi1)
         lo_cs, hi_cs = self.cs.span
         lo = np.maximum(R.min(axis=1), lo_cs)
         hi = np.minimum(R.max(axis=1), hi_cs)
-        engaged = hi >= lo
         d = self.cs.theta_at(R) - th
         inside = (R >= lo[:, None]) & (R <= hi[:, None])
         dm = np.where(inside, d, np.inf)
-        best = dm.min(axis=1)
-        # interior minimum: the vertex of the parabola through the least sample and its neighbours
         k = np.argmin(dm, axis=1)
         rows = np.arange(len(phi1))
         kk = np.clip(k, 1, R.shape[1] - 2)
@@ -81,11 +87,33 @@ class GapModel:
             curv = y0 - 2.0 * y1 + y2
             vertex = y1 - (y2 - y0) ** 2 / (8.0 * curv)
         ok = (k == kk) & np.isfinite(y0) & np.isfinite(y2) & (curv > 0.0)
-        best = np.where(ok, np.minimum(best, vertex), best)
-        # the two ends of the common span, on the FS flank (R falls along u)
-        for edge in (lo, hi):
-            best = np.minimum(best, self._edge_value(R, th, edge))
+        out = [("sample", dm, None), ("vertex", np.where(ok, vertex, np.inf)[:, None], kk)]
+        for name, edge in (("edge_lo", lo), ("edge_hi", hi)):
+            val, ke = self._edge_value(R, th, edge)
+            out.append((name, val[:, None], ke))
+        engaged = hi >= lo
+        return out, engaged
+
+    def gap(self, phi1):
+        """gap_R at poses phi1 (mm), NaN where the flanks share no radius."""
+        cands, engaged = self.candidates(phi1)
+        best = np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
         return np.where(engaged, self.r_c * best, np.nan)
+
+    def active(self, phi1):
+        """For each pose: (kind, index) of the candidate that is the gap (see `candidates`)."""
+        cands, _ = self.candidates(phi1)
+        vals = np.concatenate([v for _, v, _ in cands], axis=1)
+        j = np.argmin(vals, axis=1)
+        n_s = cands[0][1].shape[1]
+        out = []
+        for i, jj in enumerate(j):
+            if jj < n_s:
+                out.append(("sample", int(jj)))
+            else:
+                name, _, idx = cands[1 + jj - n_s]
+                out.append((name, int(idx[i])))
+        return out
 
     def _edge_value(self, R, th, edge):
         n = R.shape[1]
@@ -97,7 +125,7 @@ class GapModel:
         th_fs = th[rows, k - 1] + w * (th[rows, k] - th[rows, k - 1])
         val = self.cs.theta_at(edge) - th_fs
         valid = (Ra >= edge) & (Rb <= edge) & np.isfinite(val)
-        return np.where(valid, val, np.inf)
+        return np.where(valid, val, np.inf), k
 
 
 def analyse_backlash(model: GapModel, z_f: int, n_pose: int) -> BacklashResult:
@@ -115,20 +143,20 @@ def analyse_backlash(model: GapModel, z_f: int, n_pose: int) -> BacklashResult:
     # the least gap over every pose: a grid, then each low local minimum and each end of engagement refined
     grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, n_pose)
     curve = model.gap(grid)
-    margin, at = math.nan, math.nan
+    margin, at, kind = math.nan, math.nan, "none"
     if np.any(np.isfinite(curve)):
         cands = _refine_minima(model, grid, curve)
-        margin, at = min(cands, key=lambda c: c[0])
+        margin, at, kind = min(cands, key=lambda c: c[0])
     return BacklashResult(pairs, float(e.max()) if e.size else math.nan,
                           float(e.mean()) if e.size else math.nan, float(e.std()) if e.size else math.nan,
-                          margin, float(wave.phi_of_phi1(at)) if math.isfinite(at) else math.nan,
+                          margin, float(wave.phi_of_phi1(at)) if math.isfinite(at) else math.nan, kind, at,
                           int(engaged.sum()), wave.phi_of_phi1(grid), curve)
 
 
 def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
     finite = np.isfinite(curve)
     c = np.where(finite, curve, np.inf)
-    cands = [(float(c[i]), float(grid[i])) for i in np.nonzero(finite)[0]]
+    cands = [(float(c[i]), float(grid[i]), "grid") for i in np.nonzero(finite)[0]]
     # ends of engagement: the pose where the common span closes, found exactly
     edges = np.nonzero(np.diff(finite.astype(int)) != 0)[0]
     if edges.size:
@@ -139,7 +167,7 @@ def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
             for x in (r, r - 1e-12 if lo_in else r + 1e-12):
                 g = model.gap(np.array([x]))[0]
                 if np.isfinite(g):
-                    cands.append((float(g), float(x)))
+                    cands.append((float(g), float(x), "edge"))
                     break
     # interior local minima: zoom in on all of them at once
     loc = [i for i in range(1, len(c) - 1) if finite[i] and c[i] <= c[i - 1] and c[i] <= c[i + 1]]
@@ -164,4 +192,4 @@ def _zoom_minima(model: GapModel, lo, hi, n: int = 17, rounds: int = 5):
         best_x = np.where(better, x[rows, k], best_x)
         step = (hi - lo) / (n - 1)
         lo, hi = np.maximum(lo, x[rows, k] - step), np.minimum(hi, x[rows, k] + step)
-    return [(float(g), float(x)) for g, x in zip(best_g, best_x) if np.isfinite(g)]
+    return [(float(g), float(x), "zoom") for g, x in zip(best_g, best_x) if np.isfinite(g)]

@@ -12,7 +12,7 @@ import numpy as np
 
 from .analysis import Analysis
 from .conjugate import Piece
-from .symbolic import SymbolicModel
+from .symbolic import SymbolicModel, dense
 
 
 class Sensitivity:
@@ -142,3 +142,235 @@ def measure_grad(intervals, grads, k: int, tol: float) -> np.ndarray:
         if c < k <= c + len(group):
             total += kind * g
     return total
+
+
+class BacklashSensitivity:
+    """Derivatives of the backlash metrics against one CS profile ("conjugate" or "fitted")."""
+
+    def __init__(self, s: Sensitivity, profile: str):
+        from .backlash import GapModel
+        from .symbolic import fitted_flank_functions
+
+        self.s, self.profile = s, profile
+        a = s.a
+        table = a.conjugate_cs.table if profile == "conjugate" else a.fitted_cs.table
+        self.model = GapModel(a.tooth, a.wave, table, a.design.r_c, a.numerics.n_gap_flank)
+        self.result = a.backlash[profile]
+        self._cs_points()
+        if profile == "fitted":
+            self._fit()
+            self._ff = fitted_flank_functions()
+
+    # -- the conjugate CS points and their motion ----------------------------------------------------
+    def _grid_grads(self, u: np.ndarray) -> np.ndarray:
+        """d(u_j)/dp of the flank points of the analysis: grid points move with l3, breakpoints with their cause."""
+        s, a = self.s, self.s.a
+        n = a.numerics.n_flank
+        grid = np.linspace(0.0, a.tooth.l3, n)
+        g = np.zeros((len(u), 3))
+        pos = np.searchsorted(grid, u)
+        for j, uj in enumerate(u):
+            k = min(pos[j], n - 1)
+            if grid[k] == uj or (k > 0 and grid[k - 1] == uj):
+                kk = k if grid[k] == uj else k - 1
+                g[j] = kk / (n - 1) * s.dl[2]
+                continue
+            if uj == a.tooth.l1:
+                g[j] = s.dl[0]
+                continue
+            if uj == a.tooth.l2:
+                g[j] = s.dl[1]
+                continue
+            for pc, ends in zip(a.pieces, s._ends):
+                if pc.u[0] == uj:
+                    g[j] = ends[0][0]
+                    break
+                if pc.u[-1] == uj:
+                    g[j] = ends[1][0]
+                    break
+        return g
+
+    def _cs_points(self):
+        """dP/dp of the conjugate CS points (x2, y2, R, theta), through their contact poses."""
+        s, a = self.s, self.s.a
+        cs = a.conjugate_cs
+        du = self._grid_grads(cs.u)
+        phi1 = a.wave.phi1_of_phi(cs.phi)
+        n = len(cs.u)
+        self.cs_dx, self.cs_dy = np.zeros((n, 3)), np.zeros((n, 3))
+        self.cs_R, self.cs_th = np.hypot(cs.x2, cs.y2), np.arctan2(cs.x2, cs.y2)
+        for seg in range(3):
+            m = np.nonzero(cs.segment == seg)[0]
+            if m.size == 0:
+                continue
+            c = s.m.call(s.m.contact[seg], s.p, s.turns, phi1[m][None, :], s.mids[seg])
+            pt = s.m.call(s.m.point[seg], s.p, s.turns, cs.u[m][None, :], phi1[m][None, :])
+            du_dp, du_dphi1 = blocks(c["du_dp"], 3)[:, 0], np.ravel(c["du_dphi1"])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dphi1 = (du[m] - du_dp) / du_dphi1[:, None]
+            dphi1 = np.where(np.isfinite(dphi1), dphi1, 0.0)       # a turning point: the pose is stationary
+            for name, out in (("x", self.cs_dx), ("y", self.cs_dy)):
+                out[m] = (blocks(pt[f"d{name}_dp"], 3)[:, 0] + np.ravel(pt[f"d{name}_du"])[:, None] * du[m]
+                          + np.ravel(pt[f"d{name}_dphi1"])[:, None] * dphi1)
+        x, y = cs.x2, cs.y2
+        R = self.cs_R
+        self.cs_dR = (x[:, None] * self.cs_dx + y[:, None] * self.cs_dy) / R[:, None]
+        self.cs_dth = (y[:, None] * self.cs_dx - x[:, None] * self.cs_dy) / (R * R)[:, None]
+
+    def _fit(self):
+        """dc/dp of the fitted circles c = (K1, R1, K2, R2): the implicit function theorem on the LSQ optimum."""
+        from .symbolic import circle_fit_functions
+
+        a, f = self.s.a, self.s.a.fitted_cs
+        cs = a.conjugate_cs
+        fp = circle_fit_functions()
+        dc = []
+        for seg, (K, Rr) in ((0, (f.concave_centre, f.concave_radius)), (2, (f.convex_centre, f.convex_radius))):
+            m = cs.segment == seg
+            c = np.array([K[0], K[1], Rr])
+            out = fp.map(int(m.sum()))(c, np.vstack([cs.x2[m], cs.y2[m]]))
+            Hcc = blocks(dense(out[0]), 3).sum(axis=0)
+            HcP = blocks(dense(out[1]), 2)                            # (n, 3, 2)
+            dP = np.stack([self.cs_dx[m], self.cs_dy[m]], axis=1)     # (n, 2, 3)
+            rhs = np.einsum("nij,njk->ik", HcP, dP)
+            dc.append(-np.linalg.solve(Hcc, rhs))
+        self.c = np.array([*f.concave_centre, f.concave_radius, *f.convex_centre, f.convex_radius])
+        self.dc = np.vstack(dc)                                       # (6, 3)
+        self.side = f.table.side
+        self.r_t1, self.r_t2 = f.table.r_tangent
+
+    # -- theta_CS(R) with its derivatives -------------------------------------------------------------
+    def cs_theta(self, R: np.ndarray):
+        """theta_CS(R), d theta/dp at fixed R (n, 3) and d theta/dR (n,)."""
+        R = np.atleast_1d(np.asarray(R, float))
+        if self.profile == "fitted":
+            th, dth, dR = np.zeros(len(R)), np.zeros((len(R), 3)), np.zeros(len(R))
+            piece = np.where(R >= self.r_t1, "concave", np.where(R >= self.r_t2, "line", "convex"))
+            for name in ("concave", "line", "convex"):
+                m = np.nonzero(piece == name)[0]
+                if m.size == 0:
+                    continue
+                f = self._ff[name].map(m.size)
+                out = [dense(o) for o in f(self.c, self.side, R[m][None, :])]
+                th[m] = np.ravel(out[0])
+                dth[m] = blocks(out[1], 6)[:, 0] @ self.dc
+                dR[m] = np.ravel(out[2])
+            return th, dth, dR
+        t = self.model.cs
+        Rt, tht = t.R, t.theta
+        # the table is the kept conjugate points sorted by radius
+        order = np.argsort(self.cs_R, kind="stable")
+        keep = np.r_[True, np.diff(self.cs_R[order]) > 0.0][: len(order)]
+        idx = order[keep]
+        k = np.clip(np.searchsorted(Rt, R) - 1, 0, len(Rt) - 2)
+        ia, ib = idx[k], idx[k + 1]
+        Ra, Rb, ta, tb = Rt[k], Rt[k + 1], tht[k], tht[k + 1]
+        w = (R - Ra) / (Rb - Ra)
+        th = ta + w * (tb - ta)
+        dw = (-self.cs_dR[ia] * (Rb - Ra)[:, None] - (R - Ra)[:, None] * (self.cs_dR[ib] - self.cs_dR[ia])) \
+            / ((Rb - Ra) ** 2)[:, None]
+        dth = self.cs_dth[ia] + w[:, None] * (self.cs_dth[ib] - self.cs_dth[ia]) + (tb - ta)[:, None] * dw
+        return th, dth, (tb - ta) / (Rb - Ra)
+
+    def cs_span_grads(self):
+        """d(lowest, highest CS radius)/dp: the band for the fitted profile, the end points otherwise."""
+        if self.profile == "fitted":
+            return np.zeros(3), np.zeros(3)
+        return self.cs_dR[np.argmin(self.cs_R)], self.cs_dR[np.argmax(self.cs_R)]
+
+    # -- the FS samples at a pose ------------------------------------------------------------------------
+    def fs_samples(self, phi1: float):
+        """R, theta of the FS samples at pose phi1 with d/dp (total: the samples move with l3) and d/dphi1."""
+        s, a = self.s, self.s.a
+        u = self.model.u
+        n = len(u)
+        du = (np.arange(n) / (n - 1))[:, None] * s.dl[2][None, :]
+        seg = a.tooth.segment_index(u)
+        R, th = np.zeros(n), np.zeros(n)
+        dR, dth, dRf, dthf = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n)
+        for k in range(3):
+            m = np.nonzero(seg == k)[0]
+            if m.size == 0:
+                continue
+            pt = s.m.call(s.m.point[k], s.p, s.turns, u[m][None, :], phi1)
+            R[m], th[m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
+            dR[m] = blocks(pt["dR_dp"], 3)[:, 0] + np.ravel(pt["dR_du"])[:, None] * du[m]
+            dth[m] = blocks(pt["dtheta_dp"], 3)[:, 0] + np.ravel(pt["dtheta_du"])[:, None] * du[m]
+            dRf[m], dthf[m] = np.ravel(pt["dR_dphi1"]), np.ravel(pt["dtheta_dphi1"])
+        return R, th, dR, dth, dRf, dthf
+
+    def gap_grad(self, phi1: float, with_pose: bool = False):
+        """d gap_R/dp at a fixed pose phi1 (and d gap_R/dphi1 if asked), from its active candidate (mm)."""
+        kind, k = self.model.active(np.array([phi1]))[0]
+        R, th, dR, dth, dRf, dthf = self.fs_samples(phi1)
+
+        def sample(i):
+            t, tp, tR = self.cs_theta(R[i])
+            return (t[0] - th[i], tp[0] + tR[0] * dR[i] - dth[i], tR[0] * dRf[i] - dthf[i])
+
+        if kind == "sample":
+            _, g, gf = sample(k)
+        elif kind == "vertex":
+            (y0, g0, f0), (y1, g1, f1), (y2, g2, f2) = sample(k - 1), sample(k), sample(k + 1)
+            D, C = y2 - y0, y0 - 2 * y1 + y2
+            w0, w1, w2 = D / (4 * C) + D * D / (8 * C * C), 1 - D * D / (4 * C * C), -D / (4 * C) + D * D / (8 * C * C)
+            g, gf = w0 * g0 + w1 * g1 + w2 * g2, w0 * f0 + w1 * f1 + w2 * f2
+        else:
+            lo_cs, hi_cs = self.model.cs.span
+            d_lo, d_hi = self.cs_span_grads()
+            if kind == "edge_lo":
+                own = R.min() >= lo_cs
+                Re, dRe, dRef = (R.min(), dR[np.argmin(R)], dRf[np.argmin(R)]) if own else (lo_cs, d_lo, 0.0)
+            else:
+                own = R.max() <= hi_cs
+                Re, dRe, dRef = (R.max(), dR[np.argmax(R)], dRf[np.argmax(R)]) if own else (hi_cs, d_hi, 0.0)
+            a_, b_ = k - 1, k
+            den = R[a_] - R[b_]
+            w = (R[a_] - Re) / den
+            dw = ((dR[a_] - dRe) * den - (R[a_] - Re) * (dR[a_] - dR[b_])) / den ** 2
+            dwf = ((dRf[a_] - dRef) * den - (R[a_] - Re) * (dRf[a_] - dRf[b_])) / den ** 2
+            t, tp, tR = self.cs_theta(Re)
+            g = tp[0] + tR[0] * dRe - (dth[a_] + w * (dth[b_] - dth[a_]) + (th[b_] - th[a_]) * dw)
+            gf = tR[0] * dRef - (dthf[a_] + w * (dthf[b_] - dthf[a_]) + (th[b_] - th[a_]) * dwf)
+        r_c = self.model.r_c
+        return (r_c * g, r_c * gf) if with_pose else r_c * g
+
+    # -- the backlash metrics -------------------------------------------------------------------------------
+    def pairs(self) -> np.ndarray:
+        """(n_pairs, 3): d backlash_j/dp (NaN rows where the pair is not engaged)."""
+        p = self.result.pairs
+        w = self.s.a.wave
+        phi1 = w.phi1_of_phi(p.phi)
+        out = np.full((len(p.phi), 3), np.nan)
+        for j in np.nonzero(p.engaged)[0]:
+            out[j] = self.gap_grad(phi1[j]) + self.gap_grad(-phi1[j])
+        return out
+
+    def summary(self) -> dict[str, np.ndarray]:
+        """d/dp of backlash_max, backlash_mean, backlash_std and the interference margin (mm)."""
+        p = self.result.pairs
+        e = p.engaged
+        dB = self.pairs()[e]
+        B = p.backlash[e]
+        mean, std = B.mean(), B.std()
+        d_mean = dB.mean(axis=0)
+        d_std = ((B - mean)[:, None] * (dB - d_mean)).mean(axis=0) / std if std > 0 else np.zeros(3)
+        return {"max": dB[np.argmax(B)], "mean": d_mean, "std": d_std, "margin": self.margin()}
+
+    def margin(self) -> np.ndarray:
+        r = self.result
+        if r.margin_kind in ("grid", "zoom"):
+            return self.gap_grad(r.margin_phi1)       # an interior minimum: the pose is stationary
+        g, gf = self.gap_grad(r.margin_phi1, with_pose=True)
+        return g + gf * self._edge_pose_grad(r.margin_phi1)
+
+    def _edge_pose_grad(self, phi1: float) -> np.ndarray:
+        """d(pose where the common span closes)/dp: overlap = min(R_fs_max, hi) - max(R_fs_min, lo) = 0."""
+        R, _, dR, _, dRf, _ = self.fs_samples(phi1)
+        lo_cs, hi_cs = self.model.cs.span
+        d_lo, d_hi = self.cs_span_grads()
+        i_max, i_min = np.argmax(R), np.argmin(R)
+        top = (dR[i_max], dRf[i_max]) if R[i_max] <= hi_cs else (d_hi, 0.0)
+        bot = (dR[i_min], dRf[i_min]) if R[i_min] >= lo_cs else (d_lo, 0.0)
+        d_ov_dp, d_ov_dphi1 = top[0] - bot[0], top[1] - bot[1]
+        return -d_ov_dp / d_ov_dphi1

@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 
 from .conjugate import Contacts
 from .errors import InvalidDesign
-from .profile import first_crossing
+from .profile import crossing_angle, first_crossing
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,52 @@ class FlankTable:
 
 PHI_JUMP = math.radians(1.0)     # consecutive primary points further apart in pose belong to different pieces
 HIDE_TOL = 1e-6                  # mm: a point this far behind another piece at its radius is hidden
+
+
+def fitted_theta_piece(piece: str, c, side, R, xp=np):
+    """theta at radius R on one piece of the fitted flank, c = (K1x, K1y, R1, K2x, K2y, R2), any namespace.
+
+    The concave arc is K1 + R1 e(xi), the convex arc K2 - R2 e(xi), joined by their common tangent at
+    xi0 = angle(K2 - K1) + side * arccos((R1 + R2) / |K2 - K1|).
+    """
+    K1x, K1y, R1, K2x, K2y, R2 = c
+    if piece == "concave":
+        xi = crossing_angle(K1x, K1y, R1, +1.0, R, xp)
+        return xp.arctan2(K1x + R1 * xp.cos(xi), K1y + R1 * xp.sin(xi))
+    if piece == "convex":
+        xi = crossing_angle(K2x, K2y, R2, -1.0, R, xp)
+        return xp.arctan2(K2x - R2 * xp.cos(xi), K2y - R2 * xp.sin(xi))
+    Dx, Dy = K2x - K1x, K2y - K1y
+    xi0 = xp.arctan2(Dy, Dx) + side * xp.arccos((R1 + R2) / xp.sqrt(Dx * Dx + Dy * Dy))
+    p1x, p1y = K1x + R1 * xp.cos(xi0), K1y + R1 * xp.sin(xi0)
+    ex, ey = K2x - R2 * xp.cos(xi0) - p1x, K2y - R2 * xp.sin(xi0) - p1y
+    qa, qb, qc = ex * ex + ey * ey, 2.0 * (p1x * ex + p1y * ey), p1x * p1x + p1y * p1y - R * R
+    t = (-qb - xp.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)       # the smaller root lies in (0, 1)
+    return xp.arctan2(p1x + t * ex, p1y + t * ey)
+
+
+@dataclass(frozen=True)
+class FittedTable(FlankTable):
+    """The fitted flank: R, theta sampled densely (for figures and checks), theta(R) in closed form."""
+
+    c: tuple[float, ...] = ()
+    side: float = 1.0
+    r_tangent: tuple[float, float] = (0.0, 0.0)     # radii of the tangent points on the concave, convex arc
+
+    def piece_of(self, R):
+        R = np.asarray(R, dtype=float)
+        return np.where(R >= self.r_tangent[0], 0, np.where(R >= self.r_tangent[1], 1, 2))
+
+    def theta_at(self, R):
+        R = np.asarray(R, dtype=float)
+        which = self.piece_of(R)
+        out = np.empty(R.shape)
+        for k, name in enumerate(("concave", "line", "convex")):
+            m = which == k
+            if np.any(m):
+                with np.errstate(invalid="ignore"):
+                    out[m] = fitted_theta_piece(name, self.c, self.side, R[m])
+        return out
 
 
 @dataclass(frozen=True)
@@ -223,15 +269,16 @@ def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> F
     alpha = math.acos((R1 + R2) / dist)
     base = math.atan2(D[1], D[0])
     best = None
-    for xi0 in (base + alpha, base - alpha):
+    for side in (1.0, -1.0):
+        xi0 = base + side * alpha
         e = (math.cos(xi0), math.sin(xi0))
         P1 = (K1[0] + R1 * e[0], K1[1] + R1 * e[1])
         P2 = (K2[0] - R2 * e[0], K2[1] - R2 * e[1])
         if math.hypot(*P1) > math.hypot(*P2):          # concave (root side) above the convex (tip side)
-            best = (xi0, P1, P2)
+            best = (side, xi0, P1, P2)
     if best is None:
         raise InvalidDesign("fitted_not_monotonic", "no common tangent keeps the flank monotonic in radius")
-    xi0, P1, P2 = best
+    side, xi0, P1, P2 = best
     r_bot, r_top = band
     if not (r_bot < math.hypot(*P2) and math.hypot(*P1) < r_top):
         raise InvalidDesign("fitted_not_monotonic", "the common tangent leaves the radial band")
@@ -245,7 +292,8 @@ def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> F
     R = np.hypot(x, y)
     if not np.all(np.diff(R) < 0.0):
         raise InvalidDesign("fitted_not_monotonic", "the fitted flank is not monotonic in radius")
-    table = FlankTable(R[::-1], np.arctan2(x, y)[::-1])
+    table = FittedTable(R[::-1], np.arctan2(x, y)[::-1], (*K1, R1, *K2, R2), side,
+                        (math.hypot(*P1), math.hypot(*P2)))
     proto = FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), 0.0, 0.0, (0.0, 0.0), table, (n1, n2))
     dev = proto.distance(cs.x2, cs.y2, signed=True)
     return FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), float(np.abs(dev).max()),

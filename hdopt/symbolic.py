@@ -7,15 +7,14 @@ are inputs: they come from the numeric solution and only pick which root a formu
 """
 from __future__ import annotations
 
-from functools import lru_cache
-
 import casadi as ca
 import numpy as np
 
 from .backend import casadi_ns
 from .conjugate import segment_contact
 from .design import Design
-from .profile import crossing_angle, segment_point, tooth_formulas
+from .profile import segment_point, tooth_formulas
+from .spline import fitted_theta_piece
 from .wave import EllipticWave, to_s2
 
 
@@ -68,12 +67,12 @@ class SymbolicModel:
         cols = [np.broadcast_to(c, (c.shape[0], n)) if c.shape[1] == 1 else c for c in cols]
         out = _mapped(f, n)(*cols)
         out = out if isinstance(out, (list, tuple)) else [out]
-        return {name: np.asarray(o) for name, o in zip(f.name_out(), out)}
+        return {name: dense(o) for name, o in zip(f.name_out(), out)}
 
 
-@lru_cache(maxsize=256)
-def _mapped_cached(f_ser: str, n: int):
-    return ca.Function.deserialize(f_ser).map(n)
+def dense(x) -> np.ndarray:
+    """A CasADi numeric result as a numpy array (never a numpy function on a casadi value)."""
+    return x.full() if hasattr(x, "full") else np.asarray(x, dtype=float)
 
 
 _MAPS: dict = {}
@@ -87,34 +86,15 @@ def _mapped(f: ca.Function, n: int) -> ca.Function:
 
 
 def fitted_flank_functions():
-    """CasADi Functions of the fitted flank: c = (K1x, K1y, R1, K2x, K2y, R2), the tangent side s = +-1."""
+    """CasADi Functions of theta on each piece of the fitted flank (spline.fitted_theta_piece), with
+    their Jacobians in c = (K1x, K1y, R1, K2x, K2y, R2) and in R; `side` picks the common tangent."""
     xp = casadi_ns()
     c = ca.SX.sym("c", 6)
-    s, R, turn = ca.SX.sym("s"), ca.SX.sym("R"), ca.SX.sym("turn")
-    K1, R1, K2, R2 = (c[0], c[1]), c[2], (c[3], c[4]), c[5]
-    # concave arc (centre K1, points K1 + R1 e) and convex arc (centre K2, points K2 - R2 e) at radius R
-    xi1 = crossing_angle(K1[0], K1[1], R1, +1.0, R, xp) + 2 * np.pi * turn
-    th_cc = ca.atan2(K1[0] + R1 * ca.cos(xi1), K1[1] + R1 * ca.sin(xi1))
-    xi2 = crossing_angle(K2[0], K2[1], R2, -1.0, R, xp) + 2 * np.pi * turn
-    th_cv = ca.atan2(K2[0] - R2 * ca.cos(xi2), K2[1] - R2 * ca.sin(xi2))
-    # the common tangent: P1 = K1 + R1 e(xi0), P2 = K2 - R2 e(xi0), xi0 = angle(D) + s acos((R1+R2)/|D|)
-    Dx, Dy = K2[0] - K1[0], K2[1] - K1[1]
-    xi0 = ca.atan2(Dy, Dx) + s * ca.acos((R1 + R2) / ca.sqrt(Dx * Dx + Dy * Dy))
-    P1 = (K1[0] + R1 * ca.cos(xi0), K1[1] + R1 * ca.sin(xi0))
-    P2 = (K2[0] - R2 * ca.cos(xi0), K2[1] - R2 * ca.sin(xi0))
-    # the line point at radius R: |P1 + t (P2 - P1)| = R, the root with t in [0, 1] (|P1| > R > |P2|)
-    ex, ey = P2[0] - P1[0], P2[1] - P1[1]
-    qa = ex * ex + ey * ey
-    qb = 2 * (P1[0] * ex + P1[1] * ey)
-    qc = P1[0] * P1[0] + P1[1] * P1[1] - R * R
-    tq = (-qb + s * 0 + ca.sqrt(qb * qb - 4 * qa * qc)) / (2 * qa)
-    th_ln = ca.atan2(P1[0] + tq * ex, P1[1] + tq * ey)
+    side, R = ca.SX.sym("side"), ca.SX.sym("R")
     out = {}
-    for name, th in (("concave", th_cc), ("line", th_ln), ("convex", th_cv)):
-        out[name] = _jac_function(f"theta_{name}", [c, s, R, turn], ["c", "s", "R", "turn"],
-                                  [th], ["theta"], ["c", "R"])
-    out["tangent"] = ca.Function("tangent", [c, s], [ca.sqrt(P1[0] ** 2 + P1[1] ** 2),
-                                                     ca.sqrt(P2[0] ** 2 + P2[1] ** 2)], ["c", "s"], ["R1", "R2"])
+    for name in ("concave", "line", "convex"):
+        th = fitted_theta_piece(name, [c[i] for i in range(6)], side, R, xp)
+        out[name] = _jac_function(f"theta_{name}", [c, side, R], ["c", "side", "R"], [th], ["theta"], ["c", "R"])
     return out
 
 
