@@ -14,11 +14,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from .analysis import Numerics
 from .design import Design
 from .errors import ConfigError
+from .metrics import DEFAULT_CONSTRAINTS, DEFAULT_OBJECTIVES, SENSES
 
 
 class _Section(BaseModel):
@@ -60,11 +61,39 @@ class AnalysisConfig(_Section):
     plot_pose_deg: float = Field(0.0, ge=-90.0, le=90.0, description="pose of the tooth-pair figure, deg")
 
 
+class OptimiseConfig(_Section):
+    objectives: list[str] = Field(default_factory=lambda: list(DEFAULT_OBJECTIVES),
+                                  description="metrics to optimise, each in its direction (MODEL.md §8)")
+    constraints: dict[str, float] = Field(default_factory=lambda: dict(DEFAULT_CONSTRAINTS),
+                                          description="metric >= value for 'max' metrics, <= value for 'min'")
+
+    @field_validator("objectives")
+    @classmethod
+    def _known_objectives(cls, names: list[str]) -> list[str]:
+        if not names:
+            raise ValueError("at least one objective is needed")
+        for n in names:
+            if n not in SENSES:
+                raise ValueError(f"unknown metric '{n}' (known: {', '.join(SENSES)})")
+        if len(set(names)) != len(names):
+            raise ValueError("an objective is named twice")
+        return names
+
+    @field_validator("constraints")
+    @classmethod
+    def _known_constraints(cls, items: dict[str, float]) -> dict[str, float]:
+        for n in items:
+            if n not in SENSES:
+                raise ValueError(f"unknown metric '{n}' (known: {', '.join(SENSES)})")
+        return items
+
+
 class Config(_Section):
     gear: GearConfig = GearConfig()
     flexspline: FlexsplineConfig = FlexsplineConfig()
     circular: CircularConfig = CircularConfig()
     analysis: AnalysisConfig = AnalysisConfig()
+    optimise: OptimiseConfig = OptimiseConfig()
 
     def design(self) -> Design:
         g, f, c = self.gear, self.flexspline, self.circular
@@ -209,6 +238,8 @@ def _to_config_error(exc: ValidationError) -> ConfigError:
         return ConfigError(key, value, f"unknown key (allowed here: {allowed})")
     if kind in ("model_type", "model_attributes_type", "dict_type"):
         return ConfigError(key, value, "must be a mapping of keys (a section)")
+    if kind == "value_error":
+        return ConfigError(key, value, msg.removeprefix("Value error, "))
     if kind == "finite_number":
         return ConfigError(key, value, "must be a finite number (not NaN or infinity)")
     return ConfigError(key, value, msg[0].lower() + msg[1:] if msg else kind)

@@ -12,7 +12,7 @@ import numpy as np
 
 from .analysis import Analysis
 from .conjugate import Piece
-from .symbolic import SymbolicModel, dense
+from .symbolic import SymbolicModel, dense, mapped
 
 
 class Sensitivity:
@@ -27,6 +27,8 @@ class Sensitivity:
         self.mids = mids
         L = model.call(model.lengths, self.p, self.turns)
         self.dl = L["dl_dp"].reshape(3, 3)           # rows: l1, l2, l3
+        self.l_casadi = np.ravel(L["l"])
+        self._end_u_casadi: list[np.ndarray] = []
         self._ends = [self._piece_ends(pc) for pc in a.pieces]
 
     # -- ends of the contact pieces ----------------------------------------------------------------
@@ -42,6 +44,7 @@ class Sensitivity:
         phi1 = np.array([pc.phi1[0], pc.phi1[-1]])
         r = self.m.call(f, self.p, self.turns, phi1[None, :], self.mids[pc.segment])
         out = []
+        self._end_u_casadi.append(np.ravel(r["u"]))
         du_dp_all, dR_dp_all = blocks(r["du_dp"], 3), blocks(r["dR_dp"], 3)
         for i, kind in enumerate(pc.kinds):
             du_dp, dR_dp = du_dp_all[i, 0], dR_dp_all[i, 0]
@@ -65,6 +68,21 @@ class Sensitivity:
             idx = [i for i, pc in enumerate(self.a.pieces) if pc.segment == seg]
             rows.append(self._measure_grad(idx, 1))
         return np.array(rows)
+
+    def zone_values_casadi(self) -> dict[str, float]:
+        """The zone lengths recomputed from the CasADi graphs' piece ends (the second backend)."""
+        from .conjugate import measure_covered
+
+        bounds = {("seg_lo", 0): 0.0, ("seg_lo", 1): self.l_casadi[0], ("seg_lo", 2): self.l_casadi[1],
+                  ("seg_hi", 0): self.l_casadi[0], ("seg_hi", 1): self.l_casadi[1], ("seg_hi", 2): self.l_casadi[2]}
+        ivs = []
+        for pc, u in zip(self.a.pieces, self._end_u_casadi):
+            ends = [bounds[(k, pc.segment)] if k.startswith("seg") else float(v) for k, v in zip(pc.kinds, u)]
+            ivs.append((pc.segment, min(ends), max(ends)))
+        by_seg = [measure_covered([(a, b) for s_, a, b in ivs if s_ == seg], 1) for seg in range(3)]
+        return {"conjugate_length_mm": sum(by_seg), "conjugate_length_convex_mm": by_seg[0],
+                "conjugate_length_tangent_mm": by_seg[1], "conjugate_length_concave_mm": by_seg[2],
+                "secondary_length_mm": measure_covered([(a, b) for _, a, b in ivs], 2)}
 
     def conjugate_length(self) -> np.ndarray:
         return self.conjugate_length_by_segment().sum(axis=0)
@@ -209,6 +227,7 @@ class BacklashSensitivity:
             with np.errstate(divide="ignore", invalid="ignore"):
                 dphi1 = (du[m] - du_dp) / du_dphi1[:, None]
             dphi1 = np.where(np.isfinite(dphi1), dphi1, 0.0)       # a turning point: the pose is stationary
+            self.cs_R[m], self.cs_th[m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
             for name, out in (("x", self.cs_dx), ("y", self.cs_dy)):
                 out[m] = (blocks(pt[f"d{name}_dp"], 3)[:, 0] + np.ravel(pt[f"d{name}_du"])[:, None] * du[m]
                           + np.ravel(pt[f"d{name}_dphi1"])[:, None] * dphi1)
@@ -228,7 +247,7 @@ class BacklashSensitivity:
         for seg, (K, Rr) in ((0, (f.concave_centre, f.concave_radius)), (2, (f.convex_centre, f.convex_radius))):
             m = cs.segment == seg
             c = np.array([K[0], K[1], Rr])
-            out = fp.map(int(m.sum()))(c, np.vstack([cs.x2[m], cs.y2[m]]))
+            out = mapped(fp, int(m.sum()))(c, np.vstack([cs.x2[m], cs.y2[m]]))
             Hcc = blocks(dense(out[0]), 3).sum(axis=0)
             HcP = blocks(dense(out[1]), 2)                            # (n, 3, 2)
             dP = np.stack([self.cs_dx[m], self.cs_dy[m]], axis=1)     # (n, 2, 3)
@@ -250,18 +269,17 @@ class BacklashSensitivity:
                 m = np.nonzero(piece == name)[0]
                 if m.size == 0:
                     continue
-                f = self._ff[name].map(m.size)
+                f = mapped(self._ff[name], m.size)
                 out = [dense(o) for o in f(self.c, self.side, R[m][None, :])]
                 th[m] = np.ravel(out[0])
                 dth[m] = blocks(out[1], 6)[:, 0] @ self.dc
                 dR[m] = np.ravel(out[2])
             return th, dth, dR
-        t = self.model.cs
-        Rt, tht = t.R, t.theta
-        # the table is the kept conjugate points sorted by radius
+        # the table is the kept conjugate points sorted by radius (FlankTable.from_points), CasADi values
         order = np.argsort(self.cs_R, kind="stable")
         keep = np.r_[True, np.diff(self.cs_R[order]) > 0.0][: len(order)]
         idx = order[keep]
+        Rt, tht = self.cs_R[idx], self.cs_th[idx]
         k = np.clip(np.searchsorted(Rt, R) - 1, 0, len(Rt) - 2)
         ia, ib = idx[k], idx[k + 1]
         Ra, Rb, ta, tb = Rt[k], Rt[k + 1], tht[k], tht[k + 1]
@@ -299,8 +317,9 @@ class BacklashSensitivity:
             dRf[m], dthf[m] = np.ravel(pt["dR_dphi1"]), np.ravel(pt["dtheta_dphi1"])
         return R, th, dR, dth, dRf, dthf
 
-    def gap_grad(self, phi1: float, with_pose: bool = False):
-        """d gap_R/dp at a fixed pose phi1 (and d gap_R/dphi1 if asked), from its active candidate (mm)."""
+    def gap_grad(self, phi1: float):
+        """gap_R at pose phi1 from the CasADi graphs, its d/dp at fixed pose and d/dphi1 (mm), from the
+        candidate that is active in the numeric solution."""
         kind, k = self.model.active(np.array([phi1]))[0]
         R, th, dR, dth, dRf, dthf = self.fs_samples(phi1)
 
@@ -309,10 +328,11 @@ class BacklashSensitivity:
             return (t[0] - th[i], tp[0] + tR[0] * dR[i] - dth[i], tR[0] * dRf[i] - dthf[i])
 
         if kind == "sample":
-            _, g, gf = sample(k)
+            v, g, gf = sample(k)
         elif kind == "vertex":
             (y0, g0, f0), (y1, g1, f1), (y2, g2, f2) = sample(k - 1), sample(k), sample(k + 1)
             D, C = y2 - y0, y0 - 2 * y1 + y2
+            v = y1 - D * D / (8 * C)
             w0, w1, w2 = D / (4 * C) + D * D / (8 * C * C), 1 - D * D / (4 * C * C), -D / (4 * C) + D * D / (8 * C * C)
             g, gf = w0 * g0 + w1 * g1 + w2 * g2, w0 * f0 + w1 * f1 + w2 * f2
         else:
@@ -330,39 +350,39 @@ class BacklashSensitivity:
             dw = ((dR[a_] - dRe) * den - (R[a_] - Re) * (dR[a_] - dR[b_])) / den ** 2
             dwf = ((dRf[a_] - dRef) * den - (R[a_] - Re) * (dRf[a_] - dRf[b_])) / den ** 2
             t, tp, tR = self.cs_theta(Re)
+            v = t[0] - (th[a_] + w * (th[b_] - th[a_]))
             g = tp[0] + tR[0] * dRe - (dth[a_] + w * (dth[b_] - dth[a_]) + (th[b_] - th[a_]) * dw)
             gf = tR[0] * dRef - (dthf[a_] + w * (dthf[b_] - dthf[a_]) + (th[b_] - th[a_]) * dwf)
         r_c = self.model.r_c
-        return (r_c * g, r_c * gf) if with_pose else r_c * g
+        return r_c * v, r_c * g, r_c * gf
 
     # -- the backlash metrics -------------------------------------------------------------------------------
-    def pairs(self) -> np.ndarray:
-        """(n_pairs, 3): d backlash_j/dp (NaN rows where the pair is not engaged)."""
+    def pairs(self):
+        """Backlash of each engaged pair from the CasADi graphs and its d/dp: (values (n,), grads (n, 3))."""
         p = self.result.pairs
-        w = self.s.a.wave
-        phi1 = w.phi1_of_phi(p.phi)
-        out = np.full((len(p.phi), 3), np.nan)
+        phi1 = self.s.a.wave.phi1_of_phi(p.phi)
+        val, out = np.full(len(p.phi), np.nan), np.full((len(p.phi), 3), np.nan)
         for j in np.nonzero(p.engaged)[0]:
-            out[j] = self.gap_grad(phi1[j]) + self.gap_grad(-phi1[j])
-        return out
+            (vr, gr, _), (vl, gl, _) = self.gap_grad(phi1[j]), self.gap_grad(-phi1[j])
+            val[j], out[j] = vr + vl, gr + gl
+        return val, out
 
-    def summary(self) -> dict[str, np.ndarray]:
-        """d/dp of backlash_max, backlash_mean, backlash_std and the interference margin (mm)."""
-        p = self.result.pairs
-        e = p.engaged
-        dB = self.pairs()[e]
-        B = p.backlash[e]
+    def summary(self) -> dict[str, tuple[float, np.ndarray]]:
+        """(value, d/dp) of backlash max, mean, std and the interference margin (mm), CasADi backend."""
+        e = self.result.pairs.engaged
+        B, dB = (x[e] for x in self.pairs())
         mean, std = B.mean(), B.std()
         d_mean = dB.mean(axis=0)
         d_std = ((B - mean)[:, None] * (dB - d_mean)).mean(axis=0) / std if std > 0 else np.zeros(3)
-        return {"max": dB[np.argmax(B)], "mean": d_mean, "std": d_std, "margin": self.margin()}
+        i = int(np.argmax(B))
+        return {"max": (B[i], dB[i]), "mean": (mean, d_mean), "std": (std, d_std), "margin": self.margin()}
 
-    def margin(self) -> np.ndarray:
+    def margin(self) -> tuple[float, np.ndarray]:
         r = self.result
+        v, g, gf = self.gap_grad(r.margin_phi1)
         if r.margin_kind in ("grid", "zoom"):
-            return self.gap_grad(r.margin_phi1)       # an interior minimum: the pose is stationary
-        g, gf = self.gap_grad(r.margin_phi1, with_pose=True)
-        return g + gf * self._edge_pose_grad(r.margin_phi1)
+            return v, g                                # an interior minimum: the pose is stationary
+        return v, g + gf * self._edge_pose_grad(r.margin_phi1)
 
     def _edge_pose_grad(self, phi1: float) -> np.ndarray:
         """d(pose where the common span closes)/dp: overlap = min(R_fs_max, hi) - max(R_fs_min, lo) = 0."""

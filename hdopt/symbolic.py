@@ -7,6 +7,9 @@ are inputs: they come from the numeric solution and only pick which root a formu
 """
 from __future__ import annotations
 
+from collections import OrderedDict
+from functools import lru_cache
+
 import casadi as ca
 import numpy as np
 
@@ -65,7 +68,7 @@ class SymbolicModel:
                 for i, c in enumerate(cols)]
         n = max(c.shape[1] for c in cols)
         cols = [np.broadcast_to(c, (c.shape[0], n)) if c.shape[1] == 1 else c for c in cols]
-        out = _mapped(f, n)(*cols)
+        out = mapped(f, n)(*cols)
         out = out if isinstance(out, (list, tuple)) else [out]
         return {name: dense(o) for name, o in zip(f.name_out(), out)}
 
@@ -75,16 +78,25 @@ def dense(x) -> np.ndarray:
     return x.full() if hasattr(x, "full") else np.asarray(x, dtype=float)
 
 
-_MAPS: dict = {}
+_MAPS: OrderedDict = OrderedDict()
+_MAPS_SIZE = 512
 
 
-def _mapped(f: ca.Function, n: int) -> ca.Function:
+def mapped(f: ca.Function, n: int) -> ca.Function:
+    """f.map(n), cached (least recently used first out). The cache holds f itself, so that the key (its
+    id) cannot be taken by another Function while the entry lives."""
     key = (id(f), n)
-    if key not in _MAPS:
-        _MAPS[key] = f.map(n)
-    return _MAPS[key]
+    hit = _MAPS.get(key)
+    if hit is not None and hit[0] is f:
+        _MAPS.move_to_end(key)
+        return hit[1]
+    _MAPS[key] = (f, f.map(n))
+    while len(_MAPS) > _MAPS_SIZE:
+        _MAPS.popitem(last=False)
+    return _MAPS[key][1]
 
 
+@lru_cache(maxsize=1)
 def fitted_flank_functions():
     """CasADi Functions of theta on each piece of the fitted flank (spline.fitted_theta_piece), with
     their Jacobians in c = (K1x, K1y, R1, K2x, K2y, R2) and in R; `side` picks the common tangent."""
@@ -98,6 +110,7 @@ def fitted_flank_functions():
     return out
 
 
+@lru_cache(maxsize=1)
 def circle_fit_functions():
     """Per-point Hessian blocks of the geometric circle fit S = sum (|P - K| - R)^2, c = (Kx, Ky, R)."""
     c, P = ca.SX.sym("c", 3), ca.SX.sym("P", 2)

@@ -1,0 +1,178 @@
+"""The objective vector of MODEL.md §8 and its exact Jacobian, for many designs at once.
+
+    obj = hdopt.Objectives(cfg)
+    ev = obj.evaluate(X)          # X: (n, 3) = rho_a [mm], rho_f [mm], gamma_deg [deg]
+    ev.F, ev.G, ev.valid, ev.rule
+    J = obj.jacobian(X)           # (n, k, 3): dF / d(rho_a, rho_f, gamma_deg)
+
+Values are those of `hdopt analyse` (the numpy backend). Derivatives come from hdopt.sensitivity: the
+implicit function theorem at the numeric solution with the model's partial derivatives from CasADi;
+a minimum or maximum (over radii, poses, pairs) takes the derivative of its active element, so the
+Jacobian is exact where the metric is smooth and one-sided at a switch of the active element.
+`backend="casadi"` recomputes the values from the CasADi graphs instead (a cross-check).
+An invalid design is `valid == False` with its rule; it never raises and its F, G are NaN.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .analysis import analyse
+from .errors import ConfigError, InvalidDesign
+from .metrics import flat_metrics, resolve
+
+DEG = math.pi / 180.0
+# metrics with an exact derivative; the others may be evaluated but not differentiated
+DIFFERENTIABLE = {"conjugate_length_mm", "conjugate_length_convex_mm", "conjugate_length_tangent_mm",
+                  "conjugate_length_concave_mm", "secondary_length_mm", "blank_zone_deg", "contact_poses_deg",
+                  "backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um"}
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    F: np.ndarray            # (n, k) objective values, in the metrics' units
+    G: np.ndarray            # (n, c) constraints, <= 0 feasible
+    valid: np.ndarray        # (n,) bool
+    rule: list               # (n,) None, or the rule that makes the design invalid
+
+
+class Objectives:
+    """The objectives named in cfg.optimise (default MODEL.md §8) over the design variables."""
+
+    variables = ("rho_a", "rho_f", "gamma_deg")
+
+    def __init__(self, cfg):
+        from .config import Config, load_config
+
+        self.cfg = cfg if isinstance(cfg, Config) else load_config(cfg)
+        self.base = self.cfg.design()
+        self.numerics = self.cfg.numerics()
+        prof = self.cfg.analysis.cs_profile
+        self.names = list(self.cfg.optimise.objectives)
+        self._keys = [resolve(n, prof) for n in self.names]
+        self.senses = [k[2] for k in self._keys]
+        self.constraint_names = list(self.cfg.optimise.constraints)
+        self._bounds = [(resolve(n, prof), v) for n, v in self.cfg.optimise.constraints.items()]
+        self._model = None
+
+    # -- values ---------------------------------------------------------------------------------------
+    def _design(self, x):
+        rho_a, rho_f, gamma_deg = (float(v) for v in x)
+        return replace(self.base, rho_a=rho_a, rho_f=rho_f, gamma=gamma_deg * DEG)
+
+    def _analyse(self, x):
+        """(analysis, None) or (None, rule); never raises for a bad design."""
+        if not np.all(np.isfinite(x)):
+            return None, "not_finite"
+        try:
+            a = analyse(self._design(x), self.numerics)
+        except InvalidDesign as exc:
+            return None, exc.rule
+        needs_fit = any(p == "fitted" for _, p, _ in self._keys) or any(p == "fitted" for (_, p, _), _ in self._bounds)
+        if needs_fit and a.fitted_cs is None:
+            return None, a.fitted_error.rule if a.fitted_error else "fitted_missing"
+        return a, None
+
+    @staticmethod
+    def _value(flat: dict, key) -> float:
+        name, prof, _ = key
+        return flat[f"{prof}_{name}" if prof else name]
+
+    def evaluate(self, X, backend: str = "numpy") -> Evaluation:
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        n, k, c = len(X), len(self.names), len(self._bounds)
+        F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
+        valid, rule = np.zeros(n, dtype=bool), [None] * n
+        for i, x in enumerate(X):
+            a, why = self._analyse(x)
+            if a is None:
+                rule[i] = why
+                continue
+            flat = flat_metrics(a) if backend == "numpy" else self._casadi_values(a)
+            f = np.array([self._value(flat, key) for key in self._keys])
+            g = np.array([self._constraint(self._value(flat, key), bound, key[2]) for key, bound in self._bounds])
+            if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
+                rule[i] = "metric_undefined"
+                continue
+            F[i], G[i], valid[i] = f, g, True
+        return Evaluation(F, G, valid, rule)
+
+    @staticmethod
+    def _constraint(value, bound, sense):
+        return bound - value if sense == "max" else value - bound
+
+    # -- derivatives ------------------------------------------------------------------------------------
+    @property
+    def model(self):
+        if self._model is None:
+            from .symbolic import SymbolicModel
+
+            self._model = SymbolicModel(self.base)
+        return self._model
+
+    def jacobian(self, X) -> np.ndarray:
+        """(n, k, 3): dF/d(rho_a [mm], rho_f [mm], gamma_deg [deg]); NaN rows for invalid designs."""
+        for (name, _, _) in self._keys:
+            if name not in DIFFERENTIABLE:
+                raise ConfigError("optimise.objectives", name, "has no exact derivative in hdopt (yet)")
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        J = np.full((len(X), len(self.names), 3), np.nan)
+        for i, x in enumerate(X):
+            a, _ = self._analyse(x)
+            if a is None:
+                continue
+            grads = self._gradients(a)
+            for j, key in enumerate(self._keys):
+                J[i, j] = grads[key[1]][key[0]][1] * np.array([1.0, 1.0, DEG])
+        return J
+
+    def constraint_jacobian(self, X) -> np.ndarray:
+        """(n, c, 3): dG/d(variables)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        J = np.full((len(X), len(self._bounds), 3), np.nan)
+        for i, x in enumerate(X):
+            a, _ = self._analyse(x)
+            if a is None:
+                continue
+            grads = self._gradients(a)
+            for j, (key, _) in enumerate(self._bounds):
+                sign = -1.0 if key[2] == "max" else 1.0
+                J[i, j] = sign * grads[key[1]][key[0]][1] * np.array([1.0, 1.0, DEG])
+        return J
+
+    def _gradients(self, a) -> dict:
+        """{profile or None: {metric: (value from CasADi, d/dp in reported units per (mm, mm, rad))}}."""
+        from .sensitivity import BacklashSensitivity, Sensitivity
+
+        s = Sensitivity(a, self.model)
+        zone_v = s.zone_values_casadi()
+        by_seg = s.conjugate_length_by_segment()
+        rad = 180.0 / math.pi
+        zones = {
+            "conjugate_length_mm": (zone_v["conjugate_length_mm"], by_seg.sum(axis=0)),
+            "conjugate_length_convex_mm": (zone_v["conjugate_length_convex_mm"], by_seg[0]),
+            "conjugate_length_tangent_mm": (zone_v["conjugate_length_tangent_mm"], by_seg[1]),
+            "conjugate_length_concave_mm": (zone_v["conjugate_length_concave_mm"], by_seg[2]),
+            "secondary_length_mm": (zone_v["secondary_length_mm"], s.secondary_length()),
+            "blank_zone_deg": (math.degrees(a.zones.blank_zone), rad * s.blank_zone()),
+            "contact_poses_deg": (math.degrees(a.zones.contact_poses), rad * s.contact_poses()),
+        }
+        out = {None: zones}
+        wanted = {p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}
+        for prof in wanted:
+            summ = BacklashSensitivity(s, prof).summary()
+            out[prof] = {f"backlash_{k}_um": (v * 1e3, g * 1e3) for k, (v, g) in summ.items() if k != "margin"}
+            v, g = summ["margin"]
+            out[prof]["interference_margin_um"] = (v * 1e3, g * 1e3)
+        return out
+
+    def _casadi_values(self, a) -> dict:
+        """The flat metrics that the objectives use, recomputed from the CasADi graphs."""
+        grads = self._gradients(a)
+        flat = {}
+        for prof, d in grads.items():
+            for name, (v, _) in d.items():
+                flat[f"{prof}_{name}" if prof else name] = v
+        return flat

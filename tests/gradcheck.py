@@ -1,0 +1,47 @@
+"""assert_gradient: compare a Jacobian with central differences under step control."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def central_differences(f, x, steps):
+    """D[s, j, i] = (f(x + h_s e_i) - f(x - h_s e_i)) / 2 h_s for each step h_s (vectors per variable)."""
+    x = np.asarray(x, float)
+    out = []
+    for h in steps:
+        cols = []
+        for i in range(len(x)):
+            e = np.zeros_like(x)
+            e[i] = h[i]
+            cols.append((np.asarray(f(x + e), float) - np.asarray(f(x - e), float)) / (2 * h[i]))
+        out.append(np.stack(cols, axis=-1))
+    return np.array(out)
+
+
+def assert_gradient(f, jac, x, rtol=1e-5, scale=None, steps=(1e-4, 1e-5, 1e-6), floor=1e-3, min_checked=0.5):
+    """Assert that jac (k, n) is the derivative of f: R^n -> R^k at x.
+
+    Step control: central differences at relative steps `steps` (times `scale`, default max(|x|, 1));
+    for each entry the two neighbouring steps that agree best give the reference, and an entry whose
+    best pair disagrees by more than rtol is not smooth at this x (an active element switches within
+    the step) and is not judged. At least `min_checked` of the entries must be judged. An entry passes
+    when |jac - D| <= rtol * max(|D|, floor * max|row of D|) + (the disagreement of its best pair: the
+    uncertainty of the reference). Returns (worst relative error judged, share of entries judged).
+    """
+    x = np.asarray(x, float)
+    jac = np.atleast_2d(np.asarray(jac, float))
+    scale = np.maximum(np.abs(x), 1.0) if scale is None else np.asarray(scale, float)
+    D = central_differences(f, x, [s * scale for s in steps])          # (n_steps, k, n)
+    pair_err = np.abs(np.diff(D, axis=0))                               # (n_steps - 1, k, n)
+    best = np.argmin(pair_err, axis=0)
+    ref = np.take_along_axis(D[1:], best[None], axis=0)[0]
+    spread = np.take_along_axis(pair_err, best[None], axis=0)[0]
+    row = np.max(np.abs(ref), axis=1, keepdims=True)
+    denom = np.maximum(np.abs(ref), floor * np.maximum(row, 1e-300))
+    smooth = spread <= rtol * denom
+    assert smooth.mean() >= min_checked, f"only {smooth.mean():.0%} of the entries are smooth enough to check"
+    err = np.maximum(np.abs(jac - ref) - spread, 0.0) / denom
+    bad = smooth & (err > rtol)
+    assert not bad.any(), (f"derivative mismatch at entries {np.argwhere(bad).tolist()}: analytic "
+                           f"{jac[bad].tolist()} vs central differences {ref[bad].tolist()}")
+    return (float(err[smooth].max()) if smooth.any() else 0.0), float(smooth.mean())

@@ -1,0 +1,106 @@
+"""hdopt.Objectives: values equal to `analyse`, invalid designs, exact Jacobians, two backends."""
+import math
+
+import numpy as np
+import pytest
+
+import hdopt
+from conftest import REPO
+from gradcheck import assert_gradient
+from hdopt.analysis import analyse
+from hdopt.metrics import flat_metrics
+from hdopt.objectives import Objectives
+
+
+@pytest.fixture(scope="module")
+def obj():
+    return Objectives(hdopt.load_config(REPO / "configs" / "seed_base.yaml"))
+
+
+def random_designs(n, seed=5):
+    rng = np.random.default_rng(seed)
+    return np.c_[rng.uniform(0.45, 0.85, n), rng.uniform(0.45, 0.85, n), rng.uniform(7.0, 16.0, n)]
+
+
+def test_names_and_senses_follow_model_section_8(obj):
+    assert obj.names == ["backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm"]
+    assert obj.senses == ["min", "min", "max", "max"]
+    assert obj.constraint_names == ["interference_margin_um"]
+
+
+def test_values_equal_analyse(obj):
+    X = random_designs(4)
+    ev = obj.evaluate(X)
+    assert ev.F.shape == (4, 4) and ev.G.shape == (4, 1) and ev.valid.all()
+    for x, f, g in zip(X, ev.F, ev.G):
+        m = flat_metrics(analyse(obj._design(x), obj.numerics))
+        want = [m["fitted_backlash_mean_um"], m["fitted_backlash_std_um"], m["fitted_interference_margin_um"],
+                m["conjugate_length_mm"]]
+        assert np.allclose(f, want, rtol=1e-12, atol=0)
+        assert g[0] == pytest.approx(0.0 - m["fitted_interference_margin_um"], rel=1e-12)
+
+
+def test_invalid_designs_are_flagged_not_raised(obj):
+    X = np.array([[0.02, 0.6, 10.0], [0.6, 0.6, np.nan], [0.6, 0.02, 10.0], [0.62, 0.62, 11.8]])
+    ev = obj.evaluate(X)
+    assert list(ev.valid) == [False, False, False, True]
+    assert ev.rule[:3] == ["tip_not_reached", "not_finite", "root_not_reached"] and ev.rule[3] is None
+    assert np.all(np.isnan(ev.F[:3])) and np.all(np.isfinite(ev.F[3]))
+    J = obj.jacobian(X)
+    assert np.all(np.isnan(J[:3])) and np.all(np.isfinite(J[3]))
+
+
+def test_casadi_backend_agrees_on_every_metric(obj):
+    X = random_designs(6, seed=8)
+    a, b = obj.evaluate(X), obj.evaluate(X, backend="casadi")
+    assert np.array_equal(a.valid, b.valid)
+    assert np.allclose(a.F, b.F, rtol=1e-9, atol=1e-9)       # atol in µm / mm: 1e-12 mm
+
+
+def test_exact_jacobian_against_central_differences(obj):
+    """Every objective on 20 random designs across the optimisation bounds."""
+    worst, judged = [], []
+    for x in random_designs(20, seed=21):
+        J = obj.jacobian(x)[0]
+        w, share = assert_gradient(lambda y: obj.evaluate(y).F[0], J, x, rtol=1e-5)
+        worst.append(w)
+        judged.append(share)
+    assert max(worst) <= 1e-5
+    # the margin and the backlash are minima over poses, samples and pairs: where the active element
+    # switches within the steps an entry is not smooth at the 1e-5 level and is not judged
+    assert np.mean(judged) >= 0.85
+
+
+def test_the_gradient_check_catches_a_wrong_derivative(obj):
+    x = np.array([0.62, 0.62, 11.8])
+    J = obj.jacobian(x)[0]
+    f = lambda y: obj.evaluate(y).F[0]  # noqa: E731
+    assert_gradient(f, J, x)
+    wrong = J.copy()
+    wrong[1, 2] *= 1.001                       # 0.1 % off in one entry
+    with pytest.raises(AssertionError, match="derivative mismatch"):
+        assert_gradient(f, wrong, x)
+    swapped = J[:, [1, 0, 2]]                  # rho_a and rho_f mixed up
+    with pytest.raises(AssertionError, match="derivative mismatch"):
+        assert_gradient(f, swapped, x)
+
+
+@pytest.mark.parametrize("name", ["secondary_length_mm", "blank_zone_deg", "contact_poses_deg",
+                                  "conjugate_backlash_max_um", "conjugate_interference_margin_um",
+                                  "fitted_backlash_max_um", "conjugate_length_concave_mm"])
+def test_other_metrics_have_exact_jacobians(name):
+    o = Objectives(hdopt.load_config({"optimise": {"objectives": [name]}}))
+    # designs whose least gap is an end of engagement (a clear interference), so every metric is smooth
+    for x in ([0.62, 0.62, 11.8], [0.5, 0.75, 9.0], [0.76, 0.63, 7.1]):
+        J = o.jacobian(x)[0]
+        worst, share = assert_gradient(lambda y: o.evaluate(y).F[0], J, np.array(x), rtol=1e-5)
+        assert share == 1.0 and worst <= 1e-5
+
+
+def test_gamma_is_differentiated_in_degrees(obj):
+    x = np.array([0.62, 0.62, 11.8])
+    J = obj.jacobian(x)[0]
+    h = 1e-4
+    d = (obj.evaluate(x + [0, 0, h]).F[0] - obj.evaluate(x - [0, 0, h]).F[0]) / (2 * h)
+    assert np.allclose(J[:, 2], d, rtol=1e-4)
+    assert not np.allclose(J[:, 2], d * 180 / math.pi, rtol=1e-2)
