@@ -1,0 +1,65 @@
+"""Cost of hdopt.Objectives on a batch of designs, on one core: evaluate, jacobian, and analyse.
+
+    python benchmarks/objectives.py [--n 1000] [--config configs/seed_base.yaml]
+
+Prints ms per design for obj.evaluate and obj.jacobian over one batch of random designs across the
+optimisation bounds (rho 0.45-0.85 mm, gamma 7-16 deg), their ratio, the plain `analyse` path per design,
+and the speed-up of evaluate over it, all from this one run. Targets (issue 3): evaluate <= 2 ms per
+design, jacobian <= 3 x evaluate.
+"""
+from __future__ import annotations
+
+import os
+
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(var, "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import hdopt  # noqa: E402
+from hdopt.analysis import analyse  # noqa: E402
+from hdopt.objectives import Objectives  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--config", default=str(REPO / "configs" / "seed_base.yaml"))
+    args = ap.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    obj = Objectives(hdopt.load_config(args.config))
+    rng = np.random.default_rng(0)
+    X = np.c_[rng.uniform(0.45, 0.85, args.n), rng.uniform(0.45, 0.85, args.n), rng.uniform(7, 16, args.n)]
+    obj.evaluate(X[:2])
+    obj.jacobian(X[:2])                                    # warm-up: imports, CasADi graphs
+
+    t0 = time.perf_counter()
+    ev = obj.evaluate(X)
+    t_eval = (time.perf_counter() - t0) / args.n
+    t0 = time.perf_counter()
+    obj.jacobian(X)
+    t_jac = (time.perf_counter() - t0) / args.n
+    t0 = time.perf_counter()
+    for x in X:
+        try:
+            analyse(obj._design(x), obj.numerics)
+        except hdopt.InvalidDesign:
+            pass
+    t_an = (time.perf_counter() - t0) / args.n
+
+    print(f"batch of {args.n} designs ({int(ev.valid.sum())} valid), one core")
+    print(f"evaluate : {t_eval * 1e3:8.2f} ms per design   target <= 2 ms: {'met' if t_eval <= 2e-3 else 'NOT met'}")
+    print(f"jacobian : {t_jac * 1e3:8.2f} ms per design   ratio jacobian / evaluate {t_jac / t_eval:5.2f} "
+          f"(target <= 3: {'met' if t_jac <= 3 * t_eval else 'NOT met'})")
+    print(f"analyse  : {t_an * 1e3:8.2f} ms per design   speed-up of evaluate over analyse {t_an / t_eval:5.2f} x")
+
+
+if __name__ == "__main__":
+    main()
