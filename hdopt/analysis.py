@@ -16,7 +16,7 @@ from .design import Design
 from .errors import InvalidDesign
 from .profile import SEGMENTS, FlexsplineTooth
 from .spline import ConjugateCS, FittedCS, fit_cs
-from .wave import EllipticWave
+from .wave import NeutralCurve, build_wave
 
 CS_PROFILES = ("conjugate", "fitted")
 
@@ -37,7 +37,7 @@ class Analysis:
     design: Design
     numerics: Numerics
     tooth: FlexsplineTooth
-    wave: EllipticWave
+    wave: NeutralCurve
     pieces: tuple[Piece, ...]
     contacts: Contacts
     zones: Zones
@@ -88,7 +88,8 @@ class Analysis:
 
     def derived(self) -> dict:
         d, w = self.design, self.wave
-        return {"r_f": d.r_f, "r_c": d.r_c, "r_m": d.r_m, "w0": d.w0, "a": w.a, "b": w.b, "eps": w.eps}
+        return {"r_f": d.r_f, "r_c": d.r_c, "r_m": d.r_m, "w0": d.w0, **w.axes(),
+                "gamma_deg": math.degrees(self.tooth.gamma)}
 
 
 def flank_points(tooth: FlexsplineTooth, pieces, n: int) -> np.ndarray:
@@ -101,7 +102,7 @@ def flank_points(tooth: FlexsplineTooth, pieces, n: int) -> np.ndarray:
 def analyse(design: Design, numerics: Numerics = Numerics()) -> Analysis:
     """The full analysis; raises InvalidDesign where the flexspline tooth does not exist."""
     tooth = FlexsplineTooth.from_design(design)
-    wave = EllipticWave.from_design(design)
+    wave = build_wave(design)
     solver = ConjugateSolver(tooth, wave, design.band)
     pieces = solver.pieces(numerics.n_pose)
     u = flank_points(tooth, pieces, numerics.n_flank)

@@ -16,7 +16,7 @@ import numpy as np
 from .profile import FlexsplineTooth
 from .roots import bracketed_roots
 from .spline import FlankTable
-from .wave import EllipticWave, to_s2
+from .wave import NeutralCurve, to_s2
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ class BacklashResult:
 class GapModel:
     """The right flank's gap against one CS flank, at any poses."""
 
-    def __init__(self, tooth: FlexsplineTooth, wave: EllipticWave, cs: FlankTable, r_c: float, n_u: int):
+    def __init__(self, tooth: FlexsplineTooth, wave: NeutralCurve, cs: FlankTable, r_c: float, n_u: int):
         self.tooth, self.wave, self.cs, self.r_c = tooth, wave, cs, r_c
         self.u = np.linspace(0.0, tooth.l3, n_u)
         self.x1, self.y1 = tooth.point(self.u)

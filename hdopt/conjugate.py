@@ -23,7 +23,7 @@ from scipy.optimize import minimize_scalar
 
 from .profile import FlexsplineTooth
 from .roots import bracketed_roots
-from .wave import EllipticWave, to_s2, velocity_s1
+from .wave import NeutralCurve, to_s2, velocity_s1
 
 HALF_PI = 0.5 * math.pi
 END_KINDS = ("seg_lo", "seg_hi", "band_lo", "band_hi")
@@ -72,7 +72,7 @@ class Zones:
 class ConjugateSolver:
     """Closed-form contacts of one flexspline tooth on one wave generator, poses phi in [-90, 90] deg."""
 
-    def __init__(self, tooth: FlexsplineTooth, wave: EllipticWave, band: tuple[float, float]):
+    def __init__(self, tooth: FlexsplineTooth, wave: NeutralCurve, band: tuple[float, float]):
         self.tooth, self.wave, self.band = tooth, wave, band
         t = tooth
         self._bounds = ((0.0, t.l1), (t.l1, t.l2), (t.l2, t.l3))

@@ -28,6 +28,9 @@ class Design:
     rho_a: float             # convex (tip) arc radius, mm
     rho_f: float             # concave (root) arc radius, mm
     gamma: float             # common tangent inclination to the tooth axis, rad
+    wave_generator: str = "ellipse"     # ellipse | cosine (MODEL.md §9)
+    kinematics: str = "exact"           # exact | small_deformation (cosine only)
+    centres: tuple[float, ...] | None = None   # Liu's construction: r1, c1, e1, r2, c2, e2, ha, hf, mu_s, mu_t
 
     @property
     def r_f(self) -> float:
@@ -49,8 +52,16 @@ class Design:
 
     @property
     def r_m(self) -> float:
-        """Radius of the undeformed neutral circle."""
+        """Radius of the undeformed neutral circle (Liu's construction: r_f - ds - hf)."""
+        if self.centres is not None:
+            return self.r_f - self.liu_ds - self.centres[7]
         return self.r_root + self.rim * self.m / 2.0
+
+    @property
+    def liu_ds(self) -> float:
+        """Liu's ds = s - t/2 with s = mu_s m Zf, t = mu_t s (the root line's height over the neutral curve)."""
+        s = self.centres[8] * self.m * self.z_f
+        return s - self.centres[9] * s / 2.0
 
     @property
     def band(self) -> tuple[float, float]:

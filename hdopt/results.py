@@ -89,7 +89,7 @@ def frames(a: Analysis) -> dict[str, pd.DataFrame]:
     fs = pd.DataFrame({"u": u, "x1": x, "y1": y, "nx": nx, "ny": ny, "segment": seg_names[t.segment_index(u)]})
     c = a.contacts
     conj = pd.DataFrame({"u": c.u, "segment": seg_names[c.segment], "branch": c.branch,
-                         "phi_deg": np.degrees(c.phi), "phi1_deg": np.degrees(c.phi1), "x2": c.x2, "y2": c.y2})
+                         "phi_deg": np.degrees(c.phi), "phi1_deg": np.degrees(a.wave.polar(c.phi1)), "x2": c.x2, "y2": c.y2})
     cs = a.conjugate_cs
     csc = pd.DataFrame({"x2": cs.x2, "y2": cs.y2, "u": cs.u, "phi_deg": np.degrees(cs.phi),
                         "segment": seg_names[cs.segment]})

@@ -18,7 +18,7 @@ from .conjugate import segment_contact
 from .design import Design
 from .profile import segment_point, tooth_formulas
 from .spline import fitted_theta_piece
-from .wave import EllipticWave, to_s2
+from .wave import build_wave, to_s2
 
 
 def _jac_function(name, inputs, names_in, outputs, names_out, wrt):
@@ -39,7 +39,7 @@ class SymbolicModel:
     def __init__(self, design: Design):
         self.design = design
         xp = casadi_ns()
-        wave = EllipticWave.from_design(design)
+        wave = build_wave(design)
         p = ca.SX.sym("p", 3)
         turns = ca.SX.sym("turns", 2)
         phi1, u, mid = ca.SX.sym("phi1"), ca.SX.sym("u"), ca.SX.sym("mid")

@@ -30,14 +30,74 @@ class Kinematics(NamedTuple):
     dbeta: object    # d beta / d phi1
 
 
+class NeutralCurve:
+    """A deformed neutral curve rho(phi1) (inextensible) and the motion it gives; subclasses supply rho.
+
+    The motion parameter of every method is phi1, the polar angle on the deformed curve, except where
+    a subclass says otherwise (the small-deformation model moves in phi).
+    """
+
+    r_m: float
+    ratio: float      # Zf / Zc: phi2 = ratio * phi
+
+    def radius(self, phi1, xp=np):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def phi_of_phi1(self, phi1):
+        """phi(phi1) = arc length of the curve from the major axis / r_m (Gauss-Legendre quadrature)."""
+        return self.phi_of_phi1_xp(np.asarray(phi1, dtype=float), np)
+
+    def phi_of_phi1_xp(self, phi1, xp, nodes: int = 32):
+        """phi(phi1) by Gauss-Legendre quadrature of the arc length, in any array namespace."""
+        x, w = np.polynomial.legendre.leggauss(nodes)
+        total = 0.0
+        for xi, wi in zip(x, w):
+            t = 0.5 * (xi + 1.0) * phi1
+            rho, drho, _ = self.radius(t, xp)
+            total = total + wi * xp.sqrt(rho * rho + drho * drho)
+        return 0.5 * phi1 * total / self.r_m
+
+    def dphi_dphi1(self, phi1, xp=np):
+        rho, drho, _ = self.radius(phi1, xp)
+        return xp.sqrt(rho * rho + drho * drho) / self.r_m
+
+    def phi1_of_phi(self, phi, tol: float = 1e-15, maxiter: int = 50):
+        """Inverse of phi_of_phi1 by Newton's method (phi' > 0, so it converges from phi1 = phi)."""
+        phi = np.asarray(phi, dtype=float)
+        x = phi.copy()
+        for _ in range(maxiter):
+            step = (self.phi_of_phi1(x) - phi) / self.dphi_dphi1(x)
+            x = x - step
+            if np.all(np.abs(step) <= tol):
+                break
+        return x
+
+    def polar(self, phi1):
+        """The polar angle phi1 of the tooth's origin at the motion parameter (itself, here)."""
+        return np.asarray(phi1, dtype=float)
+
+    def kinematics(self, phi1, xp=np) -> Kinematics:
+        rho, drho, d2rho = self.radius(phi1, xp)
+        phi = self.phi_of_phi1(phi1) if xp is np else self.phi_of_phi1_xp(phi1, xp)
+        mu = xp.arctan(-drho / rho)
+        dmu = -(d2rho * rho - drho * drho) / (rho * rho + drho * drho)
+        dg = 1.0 - self.ratio * xp.sqrt(rho * rho + drho * drho) / self.r_m
+        g = phi1 - self.ratio * phi
+        return Kinematics(rho, drho, g, g + mu, mu, dg, dg + dmu)
+
+    def axes(self) -> dict:
+        """Radii of the curve on the major and the minor axis (summary.json's derived a, b)."""
+        return {"a": float(self.radius(0.0)[0]), "b": float(self.radius(math.pi / 2)[0]), "eps": None}
+
+
 @dataclass(frozen=True)
-class EllipticWave:
+class EllipticWave(NeutralCurve):
     """Inextensible elliptical neutral curve rho(phi1) = a / sqrt(1 + eps^2 sin^2 phi1), major axis on +y."""
 
     r_m: float
     a: float
     b: float
-    ratio: float      # Zf / Zc: phi2 = ratio * phi
+    ratio: float
 
     @classmethod
     def from_design(cls, d: Design) -> "EllipticWave":
@@ -50,7 +110,9 @@ class EllipticWave:
         """Second eccentricity: eps^2 = a^2 / b^2 - 1."""
         return math.sqrt(self.a ** 2 / self.b ** 2 - 1.0)
 
-    # -- the curve ---------------------------------------------------------------------------------
+    def axes(self) -> dict:
+        return {"a": self.a, "b": self.b, "eps": self.eps}
+
     def radius(self, phi1, xp=np):
         """rho, rho', rho'' at phi1."""
         e2 = self.eps ** 2
@@ -74,40 +136,81 @@ class EllipticWave:
         t = np.arctan2(self.a * np.sin(phi1), self.b * np.cos(phi1))
         return self.a * (ellipe(m) - ellipeinc(np.pi / 2.0 - t, m)) / self.r_m
 
-    def dphi_dphi1(self, phi1, xp=np):
-        rho, drho, _ = self.radius(phi1, xp)
-        return xp.sqrt(rho * rho + drho * drho) / self.r_m
 
-    def phi1_of_phi(self, phi, tol: float = 1e-15, maxiter: int = 50):
-        """Inverse of phi_of_phi1 by Newton's method (phi' > 0, so it converges from phi1 = phi)."""
-        phi = np.asarray(phi, dtype=float)
-        x = phi.copy()
-        for _ in range(maxiter):
-            step = (self.phi_of_phi1(x) - phi) / self.dphi_dphi1(x)
-            x = x - step
-            if np.all(np.abs(step) <= tol):
-                break
-        return x
+@dataclass(frozen=True)
+class CosineWave(NeutralCurve):
+    """Inextensible cosine neutral curve rho(phi1) = r0 + e cos 2 phi1, r0 + e = r_m + w0 (MODEL.md §9)."""
 
-    # -- the motion of S1 in S2 ----------------------------------------------------------------------
-    def kinematics(self, phi1, xp=np) -> Kinematics:
-        rho, drho, d2rho = self.radius(phi1, xp)
-        phi = self.phi_of_phi1(phi1) if xp is np else self.phi_of_phi1_xp(phi1, xp)
-        mu = xp.arctan(-drho / rho)
-        dmu = -(d2rho * rho - drho * drho) / (rho * rho + drho * drho)
-        dg = 1.0 - self.ratio * xp.sqrt(rho * rho + drho * drho) / self.r_m
-        g = phi1 - self.ratio * phi
-        return Kinematics(rho, drho, g, g + mu, mu, dg, dg + dmu)
+    r_m: float
+    r0: float
+    e: float
+    ratio: float
+
+    @classmethod
+    def from_design(cls, d: Design) -> "CosineWave":
+        r_m, w0 = d.r_m, d.w0
+        t = np.linspace(0.0, 2.0 * math.pi, 4097)[:-1]       # trapezoid rule: exact for a periodic integrand
+
+        def excess(e):
+            r0 = r_m + w0 - e
+            return float(np.mean(np.hypot(r0 + e * np.cos(2 * t), 2 * e * np.sin(2 * t)))) - r_m
+
+        e = brentq(excess, 0.0, 3.0 * w0 + 1e-12, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+        return cls(r_m=r_m, r0=r_m + w0 - e, e=e, ratio=d.z_f / d.z_c)
+
+    def radius(self, phi1, xp=np):
+        c2, s2 = xp.cos(2.0 * phi1), xp.sin(2.0 * phi1)
+        return self.r0 + self.e * c2, -2.0 * self.e * s2, -4.0 * self.e * c2
+
+
+@dataclass(frozen=True)
+class SmallDeformationWave(NeutralCurve):
+    """Liu et al. 2025 (eqs. 14, 21, 23): in the undeformed angle phi, rho = r_m + w0 cos 2 phi,
+    mu = (2 w0 / r_m) sin 2 phi, phi1 = phi - w0 sin 2 phi / (2 r_m). The motion parameter is phi."""
+
+    r_m: float
+    w0: float
+    ratio: float
+
+    @classmethod
+    def from_design(cls, d: Design) -> "SmallDeformationWave":
+        return cls(r_m=d.r_m, w0=d.w0, ratio=d.z_f / d.z_c)
+
+    def radius(self, phi, xp=np):
+        c2, s2 = xp.cos(2.0 * phi), xp.sin(2.0 * phi)
+        return self.r_m + self.w0 * c2, -2.0 * self.w0 * s2, -4.0 * self.w0 * c2
+
+    def phi_of_phi1(self, phi1):
+        return np.asarray(phi1, dtype=float)
 
     def phi_of_phi1_xp(self, phi1, xp, nodes: int = 32):
-        """phi(phi1) by Gauss-Legendre quadrature of the arc length, in any array namespace."""
-        x, w = np.polynomial.legendre.leggauss(nodes)
-        total = 0.0
-        for xi, wi in zip(x, w):
-            t = 0.5 * (xi + 1.0) * phi1
-            rho, drho, _ = self.radius(t, xp)
-            total = total + wi * xp.sqrt(rho * rho + drho * drho)
-        return 0.5 * phi1 * total / self.r_m
+        return phi1
+
+    def dphi_dphi1(self, phi1, xp=np):
+        return 1.0 + 0.0 * phi1
+
+    def phi1_of_phi(self, phi, tol: float = 1e-15, maxiter: int = 50):
+        return np.asarray(phi, dtype=float)
+
+    def polar(self, phi):
+        phi = np.asarray(phi, dtype=float)
+        return phi - self.w0 * np.sin(2.0 * phi) / (2.0 * self.r_m)
+
+    def kinematics(self, phi, xp=np) -> Kinematics:
+        rho, drho, _ = self.radius(phi, xp)
+        k = 2.0 * self.w0 / self.r_m
+        mu, dmu = k * xp.sin(2.0 * phi), 2.0 * k * xp.cos(2.0 * phi)
+        phi1 = phi - self.w0 * xp.sin(2.0 * phi) / (2.0 * self.r_m)
+        dphi1 = 1.0 - self.w0 * xp.cos(2.0 * phi) / self.r_m
+        g, dg = phi1 - self.ratio * phi, dphi1 - self.ratio
+        return Kinematics(rho, drho, g, g + mu, mu, dg, dg + dmu)
+
+
+def build_wave(d: Design) -> NeutralCurve:
+    """The neutral curve the design asks for (MODEL.md §2 and §9)."""
+    if d.wave_generator == "cosine":
+        return SmallDeformationWave.from_design(d) if d.kinematics == "small_deformation" else CosineWave.from_design(d)
+    return EllipticWave.from_design(d)
 
 
 def ellipse_minor_axis(a: float, r_m: float) -> float:
