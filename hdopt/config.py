@@ -31,6 +31,10 @@ class GearConfig(_Section):
     z_flexspline: int = Field(160, ge=8, le=20000, description="flexspline teeth Zf")
     z_circular: int = Field(162, ge=9, le=20000, description="circular spline teeth Zc (> Zf)")
     w0_coefficient: float = Field(1.0, gt=0.0, le=10.0, description="w0* with w0 = w0* m (Zc - Zf) / 2")
+    w0: float | None = Field(None, gt=0.0, le=100.0, description="radial deformation in mm (instead of w0*)")
+    wave_generator: Literal["ellipse", "cosine"] = Field("ellipse", description="shape of the neutral curve")
+    kinematics: Literal["exact", "small_deformation"] = Field(
+        "exact", description="exact inextensible curve, or Liu's small-deformation model (cosine only)")
 
 
 class FlexsplineConfig(_Section):
@@ -43,6 +47,18 @@ class FlexsplineConfig(_Section):
     rho_a: float = Field(0.62, gt=0.0, le=100.0, description="convex (tip) arc radius, mm")
     rho_f: float = Field(0.62, gt=0.0, le=100.0, description="concave (root) arc radius, mm")
     gamma_deg: float = Field(11.8, gt=-90.0, lt=90.0, description="common tangent inclination to the tooth axis, deg")
+    construction: Literal["standard", "centres"] = Field(
+        "standard", description="standard: rho_a, rho_f, gamma (MODEL.md §3); centres: Liu's arc centres (§9)")
+    r1: float | None = Field(None, gt=0.0, le=100.0, description="centres: convex arc radius, mm")
+    c1: float | None = Field(None, ge=-100.0, le=100.0, description="centres: convex centre offset, mm")
+    e1: float | None = Field(None, ge=-100.0, le=100.0, description="centres: convex centre below the pitch line, mm")
+    r2: float | None = Field(None, gt=0.0, le=100.0, description="centres: concave arc radius, mm")
+    c2: float | None = Field(None, ge=-100.0, le=100.0, description="centres: concave centre offset, mm")
+    e2: float | None = Field(None, ge=-100.0, le=100.0, description="centres: concave centre above the pitch line, mm")
+    ha: float | None = Field(None, gt=0.0, le=100.0, description="centres: addendum, mm")
+    hf: float | None = Field(None, gt=0.0, le=100.0, description="centres: dedendum, mm")
+    mu_s: float | None = Field(None, gt=0.0, le=1.0, description="centres: rim s = mu_s m Zf")
+    mu_t: float | None = Field(None, gt=0.0, lt=2.0, description="centres: t = mu_t s")
 
 
 class CircularConfig(_Section):
@@ -97,11 +113,14 @@ class Config(_Section):
 
     def design(self) -> Design:
         g, f, c = self.gear, self.flexspline, self.circular
-        return Design(m=g.module, z_f=g.z_flexspline, z_c=g.z_circular,
-                      w0=g.w0_coefficient * g.module * (g.z_circular - g.z_flexspline) / 2.0,
+        w0 = g.w0 if g.w0 is not None else g.w0_coefficient * g.module * (g.z_circular - g.z_flexspline) / 2.0
+        centres = tuple(getattr(f, k) for k in CENTRES_KEYS) if f.construction == "centres" else None
+        rho_a, rho_f = (f.r1, f.r2) if centres else (f.rho_a, f.rho_f)
+        return Design(m=g.module, z_f=g.z_flexspline, z_c=g.z_circular, w0=w0,
                       ha=f.addendum, hf=f.dedendum, ks=f.thickness_ratio, tb=f.tangent_above,
                       tc=f.tangent_below, rim=f.rim, ha_c=c.addendum, hf_c=c.dedendum,
-                      rho_a=f.rho_a, rho_f=f.rho_f, gamma=math.radians(f.gamma_deg))
+                      rho_a=rho_a, rho_f=rho_f, gamma=math.radians(f.gamma_deg),
+                      wave_generator=g.wave_generator, kinematics=g.kinematics, centres=centres)
 
     def numerics(self) -> Numerics:
         a = self.analysis
@@ -112,8 +131,30 @@ class Config(_Section):
         return self.model_dump(mode="json")
 
 
+CENTRES_KEYS = ("r1", "c1", "e1", "r2", "c2", "e2", "ha", "hf", "mu_s", "mu_t")
+
+
 def _cross_checks(cfg: Config) -> None:
     g, f = cfg.gear, cfg.flexspline
+    if g.w0 is not None and "w0_coefficient" in g.model_fields_set:
+        raise ConfigError("gear.w0", g.w0, "give either gear.w0 (mm) or gear.w0_coefficient, not both")
+    if g.wave_generator == "ellipse" and g.kinematics != "exact":
+        raise ConfigError("gear.kinematics", g.kinematics,
+                          "the elliptical wave generator is always exact; small_deformation needs wave_generator: cosine")
+    if f.construction == "centres":
+        missing = [k for k in CENTRES_KEYS if getattr(f, k) is None]
+        if missing:
+            raise ConfigError(f"flexspline.{missing[0]}", None,
+                              f"construction: centres needs {', '.join(CENTRES_KEYS)} (missing: {', '.join(missing)})")
+        clash = [k for k in ("rho_a", "rho_f", "gamma_deg") if k in f.model_fields_set]
+        if clash:
+            raise ConfigError(f"flexspline.{clash[0]}", getattr(f, clash[0]),
+                              "construction: centres takes r1, r2 and derives gamma; leave rho_a, rho_f, gamma_deg out")
+    else:
+        given = [k for k in CENTRES_KEYS if getattr(f, k) is not None]
+        if given:
+            raise ConfigError(f"flexspline.{given[0]}", getattr(f, given[0]),
+                              "belongs to construction: centres (set flexspline.construction: centres)")
     if g.z_circular <= g.z_flexspline:
         raise ConfigError("gear.z_circular", g.z_circular,
                           f"must be greater than gear.z_flexspline ({g.z_flexspline})")

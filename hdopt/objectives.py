@@ -47,6 +47,9 @@ class Objectives:
         from .config import Config, load_config
 
         self.cfg = cfg if isinstance(cfg, Config) else load_config(cfg)
+        if self.cfg.flexspline.construction != "standard":
+            raise ConfigError("flexspline.construction", self.cfg.flexspline.construction,
+                              "optimising over rho_a, rho_f, gamma_deg needs the standard construction")
         self.base = self.cfg.design()
         self.numerics = self.cfg.numerics()
         prof = self.cfg.analysis.cs_profile

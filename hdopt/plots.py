@@ -38,9 +38,12 @@ def tooth_pair(a: Analysis, phi_deg: float = 0.0):
         kin = a.wave.kinematics(np.array([phi1]))
         u = np.linspace(0.0, t.l3, 300)
         x1, y1 = t.point(u)
-        # tip land between the two A points, on the tip circle about c0 = (0, -r_m)
+        # tip land between the two A points: on the tip circle about c0 = (0, -r_m), or Liu's tip line
         ang = np.linspace(-math.atan2(x1[0], y1[0] + t.r_m), math.atan2(x1[0], y1[0] + t.r_m), 40)
-        tx, ty = d.r_tip * np.sin(ang), d.r_tip * np.cos(ang) - t.r_m
+        r_a = math.hypot(x1[0], y1[0] + t.r_m)
+        tx, ty = r_a * np.sin(ang), r_a * np.cos(ang) - t.r_m
+        if d.centres is not None:
+            tx, ty = np.linspace(-x1[0], x1[0], 40), np.full(40, y1[0])
         xs = np.r_[-x1[::-1], tx, x1]
         ys = np.r_[y1[::-1], ty, y1]
         X, Y = to_s2(kin, xs, ys)

@@ -117,6 +117,10 @@ class FlexsplineTooth:
 
     @classmethod
     def from_design(cls, d: Design) -> "FlexsplineTooth":
+        if d.centres is not None:
+            tooth = cls._from_centres(d)
+            tooth._check(d)
+            return tooth
         for name, value in (("rho_a", d.rho_a), ("rho_f", d.rho_f)):
             if not value > 0.0:
                 raise InvalidDesign("radius_not_positive", f"{name} = {value} mm must be > 0")
@@ -142,6 +146,39 @@ class FlexsplineTooth:
         tooth = cls(d.rho_a, d.rho_f, g, r_m, P, B, C, O_a, O_f, psi_a, psi_d, l1, l2, l3, turns)
         tooth._check(d)
         return tooth
+
+    @classmethod
+    def _from_centres(cls, d: Design) -> "FlexsplineTooth":
+        """Liu et al. 2025 (MODEL.md §9): the arc centres are given and gamma follows; in S1 the pitch,
+        tip and root are the lines y1 = ds + hf, ds + hf + ha and ds."""
+        r1, c1, e1, r2, c2, e2, ha, hf, _, _ = d.centres
+        for name, value in (("r1", r1), ("r2", r2)):
+            if not value > 0.0:
+                raise InvalidDesign("radius_not_positive", f"{name} = {value} mm must be > 0")
+        ds = d.liu_ds
+        O1 = (-c1, ds + hf - e1)
+        O2 = (math.pi * d.m / 2.0 + c2, ds + hf + e2)
+        dist = math.dist(O1, O2)
+        if dist <= r1 + r2:
+            raise InvalidDesign("arcs_overlap", f"the arc circles overlap (|O1O2| = {dist:.6g} <= r1 + r2)")
+        gamma = math.acos((r1 + r2) / dist) + math.atan((O1[1] - O2[1]) / (O1[0] - O2[0]))
+        if abs((ha + e1) / r1) >= 1.0:
+            raise InvalidDesign("tip_not_reached", "the convex arc does not meet the tip line (|ha + e1| >= r1)")
+        if abs((e2 + hf) / r2) >= 1.0:
+            raise InvalidDesign("root_not_reached", "the concave arc does not meet the root line (|e2 + hf| >= r2)")
+        alpha = math.asin((ha + e1) / r1)
+        psi_d = math.asin((e2 + hf) / r2)
+        if not alpha > gamma:
+            raise InvalidDesign("tangent_beyond_tip", "the tangent point B lies above the tip line")
+        if not psi_d > gamma:
+            raise InvalidDesign("tangent_beyond_root", "the tangent point C lies below the root line")
+        n = (math.cos(gamma), math.sin(gamma))
+        B = (O1[0] + r1 * n[0], O1[1] + r1 * n[1])
+        C = (O2[0] - r2 * n[0], O2[1] - r2 * n[1])
+        l1 = r1 * (alpha - gamma)
+        l2 = l1 + math.dist(B, C)
+        l3 = l2 + r2 * (psi_d - gamma)
+        return cls(r1, r2, gamma, d.r_m, (math.nan, math.nan), B, C, O1, O2, alpha, psi_d, l1, l2, l3, (0, 0))
 
     def _check(self, d: Design) -> None:
         A, D = self.point(0.0), self.point(self.l3)

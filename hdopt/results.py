@@ -64,7 +64,7 @@ def summary(a: Analysis, config: dict | None = None) -> dict:
     z = a.zones
     return {
         "hdopt_version": __version__,
-        "design": {"rho_a": d.rho_a, "rho_f": d.rho_f, "gamma_deg": math.degrees(d.gamma)},
+        "design": {"rho_a": t.rho_a, "rho_f": t.rho_f, "gamma_deg": math.degrees(t.gamma)},
         "derived": a.derived(),
         "flank": {"length_mm": t.l3, "l1": t.l1, "l2": t.l2, "l3": t.l3,
                   "A": list(t.A), "B": list(t.B), "C": list(t.C), "D": list(t.D)},

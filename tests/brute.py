@@ -28,11 +28,20 @@ class BruteMesh:
 
     def __post_init__(self):
         d = self.design
-        self.r_m = d.r_root + d.rim * d.m / 2.0
+        self.r_m = d.r_m
         self.a = self.r_m + d.w0
         t = np.linspace(0.0, 2 * math.pi, 4097)[:-1]       # trapezoid rule: exact for a periodic integrand
-        per = lambda b: float(np.mean(np.sqrt(self.a ** 2 * np.sin(t) ** 2 + b ** 2 * np.cos(t) ** 2))) * 2 * math.pi
-        self.b = brentq(lambda b: per(b) - 2 * math.pi * self.r_m, 0.5 * self.a, self.a, xtol=1e-14)
+        if d.wave_generator == "cosine":
+            # rho = r0 + e cos 2 phi1 with r0 + e = a; the perimeter by finite differences of the points
+            tt = np.linspace(0.0, 2 * math.pi, 65537)[:-1]
+            def per_c(e):
+                x, y = self._cosine(tt, e)
+                return float(np.sum(np.hypot(np.diff(np.r_[x, x[0]]), np.diff(np.r_[y, y[0]]))))
+            self.e = brentq(lambda e: per_c(e) - 2 * math.pi * self.r_m, 1e-9, 3 * d.w0, xtol=1e-14)
+            self.b = self.a - 2 * self.e
+        else:
+            per = lambda b: float(np.mean(np.sqrt(self.a ** 2 * np.sin(t) ** 2 + b ** 2 * np.cos(t) ** 2))) * 2 * math.pi
+            self.b = brentq(lambda b: per(b) - 2 * math.pi * self.r_m, 0.5 * self.a, self.a, xtol=1e-14)
         self.grid = np.linspace(-math.pi / 2, math.pi / 2, self.n_pose)
         x, y = self.curve(self.grid)
         seg = np.hypot(np.diff(x), np.diff(y))
@@ -40,8 +49,14 @@ class BruteMesh:
         s -= np.interp(0.0, self.grid, s)
         self.phi = s / self.r_m                       # undeformed angle on the grid
 
+    def _cosine(self, phi1, e):
+        rho = (self.a - e) + e * np.cos(2 * phi1)
+        return rho * np.sin(phi1), rho * np.cos(phi1)
+
     def curve(self, phi1):
         """Neutral curve points (clockwise angle phi1 from +y)."""
+        if self.design.wave_generator == "cosine":
+            return self._cosine(phi1, self.e)
         e2 = self.a ** 2 / self.b ** 2 - 1.0
         rho = self.a / np.sqrt(1.0 + e2 * np.sin(phi1) ** 2)
         return rho * np.sin(phi1), rho * np.cos(phi1)

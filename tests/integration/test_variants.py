@@ -1,0 +1,157 @@
+"""The variants of MODEL.md §9: cosine wave generators (exact, small deformation), w0 in mm, and the
+centre-based profile of Liu et al. (Machines 13 (2025) 535), checked the way Liu's paper computes."""
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import hdopt
+from brute import BruteMesh
+from conftest import REPO
+from hdopt.analysis import analyse
+from hdopt.conjugate import ConjugateSolver
+from hdopt.design import seed_base
+from hdopt.errors import ConfigError, InvalidDesign
+from hdopt.objectives import Objectives
+from hdopt.profile import FlexsplineTooth
+from hdopt.wave import CosineWave
+
+
+@pytest.fixture(scope="module")
+def liu():
+    cfg = hdopt.load_config(REPO / "configs" / "liu2025.yaml")
+    return cfg, analyse(cfg.design(), cfg.numerics())
+
+
+def test_liu_profile_values(liu):
+    # MODEL.md §9 prints 7 significant digits
+    cfg, a = liu
+    t = a.tooth
+    assert a.design.r_m == pytest.approx(24.275, abs=1e-9)
+    assert t.gamma == pytest.approx(0.2870367, abs=1e-6)
+    assert (t.l1, t.l2, t.l3) == pytest.approx((0.2682503, 0.4008491, 0.7293356), abs=1e-6)
+    ds = 0.35
+    assert t.A[1] == pytest.approx(ds + 0.375 + 0.275, abs=1e-12)       # on the tip line
+    assert t.D[1] == pytest.approx(ds, abs=1e-12)                       # on the root line
+
+
+def test_liu_contacts_agree_with_the_papers_method(liu):
+    """Envelope condition dx/dl dy/dphi - dy/dl dx/dphi = 0 by finite differences on a pose x arc-length
+    grid with the small-deformation motion, roots by sign change: within 1 µm of hdopt's contacts."""
+    cfg, a = liu
+    d, t = a.design, a.tooth
+    r_m, w0, ratio = d.r_m, d.w0, d.z_f / d.z_c
+    phi = np.linspace(-math.pi / 2, math.pi / 2, 36001)[:, None]
+    c = a.contacts
+    u = np.unique(c.u)[::10]
+    h = 1e-6
+
+    def r2(l, ph):
+        x1, y1 = t.point(l)
+        phi1 = ph - w0 * np.sin(2 * ph) / (2 * r_m)
+        rho = r_m + w0 * np.cos(2 * ph)
+        mu = 2 * w0 / r_m * np.sin(2 * ph)
+        g, beta = phi1 - ratio * ph, phi1 + mu - ratio * ph
+        return (np.cos(beta) * x1 + np.sin(beta) * y1 + rho * np.sin(g),
+                -np.sin(beta) * x1 + np.cos(beta) * y1 + rho * np.cos(g))
+
+    X, Y = r2(u[None, :], phi)
+    Xp, Yp = r2(np.minimum(u + h, t.l3)[None, :], phi)
+    Xm, Ym = r2(np.maximum(u - h, 0.0)[None, :], phi)
+    dl = np.minimum(u + h, t.l3) - np.maximum(u - h, 0.0)
+    xl, yl = (Xp - Xm) / dl, (Yp - Ym) / dl
+    xf, yf = np.gradient(X, phi[:, 0], axis=0), np.gradient(Y, phi[:, 0], axis=0)
+    E = xl * yf - yl * xf
+    i, j = np.nonzero(np.sign(E[:-1]) * np.sign(E[1:]) < 0)
+    w = E[i, j] / (E[i, j] - E[i + 1, j])
+    px, py = X[i, j] + w * (X[i + 1, j] - X[i, j]), Y[i, j] + w * (Y[i + 1, j] - Y[i, j])
+    R = np.hypot(px, py)
+    lo, hi = d.band
+    keep = (R >= lo) & (R <= hi)
+    liu_u, liu_xy = u[j[keep]], np.c_[px[keep], py[keep]]
+    sel = np.isin(c.u, u) & (np.min(np.abs(np.hypot(c.x2, c.y2)[:, None] - np.array(d.band)), axis=1) > 1e-6)
+    dist = [np.hypot(*(liu_xy[liu_u == uu] - (x, y)).T).min() for uu, x, y in zip(c.u[sel], c.x2[sel], c.y2[sel])
+            if np.any(liu_u == uu)]
+    assert len(dist) >= 0.97 * sel.sum()
+    assert max(dist) < 1e-3
+
+
+def test_every_contact_satisfies_the_condition_on_every_wave(liu):
+    for d in (liu[1].design, replace(seed_base(), wave_generator="cosine"),
+              replace(seed_base(), wave_generator="cosine", kinematics="small_deformation")):
+        a = analyse(d)
+        s = ConjugateSolver(a.tooth, a.wave, d.band)
+        assert len(a.contacts.u) > 50
+        assert np.max(np.abs(s.residual(a.contacts.u, a.contacts.phi1))) < 1e-10
+
+
+def test_cosine_wave_is_inextensible():
+    d = seed_base()
+    w = CosineWave.from_design(replace(d, wave_generator="cosine"))
+    assert w.r0 + w.e == pytest.approx(d.r_m + d.w0, abs=1e-14)
+    t = np.linspace(0, 2 * math.pi, 8193)[:-1]
+    rho, drho, _ = w.radius(t)
+    assert np.mean(np.hypot(rho, drho)) == pytest.approx(d.r_m, rel=1e-13)
+    assert float(w.phi_of_phi1(math.pi / 2)) == pytest.approx(math.pi / 2, abs=1e-13)
+
+
+def test_exact_cosine_agrees_with_the_brute_force():
+    d = replace(seed_base(), wave_generator="cosine")
+    a = analyse(d)
+    bm = BruteMesh(d, a.tooth)
+    c = a.contacts
+    u = np.unique(c.u)[::15]
+    brute = bm.contacts(u)
+    bu, bxy = np.array([b[0] for b in brute]), np.array([(b[2], b[3]) for b in brute])
+    sel = np.isin(c.u, u)
+    worst = max(np.hypot(*(bxy[bu == uu] - (x, y)).T).min() for uu, x, y in zip(c.u[sel], c.x2[sel], c.y2[sel])
+                if np.any(bu == uu))
+    assert worst < 0.5e-3
+
+
+def test_small_deformation_is_the_exact_cosine_to_first_order():
+    """Liu's kinematics equal the exact cosine curve's up to terms of order (w0/r_m)^2."""
+    from hdopt.wave import build_wave
+    d = replace(seed_base(), wave_generator="cosine")
+    exact, small = build_wave(d), build_wave(replace(d, kinematics="small_deformation"))
+    phi = np.linspace(-math.pi / 2, math.pi / 2, 181)
+    ke, ks = exact.kinematics(exact.phi1_of_phi(phi)), small.kinematics(phi)
+    eps = d.w0 / d.r_m
+    assert np.max(np.abs(ke.rho - ks.rho)) <= 5 * eps ** 2 * d.r_m
+    assert np.max(np.abs(ke.mu - ks.mu)) <= 5 * eps ** 2
+    assert np.max(np.abs(exact.phi1_of_phi(phi) - small.polar(phi))) <= 5 * eps ** 2
+    # but not to second order: the relative rolling speed at the major axis is itself of that order
+    assert abs(float(ks.dg[90])) == pytest.approx(eps ** 2, rel=0.02) and abs(float(ke.dg[90])) < 1e-12
+
+
+def test_w0_in_mm_equals_the_coefficient():
+    a = hdopt.load_config({"gear": {"w0": 0.32}}).design()
+    b = hdopt.load_config({"gear": {"w0_coefficient": 1.0}}).design()
+    assert a == b
+
+
+@pytest.mark.parametrize("data, key", [
+    ({"gear": {"kinematics": "small_deformation"}}, "gear.kinematics"),
+    ({"gear": {"w0": 0.3, "w0_coefficient": 1.0}}, "gear.w0"),
+    ({"flexspline": {"construction": "centres", "r1": 0.6}}, "flexspline.c1"),
+    ({"flexspline": {"r1": 0.6}}, "flexspline.r1"),
+])
+def test_variant_config_errors(data, key):
+    with pytest.raises(ConfigError) as info:
+        hdopt.load_config(data)
+    assert info.value.key == key
+
+
+def test_centres_construction_rejects_overlapping_arcs(liu):
+    d = liu[1].design
+    c = list(d.centres)
+    c[0] = 2.0                                     # r1 so large the circles overlap
+    with pytest.raises(InvalidDesign) as info:
+        FlexsplineTooth.from_design(replace(d, centres=tuple(c)))
+    assert info.value.rule == "arcs_overlap"
+
+
+def test_optimising_needs_the_standard_construction(liu):
+    with pytest.raises(ConfigError, match="standard construction"):
+        Objectives(liu[0])
