@@ -265,12 +265,13 @@ class BacklashSensitivity:
         if self.profile == "fitted":
             th, dth, dR = np.zeros(len(R)), np.zeros((len(R), 3)), np.zeros(len(R))
             piece = np.where(R >= self.r_t1, "concave", np.where(R >= self.r_t2, "line", "convex"))
-            for name in ("concave", "line", "convex"):
+            signs = self.s.a.fitted_cs.table.signs
+            for k, name in enumerate(("concave", "line", "convex")):
                 m = np.nonzero(piece == name)[0]
                 if m.size == 0:
                     continue
                 f = mapped(self._ff[name], m.size)
-                out = [dense(o) for o in f(self.c, self.side, R[m][None, :])]
+                out = [dense(o) for o in f(self.c, signs[k], self.side, R[m][None, :])]
                 th[m] = np.ravel(out[0])
                 dth[m] = blocks(out[1], 6)[:, 0] @ self.dc
                 dR[m] = np.ravel(out[2])

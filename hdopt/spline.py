@@ -44,26 +44,24 @@ PHI_JUMP = math.radians(1.0)     # consecutive primary points further apart in p
 HIDE_TOL = 1e-6                  # mm: a point this far behind another piece at its radius is hidden
 
 
-def fitted_theta_piece(piece: str, c, side, R, xp=np):
+def fitted_theta_piece(piece: str, c, sign, side, R, xp=np):
     """theta at radius R on one piece of the fitted flank, c = (K1x, K1y, R1, K2x, K2y, R2), any namespace.
 
-    The concave arc is K1 + R1 e(xi), the convex arc K2 - R2 e(xi), joined by their common tangent at
-    xi0 = angle(K2 - K1) + side * arccos((R1 + R2) / |K2 - K1|).
+    The concave arc is the circle (K1, R1), the convex arc (K2, R2), joined by their common tangent at
+    xi0 = angle(K2 - K1) + side * arccos((R1 + R2) / |K2 - K1|). A circle (K, r) meets |q| = R at
+    theta_K +- arccos((R^2 + |K|^2 - r^2) / (2 R |K|)) (law of cosines), the line at distance d from O2
+    at theta_foot +- arccos(d / R); `sign` picks the intersection that is the flank.
     """
     K1x, K1y, R1, K2x, K2y, R2 = c
-    if piece == "concave":
-        xi = crossing_angle(K1x, K1y, R1, +1.0, R, xp)
-        return xp.arctan2(K1x + R1 * xp.cos(xi), K1y + R1 * xp.sin(xi))
-    if piece == "convex":
-        xi = crossing_angle(K2x, K2y, R2, -1.0, R, xp)
-        return xp.arctan2(K2x - R2 * xp.cos(xi), K2y - R2 * xp.sin(xi))
+    if piece in ("concave", "convex"):
+        kx, ky, r = (K1x, K1y, R1) if piece == "concave" else (K2x, K2y, R2)
+        k2 = kx * kx + ky * ky
+        return xp.arctan2(kx, ky) + sign * xp.arccos((R * R + k2 - r * r) / (2.0 * R * xp.sqrt(k2)))
     Dx, Dy = K2x - K1x, K2y - K1y
     xi0 = xp.arctan2(Dy, Dx) + side * xp.arccos((R1 + R2) / xp.sqrt(Dx * Dx + Dy * Dy))
-    p1x, p1y = K1x + R1 * xp.cos(xi0), K1y + R1 * xp.sin(xi0)
-    ex, ey = K2x - R2 * xp.cos(xi0) - p1x, K2y - R2 * xp.sin(xi0) - p1y
-    qa, qb, qc = ex * ex + ey * ey, 2.0 * (p1x * ex + p1y * ey), p1x * p1x + p1y * p1y - R * R
-    t = (-qb - xp.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)       # the smaller root lies in (0, 1)
-    return xp.arctan2(p1x + t * ex, p1y + t * ey)
+    nx, ny = xp.cos(xi0), xp.sin(xi0)                    # the line's normal; P1 = K1 + R1 n
+    d = (K1x + R1 * nx) * nx + (K1y + R1 * ny) * ny     # signed distance of the line from O2 along n
+    return xp.arctan2(d * nx, d * ny) + sign * xp.arccos(xp.abs(d) / R)
 
 
 @dataclass(frozen=True)
@@ -73,6 +71,17 @@ class FittedTable(FlankTable):
     c: tuple[float, ...] = ()
     side: float = 1.0
     r_tangent: tuple[float, float] = (0.0, 0.0)     # radii of the tangent points on the concave, convex arc
+    signs: tuple[float, float, float] = (1.0, 1.0, 1.0)   # the intersection of each piece (concave, line, convex)
+
+    @classmethod
+    def build(cls, R, theta, c, side, P1, P2) -> "FittedTable":
+        """The table with each piece's intersection sign chosen so that the piece passes its tangent point."""
+        signs = []
+        for piece, P in (("concave", P1), ("line", P1), ("convex", P2)):
+            r, th = math.hypot(*P), math.atan2(P[0], P[1])
+            errs = [abs(fitted_theta_piece(piece, c, s, side, r) - th) for s in (1.0, -1.0)]
+            signs.append(1.0 if errs[0] <= errs[1] else -1.0)
+        return cls(R, theta, tuple(c), side, (math.hypot(*P1), math.hypot(*P2)), tuple(signs))
 
     def piece_of(self, R):
         R = np.asarray(R, dtype=float)
@@ -86,7 +95,7 @@ class FittedTable(FlankTable):
             m = which == k
             if np.any(m):
                 with np.errstate(invalid="ignore"):
-                    out[m] = fitted_theta_piece(name, self.c, self.side, R[m])
+                    out[m] = fitted_theta_piece(name, self.c, self.signs[k], self.side, R[m])
         return out
 
 
@@ -292,8 +301,7 @@ def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> F
     R = np.hypot(x, y)
     if not np.all(np.diff(R) < 0.0):
         raise InvalidDesign("fitted_not_monotonic", "the fitted flank is not monotonic in radius")
-    table = FittedTable(R[::-1], np.arctan2(x, y)[::-1], (*K1, R1, *K2, R2), side,
-                        (math.hypot(*P1), math.hypot(*P2)))
+    table = FittedTable.build(R[::-1], np.arctan2(x, y)[::-1], (*K1, R1, *K2, R2), side, P1, P2)
     proto = FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), 0.0, 0.0, (0.0, 0.0), table, (n1, n2))
     dev = proto.distance(cs.x2, cs.y2, signed=True)
     return FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), float(np.abs(dev).max()),

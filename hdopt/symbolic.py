@@ -102,11 +102,12 @@ def fitted_flank_functions():
     their Jacobians in c = (K1x, K1y, R1, K2x, K2y, R2) and in R; `side` picks the common tangent."""
     xp = casadi_ns()
     c = ca.SX.sym("c", 6)
-    side, R = ca.SX.sym("side"), ca.SX.sym("R")
+    sign, side, R = ca.SX.sym("sign"), ca.SX.sym("side"), ca.SX.sym("R")
     out = {}
     for name in ("concave", "line", "convex"):
-        th = fitted_theta_piece(name, [c[i] for i in range(6)], side, R, xp)
-        out[name] = _jac_function(f"theta_{name}", [c, side, R], ["c", "side", "R"], [th], ["theta"], ["c", "R"])
+        th = fitted_theta_piece(name, [c[i] for i in range(6)], sign, side, R, xp)
+        out[name] = _jac_function(f"theta_{name}", [c, sign, side, R], ["c", "sign", "side", "R"], [th], ["theta"],
+                                  ["c", "R"])
     return out
 
 
