@@ -24,5 +24,13 @@ def analyse_config(cfg):
     return analyse(cfg.design(), cfg.numerics())
 
 
-__all__ = ["Analysis", "ConfigError", "Design", "HdoptError", "InvalidDesign", "Numerics", "analyse",
+def __getattr__(name):
+    if name == "Objectives":                      # imported on first use (CasADi loads lazily)
+        from .objectives import Objectives
+
+        return Objectives
+    raise AttributeError(f"module 'hdopt' has no attribute {name!r}")
+
+
+__all__ = ["Analysis", "Objectives", "ConfigError", "Design", "HdoptError", "InvalidDesign", "Numerics", "analyse",
            "analyse_config", "load_config", "__version__"]

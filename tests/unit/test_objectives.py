@@ -14,7 +14,7 @@ from hdopt.objectives import Objectives
 
 @pytest.fixture(scope="module")
 def obj():
-    return Objectives(hdopt.load_config(REPO / "configs" / "seed_base.yaml"))
+    return hdopt.Objectives(hdopt.load_config(REPO / "configs" / "seed_base.yaml"))   # the public path
 
 
 def random_designs(n, seed=5):
