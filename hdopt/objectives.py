@@ -117,32 +117,27 @@ class Objectives:
 
     def jacobian(self, X) -> np.ndarray:
         """(n, k, 3): dF/d(rho_a [mm], rho_f [mm], gamma_deg [deg]); NaN rows for invalid designs."""
-        for (name, _, _) in self._keys:
+        return self._jacobian(X, self._keys, [1.0] * len(self._keys))
+
+    def constraint_jacobian(self, X) -> np.ndarray:
+        """(n, c, 3): dG/d(variables) (G = bound - metric for 'max' metrics, metric - bound for 'min')."""
+        keys = [key for key, _ in self._bounds]
+        return self._jacobian(X, keys, [-1.0 if key[2] == "max" else 1.0 for key in keys])
+
+    def _jacobian(self, X, keys, signs) -> np.ndarray:
+        for (name, _, _) in keys:
             if name not in DIFFERENTIABLE:
                 raise ConfigError("optimise.objectives", name, "has no exact derivative in hdopt (yet)")
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        J = np.full((len(X), len(self.names), 3), np.nan)
+        J = np.full((len(X), len(keys), 3), np.nan)
+        per_variable = np.array([1.0, 1.0, DEG])            # gamma in degrees at the API
         for i, x in enumerate(X):
             a, _ = self._analyse(x)
             if a is None:
                 continue
             grads = self._gradients(a)
-            for j, key in enumerate(self._keys):
-                J[i, j] = grads[key[1]][key[0]][1] * np.array([1.0, 1.0, DEG])
-        return J
-
-    def constraint_jacobian(self, X) -> np.ndarray:
-        """(n, c, 3): dG/d(variables)."""
-        X = np.atleast_2d(np.asarray(X, dtype=float))
-        J = np.full((len(X), len(self._bounds), 3), np.nan)
-        for i, x in enumerate(X):
-            a, _ = self._analyse(x)
-            if a is None:
-                continue
-            grads = self._gradients(a)
-            for j, (key, _) in enumerate(self._bounds):
-                sign = -1.0 if key[2] == "max" else 1.0
-                J[i, j] = sign * grads[key[1]][key[0]][1] * np.array([1.0, 1.0, DEG])
+            for j, (key, sign) in enumerate(zip(keys, signs)):
+                J[i, j] = sign * grads[key[1]][key[0]][1] * per_variable
         return J
 
     def _gradients(self, a) -> dict:

@@ -97,6 +97,11 @@ def test_other_metrics_have_exact_jacobians(name):
         assert share == 1.0 and worst <= 1e-5
 
 
+def test_constraint_jacobian_is_the_margins_negated(obj):
+    x = np.array([0.62, 0.62, 11.8])
+    assert np.allclose(obj.constraint_jacobian(x)[0, 0], -obj.jacobian(x)[0, 2], rtol=1e-14)
+
+
 def test_gamma_is_differentiated_in_degrees(obj):
     x = np.array([0.62, 0.62, 11.8])
     J = obj.jacobian(x)[0]
