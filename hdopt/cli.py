@@ -127,6 +127,40 @@ def analyse(config: Path = ConfigArg,
     out_console.print(f"wrote {len(files)} files to {out}")
 
 
+@app.command()
+@guarded
+def study(config: Path = ConfigArg,
+          out: Path = typer.Option(..., "--out", help="folder for study.csv, trends.md and the figures"),
+          set_: Optional[List[str]] = SetOpt) -> None:
+    """One-at-a-time sweeps of rho_a, rho_f, gamma_deg around a base design; the seed's trend tables."""
+    from rich.progress import Progress
+
+    from .config import load_config
+    from .plots import write_study_figures
+    from .results import atomic_write
+    from .study import run_study, study_designs, trends_markdown
+
+    cfg = load_config(config, set_ or [])
+    if cfg.flexspline.construction != "standard":
+        raise ConfigError("flexspline.construction", cfg.flexspline.construction,
+                          "a study sweeps rho_a, rho_f, gamma_deg: it needs the standard construction")
+    if not cfg.study.sweeps:
+        raise ConfigError("study.sweeps", {}, "name at least one sweep, e.g. study: {sweeps: {rho_a: [0.5, 0.6, 0.7]}}")
+    prepare_out(out)
+    base = cfg.study_base()
+    n = len(study_designs(base, cfg.study.sweeps))
+    with Progress(console=out_console, transient=True) as bar:
+        task = bar.add_task("designs", total=n)
+        df = run_study(cfg.design(), cfg.numerics(), base, cfg.study.sweeps, progress=lambda: bar.advance(task))
+    atomic_write(out / "study.csv", lambda tmp: df.to_csv(tmp, index=False, float_format="%.12g"))
+    text = trends_markdown(df, cfg.analysis.cs_profile)
+    atomic_write(out / "trends.md", lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    figs = write_study_figures(df, out)
+    agree, disagree = text.count("— agrees"), text.count("**disagrees**")
+    out_console.print(f"{n} designs ({int(df['valid'].sum())} valid); trends.md: {agree} statements agree, "
+                      f"{disagree} disagree; wrote {2 + len(figs)} files to {out}")
+
+
 def main() -> None:
     try:
         app()

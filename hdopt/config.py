@@ -104,12 +104,39 @@ class OptimiseConfig(_Section):
         return items
 
 
+class StudyBase(_Section):
+    rho_a: float = Field(0.62, gt=0.0, le=100.0)
+    rho_f: float = Field(0.62, gt=0.0, le=100.0)
+    gamma_deg: float = Field(11.8, gt=-90.0, lt=90.0)
+
+
+class StudyConfig(_Section):
+    base: StudyBase | None = Field(None, description="the design the sweeps start from (default: the flexspline's)")
+    sweeps: dict[Literal["rho_a", "rho_f", "gamma_deg"], list[float]] = Field(
+        default_factory=dict, description="values of each variable, swept alone")
+
+    @field_validator("sweeps")
+    @classmethod
+    def _at_least_two(cls, sweeps):
+        for k, v in sweeps.items():
+            if len(v) < 2:
+                raise ValueError(f"sweep {k} needs at least two values")
+        return sweeps
+
+
 class Config(_Section):
     gear: GearConfig = GearConfig()
     flexspline: FlexsplineConfig = FlexsplineConfig()
     circular: CircularConfig = CircularConfig()
     analysis: AnalysisConfig = AnalysisConfig()
     optimise: OptimiseConfig = OptimiseConfig()
+    study: StudyConfig = StudyConfig()
+
+    def study_base(self) -> dict:
+        b = self.study.base
+        f = self.flexspline
+        return ({"rho_a": b.rho_a, "rho_f": b.rho_f, "gamma_deg": b.gamma_deg} if b is not None
+                else {"rho_a": f.rho_a, "rho_f": f.rho_f, "gamma_deg": f.gamma_deg})
 
     def design(self) -> Design:
         g, f, c = self.gear, self.flexspline, self.circular

@@ -144,3 +144,66 @@ def write_figures(a: Analysis, out, phi_deg: float = 0.0) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     return [_save(tooth_pair(a, phi_deg), out / FIGURES[0]), _save(conjugate_zones(a), out / FIGURES[1]),
             _save(backlash(a), out / FIGURES[2])]
+
+
+def study_figure(df, var: str, cs_profile: str = "fitted"):
+    """Every metric against one swept variable: zones, blank zone, backlash, margin, fitted radii."""
+    import pandas as pd  # noqa: F401 - df is a DataFrame
+
+    sym = {"rho_a": "ρa [mm]", "rho_f": "ρf [mm]", "gamma_deg": "γ [deg]"}[var]
+    s = df[(df["sweep"] == var) & df["valid"].astype(bool)].sort_values(var)
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(2, 3, figsize=(12.5, 7.0))
+        x = s[var]
+        a = ax[0, 0]
+        for col, lab in (("conjugate_length_mm", "conjugate, total"), ("conjugate_length_convex_mm", "convex arc"),
+                         ("conjugate_length_tangent_mm", "tangent"), ("conjugate_length_concave_mm", "concave arc"),
+                         ("secondary_length_mm", "secondary")):
+            a.plot(x, s[col], "o-", ms=3, label=lab)
+        a.set_ylabel("flank length [mm]")
+        a.set_title("Conjugate zones")
+        a.legend(fontsize=7.5)
+        a = ax[0, 1]
+        a.plot(x, s["blank_zone_deg"], "o-", ms=3, color="0.3", label="blank zone")
+        a.plot(x, s["contact_poses_deg"], "s--", ms=3, color="0.6", label="poses with contact")
+        a.set_ylabel("pose range [deg]")
+        a.set_title("Blank zone")
+        a.legend(fontsize=7.5)
+        a = ax[0, 2]
+        for prof, ls in (("fitted", "-"), ("conjugate", "--")):
+            for k, c in (("mean", "#1f77b4"), ("std", "#ff7f0e"), ("max", "#2ca02c")):
+                a.plot(x, s[f"{prof}_backlash_{k}_um"], ls, marker="o", ms=2.5, color=c,
+                       label=f"{k} ({prof} CS)")
+        a.set_yscale("log")
+        a.set_ylabel("backlash [µm]")
+        a.set_title("Backlash of the engaged pairs")
+        a.legend(fontsize=7, ncol=2)
+        a = ax[1, 0]
+        for prof, ls in (("fitted", "-"), ("conjugate", "--")):
+            a.plot(x, s[f"{prof}_interference_margin_um"], ls, marker="o", ms=3, label=f"{prof} CS")
+        a.axhline(0.0, color="k", lw=0.6)
+        a.set_ylabel("interference margin [µm]  (< 0: interference)")
+        a.set_title("Least gap over the path")
+        a.legend(fontsize=7.5)
+        a = ax[1, 1]
+        a.plot(x, s["fitted_cs_concave_radius"], "o-", ms=3, label="CS concave arc")
+        a.plot(x, s["fitted_cs_convex_radius"], "s-", ms=3, label="CS convex arc")
+        a.set_ylabel("fitted radius [mm]")
+        a.set_title("Fitted circular spline")
+        a.legend(fontsize=7.5)
+        a = ax[1, 2]
+        a.plot(x, s["fitted_cs_max_dev_um"], "o-", ms=3, color="#8c564b")
+        a.set_ylabel("max deviation conjugate ↔ fitted [µm]")
+        a.set_title("Fit quality")
+        for a in ax.ravel():
+            a.set_xlabel(sym)
+        fig.suptitle(f"Sweep of {sym.split(' ')[0]}, the other variables at the base design", fontsize=11)
+        fig.tight_layout()
+        return fig
+
+
+def write_study_figures(df, out) -> list[Path]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return [_save(study_figure(df, var), out / f"study_{var}.png")
+            for var in ("rho_a", "rho_f", "gamma_deg") if ((df["sweep"] == var) & df["valid"].astype(bool)).sum() >= 2]
