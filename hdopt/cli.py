@@ -161,6 +161,57 @@ def study(config: Path = ConfigArg,
                       f"{disagree} disagree; wrote {2 + len(figs)} files to {out}")
 
 
+@app.command()
+@guarded
+def export(config: Path = ConfigArg,
+           dxf: Path = typer.Option(..., "--dxf", help="the DXF file to write"),
+           teeth: str = typer.Option("1", "--teeth", help="number of teeth (and tooth spaces), or 'all'"),
+           set_: Optional[List[str]] = SetOpt) -> None:
+    """Export the flexspline tooth, the conjugate and the fitted circular spline to DXF (mm)."""
+    from .analysis import analyse as run
+    from .config import load_config
+    from .export import write_dxf
+
+    cfg = load_config(config, set_ or [])
+    if teeth != "all" and not (teeth.isdigit() and int(teeth) >= 1):
+        raise ConfigError("--teeth", teeth, "must be a whole number >= 1 or 'all'")
+    prepare_out(dxf.parent if str(dxf.parent) else Path("."))
+    a = run(cfg.design(), cfg.numerics())
+    write_dxf(a, dxf, None if teeth == "all" else int(teeth))
+    note = "" if a.fitted_cs is not None else f" (no fitted CS: {a.fitted_error.detail})"
+    out_console.print(f"wrote {dxf}: layers FS, CS_CONJUGATE, CS_FITTED{note}")
+
+
+@app.command()
+@guarded
+def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt analyse or hdopt study")) -> None:
+    """Redraw the figures of a results folder (from its files: summary.json's config, study.csv)."""
+    import json
+
+    import pandas as pd
+
+    from .analysis import analyse as run
+    from .config import load_config
+    from .plots import write_figures, write_study_figures
+
+    if not folder.is_dir():
+        raise ConfigError("FOLDER", str(folder), "is not a folder")
+    drawn = []
+    if (folder / "summary.json").exists():
+        try:
+            summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+            config = summary["config"]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ConfigError("summary.json", str(folder / "summary.json"), f"unreadable ({exc})") from None
+        cfg = load_config(config)
+        drawn += write_figures(run(cfg.design(), cfg.numerics()), folder, cfg.analysis.plot_pose_deg)
+    if (folder / "study.csv").exists():
+        drawn += write_study_figures(pd.read_csv(folder / "study.csv"), folder)
+    if not drawn:
+        raise ConfigError("FOLDER", str(folder), "holds no summary.json or study.csv to draw from")
+    out_console.print(f"redrew {len(drawn)} figures in {folder}: " + ", ".join(p.name for p in drawn))
+
+
 def main() -> None:
     try:
         app()

@@ -102,3 +102,11 @@ def test_missing_config_and_unwritable_out(tmp_path):
     blocker.write_text("x")
     r = run("analyse", REPO / "configs" / "seed_base.yaml", "--out", blocker / "sub")
     assert r.returncode == 2 and "--out" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_plot_redraws_an_analysis(seed_out):
+    out, _ = seed_out
+    (out / "backlash.png").unlink()
+    r = run("plot", out)
+    assert r.returncode == 0, r.stderr
+    assert (out / "backlash.png").stat().st_size > 10_000

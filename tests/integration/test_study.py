@@ -125,3 +125,15 @@ def test_seed_study_config_reproduces_the_seeds_ranges():
     assert min(s["rho_a"]) == 0.40 and max(s["rho_a"]) == 0.90 and len(s["rho_a"]) >= 6
     assert min(s["rho_f"]) == 0.40 and max(s["rho_f"]) == 0.90 and len(s["rho_f"]) >= 6
     assert min(s["gamma_deg"]) == 6 and max(s["gamma_deg"]) == 18 and len(s["gamma_deg"]) >= 6
+
+
+def test_plot_redraws_the_figures(study_out, tmp_path):
+    out, _, _ = study_out
+    for png in out.glob("study_*.png"):
+        png.unlink()
+    r = subprocess.run([sys.executable, "-m", "hdopt.cli", "plot", str(out)], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.glob("study_*.png")) == [f"study_{v}.png" for v in sorted(SWEEPS)]
+    r = subprocess.run([sys.executable, "-m", "hdopt.cli", "plot", str(tmp_path)], capture_output=True, text=True)
+    assert r.returncode == 2 and "no summary.json or study.csv" in r.stderr
