@@ -141,9 +141,9 @@ def study(config: Path = ConfigArg,
     from .study import run_study, study_designs, trends_markdown
 
     cfg = load_config(config, set_ or [])
-    if cfg.flexspline.construction != "standard":
-        raise ConfigError("flexspline.construction", cfg.flexspline.construction,
-                          "a study sweeps rho_a, rho_f, gamma_deg: it needs the standard construction")
+    if cfg.flexspline.construction == "centres" and "gamma_deg" in cfg.study.sweeps:
+        raise ConfigError("study.sweeps.gamma_deg", cfg.study.sweeps["gamma_deg"],
+                          "with construction: centres gamma follows from the centres; sweep rho_a (r1) or rho_f (r2)")
     if not cfg.study.sweeps:
         raise ConfigError("study.sweeps", {}, "name at least one sweep, e.g. study: {sweeps: {rho_a: [0.5, 0.6, 0.7]}}")
     prepare_out(out)

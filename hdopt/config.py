@@ -135,8 +135,11 @@ class Config(_Section):
     def study_base(self) -> dict:
         b = self.study.base
         f = self.flexspline
-        return ({"rho_a": b.rho_a, "rho_f": b.rho_f, "gamma_deg": b.gamma_deg} if b is not None
-                else {"rho_a": f.rho_a, "rho_f": f.rho_f, "gamma_deg": f.gamma_deg})
+        if b is not None:
+            return {"rho_a": b.rho_a, "rho_f": b.rho_f, "gamma_deg": b.gamma_deg}
+        if f.construction == "centres":            # r1, r2 are the radii; gamma is derived per design
+            return {"rho_a": f.r1, "rho_f": f.r2, "gamma_deg": f.gamma_deg}
+        return {"rho_a": f.rho_a, "rho_f": f.rho_f, "gamma_deg": f.gamma_deg}
 
     def design(self) -> Design:
         g, f, c = self.gear, self.flexspline, self.circular

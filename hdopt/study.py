@@ -38,16 +38,23 @@ def run_study(design0, numerics, base: dict, sweeps: dict, progress: Callable[[]
     rows = []
     for sweep, x in study_designs(base, sweeps):
         d = replace(design0, rho_a=x["rho_a"], rho_f=x["rho_f"], gamma=math.radians(x["gamma_deg"]))
+        if design0.centres is not None:            # Liu's construction: rho_a, rho_f are r1, r2; gamma follows
+            c = list(design0.centres)
+            c[0], c[3] = x["rho_a"], x["rho_f"]
+            d = replace(d, centres=tuple(c))
         row = {"sweep": sweep, **x}
         try:
             a = analyse(d, numerics)
             row.update(valid=True, rule="", **flat_metrics(a))
+            row["gamma_deg"] = math.degrees(a.tooth.gamma)
             f = a.fitted_cs
             if f is not None:
                 row.update(fitted_cs_concave_centre_x=f.concave_centre[0], fitted_cs_concave_centre_y=f.concave_centre[1],
                            fitted_cs_convex_centre_x=f.convex_centre[0], fitted_cs_convex_centre_y=f.convex_centre[1])
         except InvalidDesign as exc:
             row.update(valid=False, rule=exc.rule)
+            if design0.centres is not None:
+                row["gamma_deg"] = math.nan          # derived from the centres; there is none
         rows.append(row)
         if progress:
             progress()

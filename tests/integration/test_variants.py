@@ -155,3 +155,34 @@ def test_centres_construction_rejects_overlapping_arcs(liu):
 def test_optimising_needs_the_standard_construction(liu):
     with pytest.raises(ConfigError, match="standard construction"):
         Objectives(liu[0])
+
+
+def test_kinematic_models_study_runs_top_to_bottom(tmp_path):
+    import os
+    import subprocess
+    import sys
+    env = {**os.environ, "HDOPT_STUDY_OUT": str(tmp_path), "MPLBACKEND": "Agg"}
+    r = subprocess.run([sys.executable, str(REPO / "studies" / "03_kinematic_models.py")], capture_output=True,
+                       text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "cosine, small deformation" in r.stdout
+    assert (tmp_path / "kinematic_models.png").stat().st_size > 20_000
+
+
+def test_variants_run_through_study_and_export(tmp_path):
+    import subprocess
+    import sys
+    cli = [sys.executable, "-m", "hdopt.cli"]
+    liu = str(REPO / "configs" / "liu2025.yaml")
+    r = subprocess.run(cli + ["study", liu, "--out", str(tmp_path / "s"), "--set", "study.sweeps.rho_f=[0.74, 0.76, 0.785]"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    import pandas as pd
+    df = pd.read_csv(tmp_path / "s" / "study.csv")
+    assert df.valid.all() and df.gamma_deg.nunique() == 3            # gamma follows from the centres
+    r = subprocess.run(cli + ["export", liu, "--dxf", str(tmp_path / "liu.dxf")], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run(cli + ["study", liu, "--out", str(tmp_path / "t"), "--set", "study.sweeps.gamma_deg=[10, 12]"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "gamma follows from the centres" in r.stderr
