@@ -72,9 +72,6 @@ class Design:
         """The same design with every length multiplied by k (angles and coefficients unchanged)."""
         return replace(self, m=self.m * k, w0=self.w0 * k, rho_a=self.rho_a * k, rho_f=self.rho_f * k)
 
-    def with_variables(self, rho_a: float, rho_f: float, gamma: float) -> "Design":
-        return replace(self, rho_a=rho_a, rho_f=rho_f, gamma=gamma)
-
 
 def seed_base() -> Design:
     """The seed paper's base design (MODEL.md §1 defaults)."""

@@ -84,9 +84,6 @@ class Sensitivity:
                 "conjugate_length_tangent_mm": by_seg[1], "conjugate_length_concave_mm": by_seg[2],
                 "secondary_length_mm": measure_covered([(a, b) for _, a, b in ivs], 2)}
 
-    def conjugate_length(self) -> np.ndarray:
-        return self.conjugate_length_by_segment().sum(axis=0)
-
     def secondary_length(self) -> np.ndarray:
         return self._measure_grad(list(range(len(self.a.pieces))), 2)
 
