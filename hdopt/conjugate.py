@@ -115,10 +115,9 @@ class ConjugateSolver:
 
     # -- contact curves ------------------------------------------------------------------------------------
     def pieces(self, n_pose: int) -> list[Piece]:
-        grid = np.linspace(-HALF_PI, HALF_PI, n_pose)
         out: list[Piece] = []
         for seg in range(3):
-            H = self.margin(seg, grid)
+            grid, H = self._seg_grid(seg, np.linspace(-HALF_PI, HALF_PI, n_pose))
             inside = np.nan_to_num(H, nan=-1.0) >= 0.0
             runs = _runs(inside)
             if not runs:
@@ -126,7 +125,7 @@ class ConjugateSolver:
             # refine the ends of the runs where they are not the ends of the pose range
             fun = lambda x: self.margin(seg, x)  # noqa: E731
             lo_idx = [i0 for i0, _ in runs if i0 > 0]
-            hi_idx = [i1 for _, i1 in runs if i1 < n_pose - 1]
+            hi_idx = [i1 for _, i1 in runs if i1 < len(grid) - 1]
             starts = dict(zip(lo_idx, bracketed_roots(fun, grid[np.array(lo_idx, int) - 1], grid[lo_idx])))
             ends = dict(zip(hi_idx, bracketed_roots(fun, grid[hi_idx], grid[np.array(hi_idx, int) + 1])))
             for i0, i1 in runs:
@@ -142,6 +141,35 @@ class ConjugateSolver:
                 u = self._on_segment(seg, self.contact_on_segment(seg, knots)[0])
                 out.extend(self._monotone(seg, knots, u, tuple(kinds)))
         return out
+
+    def _seg_grid(self, seg: int, grid: np.ndarray, levels: int = 5, split: int = 24):
+        """The pose grid, subdivided wherever the contact crosses an end of the segment between two poses
+        that are both outside: a whole run of contacts can be shorter than a grid step (near the major
+        axis the contact may sweep a whole arc within a few hundredths of a degree, and the arc's root may
+        wrap beyond it within the same step). Returns (grid, margin on it)."""
+        terms = self.margin_terms(seg, grid)
+        lo, hi = self._bounds[seg]
+        jump = hi - lo
+        for _ in range(levels):
+            H = terms.min(axis=0)
+            # both ends outside, one of them in the band, and in between the contact crosses an end of
+            # the segment or moves more than the segment's length (it may cross the whole segment)
+            sgn = np.sign(np.nan_to_num(terms[:2], nan=0.0))
+            crosses = np.any(sgn[:, :-1] * sgn[:, 1:] < 0, axis=0)
+            jumps = np.abs(np.diff(terms[0])) > jump
+            in_band = np.nan_to_num(terms[2:].min(axis=0), nan=-1.0) >= 0.0
+            hidden = ((crosses | jumps) & ~(H[:-1] >= 0.0) & ~(H[1:] >= 0.0) & (in_band[:-1] | in_band[1:])
+                      & (np.diff(grid) > 1e-12))
+            if not hidden.any():
+                break
+            i = np.nonzero(hidden)[0]
+            w = np.linspace(0.0, 1.0, split + 1)[1:-1]
+            new = (grid[i, None] + (grid[i + 1] - grid[i])[:, None] * w[None, :]).ravel()
+            grid = np.r_[grid, new]
+            terms = np.c_[terms, self.margin_terms(seg, new)]
+            order = np.argsort(grid, kind="stable")
+            grid, terms = grid[order], terms[:, order]
+        return grid, terms.min(axis=0)
 
     def _end_kind(self, seg: int, phi1: float) -> str:
         """Which condition ends a run at its refined end pose: the term that is zero there."""

@@ -34,8 +34,14 @@ def seed_variant() -> Design:
     return replace(seed_base(), rho_a=0.5, rho_f=0.75, gamma=math.radians(9.0))
 
 
+def narrow_primary() -> Design:
+    """m 0.5, Zf 200, Zc 202: the convex arc's primary contacts all lie within 0.05 deg of pose, less than
+    a grid step (a whole piece the first solver missed; the brute force found it)."""
+    return replace(seed_base(), m=0.5, z_f=200, z_c=202, w0=0.5, rho_a=0.552, rho_f=1.014, gamma=math.radians(8.49))
+
+
 DESIGNS = {"seed_base": seed_base, "seed_variant": seed_variant, "other_gear_set": other_gear_set,
-           "four_tooth_difference": four_tooth_difference}
+           "four_tooth_difference": four_tooth_difference, "narrow_primary": narrow_primary}
 
 
 @lru_cache(maxsize=None)

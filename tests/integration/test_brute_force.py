@@ -123,3 +123,16 @@ def test_random_designs_agree_with_the_brute_force(design):
         e = p.engaged & np.isfinite(g_r) & np.isfinite(g_l)
         assert e.sum() >= p.engaged.sum() - 1
         assert np.max(np.abs(g_r[e] + g_l[e] - p.backlash[e])) < TOL_MM
+
+
+def test_zone_lengths_agree_with_the_brute_force(pair):
+    """Conjugate and secondary lengths: the measure of flank points with >= 1, >= 2 brute contacts."""
+    a, bm = pair
+    u = np.linspace(0.0, a.tooth.l3, 401)
+    counts = {}
+    for uu, *_ in bm.contacts(u):
+        counts[uu] = counts.get(uu, 0) + 1
+    n = np.array([counts.get(uu, 0) for uu in u])
+    du = u[1] - u[0]
+    assert np.sum(n >= 1) * du == pytest.approx(a.zones.conjugate_length, abs=4 * du)
+    assert np.sum(n >= 2) * du == pytest.approx(a.zones.secondary_length, abs=4 * du)
