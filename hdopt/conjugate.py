@@ -142,7 +142,7 @@ class ConjugateSolver:
                 out.extend(self._monotone(seg, knots, u, tuple(kinds)))
         return out
 
-    def _seg_grid(self, seg: int, grid: np.ndarray, levels: int = 5, split: int = 24):
+    def _seg_grid(self, seg: int, grid: np.ndarray, levels: int = 5, split: int = 24, max_intervals: int = 64):
         """The pose grid, subdivided wherever the contact crosses an end of the segment between two poses
         that are both outside: a whole run of contacts can be shorter than a grid step (near the major
         axis the contact may sweep a whole arc within a few hundredths of a degree, and the arc's root may
@@ -150,6 +150,8 @@ class ConjugateSolver:
         terms = self.margin_terms(seg, grid)
         lo, hi = self._bounds[seg]
         jump = hi - lo
+        if jump <= 1e-9 * self.tooth.l3:              # a segment of no length has no run of contacts
+            return grid, terms.min(axis=0)
         for _ in range(levels):
             H = terms.min(axis=0)
             # both ends outside, one of them in the band, and in between the contact crosses an end of
@@ -163,6 +165,9 @@ class ConjugateSolver:
             if not hidden.any():
                 break
             i = np.nonzero(hidden)[0]
+            if len(i) > max_intervals:                # bounded work: the intervals nearest to a contact first
+                closest = np.argsort(-np.maximum(H[i], H[i + 1]), kind="stable")[:max_intervals]
+                i = np.sort(i[closest])
             w = np.linspace(0.0, 1.0, split + 1)[1:-1]
             new = (grid[i, None] + (grid[i + 1] - grid[i])[:, None] * w[None, :]).ravel()
             grid = np.r_[grid, new]
