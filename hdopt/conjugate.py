@@ -16,7 +16,7 @@ those pieces, and the zone lengths are measures of unions of the pieces' u-inter
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import minimize_scalar
@@ -37,6 +37,7 @@ class Piece:
     phi1: np.ndarray
     u: np.ndarray
     kinds: tuple[str, str] = ("range", "range")   # what ends it: range, turn, seg_lo, seg_hi, band_lo, band_hi
+    curve: int = 0          # pieces of one continuous contact curve share it (runs joined at turns, junctions)
 
     @property
     def u_range(self) -> tuple[float, float]:
@@ -54,6 +55,7 @@ class Contacts:
     phi1: np.ndarray
     x2: np.ndarray
     y2: np.ndarray
+    curve: np.ndarray | None = None     # the contact curve of each contact (Piece.curve)
 
 
 @dataclass(frozen=True)
@@ -139,8 +141,9 @@ class ConjugateSolver:
                     kinds[1] = self._end_kind(seg, ends[i1])
                 knots = np.unique(knots)
                 u = self._on_segment(seg, self.contact_on_segment(seg, knots)[0])
-                out.extend(self._monotone(seg, knots, u, tuple(kinds)))
-        return out
+                run = len({p.curve for p in out})
+                out.extend(replace(p, curve=run) for p in self._monotone(seg, knots, u, tuple(kinds)))
+        return _join_at_junctions(out)
 
     def _seg_grid(self, seg: int, grid: np.ndarray, levels: int = 5, split: int = 24, max_intervals: int = 64):
         """The pose grid, subdivided wherever the contact crosses an end of the segment between two poses
@@ -200,7 +203,7 @@ class ConjugateSolver:
     # -- contacts at given flank points ------------------------------------------------------------------
     def contacts(self, pieces: list[Piece], u_values: np.ndarray) -> Contacts:
         u_values = np.asarray(u_values, dtype=float)
-        tasks = {0: ([], [], []), 1: ([], [], []), 2: ([], [], [])}
+        tasks = {0: ([], [], [], []), 1: ([], [], [], []), 2: ([], [], [], [])}
         for p in pieces:
             lo, hi = p.u_range
             sel = u_values[(u_values >= lo) & (u_values <= hi)]
@@ -214,15 +217,17 @@ class ConjugateSolver:
             ua, ub = uu[k], uu[k + 1]
             # a point exactly on a knot: take the knot
             exact_a, exact_b = sel == ua, sel == ub
-            ta, tb, tu = tasks[p.segment]
+            ta, tb, tu, tc = tasks[p.segment]
             ta.append(np.where(exact_a, a, np.where(exact_b, b, np.minimum(a, b))))
             tb.append(np.where(exact_a, a, np.where(exact_b, b, np.maximum(a, b))))
             tu.append(sel)
-        U, S, F = [], [], []
-        for seg, (ta, tb, tu) in tasks.items():
+            tc.append(np.full(sel.shape, p.curve))
+        U, S, F, K = [], [], [], []
+        for seg, (ta, tb, tu, tc) in tasks.items():
             if not ta:
                 continue
             a, b, uj = np.concatenate(ta), np.concatenate(tb), np.concatenate(tu)
+            K.append(np.concatenate(tc))
             root = a.copy()
             open_ = a != b
             target = uj[open_]
@@ -234,12 +239,12 @@ class ConjugateSolver:
         if not U:
             empty = np.zeros(0)
             return Contacts(empty, empty.astype(int), empty.astype(int), empty, empty, empty, empty)
-        u, seg, phi1 = np.concatenate(U), np.concatenate(S), np.concatenate(F)
+        u, seg, phi1, curve = np.concatenate(U), np.concatenate(S), np.concatenate(F), np.concatenate(K)
         order = np.lexsort((phi1, u))
-        u, seg, phi1 = u[order], seg[order], phi1[order]
+        u, seg, phi1, curve = u[order], seg[order], phi1[order], curve[order]
         # the same contact reached from two pieces (a junction or a turning point): keep one
         dup = np.r_[False, (np.diff(u) == 0.0) & (np.abs(np.diff(phi1)) < 1e-9)]
-        u, phi1 = u[~dup], phi1[~dup]
+        u, phi1, curve = u[~dup], phi1[~dup], curve[~dup]
         seg = self.tooth.segment_index(u)          # a junction point belongs to the segment above it
         first = np.r_[True, np.diff(u) != 0.0]
         idx = np.arange(len(u))
@@ -247,7 +252,7 @@ class ConjugateSolver:
         branch = idx - start + 1
         x1, y1 = self.tooth.point(u)
         x2, y2 = to_s2(self.wave.kinematics(phi1), x1, y1)
-        return Contacts(u, seg, branch, self.wave.phi_of_phi1(phi1), phi1, x2, y2)
+        return Contacts(u, seg, branch, self.wave.phi_of_phi1(phi1), phi1, x2, y2, curve)
 
     # -- zones ---------------------------------------------------------------------------------------------
     def zones(self, pieces: list[Piece]) -> Zones:
@@ -292,6 +297,23 @@ def segment_contact(seg: int, t, kin, mid, xp=np):
     if seg == 0:
         return t.rho_a * (t.psi_a - psi), centre[0] + t.rho_a * xp.cos(psi), centre[1] + t.rho_a * xp.sin(psi)
     return t.l2 + t.rho_f * (psi - t.gamma), centre[0] - t.rho_f * xp.cos(psi), centre[1] - t.rho_f * xp.sin(psi)
+
+
+def _join_at_junctions(pieces: list[Piece]) -> list[Piece]:
+    """One curve id for runs of neighbouring segments that meet at a junction (the same u and pose)."""
+    parent = {p.curve: p.curve for p in pieces}
+
+    def find(c):
+        while parent[c] != c:
+            c = parent[c]
+        return c
+
+    ends = [(p.curve, p.segment, float(p.u[i]), float(p.phi1[i])) for p in pieces for i in (0, -1)]
+    for c1, s1, u1, f1 in ends:
+        for c2, s2, u2, f2 in ends:
+            if abs(s1 - s2) == 1 and u1 == u2 and abs(f1 - f2) < 1e-9:
+                parent[find(c1)] = find(c2)
+    return [replace(p, curve=find(p.curve)) for p in pieces]
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

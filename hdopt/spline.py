@@ -40,7 +40,7 @@ class FlankTable:
         return np.interp(R, self.R, self.theta)
 
 
-PHI_JUMP = math.radians(1.0)     # consecutive primary points further apart in pose belong to different pieces
+PHI_JUMP = math.radians(1.0)     # without curve ids: primary points further apart in pose are not joined
 HIDE_TOL = 1e-6                  # mm: a point this far behind another piece at its radius is hidden
 
 
@@ -104,8 +104,8 @@ class ConjugateCS:
     """The curve of the primary contacts, one point per u (ordered by u), undercut parts removed.
 
     The primary branch may jump from one contact curve to another (a new, earlier contact appears):
-    consecutive points are joined only when they are neighbours on the flank and close in pose, so
-    the curve is a set of pieces. Where the curve folds back in radius (R not monotone along u) it
+    consecutive points are joined only when they are neighbours on the flank and on one contact curve
+    (Contacts.curve; without it, when they are within 1 deg of pose), so the profile is a set of pieces. Where the curve folds back in radius (R not monotone along u) it
     undercuts itself; at each radius the point of larger theta (less CS material) is kept.
     """
 
@@ -125,7 +125,8 @@ class ConjugateCS:
         R, th = np.hypot(x, y), np.arctan2(x, y)
         grid = np.unique(c.u) if flank_u is None else np.asarray(flank_u)
         pos = np.searchsorted(grid, u)
-        joined = (np.diff(pos) == 1) & (np.abs(np.diff(phi)) <= PHI_JUMP)
+        same = np.diff(c.curve[m]) == 0 if c.curve is not None else np.abs(np.diff(phi)) <= PHI_JUMP
+        joined = (np.diff(pos) == 1) & same
         undercut = bool(len(R) > 1 and np.any(np.diff(R) > 1e-12 * R[0]))
         keep = np.ones(len(R), dtype=bool)
         if undercut:
