@@ -12,6 +12,7 @@ import numpy as np
 
 from .analysis import Analysis
 from .conjugate import Piece
+from .spline import FlankTable
 from .symbolic import SymbolicModel, dense, mapped
 
 
@@ -252,8 +253,6 @@ class BacklashSensitivity:
             dc.append(-np.linalg.solve(Hcc, rhs))
         self.c = np.array([*f.concave_centre, f.concave_radius, *f.convex_centre, f.convex_radius])
         self.dc = np.vstack(dc)                                       # (6, 3)
-        self.side = f.table.side
-        self.r_t1, self.r_t2 = f.table.r_tangent
 
     # -- theta_CS(R) with its derivatives -------------------------------------------------------------
     def cs_theta(self, R: np.ndarray):
@@ -261,22 +260,20 @@ class BacklashSensitivity:
         R = np.atleast_1d(np.asarray(R, float))
         if self.profile == "fitted":
             th, dth, dR = np.zeros(len(R)), np.zeros((len(R), 3)), np.zeros(len(R))
-            piece = np.where(R >= self.r_t1, "concave", np.where(R >= self.r_t2, "line", "convex"))
-            signs = self.s.a.fitted_cs.table.signs
+            table = self.s.a.fitted_cs.table
+            piece = table.piece_of(R)
             for k, name in enumerate(("concave", "line", "convex")):
-                m = np.nonzero(piece == name)[0]
+                m = np.nonzero(piece == k)[0]
                 if m.size == 0:
                     continue
                 f = mapped(self._ff[name], m.size)
-                out = [dense(o) for o in f(self.c, signs[k], self.side, R[m][None, :])]
+                out = [dense(o) for o in f(self.c, table.signs[k], table.side, R[m][None, :])]
                 th[m] = np.ravel(out[0])
                 dth[m] = blocks(out[1], 6)[:, 0] @ self.dc
                 dR[m] = np.ravel(out[2])
             return th, dth, dR
-        # the table is the kept conjugate points sorted by radius (FlankTable.from_points), CasADi values
-        order = np.argsort(self.cs_R, kind="stable")
-        keep = np.r_[True, np.diff(self.cs_R[order]) > 0.0][: len(order)]
-        idx = order[keep]
+        # the table of FlankTable.from_points, from the CasADi values of the kept conjugate points
+        idx = FlankTable.order(self.cs_R)
         Rt, tht = self.cs_R[idx], self.cs_th[idx]
         k = np.clip(np.searchsorted(Rt, R) - 1, 0, len(Rt) - 2)
         ia, ib = idx[k], idx[k + 1]

@@ -24,13 +24,17 @@ class FlankTable:
     R: np.ndarray
     theta: np.ndarray
 
+    @staticmethod
+    def order(R) -> np.ndarray:
+        """Indices of the points that make the table: sorted by radius, the first of equal radii."""
+        order = np.argsort(R, kind="stable")
+        return order[np.r_[True, np.diff(R[order]) > 0.0][: len(order)]]
+
     @classmethod
     def from_points(cls, x, y) -> "FlankTable":
         R, th = np.hypot(x, y), np.arctan2(x, y)
-        order = np.argsort(R, kind="stable")
-        R, th = R[order], th[order]
-        keep = np.r_[True, np.diff(R) > 0.0][: len(R)]
-        return cls(R[keep], th[keep])
+        idx = cls.order(R)
+        return cls(R[idx], th[idx])
 
     @property
     def span(self) -> tuple[float, float]:
