@@ -99,8 +99,11 @@ def flank_points(tooth: FlexsplineTooth, pieces, n: int) -> np.ndarray:
     return u[np.r_[True, np.diff(u) > 1e-9 * tooth.l3]]
 
 
-def analyse(design: Design, numerics: Numerics = Numerics()) -> Analysis:
-    """The full analysis; raises InvalidDesign where the flexspline tooth does not exist."""
+def analyse(design: Design, numerics: Numerics = Numerics(), profiles=CS_PROFILES) -> Analysis:
+    """The full analysis; raises InvalidDesign where the flexspline tooth does not exist.
+
+    `profiles`: the CS profiles whose backlash is computed (the others are None in `backlash`); the
+    objectives ask only for the one they use."""
     tooth = FlexsplineTooth.from_design(design)
     wave = build_wave(design)
     solver = ConjugateSolver(tooth, wave, design.band)
@@ -119,7 +122,7 @@ def analyse(design: Design, numerics: Numerics = Numerics()) -> Analysis:
         fit_err = exc
     backlash: dict[str, BacklashResult | None] = {}
     for name, table in (("conjugate", conj.table), ("fitted", fitted.table if fitted else None)):
-        if table is None:
+        if table is None or name not in profiles:
             backlash[name] = None
             continue
         model = GapModel(tooth, wave, table, design.r_c, numerics.n_gap_flank)

@@ -81,10 +81,11 @@ class ConjugateSolver:
         self._mids = (0.5 * (t.gamma + t.psi_a), None, 0.5 * (t.gamma + t.psi_d))
 
     # -- the closed forms ------------------------------------------------------------------------------
-    def contact_on_segment(self, seg: int, phi1):
-        """(u, x1, y1, kin) of the contact of segment seg at pose phi1 (see `segment_contact`)."""
+    def contact_on_segment(self, seg: int, phi1, pose: bool = True):
+        """(u, x1, y1, kin) of the contact of segment seg at pose phi1 (see `segment_contact`); pose=False:
+        kin without the pose angles (the contact itself needs only the rates)."""
         phi1 = np.asarray(phi1, dtype=float)
-        kin = self.wave.kinematics(phi1)
+        kin = self.wave.kinematics(phi1, pose=pose)
         with np.errstate(divide="ignore", invalid="ignore"):
             u, x, y = segment_contact(seg, self.tooth, kin, self._mids[seg])
         return u, x, y, kin
@@ -140,7 +141,7 @@ class ConjugateSolver:
                     knots = np.r_[knots, ends[i1]]
                     kinds[1] = self._end_kind(seg, ends[i1])
                 knots = np.unique(knots)
-                u = self._on_segment(seg, self.contact_on_segment(seg, knots)[0])
+                u = self._on_segment(seg, self.contact_on_segment(seg, knots, pose=False)[0])
                 run = len({p.curve for p in out})
                 out.extend(replace(p, curve=run) for p in self._monotone(seg, knots, u, tuple(kinds)))
         return _join_at_junctions(out)
@@ -191,7 +192,7 @@ class ConjugateSolver:
         knots, u = knots.copy(), u.copy()
         for k in turns:
             sgn = du[k - 1]       # +1: a maximum of u
-            res = minimize_scalar(lambda x: -sgn * float(self.contact_on_segment(seg, x)[0]),
+            res = minimize_scalar(lambda x: -sgn * float(self.contact_on_segment(seg, x, pose=False)[0]),
                                   bounds=(knots[k - 1], knots[k + 1]), method="bounded",
                                   options={"xatol": 1e-13})
             knots[k], u[k] = float(res.x), float(self._on_segment(seg, -sgn * res.fun))
@@ -232,7 +233,8 @@ class ConjugateSolver:
             open_ = a != b
             target = uj[open_]
             root[open_] = bracketed_roots(
-                lambda x: self._on_segment(seg, self.contact_on_segment(seg, x)[0]) - target, a[open_], b[open_])
+                lambda x: self._on_segment(seg, self.contact_on_segment(seg, x, pose=False)[0]) - target,
+                a[open_], b[open_])
             U.append(uj)
             S.append(np.full(uj.shape, seg))
             F.append(root)

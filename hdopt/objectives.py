@@ -15,6 +15,7 @@ An invalid design is `valid == False` with its rule; it never raises and its F, 
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -24,6 +25,7 @@ from .errors import ConfigError, InvalidDesign
 from .metrics import flat_metrics, resolve
 
 DEG = math.pi / 180.0
+CACHE_SIZE = 512                # ~100 kB an analysis
 # metrics with an exact derivative; the others may be evaluated but not differentiated
 DIFFERENTIABLE = {"conjugate_length_mm", "conjugate_length_convex_mm", "conjugate_length_tangent_mm",
                   "conjugate_length_concave_mm", "secondary_length_mm", "blank_zone_deg", "contact_poses_deg",
@@ -58,7 +60,16 @@ class Objectives:
         self.senses = [k[2] for k in self._keys]
         self.constraint_names = list(self.cfg.optimise.constraints)
         self._bounds = [(resolve(n, prof), v) for n, v in self.cfg.optimise.constraints.items()]
+        self._profiles = tuple(sorted({p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}))
         self._model = None
+        self._cache: OrderedDict = OrderedDict()   # the analyses of the latest designs, for jacobian after evaluate
+
+    def __getstate__(self):
+        # what a worker needs is the config; the CasADi graphs and the cache are rebuilt there
+        return {"cfg": self.cfg}
+
+    def __setstate__(self, state):
+        self.__init__(state["cfg"])
 
     # -- values ---------------------------------------------------------------------------------------
     def _design(self, x):
@@ -66,11 +77,24 @@ class Objectives:
         return replace(self.base, rho_a=rho_a, rho_f=rho_f, gamma=gamma_deg * DEG)
 
     def _analyse(self, x):
-        """(analysis, None) or (None, rule); never raises for a bad design."""
+        """(analysis, None) or (None, rule); never raises for a bad design. The latest CACHE_SIZE results
+        are kept, so that a jacobian of the designs just evaluated does not analyse them again."""
+        key = tuple(float(v) for v in x)
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit
+        out = self._analyse_uncached(x)
+        self._cache[key] = out
+        while len(self._cache) > CACHE_SIZE:
+            self._cache.popitem(last=False)
+        return out
+
+    def _analyse_uncached(self, x):
         if not np.all(np.isfinite(x)):
             return None, "not_finite"
         try:
-            a = analyse(self._design(x), self.numerics)
+            a = analyse(self._design(x), self.numerics, profiles=self._profiles)
         except InvalidDesign as exc:
             return None, exc.rule
         needs_fit = any(p == "fitted" for _, p, _ in self._keys) or any(p == "fitted" for (_, p, _), _ in self._bounds)

@@ -291,63 +291,87 @@ class BacklashSensitivity:
             return np.zeros(3), np.zeros(3)
         return self.cs_dR[np.argmin(self.cs_R)], self.cs_dR[np.argmax(self.cs_R)]
 
-    # -- the FS samples at a pose ------------------------------------------------------------------------
-    def fs_samples(self, phi1: float):
-        """R, theta of the FS samples at pose phi1 with d/dp (total: the samples move with l3) and d/dphi1."""
+    # -- FS samples at poses ----------------------------------------------------------------------------
+    def fs_at(self, phi1, idx):
+        """R, theta of FS sample idx[i] at pose phi1[i] (arrays of one length) with d/dp (total: the samples
+        move with l3) and d/dphi1, from the CasADi graphs: (R, th, dR (n, 3), dth (n, 3), dRf, dthf)."""
         s, a = self.s, self.s.a
-        u = self.model.u
-        n = len(u)
-        du = (np.arange(n) / (n - 1))[:, None] * s.dl[2][None, :]
+        phi1, idx = np.asarray(phi1, float), np.asarray(idx, int)
+        u_all = self.model.u
+        u = u_all[idx]
+        du = (idx / (len(u_all) - 1))[:, None] * s.dl[2][None, :]
         seg = a.tooth.segment_index(u)
+        n = len(u)
         R, th = np.zeros(n), np.zeros(n)
         dR, dth, dRf, dthf = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n)
         for k in range(3):
             m = np.nonzero(seg == k)[0]
             if m.size == 0:
                 continue
-            pt = s.m.call(s.m.point[k], s.p, s.turns, u[m][None, :], phi1)
+            pt = s.m.call(s.m.point[k], s.p, s.turns, u[m][None, :], phi1[m][None, :])
             R[m], th[m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
             dR[m] = blocks(pt["dR_dp"], 3)[:, 0] + np.ravel(pt["dR_du"])[:, None] * du[m]
             dth[m] = blocks(pt["dtheta_dp"], 3)[:, 0] + np.ravel(pt["dtheta_du"])[:, None] * du[m]
             dRf[m], dthf[m] = np.ravel(pt["dR_dphi1"]), np.ravel(pt["dtheta_dphi1"])
         return R, th, dR, dth, dRf, dthf
 
-    def gap_grad(self, phi1: float):
-        """gap_R at pose phi1 from the CasADi graphs, its d/dp at fixed pose and d/dphi1 (mm), from the
-        candidate that is active in the numeric solution."""
-        kind, k = self.model.active(np.array([phi1]))[0]
-        R, th, dR, dth, dRf, dthf = self.fs_samples(phi1)
+    def _extreme_samples(self, phi1):
+        """Numeric FS radii at poses phi1: (R (n, n_u), index of the least, index of the largest)."""
+        R, _ = self.model._flank_s2(phi1)
+        return R, np.argmin(R, axis=1), np.argmax(R, axis=1)
 
-        def sample(i):
-            t, tp, tR = self.cs_theta(R[i])
-            return (t[0] - th[i], tp[0] + tR[0] * dR[i] - dth[i], tR[0] * dRf[i] - dthf[i])
-
-        if kind == "sample":
-            v, g, gf = sample(k)
-        elif kind == "vertex":
-            (y0, g0, f0), (y1, g1, f1), (y2, g2, f2) = sample(k - 1), sample(k), sample(k + 1)
+    def gap_grads(self, phi1):
+        """gap_R at poses phi1 from the CasADi graphs, its d/dp at fixed pose (n, 3) and d/dphi1 (mm), each
+        from the candidate that is active in the numeric solution; all poses in one pass."""
+        phi1 = np.atleast_1d(np.asarray(phi1, float))
+        n = len(phi1)
+        active = self.model.active(phi1)
+        kind = np.array([k for k, _ in active])
+        k = np.array([i for _, i in active])
+        R_num, i_min, i_max = self._extreme_samples(phi1)
+        lo_cs, hi_cs = self.model.cs.span
+        # every sample each pose needs: the active one and its neighbours, or the edge's two and extreme
+        is_v, is_lo, is_hi = kind == "vertex", kind == "edge_lo", kind == "edge_hi"
+        own_lo = R_num[np.arange(n), i_min] >= lo_cs
+        own_hi = R_num[np.arange(n), i_max] <= hi_cs
+        ext = np.where(is_lo, i_min, i_max)
+        cols = np.stack([np.where(is_v, k - 1, np.where(is_lo | is_hi, k - 1, k)), k,
+                         np.where(is_v, k + 1, np.where(is_lo | is_hi, ext, k))], axis=1)
+        R, th, dR, dth, dRf, dthf = (x.reshape(n, 3, *x.shape[1:]) for x in
+                                     self.fs_at(np.repeat(phi1, 3), cols.ravel()))
+        # gap terms of the three samples: value, d/dp, d/dphi1
+        t, tp, tR = self.cs_theta(R.ravel())
+        t, tp, tR = t.reshape(n, 3), tp.reshape(n, 3, 3), tR.reshape(n, 3)
+        y = t - th
+        gy = tp + tR[..., None] * dR - dth
+        fy = tR * dRf - dthf
+        v, g, gf = y[:, 1].copy(), gy[:, 1].copy(), fy[:, 1].copy()
+        if is_v.any():
+            y0, y1, y2 = y[is_v, 0], y[is_v, 1], y[is_v, 2]
             D, C = y2 - y0, y0 - 2 * y1 + y2
-            v = y1 - D * D / (8 * C)
-            w0, w1, w2 = D / (4 * C) + D * D / (8 * C * C), 1 - D * D / (4 * C * C), -D / (4 * C) + D * D / (8 * C * C)
-            g, gf = w0 * g0 + w1 * g1 + w2 * g2, w0 * f0 + w1 * f1 + w2 * f2
-        else:
-            lo_cs, hi_cs = self.model.cs.span
+            w = np.stack([D / (4 * C) + D * D / (8 * C * C), 1 - D * D / (4 * C * C),
+                          -D / (4 * C) + D * D / (8 * C * C)], axis=1)
+            v[is_v] = y1 - D * D / (8 * C)
+            g[is_v] = np.einsum("nj,njk->nk", w, gy[is_v])
+            gf[is_v] = np.einsum("nj,nj->n", w, fy[is_v])
+        edge = is_lo | is_hi
+        if edge.any():
             d_lo, d_hi = self.cs_span_grads()
-            if kind == "edge_lo":
-                own = R.min() >= lo_cs
-                Re, dRe, dRef = (R.min(), dR[np.argmin(R)], dRf[np.argmin(R)]) if own else (lo_cs, d_lo, 0.0)
-            else:
-                own = R.max() <= hi_cs
-                Re, dRe, dRef = (R.max(), dR[np.argmax(R)], dRf[np.argmax(R)]) if own else (hi_cs, d_hi, 0.0)
-            a_, b_ = k - 1, k
-            den = R[a_] - R[b_]
-            w = (R[a_] - Re) / den
-            dw = ((dR[a_] - dRe) * den - (R[a_] - Re) * (dR[a_] - dR[b_])) / den ** 2
-            dwf = ((dRf[a_] - dRef) * den - (R[a_] - Re) * (dRf[a_] - dRf[b_])) / den ** 2
-            t, tp, tR = self.cs_theta(Re)
-            v = t[0] - (th[a_] + w * (th[b_] - th[a_]))
-            g = tp[0] + tR[0] * dRe - (dth[a_] + w * (dth[b_] - dth[a_]) + (th[b_] - th[a_]) * dw)
-            gf = tR[0] * dRef - (dthf[a_] + w * (dthf[b_] - dthf[a_]) + (th[b_] - th[a_]) * dwf)
+            own = np.where(is_lo, own_lo, own_hi)[edge]
+            Re = np.where(own, R[edge, 2], np.where(is_lo[edge], lo_cs, hi_cs))
+            dRe = np.where(own[:, None], dR[edge, 2], np.where(is_lo[edge][:, None], d_lo, d_hi))
+            dRef = np.where(own, dRf[edge, 2], 0.0)
+            Ra, Rb, dRa, dRb, fa, fb = R[edge, 0], R[edge, 1], dR[edge, 0], dR[edge, 1], dRf[edge, 0], dRf[edge, 1]
+            tha, thb, dtha, dthb = th[edge, 0], th[edge, 1], dth[edge, 0], dth[edge, 1]
+            den = Ra - Rb
+            w = (Ra - Re) / den
+            dw = ((dRa - dRe) * den[:, None] - ((Ra - Re))[:, None] * (dRa - dRb)) / (den ** 2)[:, None]
+            dwf = ((fa - dRef) * den - (Ra - Re) * (fa - fb)) / den ** 2
+            te, tpe, tRe = self.cs_theta(Re)
+            v[edge] = te - (tha + w * (thb - tha))
+            g[edge] = (tpe + tRe[:, None] * dRe
+                       - (dtha + w[:, None] * (dthb - dtha) + (thb - tha)[:, None] * dw))
+            gf[edge] = tRe * dRef - (dthf[edge, 0] + w * (dthf[edge, 1] - dthf[edge, 0]) + (thb - tha) * dwf)
         r_c = self.model.r_c
         return r_c * v, r_c * g, r_c * gf
 
@@ -357,9 +381,10 @@ class BacklashSensitivity:
         p = self.result.pairs
         phi1 = self.s.a.wave.phi1_of_phi(p.phi)
         val, out = np.full(len(p.phi), np.nan), np.full((len(p.phi), 3), np.nan)
-        for j in np.nonzero(p.engaged)[0]:
-            (vr, gr, _), (vl, gl, _) = self.gap_grad(phi1[j]), self.gap_grad(-phi1[j])
-            val[j], out[j] = vr + vl, gr + gl
+        j = np.nonzero(p.engaged)[0]
+        if j.size:
+            v, g, _ = self.gap_grads(np.r_[phi1[j], -phi1[j]])
+            val[j], out[j] = v[:j.size] + v[j.size:], g[:j.size] + g[j.size:]
         return val, out
 
     def summary(self) -> dict[str, tuple[float, np.ndarray]]:
@@ -374,18 +399,18 @@ class BacklashSensitivity:
 
     def margin(self) -> tuple[float, np.ndarray]:
         r = self.result
-        v, g, gf = self.gap_grad(r.margin_phi1)
+        v, g, gf = (x[0] for x in self.gap_grads(np.array([r.margin_phi1])))
         if r.margin_kind in ("grid", "zoom"):
             return v, g                                # an interior minimum: the pose is stationary
         return v, g + gf * self._edge_pose_grad(r.margin_phi1)
 
     def _edge_pose_grad(self, phi1: float) -> np.ndarray:
         """d(pose where the common span closes)/dp: overlap = min(R_fs_max, hi) - max(R_fs_min, lo) = 0."""
-        R, _, dR, _, dRf, _ = self.fs_samples(phi1)
+        _, i_min, i_max = self._extreme_samples(np.array([phi1]))
+        R, _, dR, _, dRf, _ = self.fs_at(np.array([phi1, phi1]), np.r_[i_min, i_max])
         lo_cs, hi_cs = self.model.cs.span
         d_lo, d_hi = self.cs_span_grads()
-        i_max, i_min = np.argmax(R), np.argmin(R)
-        top = (dR[i_max], dRf[i_max]) if R[i_max] <= hi_cs else (d_hi, 0.0)
-        bot = (dR[i_min], dRf[i_min]) if R[i_min] >= lo_cs else (d_lo, 0.0)
+        top = (dR[1], dRf[1]) if R[1] <= hi_cs else (d_hi, 0.0)
+        bot = (dR[0], dRf[0]) if R[0] >= lo_cs else (d_lo, 0.0)
         d_ov_dp, d_ov_dphi1 = top[0] - bot[0], top[1] - bot[1]
         return -d_ov_dp / d_ov_dphi1

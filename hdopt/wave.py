@@ -7,6 +7,7 @@ backend can evaluate the same expressions.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -76,12 +77,16 @@ class NeutralCurve:
         """The polar angle phi1 of the tooth's origin at the motion parameter (itself, here)."""
         return np.asarray(phi1, dtype=float)
 
-    def kinematics(self, phi1, xp=np) -> Kinematics:
+    def kinematics(self, phi1, xp=np, pose: bool = True) -> Kinematics:
+        """The pose quantities at phi1; pose=False leaves out g and beta (None), which need phi(phi1), for
+        the contact conditions, which depend on the rates only."""
         rho, drho, d2rho = self.radius(phi1, xp)
-        phi = self.phi_of_phi1(phi1) if xp is np else self.phi_of_phi1_xp(phi1, xp)
         mu = xp.arctan(-drho / rho)
         dmu = -(d2rho * rho - drho * drho) / (rho * rho + drho * drho)
         dg = 1.0 - self.ratio * xp.sqrt(rho * rho + drho * drho) / self.r_m
+        if not pose:
+            return Kinematics(rho, drho, None, None, mu, dg, dg + dmu)
+        phi = self.phi_of_phi1(phi1) if xp is np else self.phi_of_phi1_xp(phi1, xp)
         g = phi1 - self.ratio * phi
         return Kinematics(rho, drho, g, g + mu, mu, dg, dg + dmu)
 
@@ -132,9 +137,17 @@ class EllipticWave(NeutralCurve):
         a [E(m) - E(pi/2 - t | m)], m = 1 - b^2/a^2.
         """
         phi1 = np.asarray(phi1, dtype=float)
-        m = 1.0 - (self.b / self.a) ** 2
         t = np.arctan2(self.a * np.sin(phi1), self.b * np.cos(phi1))
-        return self.a * (ellipe(m) - ellipeinc(np.pi / 2.0 - t, m)) / self.r_m
+        return self.a * (self._quarter - ellipeinc(np.pi / 2.0 - t, self._m)) / self.r_m
+
+    @functools.cached_property
+    def _m(self) -> float:
+        return 1.0 - (self.b / self.a) ** 2
+
+    @functools.cached_property
+    def _quarter(self) -> float:
+        """E(m): a quarter of the perimeter / a."""
+        return float(ellipe(self._m))
 
 
 @dataclass(frozen=True)
@@ -196,7 +209,7 @@ class SmallDeformationWave(NeutralCurve):
         phi = np.asarray(phi, dtype=float)
         return phi - self.w0 * np.sin(2.0 * phi) / (2.0 * self.r_m)
 
-    def kinematics(self, phi, xp=np) -> Kinematics:
+    def kinematics(self, phi, xp=np, pose: bool = True) -> Kinematics:
         rho, drho, _ = self.radius(phi, xp)
         k = 2.0 * self.w0 / self.r_m
         mu, dmu = k * xp.sin(2.0 * phi), 2.0 * k * xp.cos(2.0 * phi)
