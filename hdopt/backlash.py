@@ -51,14 +51,19 @@ class GapModel:
         self.u = np.linspace(0.0, tooth.l3, n_u)
         self.x1, self.y1 = tooth.point(self.u)
 
-    def _flank_s2(self, phi1):
+    def _flank_xy(self, phi1):
+        """x2, y2 (n_pose, n_u) of the FS samples at poses phi1."""
         kin = self.wave.kinematics(np.asarray(phi1, dtype=float)[:, None])
-        x2, y2 = to_s2(kin, self.x1[None, :], self.y1[None, :])
-        return np.hypot(x2, y2), np.arctan2(x2, y2)
+        return to_s2(kin, self.x1[None, :], self.y1[None, :])
+
+    def _flank_s2(self, phi1, angles: bool = True):
+        """R (n_pose, n_u) of the FS samples at poses phi1 and, with angles, their theta."""
+        x2, y2 = self._flank_xy(phi1)
+        return np.hypot(x2, y2), (np.arctan2(x2, y2) if angles else None)
 
     def overlap(self, phi1):
         """Length of the common radial span (negative: no overlap)."""
-        R, _ = self._flank_s2(np.atleast_1d(phi1))
+        R, _ = self._flank_s2(np.atleast_1d(phi1), angles=False)
         lo_cs, hi_cs = self.cs.span
         return np.minimum(R.max(axis=1), hi_cs) - np.maximum(R.min(axis=1), lo_cs)
 
@@ -69,29 +74,41 @@ class GapModel:
         - "vertex": the parabola through the least sample and its neighbours (index: the middle sample);
         - "edge_lo", "edge_hi": the ends of the common span, the FS flank interpolated between the
           samples k-1 and k (index: k).
-        Values are +inf where a candidate does not apply; the gap is r_c times the least of them.
+        Values are +inf where a candidate does not apply; the gap is r_c times the least of them. Only
+        the poses where the flanks share radii are worked out (the others have no gap).
         """
         phi1 = np.atleast_1d(np.asarray(phi1, dtype=float))
-        R, th = self._flank_s2(phi1)
+        n, n_u = len(phi1), len(self.u)
+        x2, y2 = self._flank_xy(phi1)
+        R_all = np.hypot(x2, y2)
         lo_cs, hi_cs = self.cs.span
-        lo = np.maximum(R.min(axis=1), lo_cs)
-        hi = np.minimum(R.max(axis=1), hi_cs)
+        lo_all = np.maximum(R_all.min(axis=1), lo_cs)
+        hi_all = np.minimum(R_all.max(axis=1), hi_cs)
+        engaged = hi_all >= lo_all
+        e = np.nonzero(engaged)[0]
+        R, th = R_all[e], np.arctan2(x2[e], y2[e])
+        lo, hi = lo_all[e], hi_all[e]
         d = self.cs.theta_at(R) - th
         inside = (R >= lo[:, None]) & (R <= hi[:, None])
         dm = np.where(inside, d, np.inf)
-        k = np.argmin(dm, axis=1)
-        rows = np.arange(len(phi1))
-        kk = np.clip(k, 1, R.shape[1] - 2)
+        k = np.argmin(dm, axis=1) if len(e) else np.zeros(0, int)
+        rows = np.arange(len(e))
+        kk = np.clip(k, 1, n_u - 2)
         y0, y1, y2 = dm[rows, kk - 1], dm[rows, kk], dm[rows, kk + 1]
         with np.errstate(invalid="ignore"):
             curv = y0 - 2.0 * y1 + y2
             vertex = y1 - (y2 - y0) ** 2 / (8.0 * curv)
         ok = (k == kk) & np.isfinite(y0) & np.isfinite(y2) & (curv > 0.0)
-        out = [("sample", dm, None), ("vertex", np.where(ok, vertex, np.inf)[:, None], kk)]
+
+        def full(values, fill=np.inf):
+            out = np.full((n, *values.shape[1:]), fill, dtype=values.dtype)
+            out[e] = values
+            return out
+
+        out = [("sample", full(dm), None), ("vertex", full(np.where(ok, vertex, np.inf))[:, None], full(kk, 1))]
         for name, edge in (("edge_lo", lo), ("edge_hi", hi)):
             val, ke = self._edge_value(R, th, edge)
-            out.append((name, val[:, None], ke))
-        engaged = hi >= lo
+            out.append((name, full(val)[:, None], full(ke, 1)))
         return out, engaged
 
     def gap(self, phi1):
