@@ -22,7 +22,11 @@ SENSES.update({f"{p}_{k}": v for p in PROFILES for k, v in PER_PROFILE.items()})
 SENSES["fitted_cs_max_dev_um"] = "min"
 
 DEFAULT_OBJECTIVES = ("backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm")
-DEFAULT_CONSTRAINTS = {"interference_margin_um": 0.0}
+# MODEL.md §8 says margin >= 0. A design without interference touches its CS at the primary contacts, so
+# its margin is 0 up to the fitted profile's deviation and the table's chords: about -0.0007 um on every
+# such design, never above. Real interference starts near -1 um (150 random designs: 56 at -0.0005 to
+# -0.0007 um, the rest below -2 um). A bound of exactly 0 would make every design infeasible.
+DEFAULT_CONSTRAINTS = {"interference_margin_um": -0.1}
 
 
 def resolve(name: str, cs_profile: str) -> tuple[str, str | None, str]:

@@ -37,7 +37,18 @@ def test_values_equal_analyse(obj):
         want = [m["fitted_backlash_mean_um"], m["fitted_backlash_std_um"], m["fitted_interference_margin_um"],
                 m["conjugate_length_mm"]]
         assert np.allclose(f, want, rtol=1e-12, atol=0)
-        assert g[0] == pytest.approx(0.0 - m["fitted_interference_margin_um"], rel=1e-12)
+        bound = obj.cfg.optimise.constraints["interference_margin_um"]
+        assert g[0] == pytest.approx(bound - m["fitted_interference_margin_um"], rel=1e-12)
+
+
+def test_default_margin_bound_admits_touching_designs(obj):
+    """A design without interference touches the CS (margin ~ -0.001 um): the default bound admits it,
+    one that runs into the CS by micrometres (the seed's base design, -3.1 um) stays infeasible."""
+    assert obj.cfg.optimise.constraints["interference_margin_um"] == -0.1
+    ev = obj.evaluate(np.array([[0.62, 0.62, 11.8], [0.5, 0.8, 14.0]]))
+    margin = ev.F[:, obj.names.index("interference_margin_um")]
+    assert margin[0] < -1.0 and ev.G[0, 0] > 0
+    assert -0.01 < margin[1] <= 0.0 and ev.G[1, 0] < 0
 
 
 def test_invalid_designs_are_flagged_not_raised(obj):
