@@ -168,24 +168,94 @@ def export(config: Path = ConfigArg,
            teeth: str = typer.Option("1", "--teeth", help="number of teeth (and tooth spaces), or 'all'"),
            set_: Optional[List[str]] = SetOpt) -> None:
     """Export the flexspline tooth, the conjugate and the fitted circular spline to DXF (mm)."""
-    from .analysis import analyse as run
     from .config import load_config
-    from .export import write_dxf
 
     cfg = load_config(config, set_ or [])
     if teeth != "all" and not (teeth.isdigit() and int(teeth) >= 1):
         raise ConfigError("--teeth", teeth, "must be a whole number >= 1 or 'all'")
-    prepare_out(dxf.parent if str(dxf.parent) else Path("."))
+    if dxf.is_dir():
+        raise ConfigError("--dxf", str(dxf), "is a folder; give the DXF file to write, e.g. design.dxf")
+    prepare_out(dxf.parent if str(dxf.parent) else Path("."), "--dxf")
+    from .analysis import analyse as run
+    from .export import write_dxf
+
     a = run(cfg.design(), cfg.numerics())
     write_dxf(a, dxf, None if teeth == "all" else int(teeth))
     note = "" if a.fitted_cs is not None else f" (no fitted CS: {a.fitted_error.detail})"
     out_console.print(f"wrote {dxf}: layers FS, CS_CONJUGATE, CS_FITTED{note}")
 
 
+def _progress_lines(r: dict, names: list) -> tuple[str, str]:
+    best = "  ".join(f"{n} {_fmt(r['best'][n], 4)}" for n in names)
+    return (f"evals {r['evaluations']} | feasible {100 * r['feasible_share']:.0f}% | HV {r['hv']:.4f} | "
+            f"front {r['front_size']}", f"best of each objective: {best}")
+
+
 @app.command()
 @guarded
-def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt analyse or hdopt study")) -> None:
-    """Redraw the figures of a results folder (from its files: summary.json's config, study.csv)."""
+def optimise(config: Path = ConfigArg,
+             out: Path = typer.Option(..., "--out", help="folder for the run's files (and its checkpoint)"),
+             resume: bool = typer.Option(False, "--resume", help="continue the interrupted run in OUT"),
+             set_: Optional[List[str]] = SetOpt) -> None:
+    """Pareto optimisation of rho_a, rho_f, gamma_deg (pymoo); checkpointed every generation, --resume continues."""
+    import json
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.text import Text
+
+    from .config import load_config
+
+    cfg = load_config(config, set_ or [])
+    from .optimise import check_run_config, open_run, run_optimise
+
+    check_run_config(cfg)
+    prepare_out(out)
+    open_run(cfg, out, resume)
+    names = list(cfg.optimise.objectives)
+
+    class RunProgress(Progress):
+        best = Text("")
+
+        def get_renderables(self):
+            yield self.make_tasks_table(self.tasks)
+            yield self.best
+
+    columns = (TextColumn("generation"), MofNCompleteColumn(), BarColumn(bar_width=20), TimeElapsedColumn(),
+               TextColumn("{task.fields[info]}", markup=False))
+    with RunProgress(*columns, console=out_console, transient=False) as bar:
+        task = bar.add_task("optimise", total=cfg.optimise.generations, info="starting…")
+
+        def progress(r: dict) -> None:
+            line, best = _progress_lines(r, names)
+            bar.best = Text(best)
+            bar.update(task, completed=r["generation"], info=line)
+
+        run = run_optimise(cfg, out, resume=resume, progress=progress)
+    selected = json.loads((out / "selected.json").read_text(encoding="utf-8"))
+    chosen = [(key, selected[key]) for key in ("knee", "asf") if selected.get(key) is not None]
+    if chosen:
+        t = Table(title="hdopt optimise — chosen designs", title_justify="left")
+        t.add_column("")
+        for key, _ in chosen:
+            t.add_column(key, justify="right")
+        for v, label in (("rho_a", "rho_a [mm]"), ("rho_f", "rho_f [mm]"), ("gamma_deg", "gamma [deg]")):
+            t.add_row(escape(label), *(_fmt(e["design"][v]) for _, e in chosen))
+        for n in names:
+            t.add_row(escape(n), *(_fmt(e["objectives"][n]) for _, e in chosen))
+        out_console.print(t)
+    c = run["counts"]
+    out_console.print(f"{run['evaluations']} evaluations ({c['feasible']} feasible, {c['invalid']} invalid, "
+                      f"{c['failed']} failed) in {run['wall_time_s']:.1f} s over {run['sessions']} session(s), "
+                      f"{run['ms_per_evaluation']:.1f} ms a design; front of {run['front_size']} designs, "
+                      f"hypervolume {run['hypervolume']['final']:.4f}; wrote {len(run['files'])} files to {out}")
+    if selected.get("knee") is None and selected.get("knee_note"):
+        out_console.print(f"[yellow]no knee point:[/] {escape(selected['knee_note'])}")
+
+
+@app.command()
+@guarded
+def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt analyse, study or optimise")) -> None:
+    """Redraw the figures of a results folder (from its files: summary.json's config, study.csv, pareto.csv)."""
     import json
 
     import pandas as pd
@@ -207,8 +277,19 @@ def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt anal
         drawn += write_figures(run(cfg.design(), cfg.numerics()), folder, cfg.analysis.plot_pose_deg)
     if (folder / "study.csv").exists():
         drawn += write_study_figures(pd.read_csv(folder / "study.csv"), folder)
+    if (folder / "pareto.csv").exists() and (folder / "run.json").exists():
+        from .plots import write_optimise_figures
+
+        try:
+            run = json.loads((folder / "run.json").read_text(encoding="utf-8"))
+            names, senses = run["objectives"], run["senses"]
+            sel_path = folder / "selected.json"
+            selected = json.loads(sel_path.read_text(encoding="utf-8")) if sel_path.exists() else None
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ConfigError("run.json", str(folder / "run.json"), f"unreadable ({exc})") from None
+        drawn += write_optimise_figures(pd.read_csv(folder / "pareto.csv"), names, senses, selected, folder)
     if not drawn:
-        raise ConfigError("FOLDER", str(folder), "holds no summary.json or study.csv to draw from")
+        raise ConfigError("FOLDER", str(folder), "holds no summary.json, study.csv or pareto.csv to draw from")
     out_console.print(f"redrew {len(drawn)} figures in {folder}: " + ", ".join(p.name for p in drawn))
 
 

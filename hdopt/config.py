@@ -77,11 +77,69 @@ class AnalysisConfig(_Section):
     plot_pose_deg: float = Field(0.0, ge=-90.0, le=90.0, description="pose of the tooth-pair figure, deg")
 
 
+def _bounds(lo: float, hi: float, low_limit: float, high_limit: float, unit: str) -> list[float]:
+    return Field(default_factory=lambda: [lo, hi], min_length=2, max_length=2,
+                 description=f"[lower, upper] bound, {unit} (inside ({low_limit:g}, {high_limit:g}))")
+
+
+class VariablesConfig(_Section):
+    rho_a: list[float] = _bounds(0.45, 0.85, 0.0, 100.0, "mm")
+    rho_f: list[float] = _bounds(0.45, 0.85, 0.0, 100.0, "mm")
+    gamma_deg: list[float] = _bounds(7.0, 16.0, -90.0, 90.0, "deg")
+
+    @field_validator("rho_a", "rho_f", "gamma_deg")
+    @classmethod
+    def _ordered_inside(cls, b: list[float], info) -> list[float]:
+        low, high = (-90.0, 90.0) if info.field_name == "gamma_deg" else (0.0, 100.0)
+        if not b[0] < b[1]:
+            raise ValueError(f"needs lower < upper, got [{b[0]:g}, {b[1]:g}]")
+        if not (low < b[0] and b[1] < high):
+            raise ValueError(f"must lie inside ({low:g}, {high:g})")
+        return b
+
+
+class ParallelConfig(_Section):
+    backend: Literal["serial", "processes", "dask"] = Field(
+        "serial", description="serial | processes (local pool) | dask (LocalCluster, or scheduler_address)")
+    workers: int = Field(2, ge=1, le=1024, description="worker processes (processes, local dask cluster)")
+    scheduler_address: str | None = Field(None, min_length=1, description="dask: connect to this scheduler")
+    batch_size: int | None = Field(None, ge=1, le=1_000_000,
+                                   description="designs a task; default: a generation in 8 batches")
+    retries: int = Field(3, ge=0, le=100, description="times a batch is resubmitted after its worker died")
+
+
+class RefineConfig(_Section):
+    points: int = Field(0, ge=0, le=100_000, description="> 0: gradient refinement of that many front points")
+    max_iter: int = Field(30, ge=1, le=100_000, description="IPOPT iterations per refined point")
+
+
+class SelectConfig(_Section):
+    weights: list[float] | None = Field(None, description="ASF weights, one per objective (default: equal)")
+
+    @field_validator("weights")
+    @classmethod
+    def _positive(cls, w: list[float] | None) -> list[float] | None:
+        if w is not None and any(not v > 0.0 for v in w):
+            raise ValueError("every weight must be greater than 0 (a larger weight: a more important objective)")
+        return w
+
+
 class OptimiseConfig(_Section):
     objectives: list[str] = Field(default_factory=lambda: list(DEFAULT_OBJECTIVES),
                                   description="metrics to optimise, each in its direction (MODEL.md §8)")
     constraints: dict[str, float] = Field(default_factory=lambda: dict(DEFAULT_CONSTRAINTS),
                                           description="metric >= value for 'max' metrics, <= value for 'min'")
+    variables: VariablesConfig = VariablesConfig()
+    algorithm: Literal["nsga2", "nsga3", "agemoea"] = Field("nsga2", description="pymoo algorithm")
+    pop_size: int = Field(100, ge=4, le=100_000, description="population size")
+    generations: int = Field(100, ge=1, le=1_000_000, description="generations, the initial population included")
+    n_offsprings: int | None = Field(None, ge=1, le=100_000, description="designs a generation (default pop_size)")
+    seed: int = Field(1, ge=0, le=2**32 - 1, description="random seed (same seed, same run)")
+    hv_reference: dict[str, float] | None = Field(
+        None, description="hypervolume reference point {objective: value} (default: from the first generation)")
+    parallel: ParallelConfig = ParallelConfig()
+    refine: RefineConfig = RefineConfig()
+    select: SelectConfig = SelectConfig()
 
     @field_validator("objectives")
     @classmethod
@@ -193,6 +251,28 @@ def _cross_checks(cfg: Config) -> None:
     w0 = cfg.design().w0
     if w0 >= cfg.design().r_m:
         raise ConfigError("gear.w0_coefficient", g.w0_coefficient, "w0 must be smaller than the neutral radius")
+    _optimise_checks(cfg.optimise)
+
+
+def _optimise_checks(o: OptimiseConfig) -> None:
+    """Rules of the optimise section that span its keys."""
+    k = len(o.objectives)
+    if o.select.weights is not None and len(o.select.weights) != k:
+        raise ConfigError("optimise.select.weights", o.select.weights,
+                          f"needs one weight per objective ({k}: {', '.join(o.objectives)})")
+    if o.hv_reference is not None and set(o.hv_reference) != set(o.objectives):
+        missing = sorted(set(o.objectives) - set(o.hv_reference))
+        extra = sorted(set(o.hv_reference) - set(o.objectives))
+        raise ConfigError("optimise.hv_reference", o.hv_reference,
+                          "needs a value for every objective and nothing else"
+                          + (f" (missing: {', '.join(missing)})" if missing else "")
+                          + (f" (not an objective: {', '.join(extra)})" if extra else ""))
+    p = o.parallel
+    if p.scheduler_address is not None and p.backend != "dask":
+        raise ConfigError("optimise.parallel.scheduler_address", p.scheduler_address,
+                          "belongs to backend: dask (set optimise.parallel.backend: dask)")
+    if o.algorithm == "nsga3" and k < 2:
+        raise ConfigError("optimise.algorithm", o.algorithm, "nsga3 needs at least two objectives")
 
 
 # ----------------------------------------------------------------------------------------- loading

@@ -207,3 +207,112 @@ def write_study_figures(df, out) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     return [_save(study_figure(df, var), out / f"study_{var}.png")
             for var in ("rho_a", "rho_f", "gamma_deg") if ((df["sweep"] == var) & df["valid"].astype(bool)).sum() >= 2]
+
+
+# ------------------------------------------------------------------------------ optimisation fronts
+OPTIMISE_FIGURES = ("pareto_scatter.png", "pareto_parallel.png")
+VARIABLE_LABELS = {"rho_a": "ρa [mm]", "rho_f": "ρf [mm]", "gamma_deg": "γ [deg]"}
+MARKS = {"knee": ("*", "#c0392b", "knee (high trade-off)"), "asf": ("D", "#27ae60", "ASF choice (weights)")}
+
+
+def metric_label(name: str, sense: str | None = None) -> str:
+    """'backlash_mean_um' -> 'backlash mean [µm] ↓' (the arrow: the better direction)."""
+    units = {"_um": "µm", "_mm": "mm", "_deg": "deg"}
+    unit = next((u for suffix, u in units.items() if name.endswith(suffix)), None)
+    words = name[: -len(next(s for s in units if name.endswith(s)))] if unit else name
+    label = words.replace("_", " ") + (f" [{unit}]" if unit else "")
+    return label + {"min": " ↓", "max": " ↑"}.get(sense, "")
+
+
+def _selected_rows(selected: dict | None) -> dict:
+    """{'knee': row, 'asf': row} of pareto.csv for the designs chosen in selected.json."""
+    out = {}
+    for key in MARKS:
+        entry = (selected or {}).get(key)
+        if entry is not None and entry.get("pareto_row") is not None:
+            out[key] = int(entry["pareto_row"])
+    return out
+
+
+def pareto_scatter(front, names: list, senses: list, selected: dict | None = None):
+    """Scatter matrix of the objectives over the front (lower triangle; histograms on the diagonal)."""
+    k = len(names)
+    marks = _selected_rows(selected)
+    with plt.rc_context(STYLE):
+        size = max(2.2 * k, 4.5)
+        fig, axes = plt.subplots(k, k, figsize=(size, size), squeeze=False)
+        F = front[names].to_numpy(dtype=float) if len(front) else np.zeros((0, k))
+        for i in range(k):
+            for j in range(k):
+                ax = axes[i, j]
+                if j > i:
+                    ax.set_visible(False)
+                    continue
+                if i == j:
+                    if len(F):
+                        ax.hist(F[:, j], bins=min(20, max(5, len(F) // 3)), color=COLOURS["fs"], alpha=0.7)
+                    ax.set_ylabel("designs" if j == 0 else "")
+                else:
+                    ax.scatter(F[:, j], F[:, i], s=10, color=COLOURS["fs"], alpha=0.6, lw=0,
+                               label="Pareto front" if (i, j) == (1, 0) else None)
+                    for key, row in marks.items():
+                        m, col, lab = MARKS[key]
+                        ax.scatter(F[row, j], F[row, i], marker=m, s=90 if m == "*" else 45, color=col,
+                                   edgecolor="k", lw=0.5, zorder=5, label=lab if (i, j) == (1, 0) else None)
+                    if j == 0:
+                        ax.set_ylabel(metric_label(names[i], senses[i]), fontsize=8)
+                if i == k - 1:
+                    ax.set_xlabel(metric_label(names[j], senses[j]), fontsize=8)
+                ax.tick_params(labelsize=7)
+        if not len(F):
+            fig.text(0.5, 0.5, "no feasible design: the front is empty", ha="center", va="center", fontsize=11)
+        elif k > 1:
+            handles, labels = axes[1, 0].get_legend_handles_labels()
+            fig.legend(handles, labels, loc="upper right", bbox_to_anchor=(0.98, 0.98), fontsize=8)
+        fig.suptitle(f"Pareto front: {len(F)} feasible non-dominated designs (arrows: better direction)",
+                     fontsize=10)
+        fig.tight_layout()
+        return fig
+
+
+def pareto_parallel(front, names: list, senses: list, selected: dict | None = None):
+    """Parallel coordinates of the front: the design variables, then the objectives, each axis scaled to
+    the front's range (its least and greatest values written at its ends)."""
+    cols = ["rho_a", "rho_f", "gamma_deg", *names]
+    labels = [VARIABLE_LABELS[c] for c in cols[:3]] + [metric_label(n, s) for n, s in zip(names, senses)]
+    marks = _selected_rows(selected)
+    with plt.rc_context({**STYLE, "axes.grid": False}):
+        fig, ax = plt.subplots(figsize=(1.6 * len(cols) + 2.0, 4.8))
+        V = front[cols].to_numpy(dtype=float) if len(front) else np.zeros((0, len(cols)))
+        lo, hi = (V.min(axis=0), V.max(axis=0)) if len(V) else (np.zeros(len(cols)), np.ones(len(cols)))
+        Z = (V - lo) / np.where(hi > lo, hi - lo, 1.0)
+        x = np.arange(len(cols))
+        for z in Z:
+            ax.plot(x, z, color=COLOURS["fs"], alpha=0.25, lw=0.8)
+        for key, row in marks.items():
+            m, col, lab = MARKS[key]
+            ax.plot(x, Z[row], color=col, lw=2.2, marker=m, ms=8 if m == "*" else 5, label=lab, zorder=5)
+        for xi, a, b in zip(x, lo, hi):
+            ax.axvline(xi, color="0.4", lw=0.8)
+            ax.text(xi, -0.06, f"{a:.4g}", ha="center", va="top", fontsize=7.5)
+            ax.text(xi, 1.06, f"{b:.4g}", ha="center", va="bottom", fontsize=7.5)
+        ax.set_xticks(x)
+        ax.set_xticklabels(labels, fontsize=8, rotation=15)
+        ax.set_yticks([])
+        ax.set_ylim(-0.15, 1.15)
+        ax.spines["left"].set_visible(False)
+        if not len(V):
+            ax.text(0.5, 0.5, "no feasible design: the front is empty", transform=ax.transAxes, ha="center")
+        if marks:
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8)
+        ax.set_title(f"Pareto front in parallel coordinates ({len(V)} designs; each axis from the front's least "
+                     "to its greatest value)", fontsize=10)
+        fig.tight_layout()
+        return fig
+
+
+def write_optimise_figures(front, names: list, senses: list, selected: dict | None, out) -> list[Path]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return [_save(pareto_scatter(front, names, senses, selected), out / OPTIMISE_FIGURES[0]),
+            _save(pareto_parallel(front, names, senses, selected), out / OPTIMISE_FIGURES[1])]

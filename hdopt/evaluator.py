@@ -1,0 +1,346 @@
+"""Evaluate designs in batches, the same way on every backend: serial, a local process pool, or Dask.
+
+    with make_evaluator(cfg) as ev:
+        r = ev.evaluate(X, first_id)      # X (n, 3) = rho_a [mm], rho_f [mm], gamma_deg [deg]
+        r.F, r.G, r.status, r.rule, r.error
+
+Every backend cuts the designs into the same batches (`optimise.parallel.batch_size`, by default a
+generation in 8 batches) and runs the same function on each, `evaluate_batch`, so the backend never
+changes a result. `evaluate_batch` builds `hdopt.Objectives` once per process from the config dict (a
+per-process cache: a pool initializer or a Dask worker plugin warms it) and never raises for one design:
+a design whose evaluation raises is `failed`, with its error text; one the model rejects is `invalid`,
+with its rule. A batch whose worker dies is resubmitted (`optimise.parallel.retries` times, then its
+designs are `failed`).
+
+Fault injection, for tests only: the environment variable HDOPT_FAULT_INJECT, read by evaluate_batch in
+the process that evaluates, holds `;`-separated entries `raise:ID[,ID...]` (the design with that
+evaluation id raises RuntimeError) and `kill:ID[,ID...]` (the process evaluating it kills itself with
+SIGKILL, once: it first leaves a marker `kill-ID` in the folder HDOPT_FAULT_STATE, which must be set).
+Evaluation ids count the designs of a run from 0 in the order they are evaluated.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ConfigError, HdoptError
+
+OK, INVALID, FAILED = "ok", "invalid", "failed"
+FAULT_ENV, FAULT_STATE_ENV = "HDOPT_FAULT_INJECT", "HDOPT_FAULT_STATE"
+BATCHES_PER_GENERATION = 8
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Evaluations of n designs: F (n, k), G (n, c) NaN unless status is ok; rule for invalid, error for failed."""
+    ids: np.ndarray
+    F: np.ndarray
+    G: np.ndarray
+    status: list
+    rule: list
+    error: list
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    @staticmethod
+    def failed(ids, k: int, c: int, error: str) -> "BatchResult":
+        n = len(ids)
+        return BatchResult(np.asarray(ids, dtype=np.int64), np.full((n, k), np.nan), np.full((n, c), np.nan),
+                           [FAILED] * n, [None] * n, [error] * n)
+
+    @staticmethod
+    def concat(parts: list["BatchResult"], k: int, c: int) -> "BatchResult":
+        if not parts:
+            return BatchResult(np.zeros(0, dtype=np.int64), np.zeros((0, k)), np.zeros((0, c)), [], [], [])
+        return BatchResult(np.concatenate([p.ids for p in parts]), np.concatenate([p.F for p in parts]),
+                           np.concatenate([p.G for p in parts]), [s for p in parts for s in p.status],
+                           [s for p in parts for s in p.rule], [s for p in parts for s in p.error])
+
+
+# ------------------------------------------------------------------------------- the per-process model
+_MODELS: dict[str, object] = {}
+
+
+def config_key(config: dict) -> str:
+    return json.dumps(config, sort_keys=True, separators=(",", ":"))
+
+
+def objectives_for(config: dict):
+    """hdopt.Objectives of a config dict, built once per process."""
+    key = config_key(config)
+    obj = _MODELS.get(key)
+    if obj is None:
+        from .config import load_config
+        from .objectives import Objectives
+
+        obj = Objectives(load_config(config))
+        _MODELS.clear()                      # one run's model a process
+        _MODELS[key] = obj
+    return obj
+
+
+def _init_worker(config: dict) -> None:
+    """Process-pool initializer: build the model before the first batch arrives."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)     # Ctrl-C is the parent's to handle
+    objectives_for(config)
+
+
+try:  # the Dask plugin needs distributed; the serial and process backends do not
+    from distributed.diagnostics.plugin import WorkerPlugin
+except ImportError:  # pragma: no cover - distributed is a dependency
+    WorkerPlugin = object
+
+
+class BuildObjectives(WorkerPlugin):
+    """Dask worker plugin: build the model when a worker starts (and when a restarted one joins)."""
+
+    name = "hdopt-objectives"
+
+    def __init__(self, config: dict):
+        self.config = config
+
+    def setup(self, worker) -> None:
+        objectives_for(self.config)
+
+
+# ------------------------------------------------------------------------------------ fault injection
+def _faults() -> dict[str, set[int]]:
+    spec = os.environ.get(FAULT_ENV, "").strip()
+    out: dict[str, set[int]] = {"raise": set(), "kill": set()}
+    if not spec:
+        return out
+    for entry in filter(None, (e.strip() for e in spec.split(";"))):
+        kind, _, ids = entry.partition(":")
+        if kind not in out or not ids:
+            raise ConfigError(FAULT_ENV, spec, "entries are raise:ID[,ID...] or kill:ID[,ID...], ';'-separated")
+        try:
+            out[kind].update(int(v) for v in ids.split(","))
+        except ValueError:
+            raise ConfigError(FAULT_ENV, spec, "evaluation ids must be whole numbers") from None
+    return out
+
+
+def _maybe_kill(ids, faults: dict[str, set[int]]) -> None:
+    hit = sorted(faults["kill"] & set(int(i) for i in ids))
+    if not hit:
+        return
+    state = os.environ.get(FAULT_STATE_ENV)
+    if not state:
+        raise ConfigError(FAULT_STATE_ENV, None, f"{FAULT_ENV}=kill:... needs a folder for its once-only markers")
+    for i in hit:
+        marker = Path(state) / f"kill-{i}"
+        if not marker.exists():
+            marker.touch()
+            os.kill(os.getpid(), signal.SIGKILL)
+
+
+# ------------------------------------------------------------------------------------ one batch
+def _from_evaluation(ids, ev) -> BatchResult:
+    status = [OK if v else INVALID for v in ev.valid]
+    return BatchResult(np.asarray(ids, dtype=np.int64), np.asarray(ev.F, dtype=float), np.asarray(ev.G, dtype=float),
+                       status, [None if v else (r or "invalid") for v, r in zip(ev.valid, ev.rule)], [None] * len(status))
+
+
+def _error_text(exc: BaseException) -> str:
+    text = f"{type(exc).__name__}: {exc}"
+    return text if len(text) <= 2000 else text[:1997] + "..."
+
+
+def evaluate_batch(config: dict, X, first_id: int) -> BatchResult:
+    """Evaluate designs first_id, first_id + 1, ... (rows of X) with the model of config; never raises
+    for a design. The one function every backend runs."""
+    X = np.asarray(X, dtype=float).reshape(-1, 3)
+    ids = first_id + np.arange(len(X), dtype=np.int64)
+    faults = _faults()
+    _maybe_kill(ids, faults)
+    obj = objectives_for(config)
+    k, c = len(obj.names), len(obj.constraint_names)
+    if not (faults["raise"] & set(ids.tolist())):
+        try:
+            return _from_evaluation(ids, obj.evaluate(X))
+        except Exception:  # noqa: BLE001 - find the design that raised, below
+            pass
+    parts = []
+    for i, x in zip(ids, X):
+        try:
+            if int(i) in faults["raise"]:
+                raise RuntimeError(f"injected fault ({FAULT_ENV}) in evaluation {int(i)}")
+            parts.append(_from_evaluation([i], obj.evaluate(x[None, :])))
+        except Exception as exc:  # noqa: BLE001 - one design's failure is recorded, the run goes on
+            parts.append(BatchResult.failed([i], k, c, _error_text(exc)))
+    return BatchResult.concat(parts, k, c)
+
+
+def partition(n: int, batch_size: int | None) -> list[slice]:
+    """The batches of n designs: batch_size each (default ceil(n / 8)); the same on every backend."""
+    if n == 0:
+        return []
+    size = batch_size or max(1, math.ceil(n / BATCHES_PER_GENERATION))
+    return [slice(i, min(i + size, n)) for i in range(0, n, size)]
+
+
+# ------------------------------------------------------------------------------------ the backends
+class Evaluator:
+    """Cuts designs into batches and evaluates them in order (serial); subclasses run batches elsewhere."""
+
+    backend = "serial"
+
+    def __init__(self, config: dict, k: int, c: int, batch_size: int | None = None, retries: int = 3):
+        self.config, self.k, self.c = config, k, c
+        self.batch_size, self.retries = batch_size, retries
+        self.resubmitted = 0                 # batches sent again after their worker died
+
+    def describe(self) -> dict:
+        return {"backend": self.backend, "batch_size": self.batch_size, "retries": self.retries}
+
+    def evaluate(self, X, first_id: int) -> BatchResult:
+        X = np.asarray(X, dtype=float).reshape(-1, 3)
+        jobs = [(X[s], first_id + s.start) for s in partition(len(X), self.batch_size)]
+        return BatchResult.concat(self._run(jobs), self.k, self.c)
+
+    def _run(self, jobs) -> list[BatchResult]:
+        return [evaluate_batch(self.config, X, i0) for X, i0 in jobs]
+
+    def _retry(self, jobs, submit, lost) -> list[BatchResult]:
+        """Run jobs through submit(job) -> future; a future failing with a `lost` error is resubmitted."""
+        results: list = [None] * len(jobs)
+        attempts = [0] * len(jobs)
+        pending = list(range(len(jobs)))
+        while pending:
+            futures = [(j, submit(jobs[j])) for j in pending]
+            pending = []
+            for j, fut in futures:
+                try:
+                    results[j] = fut.result()
+                except lost as exc:
+                    attempts[j] += 1
+                    if attempts[j] > self.retries:
+                        ids = jobs[j][1] + np.arange(len(jobs[j][0]))
+                        results[j] = BatchResult.failed(
+                            ids, self.k, self.c, f"worker lost {attempts[j]} times: {_error_text(exc)}")
+                    else:
+                        self.resubmitted += 1
+                        pending.append(j)
+            if pending:
+                self._recover()
+        return results
+
+    def _recover(self) -> None:
+        """Make the backend usable again after a worker died."""
+
+    def close(self) -> None:
+        """Release workers."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class ProcessEvaluator(Evaluator):
+    """A local pool of `workers` processes (spawned), each building the model once in its initializer."""
+
+    backend = "processes"
+
+    def __init__(self, config, k, c, batch_size=None, retries=3, workers: int = 2):
+        super().__init__(config, k, c, batch_size, retries)
+        self.workers = workers
+        self._pool = None
+        self._start()
+
+    def describe(self) -> dict:
+        return {**super().describe(), "workers": self.workers}
+
+    def _start(self) -> None:
+        import multiprocessing
+
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_init_worker, initargs=(self.config,))
+
+    def _run(self, jobs):
+        return self._retry(jobs, lambda job: self._pool.submit(evaluate_batch, self.config, *job), BrokenProcessPool)
+
+    def _recover(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._start()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class DaskEvaluator(Evaluator):
+    """Batches as Dask tasks: a LocalCluster of `workers` single-threaded processes, or the scheduler at
+    `address`. The model is built once per worker (worker plugin); a batch whose worker died is retried."""
+
+    backend = "dask"
+
+    def __init__(self, config, k, c, batch_size=None, retries=3, workers: int = 2, address: str | None = None):
+        super().__init__(config, k, c, batch_size, retries)
+        import logging
+
+        from distributed import Client, LocalCluster
+
+        self.workers, self.address = workers, address
+        self.cluster = None
+        try:
+            if address is None:
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=logging.ERROR)
+                self.client = Client(self.cluster)
+            else:
+                self.client = Client(address, timeout=20)
+        except (OSError, TimeoutError) as exc:
+            self.close()
+            where = f"the Dask scheduler at {address}" if address else "a local Dask cluster"
+            raise HdoptError(f"cannot start or reach {where}: {exc}") from None
+        self.client.register_plugin(BuildObjectives(config), name=BuildObjectives.name)
+        self._round = 0
+
+    def describe(self) -> dict:
+        info = self.client.scheduler_info(n_workers=-1) if self.client is not None else {}
+        return {**super().describe(), "workers": len(info.get("workers", {})) or self.workers,
+                "scheduler_address": self.address or "local cluster"}
+
+    def _run(self, jobs):
+        from distributed import KilledWorker
+        from distributed.comm.core import CommClosedError
+
+        self._round += 1
+
+        def submit(job):
+            X, i0 = job
+            return self.client.submit(evaluate_batch, self.config, X, i0, pure=False,
+                                      key=f"hdopt-batch-{i0}-{self._round}-{self.resubmitted}")
+
+        return self._retry(jobs, submit, (KilledWorker, CommClosedError))
+
+    def close(self) -> None:
+        client, cluster = getattr(self, "client", None), getattr(self, "cluster", None)
+        self.client = self.cluster = None
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def make_evaluator(cfg, k: int, c: int) -> Evaluator:
+    """The evaluator of cfg.optimise.parallel for the model of cfg (k objectives, c constraints)."""
+    p = cfg.optimise.parallel
+    config = cfg.as_dict()
+    if p.backend == "processes":
+        return ProcessEvaluator(config, k, c, p.batch_size, p.retries, workers=p.workers)
+    if p.backend == "dask":
+        return DaskEvaluator(config, k, c, p.batch_size, p.retries, workers=p.workers, address=p.scheduler_address)
+    return Evaluator(config, k, c, p.batch_size, p.retries)

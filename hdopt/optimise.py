@@ -1,0 +1,519 @@
+"""Pareto optimisation of the flexspline tooth (rho_a, rho_f, gamma_deg) on pymoo (the only module that
+imports pymoo).
+
+    summary = run_optimise(cfg, out, resume=False, progress=None)
+
+- `DesignProblem`: a vectorised pymoo Problem over hdopt.Objectives (through an evaluator of
+  hdopt.evaluator, serial, processes or Dask). Objectives are minimised in pymoo ('max' ones negated); the
+  constraints are Objectives' G (<= 0 feasible) plus one more, 0 for a valid design and 1e9 for an invalid
+  or failed one, so such a design is infeasible (ranked last by constraint violation), never a crash.
+- Generations run as pymoo's ask-and-tell loop. After each one the evaluations go to a chunk file and the
+  whole state (the pickled algorithm with its numpy Generator, numpy's and Python's global RNG states, the
+  archive, the hypervolume history) to checkpoint.pkl, both atomically; `resume=True` continues from the
+  checkpoint and ends exactly as an uninterrupted run with the same seed.
+- The front (pareto.csv) is the feasible non-dominated set of every design evaluated (the archive), not
+  only of the last population. Its hypervolume is computed after each generation by pymoo's HV on the
+  objectives in minimisation form, mapped affinely so that the first generation's valid designs span
+  [0, 1] in each objective; the reference point is 1.1 in each (10 % beyond the worst of them) or
+  `optimise.hv_reference` (objective units). The map and the point are fixed at the first generation that
+  has a valid design and stored in the checkpoint and run.json.
+- At the end: the knee (pymoo's HighTradeoffPoints on the front normalised to [0, 1]; among several, the
+  one nearest the front's ideal) and the ASF choice for `optimise.select.weights` (pymoo's ASF with
+  1/weight: a larger weight, a more important objective), each with its full `analyse` metrics
+  (selected.json); optional gradient refinement (hdopt.refine) of `optimise.refine.points` front points.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import inspect
+import json
+import math
+import platform
+import random
+import sys
+import time
+import warnings
+from dataclasses import replace
+from importlib import metadata
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+from pymoo.core.problem import Problem
+
+from . import __version__
+from . import run_store as store
+from .errors import ConfigError, HdoptError
+from .evaluator import OK, BatchResult, make_evaluator
+
+VARIABLES = ("rho_a", "rho_f", "gamma_deg")
+CHECKPOINT_VERSION = 1
+INVALID_CV = 1e9
+HV_MARGIN = 0.1                      # default reference point: 10 % beyond the first generation's worst
+DEPENDENCIES = ("numpy", "scipy", "pymoo", "moocore", "casadi", "pandas", "pyarrow", "dask", "distributed",
+                "pydantic", "matplotlib")
+
+
+# --------------------------------------------------------------------------------------- the problem
+class DesignProblem(Problem):
+    """rho_a, rho_f, gamma_deg within the configured bounds -> the objectives (minimised) and constraints."""
+
+    def __init__(self, bounds, senses, n_constraints: int, evaluator=None):
+        xl, xu = np.asarray(bounds, dtype=float).T
+        super().__init__(n_var=len(VARIABLES), n_obj=len(senses), n_ieq_constr=n_constraints + 1, xl=xl, xu=xu,
+                         exclude_from_serialization=["evaluator", "last"])
+        self.signs = signs(senses)
+        self.evaluator = evaluator
+        self.next_id = 0                 # evaluation id of the next design (set by the run loop)
+        self.last: BatchResult | None = None
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        r = self.evaluator.evaluate(X, self.next_id)
+        self.last = r
+        out["F"], out["G"] = pymoo_values(r, self.signs)
+
+
+def signs(senses) -> np.ndarray:
+    """+1 for 'min', -1 for 'max': F * signs is to be minimised."""
+    return np.where(np.asarray(senses) == "max", -1.0, 1.0)
+
+
+def pymoo_values(r: BatchResult, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    ok = np.array([st == OK for st in r.status], dtype=bool)
+    F = np.where(ok[:, None], r.F * s, np.inf)
+    G = np.where(ok[:, None], r.G, 0.0)
+    return F, np.c_[G, np.where(ok, 0.0, INVALID_CV)]
+
+
+def make_algorithm(o, k: int):
+    """The pymoo algorithm of cfg.optimise (nsga2 | nsga3 | agemoea)."""
+    n_off = o.n_offsprings or o.pop_size
+    if o.algorithm == "nsga2":
+        from pymoo.algorithms.moo.nsga2 import NSGA2
+
+        return NSGA2(pop_size=o.pop_size, n_offsprings=n_off)
+    if o.algorithm == "agemoea":
+        from pymoo.algorithms.moo.age import AGEMOEA
+
+        return AGEMOEA(pop_size=o.pop_size, n_offsprings=n_off)
+    from pymoo.algorithms.moo.nsga3 import NSGA3
+    from pymoo.util.ref_dirs import get_reference_directions
+
+    p = 1                                    # the most Das-Dennis directions that fit the population
+    while math.comb(p + 1 + k - 1, k - 1) <= o.pop_size:
+        p += 1
+    return NSGA3(ref_dirs=get_reference_directions("das-dennis", k, n_partitions=p), pop_size=o.pop_size,
+                 n_offsprings=n_off)
+
+
+# ------------------------------------------------------------------------------ front and hypervolume
+def nondominated(Fm: np.ndarray) -> np.ndarray:
+    """Indices of the non-dominated rows of Fm (minimisation); equal rows do not dominate each other."""
+    if len(Fm) == 0:
+        return np.zeros(0, dtype=int)
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+    return np.sort(np.asarray(NonDominatedSorting().do(Fm, only_non_dominated_front=True), dtype=int))
+
+
+def hv_map(F_valid: np.ndarray, s: np.ndarray, reference: np.ndarray | None) -> dict:
+    """The affine map of the objectives (minimisation form) and the reference point, from valid designs."""
+    Fm = F_valid * s
+    lo, hi = Fm.min(axis=0), Fm.max(axis=0)
+    scale = hi - lo
+    scale = np.where(scale > 0, scale, np.maximum(np.abs(lo), 1.0) * 1e-3)
+    ref = np.full(len(s), 1.0 + HV_MARGIN) if reference is None else (reference * s - lo) / scale
+    return {"offset": lo, "scale": scale, "reference_normalised": ref,
+            "reference": (lo + ref * scale) * s, "source": "first valid generation" if reference is None else "config"}
+
+
+def hypervolume(F: np.ndarray, s: np.ndarray, m: dict | None) -> float:
+    """HV of F (objective units and senses) under the map m; 0 without points or a map."""
+    if m is None or len(F) == 0:
+        return 0.0
+    from pymoo.indicators.hv import HV
+
+    Z = (F * s - m["offset"]) / m["scale"]
+    return float(HV(ref_point=m["reference_normalised"]).do(Z))
+
+
+def _archive_update(arc: dict, ids, X, F, G, gen, s) -> dict:
+    """The feasible non-dominated set of arc and the new feasible designs."""
+    ids = np.concatenate([arc["ids"], ids])
+    X, F, G = np.concatenate([arc["X"], X]), np.concatenate([arc["F"], F]), np.concatenate([arc["G"], G])
+    generation = np.concatenate([arc["generation"], np.full(len(ids) - len(arc["ids"]), gen, dtype=np.int64)])
+    keep = nondominated(F * s)
+    return {"ids": ids[keep], "X": X[keep], "F": F[keep], "G": G[keep], "generation": generation[keep]}
+
+
+def _empty_archive(k: int, c: int) -> dict:
+    return {"ids": np.zeros(0, dtype=np.int64), "X": np.zeros((0, 3)), "F": np.zeros((0, k)),
+            "G": np.zeros((0, c)), "generation": np.zeros(0, dtype=np.int64)}
+
+
+# ----------------------------------------------------------------------------------- provenance
+def config_hash(config: dict) -> str:
+    """sha256 of the config without optimise.parallel (the backend never changes a result)."""
+    c = json.loads(json.dumps(config))
+    c.get("optimise", {}).pop("parallel", None)
+    return hashlib.sha256(json.dumps(c, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _first_difference(a: dict, b: dict) -> str:
+    fa, fb = _flat(a), _flat(b)
+    for key in sorted(set(fa) | set(fb)):
+        if not key.startswith("optimise.parallel.") and fa.get(key) != fb.get(key):
+            return f"{key}: run {fa.get(key)!r}, now {fb.get(key)!r}"
+    return "?"
+
+
+def versions() -> dict:
+    out = {"hdopt": __version__, "python": sys.version.split()[0], "platform": platform.platform()}
+    for name in DEPENDENCIES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+# ----------------------------------------------------------------------------------- refinement
+def refine_available() -> bool:
+    return importlib.util.find_spec("hdopt.refine") is not None
+
+
+def check_run_config(cfg) -> None:
+    """Rules that need more than the config file (fail before any work)."""
+    if cfg.optimise.refine.points > 0 and not refine_available():
+        raise ConfigError("optimise.refine.points", cfg.optimise.refine.points,
+                          "gradient refinement needs hdopt.refine, which this installation does not have; set 0")
+    if cfg.flexspline.construction != "standard":
+        raise ConfigError("flexspline.construction", cfg.flexspline.construction,
+                          "optimising over rho_a, rho_f, gamma_deg needs the standard construction")
+
+
+def _refine(cfg, obj, front: dict, bounds, m: dict | None) -> dict:
+    """hdopt.refine.refine_front on the front; its result as plain arrays and numbers."""
+    mod = importlib.import_module("hdopt.refine")
+    r = cfg.optimise.refine
+    s = signs(obj.senses)
+    kwargs = {"points": r.points, "seed": cfg.optimise.seed}
+    params = inspect.signature(mod.refine_front).parameters
+    if "max_iter" in params:
+        kwargs["max_iter"] = r.max_iter
+    if m is not None and "ref_point" in params and np.all(m["reference"] * s > (front["F"] * s).min(axis=0)):
+        kwargs["ref_point"] = m["reference"]
+    res = mod.refine_front(obj, front["X"], front["F"], [tuple(b) for b in bounds], **kwargs)
+    return {"X": np.atleast_2d(res.X), "F": np.atleast_2d(res.F), "G": np.atleast_2d(res.G),
+            "kkt": np.asarray(res.kkt, dtype=float), "added": np.asarray(res.added, dtype=bool),
+            "status": [str(v) for v in getattr(res, "status", [None] * len(res.X))],
+            "hv_before": float(res.hv_before), "hv_after": float(res.hv_after),
+            "ref_point": np.asarray(getattr(res, "ref_point", np.full(len(s), np.nan)), dtype=float)}
+
+
+# ----------------------------------------------------------------------------------- selection
+def _normalised_front(F: np.ndarray, s: np.ndarray) -> np.ndarray:
+    Fm = F * s
+    lo, hi = Fm.min(axis=0), Fm.max(axis=0)
+    return (Fm - lo) / np.where(hi > lo, hi - lo, 1.0)
+
+
+def select(F: np.ndarray, s: np.ndarray, weights) -> dict:
+    """Rows of the front: the knee (pymoo HighTradeoffPoints) and the ASF choice for weights."""
+    from pymoo.decomposition.asf import ASF
+
+    with warnings.catch_warnings():              # pymoo 0.6.2 imports scipy.spatial.ckdtree (deprecated)
+        warnings.filterwarnings("ignore", message=r".*scipy\.spatial\.ckdtree.*", category=DeprecationWarning)
+        from pymoo.mcdm.high_tradeoff import HighTradeoffPoints
+
+    n = len(F)
+    out = {"knee": None, "high_tradeoff": [], "asf": None, "knee_note": None}
+    if n == 0:
+        out["knee_note"] = "the front is empty"
+        return out
+    Z = _normalised_front(F, s)
+    w = np.asarray(weights, dtype=float)
+    out["asf"] = int(np.argmin(ASF().do(Z, 1.0 / w)))
+    if n < 3:
+        out["knee_note"] = f"a front of {n} point(s) has no trade-off to measure"
+        return out
+    with warnings.catch_warnings(), np.errstate(all="ignore"):   # pymoo divides by zero gains on purpose
+        warnings.simplefilter("ignore")
+        rows = HighTradeoffPoints().do(Z)
+    if rows is None or len(np.atleast_1d(rows)) == 0:
+        out["knee_note"] = "pymoo found no high trade-off point (no outlier of the trade-off)"
+        return out
+    rows = sorted(int(i) for i in np.atleast_1d(rows))
+    out["high_tradeoff"] = rows
+    out["knee"] = min(rows, key=lambda i: (float(np.linalg.norm(Z[i])), i))
+    return out
+
+
+def _analysed(cfg, x) -> dict:
+    """The full analyse metrics of one design (as summary.json has them)."""
+    from .analysis import analyse
+    from .metrics import flat_metrics
+    from .results import summary
+
+    d = replace(cfg.design(), rho_a=float(x[0]), rho_f=float(x[1]), gamma=math.radians(float(x[2])))
+    try:
+        a = analyse(d, cfg.numerics())
+    except HdoptError as exc:
+        return {"error": str(exc)}
+    sm = summary(a)
+    return {"metrics": sm["metrics"], "flat": flat_metrics(a), "derived": sm["derived"],
+            "fitted_cs": sm["fitted_cs"], "fitted_cs_error": sm["fitted_cs_error"]}
+
+
+# ----------------------------------------------------------------------------------- the run
+def _report(state: dict, names, s) -> dict:
+    h = state["history"][-1] if state["history"] else {}
+    F = state["archive"]["F"]
+    best = {n: (float((F[:, j] * s[j]).min() * s[j]) if len(F) else None) for j, n in enumerate(names)}
+    return {"generation": state["generation"], "generations": state["generations"],
+            "evaluations": state["n_evals"], "feasible_share": h.get("feasible_share_total", 0.0),
+            "hv": h.get("hv", 0.0), "front_size": len(F), "best": best}
+
+
+def open_run(cfg, out, resume: bool) -> dict | None:
+    """The checkpoint of the run in out to continue (None: start afresh), or ConfigError why not."""
+    out = Path(out)
+    if not (out / store.CHECKPOINT).exists():
+        return None
+    if not resume:
+        raise ConfigError("--out", str(out), "holds a run (checkpoint.pkl): add --resume to continue it, "
+                          "or choose another folder")
+    try:
+        state = store.load_checkpoint(out)
+    except Exception as exc:  # noqa: BLE001 - any unreadable pickle
+        raise HdoptError(f"cannot read {out / store.CHECKPOINT} ({type(exc).__name__}: {exc}); "
+                         "start a new run in another folder") from None
+    if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
+        raise HdoptError(f"{out / store.CHECKPOINT} was written by another hdopt version; start a new run")
+    config = cfg.as_dict()
+    if state["config_hash"] != config_hash(config):
+        raise ConfigError("--resume", str(out), "the config differs from the run's ("
+                          + _first_difference(state["config"], config) + ")")
+    return state
+
+
+def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None] | None = None) -> dict:
+    """Run (or continue) the optimisation of cfg.optimise into the folder out; returns run.json's content."""
+    from .objectives import Objectives
+
+    out = Path(out)
+    check_run_config(cfg)
+    o = cfg.optimise
+    config = cfg.as_dict()
+    chash = config_hash(config)
+    obj = Objectives(cfg)
+    names, senses, cnames = list(obj.names), list(obj.senses), list(obj.constraint_names)
+    k, c = len(names), len(cnames)
+    s = signs(senses)
+    bounds = [list(getattr(o.variables, v)) for v in VARIABLES]
+    from .metrics import resolve
+
+    metric_senses = {n: resolve(n, cfg.analysis.cs_profile)[2] for n in cnames}
+    hv_ref = None if o.hv_reference is None else np.array([o.hv_reference[n] for n in names], dtype=float)
+
+    state = open_run(cfg, out, resume)
+    t_session = time.perf_counter()
+    table_schema = store.schema(names, cnames)
+    with make_evaluator(cfg, k, c) as ev:
+        problem = DesignProblem(bounds, senses, c, ev)
+        if state is None:
+            store.clean(out, 0)
+            np.random.seed(o.seed)
+            random.seed(o.seed)
+            algorithm = make_algorithm(o, k)
+            algorithm.setup(problem, seed=o.seed, termination=("n_gen", o.generations), verbose=False)
+            state = {"version": CHECKPOINT_VERSION, "config": config, "config_hash": chash, "algorithm": algorithm,
+                     "generation": 0, "generations": o.generations, "n_evals": 0, "hv_map": None,
+                     "archive": _empty_archive(k, c), "history": [],
+                     "counts": {"ok": 0, "invalid": 0, "failed": 0, "feasible": 0},
+                     "wall_s": 0.0, "eval_s": 0.0, "sessions": 0, "finished": False}
+        else:
+            store.clean(out, state["generation"])
+            algorithm = state["algorithm"]
+            algorithm.problem.evaluator = ev
+            problem = algorithm.problem
+            np.random.set_state(state["np_random"])
+            random.setstate(state["py_random"])
+        state["sessions"] += 1
+        state["evaluator"] = ev.describe()
+        resubmitted = state.get("resubmitted", 0)
+        if progress:
+            progress(_report(state, names, s))
+        while state["generation"] < o.generations:
+            t0 = time.perf_counter()
+            gen = state["generation"] + 1
+            pop = algorithm.ask()
+            problem.next_id = state["n_evals"]
+            problem.last = None
+            if len(pop):
+                algorithm.evaluator.eval(problem, pop)
+            t_eval = time.perf_counter() - t0
+            r = problem.last if problem.last is not None else BatchResult.concat([], k, c)
+            X = pop.get("X") if len(pop) else np.zeros((0, 3))
+            table = store.evaluation_table(r, X, gen, names, o.constraints, metric_senses)
+            store.write_chunk(out, gen, table)
+            algorithm.tell(infills=pop)
+
+            ok = np.array([st == OK for st in r.status], dtype=bool)
+            feas = table.column("feasible").to_numpy(zero_copy_only=False).astype(bool)
+            if state["hv_map"] is None and ok.any():
+                state["hv_map"] = hv_map(r.F[ok], s, hv_ref)
+            state["archive"] = _archive_update(state["archive"], r.ids[feas], X[feas], r.F[feas], r.G[feas], gen, s)
+            cnt = state["counts"]
+            for st in r.status:
+                cnt[st] += 1
+            cnt["feasible"] += int(feas.sum())
+            state["n_evals"] += len(r)
+            state["generation"] = gen
+            dt = time.perf_counter() - t0
+            state["wall_s"] += dt
+            state["eval_s"] += t_eval
+            state["history"].append({
+                "generation": gen, "evaluations": state["n_evals"], "designs": len(r),
+                "feasible": int(feas.sum()), "invalid": int(sum(st == "invalid" for st in r.status)),
+                "failed": int(sum(st == "failed" for st in r.status)),
+                "feasible_share_total": cnt["feasible"] / max(1, state["n_evals"]),
+                "hv": hypervolume(state["archive"]["F"], s, state["hv_map"]),
+                "front_size": len(state["archive"]["ids"]), "seconds": dt})
+            state["resubmitted"] = resubmitted + ev.resubmitted
+            state["np_random"] = np.random.get_state()
+            state["py_random"] = random.getstate()
+            store.save_checkpoint(out, state)
+            if progress:
+                progress(_report(state, names, s))
+    return _finalise(cfg, obj, out, state, table_schema, bounds, metric_senses, time.perf_counter() - t_session)
+
+
+def _front_frame(arc: dict, names, constraints: dict, metric_senses, source: str) -> pd.DataFrame:
+    n = len(arc["X"])
+    df = pd.DataFrame({"eval_id": pd.array(arc["ids"], dtype="Int64"),
+                       "generation": pd.array(arc["generation"], dtype="Int64"),
+                       "rho_a": arc["X"][:, 0], "rho_f": arc["X"][:, 1], "gamma_deg": arc["X"][:, 2],
+                       "valid": np.ones(n, dtype=bool), "feasible": np.ones(n, dtype=bool),
+                       "status": [OK] * n, "rule": [None] * n, "error": [None] * n})
+    for j, name in enumerate(names):
+        df[name] = arc["F"][:, j]
+    G = arc["G"].reshape(n, len(constraints))
+    values = store.constraint_values(G, constraints, metric_senses)
+    for name in constraints:
+        if name not in names:
+            df[name] = values[name]
+    for j, name in enumerate(constraints):
+        df[store.constraint_column(name)] = G[:, j]
+    df["cv"] = np.clip(G, 0.0, None).sum(axis=1) if n else np.zeros(0)
+    df["source"] = source
+    return df
+
+
+def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_senses, session_s: float) -> dict:
+    """Write evaluations.*, pareto.csv, selected.json, the figures and, last, run.json."""
+    o = cfg.optimise
+    names, senses = list(obj.names), list(obj.senses)
+    s = signs(senses)
+    arc = state["archive"]
+    rows = store.assemble(out, table_schema)
+
+    front = _front_frame(arc, names, o.constraints, metric_senses, "optimiser")
+    refine_info = None
+    if o.refine.points > 0 and len(arc["X"]):
+        # call site of hdopt.refine (ANOTHER engineer's module): refine_front(obj, X, F, bounds, points, seed)
+        r = _refine(cfg, obj, arc, bounds, state["hv_map"])
+        added = r["added"] & np.all(np.isfinite(r["F"]), axis=1)
+        extra = {"ids": np.full(int(added.sum()), -1, dtype=np.int64), "X": r["X"][added], "F": r["F"][added],
+                 "G": r["G"][added].reshape(-1, len(o.constraints)),
+                 "generation": np.full(int(added.sum()), state["generation"], dtype=np.int64)}
+        union = pd.concat([front, _front_frame(extra, names, o.constraints, metric_senses, "refine")],
+                          ignore_index=True)
+        union.loc[union["source"] == "refine", "eval_id"] = pd.NA
+        keep = nondominated(union[names].to_numpy(dtype=float) * s)
+        hv_mine_after = hypervolume(union[names].to_numpy(dtype=float)[keep], s, state["hv_map"])
+        front = union.iloc[keep].reset_index(drop=True)
+        refine_info = {"points": o.refine.points, "max_iter": o.refine.max_iter,
+                       "hv_before": r["hv_before"], "hv_after": r["hv_after"],
+                       "hv_reference_point": r["ref_point"],
+                       "hv_before_run_map": hypervolume(arc["F"], s, state["hv_map"]),
+                       "hv_after_run_map": hv_mine_after,
+                       "added": int(added.sum()), "kept_on_front": int((front["source"] == "refine").sum()),
+                       "per_point": [{"rho_a": x[0], "rho_f": x[1], "gamma_deg": x[2], "kkt": kk, "added": bool(a),
+                                      "status": st, **{n: f for n, f in zip(names, fv)}}
+                                     for x, fv, kk, a, st in zip(r["X"], r["F"], r["kkt"], r["added"], r["status"])]}
+    elif o.refine.points > 0:
+        refine_info = {"points": o.refine.points, "note": "the front is empty: nothing to refine"}
+    store.write_frame_csv(out / "pareto.csv", front)
+
+    F = front[names].to_numpy(dtype=float)
+    weights = o.select.weights or [1.0] * len(names)
+    choice = select(F, s, weights)
+
+    def entry(i, method):
+        if i is None:
+            return None
+        row = front.iloc[i]
+        x = [float(row[v]) for v in VARIABLES]
+        eid = row["eval_id"]
+        return {"method": method, "pareto_row": int(i), "eval_id": None if pd.isna(eid) else int(eid),
+                "source": row["source"], "design": dict(zip(VARIABLES, x)),
+                "objectives": {n: float(row[n]) for n in names}, "analysis": _analysed(cfg, x)}
+
+    selected = {"objectives": names, "senses": senses, "weights": list(weights),
+                "knee": entry(choice["knee"], "pymoo HighTradeoffPoints on the front normalised to [0, 1]"),
+                "knee_note": choice["knee_note"], "high_tradeoff_rows": choice["high_tradeoff"],
+                "asf": entry(choice["asf"], "pymoo ASF with weights 1/w on the front normalised to [0, 1]")}
+    from .results import write_json
+
+    write_json(out / "selected.json", selected)
+
+    from .plots import write_optimise_figures
+
+    figures = write_optimise_figures(front, names, senses, selected, out)
+
+    m = state["hv_map"]
+    n = max(1, state["n_evals"])
+    run = {
+        "command": "hdopt optimise", "complete": True, "versions": versions(),
+        "config": state["config"], "config_hash": state["config_hash"],
+        "config_hash_covers": "the config without optimise.parallel",
+        "seed": cfg.optimise.seed, "algorithm": o.algorithm, "pop_size": o.pop_size,
+        "generations": state["generation"], "evaluations": state["n_evals"], "evaluation_rows": rows,
+        "counts": state["counts"], "evaluator": state.get("evaluator"),
+        "resubmitted_batches": state.get("resubmitted", 0),
+        "objectives": names, "senses": senses, "constraints": dict(o.constraints),
+        "variables": dict(zip(VARIABLES, bounds)),
+        "wall_time_s": state["wall_s"], "evaluation_time_s": state["eval_s"],
+        "ms_per_evaluation": 1e3 * state["eval_s"] / n, "sessions": state["sessions"],
+        "last_session_s": session_s,
+        "hypervolume": {"final": state["history"][-1]["hv"] if state["history"] else 0.0,
+                        "per_generation": [{"generation": h["generation"], "evaluations": h["evaluations"],
+                                            "hv": h["hv"], "front_size": h["front_size"],
+                                            "feasible": h["feasible"], "designs": h["designs"]}
+                                           for h in state["history"]],
+                        "map": None if m is None else {
+                            "offset_min_form": m["offset"], "scale": m["scale"], "reference": m["reference"],
+                            "reference_normalised": m["reference_normalised"], "source": m["source"],
+                            "rule": "z = (F * s - offset) / scale, s = +1 for min and -1 for max objectives; "
+                                    "pymoo HV with the normalised reference point"},
+                        "of": "the feasible non-dominated designs of all evaluations so far"},
+        "front_size": len(front), "refine": refine_info,
+        "files": ["evaluations.parquet", "evaluations.csv", "pareto.csv", "selected.json",
+                  *[p.name for p in figures], "run.json", store.CHECKPOINT],
+    }
+    write_json(out / "run.json", run)
+    return run

@@ -1,0 +1,160 @@
+"""The files of an optimisation run (OUTPUTS.md `hdopt optimise`), every one written atomically.
+
+A run folder holds, while it runs, `checkpoint.pkl` (the state after the last finished generation) and
+`chunks/gen_NNNNNN.parquet` (the evaluations of each generation); at the end the chunks are streamed, one
+at a time, into `evaluations.parquet` (pyarrow ParquetWriter) and `evaluations.csv`, so memory stays bounded
+by one generation however long the run. A file is written to a temporary name beside it and renamed, so a
+run killed at any moment leaves each file either absent, or old, or new, never partial; the temporaries a
+kill leaves behind (`.NAME.*.tmp`) are removed when the run resumes.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .evaluator import OK, BatchResult
+from .results import atomic_write
+
+CHUNKS = "chunks"
+CHECKPOINT = "checkpoint.pkl"
+_CHUNK = re.compile(r"^gen_(\d{6})\.parquet$")
+FLOAT_FORMAT = "%.12g"
+
+
+def constraint_column(name: str) -> str:
+    return f"g_{name}"
+
+
+def schema(objectives: list[str], constraints: list[str]) -> pa.Schema:
+    """Columns of evaluations.parquet: ids, variables, status, every objective, constraint and its value."""
+    fields = [("eval_id", pa.int64()), ("generation", pa.int32()), ("rho_a", pa.float64()), ("rho_f", pa.float64()),
+              ("gamma_deg", pa.float64()), ("valid", pa.bool_()), ("feasible", pa.bool_()), ("status", pa.string()),
+              ("rule", pa.string()), ("error", pa.string())]
+    fields += [(n, pa.float64()) for n in objectives]
+    fields += [(n, pa.float64()) for n in constraints if n not in objectives]
+    fields += [(constraint_column(n), pa.float64()) for n in constraints]
+    fields += [("cv", pa.float64())]
+    return pa.schema(fields)
+
+
+def constraint_values(G: np.ndarray, constraints: dict[str, float], senses: dict[str, str]) -> dict[str, np.ndarray]:
+    """The metric behind each constraint from G (G = bound - value for 'max' metrics, value - bound for 'min')."""
+    out = {}
+    for j, (name, bound) in enumerate(constraints.items()):
+        out[name] = bound - G[:, j] if senses[name] == "max" else G[:, j] + bound
+    return out
+
+
+def evaluation_table(r: BatchResult, X: np.ndarray, generation: int, objectives: list[str],
+                     constraints: dict[str, float], senses: dict[str, str]) -> pa.Table:
+    """One row per design of a BatchResult, in the columns of `schema`."""
+    n = len(r)
+    ok = np.array([s == OK for s in r.status], dtype=bool)
+    G = r.G.reshape(n, len(constraints))
+    cv = np.where(ok, np.clip(G, 0.0, None).sum(axis=1), np.nan)
+    feasible = ok & (cv <= 0.0)
+    cols: dict = {"eval_id": r.ids.astype(np.int64), "generation": np.full(n, generation, dtype=np.int32),
+                  "rho_a": X[:, 0], "rho_f": X[:, 1], "gamma_deg": X[:, 2], "valid": ok, "feasible": feasible,
+                  "status": list(r.status), "rule": list(r.rule), "error": list(r.error)}
+    for j, name in enumerate(objectives):
+        cols[name] = r.F[:, j]
+    values = constraint_values(G, constraints, senses)
+    for name in constraints:
+        if name not in objectives:
+            cols[name] = values[name]
+    for j, name in enumerate(constraints):
+        cols[constraint_column(name)] = G[:, j]
+    cols["cv"] = cv
+    return pa.table(cols, schema=schema(objectives, list(constraints)))
+
+
+def _write_parquet(path: Path, table: pa.Table) -> None:
+    atomic_write(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def chunk_path(out: Path, generation: int) -> Path:
+    return Path(out) / CHUNKS / f"gen_{generation:06d}.parquet"
+
+
+def write_chunk(out: Path, generation: int, table: pa.Table) -> Path:
+    path = chunk_path(out, generation)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _write_parquet(path, table)
+    return path
+
+
+def chunks(out: Path) -> list[tuple[int, Path]]:
+    """(generation, path) of every chunk file, in generation order."""
+    folder = Path(out) / CHUNKS
+    if not folder.is_dir():
+        return []
+    found = [(int(m.group(1)), p) for p in folder.iterdir() if (m := _CHUNK.match(p.name))]
+    return sorted(found)
+
+
+def clean(out: Path, after_generation: int) -> None:
+    """Remove what a killed run leaves: temporaries, and chunks of generations after the checkpoint."""
+    for folder in (Path(out), Path(out) / CHUNKS):
+        if folder.is_dir():
+            for p in folder.iterdir():
+                if p.name.startswith(".") and p.name.endswith(".tmp"):
+                    p.unlink(missing_ok=True)
+    for gen, p in chunks(out):
+        if gen > after_generation:
+            p.unlink(missing_ok=True)
+
+
+def assemble(out: Path, table_schema: pa.Schema) -> int:
+    """Stream the chunks into evaluations.parquet and evaluations.csv (one chunk in memory at a time);
+    returns the number of rows."""
+    out = Path(out)
+    parts = [p for _, p in chunks(out)]
+    rows = 0
+
+    def parquet(tmp: str) -> None:
+        nonlocal rows
+        with pq.ParquetWriter(tmp, table_schema) as writer:
+            for p in parts:
+                t = pq.read_table(p, schema=table_schema)
+                writer.write_table(t)
+                rows += t.num_rows
+
+    def csv(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8", newline="") as f:
+            pd.DataFrame({name: pd.Series(dtype=object) for name in table_schema.names}).to_csv(f, index=False)
+            for p in parts:
+                pq.read_table(p, schema=table_schema).to_pandas().to_csv(
+                    f, index=False, header=False, float_format=FLOAT_FORMAT)
+
+    atomic_write(out / "evaluations.parquet", parquet)
+    atomic_write(out / "evaluations.csv", csv)
+    return rows
+
+
+def save_checkpoint(out: Path, state: dict) -> None:
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as f:
+            pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
+            f.flush()
+            os.fsync(f.fileno())
+
+    atomic_write(Path(out) / CHECKPOINT, write)
+
+
+def load_checkpoint(out: Path) -> dict | None:
+    path = Path(out) / CHECKPOINT
+    if not path.exists():
+        return None
+    with open(path, "rb") as f:
+        return pickle.load(f)  # noqa: S301 - the run's own file
+
+
+def write_frame_csv(path: Path, frame: pd.DataFrame) -> None:
+    atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False, float_format=FLOAT_FORMAT))

@@ -1,0 +1,48 @@
+"""The optimise section of the config: defaults, and each rule naming its key, value and rule."""
+import pytest
+
+import hdopt
+from conftest import REPO
+
+
+def test_defaults_match_the_issue():
+    o = hdopt.load_config({}).optimise
+    assert o.variables.rho_a == [0.45, 0.85] and o.variables.rho_f == [0.45, 0.85]
+    assert o.variables.gamma_deg == [7.0, 16.0]
+    assert (o.algorithm, o.pop_size, o.generations, o.seed) == ("nsga2", 100, 100, 1)
+    assert o.parallel.backend == "serial" and o.refine.points == 0 and o.select.weights is None
+
+
+def test_seed_pareto_config_loads():
+    cfg = hdopt.load_config(REPO / "configs" / "seed_pareto.yaml")
+    o = cfg.optimise
+    assert o.select.weights == [0.4, 0.2, 0.2, 0.2]
+    f = cfg.flexspline                      # the seed's base design lies inside the bounds
+    assert o.variables.rho_a[0] < f.rho_a < o.variables.rho_a[1]
+    assert o.variables.gamma_deg[0] < f.gamma_deg < o.variables.gamma_deg[1]
+
+
+@pytest.mark.parametrize("override,key,rule", [
+    ("optimise.variables.rho_a=[0.9, 0.5]", "optimise.variables.rho_a", "lower < upper"),
+    ("optimise.variables.rho_f=[0.0, 0.5]", "optimise.variables.rho_f", "inside (0, 100)"),
+    ("optimise.variables.gamma_deg=[7, 95]", "optimise.variables.gamma_deg", "inside (-90, 90)"),
+    ("optimise.variables.gamma_deg=[7]", "optimise.variables.gamma_deg", "at least 2"),
+    ("optimise.variables.module=[0.3, 0.4]", "optimise.variables.module", "unknown key"),
+    ("optimise.algorithm=moead", "optimise.algorithm", "'nsga2', 'nsga3' or 'agemoea'"),
+    ("optimise.pop_size=3", "optimise.pop_size", "greater than or equal to 4"),
+    ("optimise.generations=0", "optimise.generations", "greater than or equal to 1"),
+    ("optimise.seed=-1", "optimise.seed", "greater than or equal to 0"),
+    ("optimise.parallel.backend=mpi", "optimise.parallel.backend", "'serial', 'processes' or 'dask'"),
+    ("optimise.parallel.workers=0", "optimise.parallel.workers", "greater than or equal to 1"),
+    ("optimise.parallel.scheduler_address=tcp://h:8786", "optimise.parallel.scheduler_address", "backend: dask"),
+    ("optimise.refine.points=-1", "optimise.refine.points", "greater than or equal to 0"),
+    ("optimise.refine.max_iter=0", "optimise.refine.max_iter", "greater than or equal to 1"),
+    ("optimise.select.weights=[1, 1]", "optimise.select.weights", "one weight per objective (4"),
+    ("optimise.select.weights=[1, 0, 1, 1]", "optimise.select.weights", "greater than 0"),
+    ("optimise.hv_reference={backlash_mean_um: 100}", "optimise.hv_reference", "missing: backlash_std_um"),
+])
+def test_bad_optimise_keys(override, key, rule):
+    with pytest.raises(hdopt.ConfigError) as e:
+        hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", [override])
+    assert e.value.key == key
+    assert rule in e.value.rule
