@@ -44,6 +44,7 @@ import pandas as pd  # noqa: E402
 
 import hdopt  # noqa: E402
 from hdopt import plots  # noqa: E402
+from hdopt.analysis import analyse  # noqa: E402
 from hdopt.profile import FlexsplineTooth  # noqa: E402
 from hdopt.study import run_study, trends_markdown  # noqa: E402
 
@@ -76,7 +77,7 @@ def yes(flag):
 
 
 cfg = hdopt.load_config(REPO / "configs" / "seed_base.yaml")
-a = hdopt.analyse_config(cfg)
+a = analyse(cfg.design(), cfg.numerics())
 m = a.metrics()
 t, z = a.tooth, a.zones
 

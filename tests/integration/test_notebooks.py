@@ -66,6 +66,7 @@ def run_notebook(path, tmp_path, monkeypatch, kernel_env):
     monkeypatch.setenv("HDOPT_NOTEBOOK_SMALL", "1")
     monkeypatch.setenv("HDOPT_STUDY_OUT", str(out_dir))
     monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.delenv("HDOPT_REVIEW_RUN", raising=False)     # 02 runs its own optimisation here
     assert KernelSpecManager().get_kernel_spec(KERNEL).argv[0] == sys.executable
 
     nb = jupytext.read(path)
