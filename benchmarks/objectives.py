@@ -2,9 +2,10 @@
 
     python benchmarks/objectives.py [--n 1000] [--config configs/seed_base.yaml]
 
-Prints ms per design for obj.evaluate and obj.jacobian over one batch of random designs across the
-optimisation bounds (rho 0.45-0.85 mm, gamma 7-16 deg), their ratio, the plain `analyse` path per design,
-and the speed-up of evaluate over it, all from this one run. Targets (issue 3): evaluate <= 2 ms per
+Prints ms per design (wall and CPU) for obj.evaluate and obj.jacobian over one batch of random designs
+across the optimisation bounds (rho 0.45-0.85 mm, gamma 7-16 deg): the jacobian right after evaluate (as
+an optimiser calls it; it reuses the analyses) and on designs not evaluated before, their ratios, the
+plain `analyse` path (both CS profiles) per design and the speed-up of evaluate over it, all from this run. Targets (issue 3): evaluate <= 2 ms per
 design, jacobian <= 3 x evaluate.
 """
 from __future__ import annotations
@@ -40,25 +41,35 @@ def main() -> None:
     obj.evaluate(X[:2])
     obj.jacobian(X[:2])                                    # warm-up: imports, CasADi graphs
 
-    t0 = time.perf_counter()
-    ev = obj.evaluate(X)
-    t_eval = (time.perf_counter() - t0) / args.n
-    t0 = time.perf_counter()
-    obj.jacobian(X)
-    t_jac = (time.perf_counter() - t0) / args.n
-    t0 = time.perf_counter()
-    for x in X:
-        try:
-            analyse(obj._design(x), obj.numerics)
-        except hdopt.InvalidDesign:
-            pass
-    t_an = (time.perf_counter() - t0) / args.n
+    obj._cache.clear()
 
-    print(f"batch of {args.n} designs ({int(ev.valid.sum())} valid), one core")
-    print(f"evaluate : {t_eval * 1e3:8.2f} ms per design   target <= 2 ms: {'met' if t_eval <= 2e-3 else 'NOT met'}")
-    print(f"jacobian : {t_jac * 1e3:8.2f} ms per design   ratio jacobian / evaluate {t_jac / t_eval:5.2f} "
-          f"(target <= 3: {'met' if t_jac <= 3 * t_eval else 'NOT met'})")
-    print(f"analyse  : {t_an * 1e3:8.2f} ms per design   speed-up of evaluate over analyse {t_an / t_eval:5.2f} x")
+    def timed(fn):
+        w, c = time.perf_counter(), time.process_time()
+        out = fn()
+        return out, (time.perf_counter() - w) / args.n, (time.process_time() - c) / args.n
+
+    ev, t_eval, c_eval = timed(lambda: obj.evaluate(X))
+    _, t_warm, c_warm = timed(lambda: obj.jacobian(X))          # as an optimiser calls it: after evaluate
+    obj._cache.clear()
+    _, t_cold, c_cold = timed(lambda: obj.jacobian(X))          # designs not evaluated before
+
+    def analyse_all():
+        for x in X:
+            try:
+                analyse(obj._design(x), obj.numerics)
+            except hdopt.InvalidDesign:
+                pass
+
+    _, t_an, c_an = timed(analyse_all)
+
+    print(f"batch of {args.n} designs ({int(ev.valid.sum())} valid), one core; ms per design, wall (CPU)")
+    print(f"evaluate            : {t_eval * 1e3:8.2f} ({c_eval * 1e3:.2f})   target <= 2 ms: "
+          f"{'met' if t_eval <= 2e-3 else 'NOT met'}")
+    print(f"jacobian after it   : {t_warm * 1e3:8.2f} ({c_warm * 1e3:.2f})   ratio to evaluate {t_warm / t_eval:5.2f}")
+    print(f"jacobian on its own : {t_cold * 1e3:8.2f} ({c_cold * 1e3:.2f})   ratio to evaluate {t_cold / t_eval:5.2f} "
+          f"(target <= 3: {'met' if t_cold <= 3 * t_eval else 'NOT met'})")
+    print(f"analyse (both CS)   : {t_an * 1e3:8.2f} ({c_an * 1e3:.2f})   speed-up of evaluate over analyse "
+          f"{t_an / t_eval:5.2f} x")
 
 
 if __name__ == "__main__":

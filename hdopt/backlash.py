@@ -41,6 +41,7 @@ class BacklashResult:
     engaged_pairs: int
     curve_phi: np.ndarray    # the right flank's gap on the pose grid, for figures
     curve_gap: np.ndarray
+    minima: tuple = ()       # the refined local least gaps (gap mm, phi1 rad, "zoom" or "edge")
 
 
 class GapModel:
@@ -160,14 +161,15 @@ def analyse_backlash(model: GapModel, z_f: int, n_pose: int) -> BacklashResult:
     # the least gap over every pose: a grid, then each low local minimum and each end of engagement refined
     grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, n_pose)
     curve = model.gap(grid)
-    margin, at, kind = math.nan, math.nan, "none"
+    margin, at, kind, minima = math.nan, math.nan, "none", ()
     if np.any(np.isfinite(curve)):
         cands = _refine_minima(model, grid, curve)
         margin, at, kind = min(cands, key=lambda c: c[0])
+        minima = tuple(c for c in cands if c[2] != "grid")
     return BacklashResult(pairs, float(e.max()) if e.size else math.nan,
                           float(e.mean()) if e.size else math.nan, float(e.std()) if e.size else math.nan,
                           margin, float(wave.phi_of_phi1(at)) if math.isfinite(at) else math.nan, kind, at,
-                          int(engaged.sum()), wave.phi_of_phi1(grid), curve)
+                          int(engaged.sum()), wave.phi_of_phi1(grid), curve, minima)
 
 
 def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
@@ -210,3 +212,35 @@ def _zoom_minima(model: GapModel, lo, hi, n: int = 17, rounds: int = 5):
         step = (hi - lo) / (n - 1)
         lo, hi = np.maximum(lo, x[rows, k] - step), np.minimum(hi, x[rows, k] + step)
     return [(float(g), float(x), "zoom") for g, x in zip(best_g, best_x) if np.isfinite(g)]
+
+
+def soft_extreme(values, tau: float, sense: str):
+    """Log-sum-exp soft minimum ("min") or maximum ("max") of finite values with temperature tau (their
+    unit), and its weights: d(value)/d(values). It lies within tau log(n) of the hard extreme, on the
+    far side (below a minimum, above a maximum), and is smooth in the values."""
+    v = np.asarray(values, dtype=float)
+    s = -1.0 if sense == "min" else 1.0
+    z = s * v / tau
+    top = z.max()
+    e = np.exp(z - top)
+    total = e.sum()
+    return float(s * tau * (top + np.log(total))), e / total
+
+
+def smooth_elements(result: BacklashResult) -> list[tuple[float, float, str]]:
+    """The local least gaps the smooth margin is made of: each refined local minimum and end of
+    engagement (continuous in the design while it exists, unlike grid poses, which enter and leave
+    the engaged range), and the margin itself where it is a grid value."""
+    els = list(result.minima)
+    if result.margin_kind == "grid" or not els:
+        els.append((result.margin, result.margin_phi1, result.margin_kind))
+    return els
+
+
+def smooth_metrics(result: BacklashResult, tau: float) -> dict[str, float]:
+    """The smooth variants (mm; tau in mm) of the backlash maximum (log-sum-exp over the engaged pairs)
+    and of the interference margin (log-sum-exp minimum over `smooth_elements`).
+    `BacklashSensitivity.smooth_summary` differentiates the same."""
+    p = result.pairs
+    return {"max": soft_extreme(p.backlash[p.engaged], tau, "max")[0],
+            "margin": soft_extreme([v for v, _, _ in smooth_elements(result)], tau, "min")[0]}

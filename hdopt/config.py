@@ -129,6 +129,9 @@ class OptimiseConfig(_Section):
                                   description="metrics to optimise, each in its direction (MODEL.md §8)")
     constraints: dict[str, float] = Field(default_factory=lambda: dict(DEFAULT_CONSTRAINTS),
                                           description="metric >= value for 'max' metrics, <= value for 'min'")
+    smoothing_um: float = Field(0.0, ge=0.0, le=1000.0,
+                                description="> 0: backlash_max and the margin as log-sum-exp over pairs and poses "
+                                            "with this temperature (um), for gradient refinement; 0: exact")
     variables: VariablesConfig = VariablesConfig()
     algorithm: Literal["nsga2", "nsga3", "agemoea"] = Field("nsga2", description="pymoo algorithm")
     pop_size: int = Field(100, ge=4, le=100_000, description="population size")

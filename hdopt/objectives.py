@@ -11,6 +11,13 @@ a minimum or maximum (over radii, poses, pairs) takes the derivative of its acti
 Jacobian is exact where the metric is smooth and one-sided at a switch of the active element.
 `backend="casadi"` recomputes the values from the CasADi graphs instead (a cross-check).
 An invalid design is `valid == False` with its rule; it never raises and its F, G are NaN.
+
+Smooth variant (`optimise.smoothing_um` = tau > 0, or `Objectives(cfg, smoothing_um=tau)`), for
+gradient-based refinement: backlash_max_um becomes the log-sum-exp maximum over the engaged pairs and
+interference_margin_um the log-sum-exp minimum over the local least gaps (each refined local minimum
+and end of engagement: `backlash.smooth_elements`), both with temperature tau (um), so their gradients
+no longer jump where the active pair or local minimum switches. They differ from `analyse`'s values by
+at most tau ln(n) (n the pairs or local minima), on the conservative side. The other metrics are unchanged; 0 (the default) is the exact model.
 """
 from __future__ import annotations
 
@@ -45,10 +52,13 @@ class Objectives:
 
     variables = ("rho_a", "rho_f", "gamma_deg")
 
-    def __init__(self, cfg):
+    def __init__(self, cfg, smoothing_um: float | None = None):
         from .config import Config, load_config
 
         self.cfg = cfg if isinstance(cfg, Config) else load_config(cfg)
+        self.smoothing_um = float(self.cfg.optimise.smoothing_um if smoothing_um is None else smoothing_um)
+        if not (math.isfinite(self.smoothing_um) and self.smoothing_um >= 0.0):
+            raise ConfigError("optimise.smoothing_um", smoothing_um, "must be a finite temperature >= 0 (um)")
         if self.cfg.flexspline.construction != "standard":
             raise ConfigError("flexspline.construction", self.cfg.flexspline.construction,
                               "optimising over rho_a, rho_f, gamma_deg needs the standard construction")
@@ -66,10 +76,10 @@ class Objectives:
 
     def __getstate__(self):
         # what a worker needs is the config; the CasADi graphs and the cache are rebuilt there
-        return {"cfg": self.cfg}
+        return {"cfg": self.cfg, "smoothing_um": self.smoothing_um}
 
     def __setstate__(self, state):
-        self.__init__(state["cfg"])
+        self.__init__(state["cfg"], state["smoothing_um"])
 
     # -- values ---------------------------------------------------------------------------------------
     def _design(self, x):
@@ -117,7 +127,7 @@ class Objectives:
             if a is None:
                 rule[i] = why
                 continue
-            flat = flat_metrics(a) if backend == "numpy" else self._casadi_values(a)
+            flat = self._numpy_values(a) if backend == "numpy" else self._casadi_values(a)
             f = np.array([self._value(flat, key) for key in self._keys])
             g = np.array([self._constraint(self._value(flat, key), bound, key[2]) for key, bound in self._bounds])
             if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
@@ -125,6 +135,18 @@ class Objectives:
                 continue
             F[i], G[i], valid[i] = f, g, True
         return Evaluation(F, G, valid, rule)
+
+    def _numpy_values(self, a) -> dict:
+        """flat_metrics, with the smooth variants of backlash_max and the margin where smoothing is on."""
+        flat = flat_metrics(a)
+        if self.smoothing_um > 0.0:
+            from .backlash import smooth_metrics
+
+            for prof in self._profiles:
+                sm = smooth_metrics(a.backlash[prof], self.smoothing_um * 1e-3)
+                flat[f"{prof}_backlash_max_um"] = sm["max"] * 1e3
+                flat[f"{prof}_interference_margin_um"] = sm["margin"] * 1e3
+        return flat
 
     @staticmethod
     def _constraint(value, bound, sense):
@@ -184,7 +206,10 @@ class Objectives:
         out = {None: zones}
         wanted = {p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}
         for prof in wanted:
-            summ = BacklashSensitivity(s, prof).summary()
+            bs = BacklashSensitivity(s, prof)
+            summ = bs.summary()
+            if self.smoothing_um > 0.0:
+                summ.update(bs.smooth_summary(self.smoothing_um * 1e-3))
             out[prof] = {f"backlash_{k}_um": (v * 1e3, g * 1e3) for k, (v, g) in summ.items() if k != "margin"}
             v, g = summ["margin"]
             out[prof]["interference_margin_um"] = (v * 1e3, g * 1e3)

@@ -8,6 +8,8 @@ hdopt.symbolic; a minimum or maximum takes the derivative of its active element.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .analysis import Analysis
@@ -397,12 +399,29 @@ class BacklashSensitivity:
         i = int(np.argmax(B))
         return {"max": (B[i], dB[i]), "mean": (mean, d_mean), "std": (std, d_std), "margin": self.margin()}
 
+    def smooth_summary(self, tau: float) -> dict[str, tuple[float, np.ndarray]]:
+        """(value, d/dp) of the smooth variants (mm; tau in mm): the log-sum-exp maximum of the engaged
+        pairs' backlash and the log-sum-exp minimum of the local least gaps (`backlash.smooth_elements`;
+        `backlash.smooth_metrics` gives the same values from numpy)."""
+        from .backlash import smooth_elements, soft_extreme
+
+        e = self.result.pairs.engaged
+        B, dB = (x[e] for x in self.pairs())
+        bmax, w = soft_extreme(B, tau, "max")
+        els = [self.local_gap(phi1, kind) for _, phi1, kind in smooth_elements(self.result)]
+        m, wm = soft_extreme([v for v, _ in els], tau, "min")
+        return {"max": (bmax, w @ dB), "margin": (m, wm @ np.array([g for _, g in els]))}
+
     def margin(self) -> tuple[float, np.ndarray]:
-        r = self.result
-        v, g, gf = (x[0] for x in self.gap_grads(np.array([r.margin_phi1])))
-        if r.margin_kind in ("grid", "zoom"):
-            return v, g                                # an interior minimum: the pose is stationary
-        return v, g + gf * self._edge_pose_grad(r.margin_phi1)
+        return self.local_gap(self.result.margin_phi1, self.result.margin_kind)
+
+    def local_gap(self, phi1: float, kind: str) -> tuple[float, np.ndarray]:
+        """(value, d/dp) of a local least gap at pose phi1: an interior minimum ("grid", "zoom"), whose
+        pose is stationary, or an end of engagement ("edge"), whose pose moves with the design."""
+        v, g, gf = (x[0] for x in self.gap_grads(np.array([phi1])))
+        if kind in ("grid", "zoom"):
+            return v, g
+        return v, g + gf * self._edge_pose_grad(phi1)
 
     def _edge_pose_grad(self, phi1: float) -> np.ndarray:
         """d(pose where the common span closes)/dp: overlap = min(R_fs_max, hi) - max(R_fs_min, lo) = 0."""

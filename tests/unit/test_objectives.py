@@ -120,3 +120,20 @@ def test_gamma_is_differentiated_in_degrees(obj):
     d = (obj.evaluate(x + [0, 0, h]).F[0] - obj.evaluate(x - [0, 0, h]).F[0]) / (2 * h)
     assert np.allclose(J[:, 2], d, rtol=1e-4)
     assert not np.allclose(J[:, 2], d * 180 / math.pi, rtol=1e-2)
+
+
+def test_objectives_and_casadi_functions_serialise(obj):
+    """Workers receive the objectives by pickle (the config travels, the graphs are rebuilt) and the
+    CasADi Functions survive serialize/deserialize with the same values."""
+    import pickle
+
+    import casadi as ca
+
+    x = np.array([[0.55, 0.7, 12.5]])
+    twin = pickle.loads(pickle.dumps(obj))
+    assert np.array_equal(twin.evaluate(x).F, obj.evaluate(x).F)
+    assert np.array_equal(twin.jacobian(x), obj.jacobian(x))
+    f = obj.model.point[0]
+    g = ca.Function.deserialize(f.serialize())
+    args = [np.array([0.55, 0.7, 0.2]), np.array([0.0, 0.0]), 0.05, 0.1]
+    assert all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(f(*args), g(*args)))
