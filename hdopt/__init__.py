@@ -3,9 +3,12 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .analysis import Analysis, Numerics, analyse  # noqa: E402
-from .design import Design  # noqa: E402
 from .errors import ConfigError, HdoptError, InvalidDesign  # noqa: E402
+
+# imported on first use: `python -m hdopt.cli` imports this package, and a bad config should fail before
+# numpy, scipy and the meshing core load
+_LAZY = {"Analysis": ".analysis", "Numerics": ".analysis", "analyse": ".analysis", "Design": ".design",
+         "Objectives": ".objectives"}
 
 
 def load_config(source, overrides=()):
@@ -25,10 +28,12 @@ def analyse_config(cfg):
 
 
 def __getattr__(name):
-    if name == "Objectives":                      # imported on first use (CasADi loads lazily)
-        from .objectives import Objectives
+    if name in _LAZY:
+        import importlib
 
-        return Objectives
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'hdopt' has no attribute {name!r}")
 
 

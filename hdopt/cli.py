@@ -27,7 +27,8 @@ def _root() -> None:
 
 
 def _fail(code: int, message: str) -> None:
-    err_console.print(f"[bold red]error:[/] {message}", markup=True)
+    # the message quotes the user's values: '[/x]' in one must print as it is, not break rich's markup
+    err_console.print(f"[bold red]error:[/] {escape(message)}", markup=True)
     raise typer.Exit(code)
 
 
@@ -56,15 +57,15 @@ def guarded(fn):
     return wrapper
 
 
-def prepare_out(out: Path) -> Path:
-    """Create the output folder and prove it is writable, or raise ConfigError naming --out."""
+def prepare_out(out: Path, option: str = "--out") -> Path:
+    """Create the output folder and prove it is writable, or raise ConfigError naming the option."""
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / ".hdopt-write-test"
         probe.write_text("")
         probe.unlink()
     except OSError as exc:
-        raise ConfigError("--out", str(out), f"cannot write the output folder ({exc.strerror})") from None
+        raise ConfigError(option, str(out), f"cannot write the output folder ({exc.strerror})") from None
     return out
 
 
@@ -110,13 +111,14 @@ def analyse(config: Path = ConfigArg,
             out: Path = typer.Option(..., "--out", help="folder for the result files"),
             set_: Optional[List[str]] = SetOpt) -> None:
     """Analyse one design: contacts, zones, circular spline profiles, backlash; files and figures in OUT."""
-    from .analysis import analyse as run
     from .config import load_config
-    from .plots import write_figures
-    from .results import write_analysis
 
     cfg = load_config(config, set_ or [])
     prepare_out(out)
+    from .analysis import analyse as run
+    from .plots import write_figures
+    from .results import write_analysis
+
     with out_console.status("analysing…"):
         a = run(cfg.design(), cfg.numerics())
         files = write_analysis(a, out, cfg.as_dict())
@@ -133,12 +135,7 @@ def study(config: Path = ConfigArg,
           out: Path = typer.Option(..., "--out", help="folder for study.csv, trends.md and the figures"),
           set_: Optional[List[str]] = SetOpt) -> None:
     """One-at-a-time sweeps of rho_a, rho_f, gamma_deg around a base design; the seed's trend tables."""
-    from rich.progress import Progress
-
     from .config import load_config
-    from .plots import write_study_figures
-    from .results import atomic_write
-    from .study import run_study, study_designs, trends_markdown
 
     cfg = load_config(config, set_ or [])
     if cfg.flexspline.construction == "centres" and "gamma_deg" in cfg.study.sweeps:
@@ -147,6 +144,12 @@ def study(config: Path = ConfigArg,
     if not cfg.study.sweeps:
         raise ConfigError("study.sweeps", {}, "name at least one sweep, e.g. study: {sweeps: {rho_a: [0.5, 0.6, 0.7]}}")
     prepare_out(out)
+    from rich.progress import Progress
+
+    from .plots import write_study_figures
+    from .results import atomic_write
+    from .study import run_study, study_designs, trends_markdown
+
     base = cfg.study_base()
     n = len(study_designs(base, cfg.study.sweeps))
     with Progress(console=out_console, transient=True) as bar:

@@ -11,15 +11,17 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from .analysis import Numerics
 from .design import Design
 from .errors import ConfigError
 from .metrics import DEFAULT_CONSTRAINTS, DEFAULT_OBJECTIVES, SENSES
+
+if TYPE_CHECKING:                      # the core loads when a config is turned into numerics, not to read one
+    from .analysis import Numerics
 
 
 class _Section(BaseModel):
@@ -174,15 +176,7 @@ class StudyBase(_Section):
 class StudyConfig(_Section):
     base: StudyBase | None = Field(None, description="the design the sweeps start from (default: the flexspline's)")
     sweeps: dict[Literal["rho_a", "rho_f", "gamma_deg"], list[float]] = Field(
-        default_factory=dict, description="values of each variable, swept alone")
-
-    @field_validator("sweeps")
-    @classmethod
-    def _at_least_two(cls, sweeps):
-        for k, v in sweeps.items():
-            if len(v) < 2:
-                raise ValueError(f"sweep {k} needs at least two values")
-        return sweeps
+        default_factory=dict, description="values of each variable, swept alone (each inside the variable's range)")
 
 
 class Config(_Section):
@@ -214,6 +208,8 @@ class Config(_Section):
                       wave_generator=g.wave_generator, kinematics=g.kinematics, centres=centres)
 
     def numerics(self) -> Numerics:
+        from .analysis import Numerics
+
         a = self.analysis
         return Numerics(n_pose=a.pose_samples, n_flank=a.flank_samples, n_gap_flank=a.gap_flank_samples,
                         n_gap_pose=a.gap_pose_samples, contact_tolerance=a.contact_tolerance_um * 1e-3)
@@ -225,8 +221,21 @@ class Config(_Section):
 CENTRES_KEYS = ("r1", "c1", "e1", "r2", "c2", "e2", "ha", "hf", "mu_s", "mu_t")
 
 
+def _study_checks(s: StudyConfig) -> None:
+    """Each sweep has two values or more, each inside its variable's range (that of study.base)."""
+    for var, values in s.sweeps.items():
+        if len(values) < 2:
+            raise ConfigError(f"study.sweeps.{var}", values, "a sweep needs at least two values")
+        for i, v in enumerate(values):
+            try:
+                StudyBase.model_validate({var: v})
+            except ValidationError as exc:
+                raise ConfigError(f"study.sweeps.{var}[{i}]", v, _to_config_error(exc).rule) from None
+
+
 def _cross_checks(cfg: Config) -> None:
     g, f = cfg.gear, cfg.flexspline
+    _study_checks(cfg.study)
     if g.w0 is not None and "w0_coefficient" in g.model_fields_set:
         raise ConfigError("gear.w0", g.w0, "give either gear.w0 (mm) or gear.w0_coefficient, not both")
     if g.wave_generator == "ellipse" and g.kinematics != "exact":
@@ -251,9 +260,11 @@ def _cross_checks(cfg: Config) -> None:
                           f"must be greater than gear.z_flexspline ({g.z_flexspline})")
     if f.dedendum + f.rim / 2.0 <= 0.0 or cfg.design().r_m <= 0.0:
         raise ConfigError("flexspline.dedendum", f.dedendum, "the neutral circle must have a positive radius")
-    w0 = cfg.design().w0
-    if w0 >= cfg.design().r_m:
-        raise ConfigError("gear.w0_coefficient", g.w0_coefficient, "w0 must be smaller than the neutral radius")
+    w0, r_m = cfg.design().w0, cfg.design().r_m
+    if w0 >= r_m:
+        key = "gear.w0" if g.w0 is not None else "gear.w0_coefficient"
+        raise ConfigError(key, g.w0 if g.w0 is not None else g.w0_coefficient,
+                          f"w0 must be smaller than the neutral radius (w0 = {w0:.4g} mm, r_m = {r_m:.4g} mm)")
     _optimise_checks(cfg.optimise)
 
 
@@ -281,6 +292,23 @@ def _optimise_checks(o: OptimiseConfig) -> None:
 # ----------------------------------------------------------------------------------------- loading
 class _Loader(yaml.SafeLoader):
     """Safe YAML that refuses duplicate keys and reads 1e-3 as a number."""
+
+
+def _no_duplicates(loader: _Loader, node: yaml.Node, path: str = "") -> None:
+    """ConfigError naming the first key given twice in any mapping, by its dotted path and both lines."""
+    if isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _no_duplicates(loader, item, f"{path}[{i}]")
+    elif isinstance(node, yaml.MappingNode):
+        first: dict = {}
+        for key_node, value_node in node.value:
+            name = key_node.value if isinstance(key_node, yaml.ScalarNode) else repr(key_node.value)
+            where = f"{path}.{name}" if path else name
+            if name in first:
+                raise ConfigError(where, loader.construct_object(value_node, deep=True),
+                                  f"duplicate key (line {key_node.start_mark.line + 1}, first at line {first[name]})")
+            first[name] = key_node.start_mark.line + 1
+            _no_duplicates(loader, value_node, where)
 
 
 def _mapping(loader: _Loader, node: yaml.MappingNode, deep: bool = False) -> dict:
@@ -318,21 +346,45 @@ def read_yaml(path: str | os.PathLike) -> dict:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ConfigError("", str(p), f"config file '{p}' is not UTF-8 text (byte {exc.start})") from None
+        line = raw.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ConfigError("", str(p), f"config file '{p}' is not UTF-8 text (line {line}, column {column}: "
+                                      f"byte 0x{raw[exc.start]:02x}); save it as UTF-8") from None
+    loader = _Loader(text)
     try:
-        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        node = loader.get_single_node()
+        if node is not None:
+            _no_duplicates(loader, node)
+        data = loader.construct_document(node) if node is not None else None
     except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ConfigError("", str(p), f"YAML syntax error{where}: {exc.problem}") from None
+        raise ConfigError("", str(p), f"config file '{p}': {_yaml_problem(exc)}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError("", str(p), f"YAML error: {exc}") from None
+        raise ConfigError("", str(p), f"config file '{p}': YAML error: {exc}") from None
+    finally:
+        loader.dispose()
+    sections = ", ".join(Config.model_fields)
     if data is None:
-        raise ConfigError("", str(p), f"config file '{p}' is empty: expected sections such as gear, flexspline")
+        raise ConfigError("", str(p), f"config file '{p}' is empty: expected sections such as {sections}")
     if not isinstance(data, dict):
-        raise ConfigError("", type(data).__name__,
-                          "the top level must be a mapping of sections (gear, flexspline, circular, analysis)")
+        what = "a list" if isinstance(data, list) else repr(data)[:40]
+        raise ConfigError("", str(p), f"config file '{p}' holds {what} at the top level; it must be a mapping of "
+                                      f"sections ({sections})")
     return data
+
+
+def _yaml_problem(exc: yaml.MarkedYAMLError) -> str:
+    """A YAML error in words: what, and where (line and column of the file)."""
+    mark = exc.problem_mark or exc.context_mark
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    problem = exc.problem or ""
+    if isinstance(exc, yaml.scanner.ScannerError) and "'\\t'" in problem:
+        return f"a tab character{where}: YAML indents with spaces, never tabs"
+    if isinstance(exc, yaml.composer.ComposerError) and "another document" in problem:
+        return f"holds more than one YAML document (the second starts{where}); give one"
+    if isinstance(exc, yaml.constructor.ConstructorError):
+        return (f"unsupported YAML tag{where} ({problem}); give plain values: numbers, strings, lists and "
+                f"mappings")
+    return f"YAML syntax error{where}: {problem}"
 
 
 def apply_override(data: dict, assignment: str) -> dict:
@@ -372,24 +424,43 @@ def load_config(source: str | os.PathLike | dict | Config, overrides: list[str] 
     try:
         cfg = Config.model_validate(data)
     except ValidationError as exc:
-        raise _to_config_error(exc) from None
+        raise _to_config_error(exc, data) from None
     _cross_checks(cfg)
     return cfg
 
 
-def _to_config_error(exc: ValidationError) -> ConfigError:
+def _section_model(ann: Any) -> type[BaseModel] | None:
+    """The section model of a field's annotation (`X` or `X | None`), or None."""
+    for t in (ann, *get_args(ann)):
+        if isinstance(t, type) and issubclass(t, BaseModel):
+            return t
+    return None
+
+
+def _to_config_error(exc: ValidationError, data: Any = None) -> ConfigError:
+    """The first error of a validation as a ConfigError; `data` (what was validated) tells list items apart."""
     err = exc.errors(include_url=False)[0]
-    loc = [str(p) for p in err["loc"]]
-    key = ".".join(loc)
+    loc = [p for p in err["loc"] if p != "[key]"]   # '[key]': the error is in a mapping's key itself
+    key, node = "", data
+    for p in loc:                                   # list items as key[i], mapping keys dotted
+        in_list = isinstance(node, list) and isinstance(p, int)
+        key += f"[{p}]" if in_list else (f".{p}" if key else str(p))
+        node = node[p] if in_list and p < len(node) else node.get(p) if isinstance(node, dict) else None
     kind, msg = err["type"], err["msg"]
     value: Any = err.get("input")
+    if "[key]" in err["loc"]:
+        return ConfigError(key, value, "not a known name here (" + msg[0].lower() + msg[1:] + ")")
     if kind == "extra_forbidden":
         model: type[BaseModel] = Config
         for part in loc[:-1]:
-            ann = model.model_fields[part].annotation
-            model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else model
+            field = model.model_fields.get(str(part))
+            model = (_section_model(field.annotation) if field else None) or model
         allowed = ", ".join(model.model_fields)
         return ConfigError(key, value, f"unknown key (allowed here: {allowed})")
+    if kind == "int_type" and isinstance(value, float):
+        return ConfigError(key, value, "must be a whole number, written without a decimal point (e.g. 160)")
+    if kind == "float_type" and isinstance(value, str) and _is_number(value):
+        return ConfigError(key, value, "input should be a valid number, not a string: write it without the quotes")
     if kind in ("model_type", "model_attributes_type", "dict_type"):
         return ConfigError(key, value, "must be a mapping of keys (a section)")
     if kind == "value_error":
@@ -397,3 +468,11 @@ def _to_config_error(exc: ValidationError) -> ConfigError:
     if kind == "finite_number":
         return ConfigError(key, value, "must be a finite number (not NaN or infinity)")
     return ConfigError(key, value, msg[0].lower() + msg[1:] if msg else kind)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True

@@ -12,7 +12,9 @@ class ConfigError(HdoptError):
     def __init__(self, key: str, value: object, rule: str):
         self.key, self.value, self.rule = key, value, rule
         shown = repr(value)
-        if len(shown) > 60:
+        if isinstance(value, str) and len(shown) > 120:     # a path: its end tells which one
+            shown = shown[:40] + "..." + shown[-77:]
+        elif not isinstance(value, str) and len(shown) > 60:
             shown = shown[:57] + "..."
         where = f"key '{key}' = {shown}: " if key else ""
         super().__init__(f"{where}{rule}")

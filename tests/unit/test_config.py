@@ -44,7 +44,7 @@ def test_override_accepts_exponent_without_dot():
     ({"flexspline": {"rho_a": "big"}}, [], "flexspline.rho_a", "valid number"),
     ({"flexspline": {"rho_a": True}}, [], "flexspline.rho_a", "valid number"),
     ({"flexspline": {"rho_a": float("nan")}}, [], "flexspline.rho_a", "finite"),
-    ({"gear": {"z_flexspline": 160.5}}, [], "gear.z_flexspline", "integer"),
+    ({"gear": {"z_flexspline": 160.5}}, [], "gear.z_flexspline", "whole number"),
     ({"gear": {"z_circular": 158}}, [], "gear.z_circular", "greater than gear.z_flexspline"),
     ({"flexspline": {"gamma_deg": 95}}, [], "flexspline.gamma_deg", "less than 90"),
     ({"analysis": {"cs_profile": "best"}}, [], "analysis.cs_profile", "'conjugate' or 'fitted'"),
@@ -63,7 +63,7 @@ def test_bad_input_names_key_value_and_rule(data, overrides, key, words):
 
 @pytest.mark.parametrize("text, words", [
     ("gear:\n  module: 0.3\n  module: 0.4\n", "duplicate key"),
-    ("gear:\n\tmodule: 0.3\n", "YAML syntax error at line 2"),
+    ("gear:\n\tmodule: 0.3\n", "a tab character at line 2"),
     ("", "empty"),
     ("- 1\n- 2\n", "mapping of sections"),
     ("gear: {module: 0.3\n", "YAML syntax error"),

@@ -1,0 +1,2 @@
+gear:
+  module: 1.0e6

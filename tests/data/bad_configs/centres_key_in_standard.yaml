@@ -1,0 +1,2 @@
+flexspline:
+  r1: 0.6

@@ -1,0 +1,3 @@
+flexspline:
+  construction: centres
+  r1: 0.6

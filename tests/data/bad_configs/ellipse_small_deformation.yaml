@@ -1,0 +1,3 @@
+gear:
+  wave_generator: ellipse
+  kinematics: small_deformation

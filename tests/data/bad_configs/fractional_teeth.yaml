@@ -1,0 +1,2 @@
+gear:
+  z_flexspline: 160.5

@@ -1,0 +1,2 @@
+gear:
+  z_circular: 162.0

@@ -1,0 +1,2 @@
+gear:
+  module: .inf

@@ -1,0 +1,2 @@
+flexspline:
+  gamma_deg: [10, 12]

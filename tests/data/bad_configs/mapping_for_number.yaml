@@ -1,0 +1,2 @@
+flexspline:
+  rho_f: {value: 0.62}

@@ -1,0 +1,2 @@
+optimise:
+  constraints: {interference_margin_um: .nan}

@@ -1,0 +1,2 @@
+circular:
+  dedendum: -0.8

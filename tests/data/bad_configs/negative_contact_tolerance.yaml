@@ -1,0 +1,2 @@
+analysis:
+  contact_tolerance_um: -1

@@ -1,0 +1,2 @@
+flexspline:
+  rim: -1.6

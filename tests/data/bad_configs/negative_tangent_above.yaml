@@ -1,0 +1,2 @@
+flexspline:
+  tangent_above: -0.15

@@ -1,0 +1,2 @@
+optimise:
+  objectives: []

@@ -1,0 +1,3 @@
+# latin-1 degree sign below
+flexspline:
+  gamma_deg: 11.8 °

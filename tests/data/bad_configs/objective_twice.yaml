@@ -1,0 +1,2 @@
+optimise:
+  objectives: [backlash_std_um, backlash_std_um]

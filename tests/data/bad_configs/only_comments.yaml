@@ -1,0 +1,3 @@
+# a config with nothing in it
+# gear:
+#   module: 0.32

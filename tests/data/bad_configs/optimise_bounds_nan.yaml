@@ -1,0 +1,3 @@
+optimise:
+  variables:
+    rho_a: [.nan, 0.8]

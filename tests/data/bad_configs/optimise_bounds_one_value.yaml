@@ -1,0 +1,3 @@
+optimise:
+  variables:
+    rho_f: [0.5]

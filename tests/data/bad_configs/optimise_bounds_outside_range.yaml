@@ -1,0 +1,3 @@
+optimise:
+  variables:
+    gamma_deg: [-95, 10]

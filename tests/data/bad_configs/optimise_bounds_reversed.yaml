@@ -1,0 +1,3 @@
+optimise:
+  variables:
+    rho_a: [0.8, 0.5]

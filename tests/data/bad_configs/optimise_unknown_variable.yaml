@@ -1,0 +1,3 @@
+optimise:
+  variables:
+    module: [0.2, 0.5]

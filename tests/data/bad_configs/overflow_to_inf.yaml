@@ -1,0 +1,2 @@
+flexspline:
+  rho_f: 1e400

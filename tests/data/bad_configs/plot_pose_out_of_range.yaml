@@ -1,0 +1,2 @@
+analysis:
+  plot_pose_deg: 120

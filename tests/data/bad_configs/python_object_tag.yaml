@@ -1,0 +1,2 @@
+gear:
+  module: !!python/object/apply:os.system ["echo hi"]

@@ -1,0 +1,1 @@
+flexspline: 0.62

@@ -1,0 +1,2 @@
+flexspline:
+  rho_a: big

@@ -1,0 +1,2 @@
+gear:
+  z_flexspline: one hundred sixty

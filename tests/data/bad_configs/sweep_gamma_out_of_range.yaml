@@ -1,0 +1,2 @@
+study:
+  sweeps: {gamma_deg: [10, 95]}

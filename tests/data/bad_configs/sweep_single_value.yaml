@@ -1,0 +1,2 @@
+study:
+  sweeps: {rho_a: [0.6]}

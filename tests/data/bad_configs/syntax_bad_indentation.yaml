@@ -1,0 +1,3 @@
+gear:
+  module: 0.32
+    z_flexspline: 160

@@ -1,0 +1,2 @@
+flexspline:
+  thickness_ratio: 1.0

@@ -1,0 +1,2 @@
+analysis:
+  pose_samples: 10

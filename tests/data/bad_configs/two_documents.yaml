@@ -1,0 +1,3 @@
+gear: {module: 0.32}
+---
+gear: {module: 0.40}

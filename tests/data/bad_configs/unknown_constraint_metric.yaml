@@ -1,0 +1,2 @@
+optimise:
+  constraints: {stress_mpa: 100}

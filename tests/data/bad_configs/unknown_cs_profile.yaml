@@ -1,0 +1,2 @@
+analysis:
+  cs_profile: best

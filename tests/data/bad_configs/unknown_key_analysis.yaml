@@ -1,0 +1,2 @@
+analysis:
+  pose_sample: 1801

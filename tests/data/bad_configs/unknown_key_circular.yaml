@@ -1,0 +1,3 @@
+circular:
+  addendum: 0.6
+  rim: 1.6

@@ -1,0 +1,2 @@
+flexspline:
+  rho_c: 0.62

@@ -1,0 +1,2 @@
+optimise:
+  objective: [backlash_mean_um]

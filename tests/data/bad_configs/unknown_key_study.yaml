@@ -1,0 +1,2 @@
+study:
+  sweep: {rho_a: [0.5, 0.6]}

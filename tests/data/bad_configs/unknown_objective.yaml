@@ -1,0 +1,2 @@
+optimise:
+  objectives: [backlash_mean_um, efficiency]

@@ -1,0 +1,2 @@
+gearbox:
+  module: 0.32

@@ -1,0 +1,2 @@
+study:
+  sweeps: {module: [0.3, 0.4]}

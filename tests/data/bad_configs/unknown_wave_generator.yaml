@@ -1,0 +1,2 @@
+gear:
+  wave_generator: cam

@@ -1,0 +1,3 @@
+gear:
+  z_flexspline: 162
+  z_circular: 160

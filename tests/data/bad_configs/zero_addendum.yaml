@@ -1,0 +1,2 @@
+flexspline:
+  addendum: 0

@@ -1,0 +1,2 @@
+flexspline:
+  rho_f: 0.0

@@ -1,0 +1,3 @@
+gear:
+  z_flexspline: 0
+  z_circular: 2

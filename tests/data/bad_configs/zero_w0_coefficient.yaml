@@ -1,0 +1,2 @@
+gear:
+  w0_coefficient: 0
