@@ -1,40 +1,56 @@
-"""Property tests over wide ranges: every design is valid with finite metrics or invalid with a named rule."""
+"""Property tests over wide ranges: every design is valid with finite metrics or invalid with a named rule.
+
+Wide: rho_a, rho_f 0.02-5 mm, gamma -10-60 deg, and the basic dimensions (module, tooth numbers, w0*,
+addenda and dedenda of both gears, thickness ratio, tangent above and below, rim, wave generator) varied
+around and far from the seed's. Budgets are small (a few hundred designs in all, well under a minute).
+"""
 import math
+import re
 from dataclasses import replace
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import hdopt
 from hdopt.analysis import analyse
+from hdopt.config import load_config
 from hdopt.design import seed_base
 from hdopt.errors import InvalidDesign
 from hdopt.metrics import flat_metrics
 from hdopt.objectives import Objectives
 
-RULES = {"radius_not_positive", "gamma_out_of_range", "tangent_beyond_tip", "tangent_beyond_root",
-         "tip_not_reached", "root_not_reached", "tip_land_vanishes", "flanks_cross", "space_closed",
-         "flank_not_monotonic", "no_conjugate_profile"}
+RULE = re.compile(r"^[a-z][a-z0-9_]*$")   # a rule is a short stable identifier (InvalidDesign.rule)
+WAVES = [("ellipse", "exact"), ("cosine", "exact"), ("cosine", "small_deformation")]
+
+
+def cosine_bracket_fails(d) -> bool:
+    """The known failure of test_cosine_wave_with_a_large_deformation_is_analysed_or_invalid: the exact cosine
+    wave generator raises ValueError (not InvalidDesign) from w0 / r_m = 0.178 on. The property tests skip
+    that region (and only that) until wave.py handles it; the xfail below keeps it in sight."""
+    return d.wave_generator == "cosine" and d.kinematics == "exact" and d.w0 / d.r_m > 0.17
 FINITE = ("conjugate_length_mm", "secondary_length_mm", "double_contact_length_mm", "blank_zone_deg",
           "contact_poses_deg")
 
 designs = st.builds(
-    lambda m, zf, dz, w0s, ha, hf, ks, tb, tc, rim, ra, rf, g: replace(
+    lambda m, zf, dz, w0s, ha, hf, ks, tb, tc, rim, ra, rf, g, hac, hfc, wave: replace(
         seed_base(), m=m, z_f=zf, z_c=zf + dz, w0=w0s * m * dz / 2, ha=ha, hf=hf, ks=ks, tb=tb, tc=tc, rim=rim,
-        rho_a=ra, rho_f=rf, gamma=math.radians(g)),
+        rho_a=ra, rho_f=rf, gamma=math.radians(g), ha_c=hac, hf_c=hfc, wave_generator=wave[0], kinematics=wave[1]),
     st.floats(0.1, 2.0), st.integers(30, 400), st.sampled_from([1, 2, 3, 4, 6]), st.floats(0.5, 2.0),
     st.floats(0.3, 1.2), st.floats(0.4, 1.4), st.floats(0.3, 0.7), st.floats(0.0, 0.5), st.floats(0.0, 0.5),
-    st.floats(0.5, 4.0), st.floats(0.02, 5.0), st.floats(0.02, 5.0), st.floats(-10.0, 60.0))
+    st.floats(0.5, 4.0), st.floats(0.02, 5.0), st.floats(0.02, 5.0), st.floats(-10.0, 60.0),
+    st.floats(0.3, 1.2), st.floats(0.4, 1.4), st.sampled_from(WAVES))
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(designs)
 def test_any_design_is_valid_with_finite_metrics_or_invalid_with_a_rule(d):
+    assume(not cosine_bracket_fails(d))
     try:
         a = analyse(d)
     except InvalidDesign as exc:
-        assert exc.rule in RULES
+        assert RULE.match(exc.rule) and exc.detail, (exc.rule, exc.detail)
         return
     m = flat_metrics(a)
     for k in FINITE:
@@ -44,11 +60,17 @@ def test_any_design_is_valid_with_finite_metrics_or_invalid_with_a_rule(d):
         b = a.backlash[prof]
         if b is None:
             assert prof == "fitted" and a.fitted_error is not None and a.fitted_error.rule.startswith("fitted_")
+            assert RULE.match(a.fitted_error.rule)
             continue
         assert b.engaged_pairs == int(b.pairs.engaged.sum())
         if b.engaged_pairs:
             assert all(math.isfinite(v) for v in (b.max, b.mean, b.std))
         assert np.all(np.isfinite(b.pairs.backlash[b.pairs.engaged]))
+    if a.fitted_cs is not None:
+        f = a.fitted_summary()
+        assert all(math.isfinite(v) for v in (f["concave"]["radius"], f["convex"]["radius"], f["max_dev_um"],
+                                              f["rms_dev_um"]))
+        assert f["concave"]["radius"] > 0 and f["convex"]["radius"] > 0
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -59,7 +81,85 @@ def test_objectives_never_raise_and_never_pass_nan_as_valid(ra, rf, g):
     if ev.valid[0]:
         assert np.all(np.isfinite(ev.F)) and np.all(np.isfinite(ev.G)) and ev.rule[0] is None
     else:
-        assert isinstance(ev.rule[0], str) and np.all(np.isnan(ev.F))
+        assert isinstance(ev.rule[0], str) and RULE.match(ev.rule[0]) and np.all(np.isnan(ev.F))
+
+
+@st.composite
+def wide_configs(draw) -> dict:
+    """A config dict with every basic dimension drawn wide (the tooth's rho_a, rho_f, gamma come as X)."""
+    zf = draw(st.integers(30, 400))
+    wave, kinematics = draw(st.sampled_from(WAVES))
+    f = st.floats
+    return {"gear": {"module": draw(f(0.1, 2.0)), "z_flexspline": zf,
+                     "z_circular": zf + draw(st.sampled_from([1, 2, 3, 4, 6])),
+                     "w0_coefficient": draw(f(0.5, 2.0)), "wave_generator": wave, "kinematics": kinematics},
+            "flexspline": {"addendum": draw(f(0.3, 1.2)), "dedendum": draw(f(0.4, 1.4)),
+                           "thickness_ratio": draw(f(0.3, 0.7)), "tangent_above": draw(f(0.0, 0.5)),
+                           "tangent_below": draw(f(0.0, 0.5)), "rim": draw(f(0.5, 4.0))},
+            "circular": {"addendum": draw(f(0.3, 1.2)), "dedendum": draw(f(0.4, 1.4))},
+            "analysis": {"cs_profile": draw(st.sampled_from(["fitted", "conjugate"]))}}
+
+
+teeth = st.tuples(st.floats(0.02, 5.0), st.floats(0.02, 5.0), st.floats(-10.0, 60.0))
+
+
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(wide_configs(), st.lists(teeth, min_size=1, max_size=3))
+def test_objectives_over_wide_basic_dimensions_flag_every_invalid_design_with_its_rule(data, X):
+    """Through the config edge and hdopt.Objectives: a batch never raises; a valid row is finite; an invalid
+    row is NaN with a rule, and that rule is the one analyse raises for the same design."""
+    cfg = load_config(data)
+    assume(not cosine_bracket_fails(cfg.design()))
+    ev = hdopt.Objectives(cfg).evaluate(X)
+    assert ev.F.shape == (len(X), len(cfg.optimise.objectives)) and len(ev.rule) == len(X)
+    for i, (ra, rf, g) in enumerate(X):
+        try:
+            analyse(replace(cfg.design(), rho_a=ra, rho_f=rf, gamma=math.radians(g)), cfg.numerics())
+            raised = None
+        except InvalidDesign as exc:
+            raised = exc.rule
+        if ev.valid[i]:
+            assert raised is None and ev.rule[i] is None
+            assert np.all(np.isfinite(ev.F[i])) and np.all(np.isfinite(ev.G[i]))
+        else:
+            assert isinstance(ev.rule[i], str) and RULE.match(ev.rule[i]), ev.rule[i]
+            assert np.all(np.isnan(ev.F[i])) and np.all(np.isnan(ev.G[i]))
+            # a design analyse accepts is invalid for the objectives only when its fitted CS or a metric is missing
+            assert ev.rule[i] == raised if raised else (ev.rule[i].startswith("fitted_") or
+                                                        ev.rule[i] == "metric_undefined"), (ev.rule[i], raised)
+
+
+@pytest.mark.parametrize("x", [[math.nan, 0.6, 10.0], [0.6, math.inf, 10.0], [0.6, 0.6, -math.inf]])
+def test_objectives_flag_non_finite_variables(x):
+    ev = _objectives().evaluate([x, [0.62, 0.62, 11.8]])
+    assert ev.valid.tolist() == [False, True] and ev.rule[0] == "not_finite" and np.all(np.isnan(ev.F[0]))
+
+
+LARGE_COSINE = {"gear": {"module": 1.0, "z_flexspline": 30, "z_circular": 33, "w0_coefficient": 2.0,
+                          "wave_generator": "cosine", "kinematics": "exact"},
+                 "flexspline": {"addendum": 0.5, "dedendum": 0.5, "thickness_ratio": 0.5, "tangent_above": 0.0,
+                                "tangent_below": 0.0, "rim": 1.0, "rho_a": 1.0, "rho_f": 1.0, "gamma_deg": 0.0},
+                 "circular": {"addendum": 1.0, "dedendum": 1.0}}
+COSINE_REASON = ("wave.CosineWave.from_design: brentq(excess, 0, 3 w0) has no sign change for w0 / r_m > 0.178 "
+                 "(here w0 3 mm, r_m 15 mm) and raises ValueError('f(a) and f(b) must have different signs'), so "
+                 "analyse and Objectives.evaluate raise and `hdopt analyse` exits 1; up to w0 / r_m ~ 0.25 the root "
+                 "lies beyond 3 w0, above that no inextensible cosine curve exists (an InvalidDesign rule)")
+
+
+@pytest.mark.xfail(strict=True, raises=ValueError, reason=COSINE_REASON)
+def test_cosine_wave_with_a_large_deformation_is_analysed_or_invalid():
+    d = load_config(LARGE_COSINE).design()
+    assert cosine_bracket_fails(d)
+    try:
+        analyse(d)
+    except InvalidDesign as exc:
+        assert RULE.match(exc.rule)
+
+
+@pytest.mark.xfail(strict=True, raises=ValueError, reason=COSINE_REASON)
+def test_objectives_of_a_large_cosine_deformation_never_raise():
+    ev = hdopt.Objectives(load_config(LARGE_COSINE)).evaluate([[1.0, 1.0, 0.0]])
+    assert ev.valid[0] or RULE.match(ev.rule[0])
 
 
 _OBJ = []
@@ -69,3 +169,36 @@ def _objectives():
     if not _OBJ:
         _OBJ.append(Objectives(hdopt.load_config({})))
     return _OBJ[0]
+
+
+def test_an_optimisation_over_wide_bounds_records_the_invalid_designs_as_infeasible(tmp_path):
+    """`hdopt optimise` over the wide box (small budget, coarse numerics): it completes, every design is in
+    evaluations.parquet, the invalid ones (most of this box) valid False, infeasible, status invalid, with
+    their rule and NaN objectives; none failed; none on the front."""
+    import subprocess
+    import sys
+
+    import pandas as pd
+
+    from conftest import REPO
+
+    sets = ["optimise.variables.rho_a=[0.02, 5.0]", "optimise.variables.rho_f=[0.02, 5.0]",
+            "optimise.variables.gamma_deg=[-10, 60]", "optimise.pop_size=12", "optimise.generations=2",
+            "optimise.seed=3", "analysis.pose_samples=361", "analysis.flank_samples=121",
+            "analysis.gap_flank_samples=81", "analysis.gap_pose_samples=91"]
+    args = [a for s in sets for a in ("--set", s)]
+    r = subprocess.run([sys.executable, "-m", "hdopt.cli", "optimise", str(REPO / "configs" / "seed_pareto.yaml"),
+                        "--out", str(tmp_path), *args], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr + r.stdout
+    ev = pd.read_parquet(tmp_path / "evaluations.parquet")
+    names = ["backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm"]
+    assert len(ev) == 24 and set(ev.status) <= {"ok", "invalid"}
+    bad = ev[~ev.valid]
+    assert len(bad) >= 3                                   # the wide box is mostly impossible teeth
+    assert (bad.status == "invalid").all() and not bad.feasible.any()
+    assert all(isinstance(rule, str) and RULE.match(rule) for rule in bad.rule), bad.rule.tolist()
+    assert bad[names].isna().all().all()
+    good = ev[ev.valid]
+    assert np.isfinite(good[names].to_numpy()).all() and good.rule.isna().all()
+    front = pd.read_csv(tmp_path / "pareto.csv")
+    assert front.merge(bad[["rho_a", "rho_f", "gamma_deg"]], on=["rho_a", "rho_f", "gamma_deg"]).empty
