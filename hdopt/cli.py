@@ -190,7 +190,7 @@ def export(config: Path = ConfigArg,
 
 def _progress_lines(r: dict, names: list) -> tuple[str, str]:
     best = "  ".join(f"{n} {_fmt(r['best'][n], 4)}" for n in names)
-    return (f"evals {r['evaluations']} | feasible {100 * r['feasible_share']:.0f}% | HV {r['hv']:.4f} | "
+    return (f"evals {r['evaluations']} | feasible {100 * r['feasible_share']:.0f}% | HV {_fmt(r['hv'])} | "
             f"front {r['front_size']}", f"best of each objective: {best}")
 
 
@@ -250,7 +250,11 @@ def optimise(config: Path = ConfigArg,
     out_console.print(f"{run['evaluations']} evaluations ({c['feasible']} feasible, {c['invalid']} invalid, "
                       f"{c['failed']} failed) in {run['wall_time_s']:.1f} s over {run['sessions']} session(s), "
                       f"{run['ms_per_evaluation']:.1f} ms a design; front of {run['front_size']} designs, "
-                      f"hypervolume {run['hypervolume']['final']:.4f}; wrote {len(run['files'])} files to {out}")
+                      f"hypervolume {_fmt(run['hypervolume']['final'])}; wrote {len(run['files'])} files to {out}")
+    r = run.get("refine")
+    if r and "hv_before" in r:
+        out_console.print(f"refinement of {r['points']} points: hypervolume {_fmt(r['hv_before_run_map'])} -> "
+                          f"{_fmt(r['hv_after_run_map'])} ({r['added']} added, {r['kept_on_front']} on the front)")
     if selected.get("knee") is None and selected.get("knee_note"):
         out_console.print(f"[yellow]no knee point:[/] {escape(selected['knee_note'])}")
 

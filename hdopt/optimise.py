@@ -13,10 +13,13 @@ imports pymoo).
   checkpoint and ends exactly as an uninterrupted run with the same seed.
 - The front (pareto.csv) is the feasible non-dominated set of every design evaluated (the archive), not
   only of the last population. Its hypervolume is computed after each generation by pymoo's HV on the
-  objectives in minimisation form, mapped affinely so that the first generation's valid designs span
-  [0, 1] in each objective; the reference point is 1.1 in each (10 % beyond the worst of them) or
-  `optimise.hv_reference` (objective units). The map and the point are fixed at the first generation that
-  has a valid design and stored in the checkpoint and run.json.
+  objectives in minimisation form, mapped affinely so that the feasible designs of the first generation
+  span [0, 1] in each objective (the front's later points may go below 0, so HV may exceed 1); the
+  reference point is 1.1 in each (10 % beyond the worst of them) or `optimise.hv_reference` (objective
+  units). The map is fixed once, at the end of the first generation by which two or more feasible designs
+  span a range in every objective (HV is null before), and stored in the checkpoint and run.json. (A map
+  from all valid designs would let the infeasible ones, tens of um into interference, set the margin's
+  scale, and the front's real trade-off in the margin would not count.)
 - At the end: the knee (pymoo's HighTradeoffPoints on the front normalised to [0, 1]; among several, the
   one nearest the front's ideal) and the ASF choice for `optimise.select.weights` (pymoo's ASF with
   1/weight: a larger weight, a more important objective), each with its full `analyse` metrics
@@ -119,15 +122,19 @@ def nondominated(Fm: np.ndarray) -> np.ndarray:
     return np.sort(np.asarray(NonDominatedSorting().do(Fm, only_non_dominated_front=True), dtype=int))
 
 
-def hv_map(F_valid: np.ndarray, s: np.ndarray, reference: np.ndarray | None) -> dict:
-    """The affine map of the objectives (minimisation form) and the reference point, from valid designs."""
-    Fm = F_valid * s
+def hv_map(F_feasible: np.ndarray, s: np.ndarray, reference: np.ndarray | None) -> dict | None:
+    """The affine map of the objectives (minimisation form) and the reference point, from feasible designs:
+    None until there are two or more spanning a range in every objective."""
+    if len(F_feasible) < 2:
+        return None
+    Fm = F_feasible * s
     lo, hi = Fm.min(axis=0), Fm.max(axis=0)
     scale = hi - lo
-    scale = np.where(scale > 0, scale, np.maximum(np.abs(lo), 1.0) * 1e-3)
+    if not np.all(scale > 0):
+        return None
     ref = np.full(len(s), 1.0 + HV_MARGIN) if reference is None else (reference * s - lo) / scale
-    return {"offset": lo, "scale": scale, "reference_normalised": ref,
-            "reference": (lo + ref * scale) * s, "source": "first valid generation" if reference is None else "config"}
+    return {"offset": lo, "scale": scale, "reference_normalised": ref, "reference": (lo + ref * scale) * s,
+            "source": "feasible designs of the first generations" if reference is None else "config"}
 
 
 def hypervolume(F: np.ndarray, s: np.ndarray, m: dict | None) -> float:
@@ -140,13 +147,30 @@ def hypervolume(F: np.ndarray, s: np.ndarray, m: dict | None) -> float:
     return float(HV(ref_point=m["reference_normalised"]).do(Z))
 
 
+def _dominated_by(P: np.ndarray, Q: np.ndarray, block: int = 4096) -> np.ndarray:
+    """(len(Q),) bool: row q of Q is dominated by some row of P (minimisation)."""
+    out = np.zeros(len(Q), dtype=bool)
+    for i in range(0, len(P), block):
+        A = P[i:i + block, None, :]
+        out |= (np.all(A <= Q[None], axis=2) & np.any(A < Q[None], axis=2)).any(axis=0)
+    return out
+
+
 def _archive_update(arc: dict, ids, X, F, G, gen, s) -> dict:
-    """The feasible non-dominated set of arc and the new feasible designs."""
-    ids = np.concatenate([arc["ids"], ids])
-    X, F, G = np.concatenate([arc["X"], X]), np.concatenate([arc["F"], F]), np.concatenate([arc["G"], G])
-    generation = np.concatenate([arc["generation"], np.full(len(ids) - len(arc["ids"]), gen, dtype=np.int64)])
-    keep = nondominated(F * s)
-    return {"ids": ids[keep], "X": X[keep], "F": F[keep], "G": G[keep], "generation": generation[keep]}
+    """The feasible non-dominated set of arc and the new feasible designs (arc's rows first, then the new
+    ones, each in their order). Incremental: the new designs against the archive, not the archive again."""
+    new = nondominated(F * s)
+    ids, X, F, G = ids[new], X[new], F[new], G[new]
+    A, B = arc["F"] * s, F * s
+    if len(A) and len(B):
+        take = ~_dominated_by(A, B)
+        ids, X, F, G, B = ids[take], X[take], F[take], G[take], B[take]
+        stay = ~_dominated_by(B, A)
+    else:
+        stay = np.ones(len(A), dtype=bool)
+    return {"ids": np.concatenate([arc["ids"][stay], ids]), "X": np.concatenate([arc["X"][stay], X]),
+            "F": np.concatenate([arc["F"][stay], F]), "G": np.concatenate([arc["G"][stay], G]),
+            "generation": np.concatenate([arc["generation"][stay], np.full(len(ids), gen, dtype=np.int64)])}
 
 
 def _empty_archive(k: int, c: int) -> dict:
@@ -285,7 +309,7 @@ def _report(state: dict, names, s) -> dict:
     best = {n: (float((F[:, j] * s[j]).min() * s[j]) if len(F) else None) for j, n in enumerate(names)}
     return {"generation": state["generation"], "generations": state["generations"],
             "evaluations": state["n_evals"], "feasible_share": h.get("feasible_share_total", 0.0),
-            "hv": h.get("hv", 0.0), "front_size": len(F), "best": best}
+            "hv": h.get("hv"), "front_size": len(F), "best": best}
 
 
 def open_run(cfg, out, resume: bool) -> dict | None:
@@ -342,7 +366,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
             algorithm.setup(problem, seed=o.seed, termination=("n_gen", o.generations), verbose=False)
             state = {"version": CHECKPOINT_VERSION, "config": config, "config_hash": chash, "algorithm": algorithm,
                      "generation": 0, "generations": o.generations, "n_evals": 0, "hv_map": None,
-                     "archive": _empty_archive(k, c), "history": [],
+                     "archive": _empty_archive(k, c), "history": [], "feasible_seen": np.zeros((0, k)),
                      "counts": {"ok": 0, "invalid": 0, "failed": 0, "feasible": 0},
                      "wall_s": 0.0, "eval_s": 0.0, "sessions": 0, "finished": False}
         else:
@@ -374,8 +398,12 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
 
             ok = np.array([st == OK for st in r.status], dtype=bool)
             feas = table.column("feasible").to_numpy(zero_copy_only=False).astype(bool)
-            if state["hv_map"] is None and ok.any():
-                state["hv_map"] = hv_map(r.F[ok], s, hv_ref)
+            if state["hv_map"] is None:             # fixed once, from the feasible designs so far
+                state["hv_map"] = hv_map(np.concatenate([state["feasible_seen"], r.F[feas]]), s, hv_ref)
+                state["feasible_seen"] = (np.concatenate([state["feasible_seen"], r.F[feas]])
+                                          if state["hv_map"] is None else np.zeros((0, k)))
+                if state["hv_map"] is not None:
+                    state["hv_map"]["generation"] = gen
             state["archive"] = _archive_update(state["archive"], r.ids[feas], X[feas], r.F[feas], r.G[feas], gen, s)
             cnt = state["counts"]
             for st in r.status:
@@ -391,7 +419,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
                 "feasible": int(feas.sum()), "invalid": int(sum(st == "invalid" for st in r.status)),
                 "failed": int(sum(st == "failed" for st in r.status)),
                 "feasible_share_total": cnt["feasible"] / max(1, state["n_evals"]),
-                "hv": hypervolume(state["archive"]["F"], s, state["hv_map"]),
+                "hv": None if state["hv_map"] is None else hypervolume(state["archive"]["F"], s, state["hv_map"]),
                 "front_size": len(state["archive"]["ids"]), "seconds": dt})
             state["resubmitted"] = resubmitted + ev.resubmitted
             state["np_random"] = np.random.get_state()
@@ -449,8 +477,8 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
         refine_info = {"points": o.refine.points, "max_iter": o.refine.max_iter,
                        "hv_before": r["hv_before"], "hv_after": r["hv_after"],
                        "hv_reference_point": r["ref_point"],
-                       "hv_before_run_map": hypervolume(arc["F"], s, state["hv_map"]),
-                       "hv_after_run_map": hv_mine_after,
+                       "hv_before_run_map": None if state["hv_map"] is None else hypervolume(arc["F"], s, state["hv_map"]),
+                       "hv_after_run_map": None if state["hv_map"] is None else hv_mine_after,
                        "added": int(added.sum()), "kept_on_front": int((front["source"] == "refine").sum()),
                        "per_point": [{"rho_a": x[0], "rho_f": x[1], "gamma_deg": x[2], "kkt": kk, "added": bool(a),
                                       "status": st, **{n: f for n, f in zip(names, fv)}}
@@ -500,7 +528,7 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
         "wall_time_s": state["wall_s"], "evaluation_time_s": state["eval_s"],
         "ms_per_evaluation": 1e3 * state["eval_s"] / n, "sessions": state["sessions"],
         "last_session_s": session_s,
-        "hypervolume": {"final": state["history"][-1]["hv"] if state["history"] else 0.0,
+        "hypervolume": {"final": state["history"][-1]["hv"] if state["history"] else None,
                         "per_generation": [{"generation": h["generation"], "evaluations": h["evaluations"],
                                             "hv": h["hv"], "front_size": h["front_size"],
                                             "feasible": h["feasible"], "designs": h["designs"]}
@@ -508,6 +536,7 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
                         "map": None if m is None else {
                             "offset_min_form": m["offset"], "scale": m["scale"], "reference": m["reference"],
                             "reference_normalised": m["reference_normalised"], "source": m["source"],
+                            "fixed_at_generation": m["generation"],
                             "rule": "z = (F * s - offset) / scale, s = +1 for min and -1 for max objectives; "
                                     "pymoo HV with the normalised reference point"},
                         "of": "the feasible non-dominated designs of all evaluations so far"},

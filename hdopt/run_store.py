@@ -139,9 +139,13 @@ def assemble(out: Path, table_schema: pa.Schema) -> int:
 
 
 def save_checkpoint(out: Path, state: dict) -> None:
+    """cloudpickle, since pymoo keeps decorated local functions (NSGA-III's tournament comparison) that the
+    standard pickle cannot name; the file reads back with pickle.load."""
+    import cloudpickle
+
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:
-            pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
+            cloudpickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
             f.flush()
             os.fsync(f.fileno())
 

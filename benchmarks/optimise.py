@@ -1,0 +1,92 @@
+"""Wall time of an `hdopt optimise` run, serial and on Dask workers, and the hypervolume with and without
+gradient refinement, all from this run.
+
+    python benchmarks/optimise.py [--evals 10000] [--pop 100] [--workers 2] [--refine-points 4]
+                                  [--config configs/seed_pareto.yaml] [--set KEY=VALUE ...]
+
+Runs the config's optimisation with pop_size = --pop and generations = evals / pop twice: serial (with
+`refine.points` = --refine-points, so its run.json holds the hypervolume before and after refinement), then
+with `parallel.backend: dask` on a local cluster of --workers processes (no refinement). Prints wall times of
+the generations (run.json `wall_time_s`; the refinement and the final files are timed apart), ms a design,
+the speed-up, whether both runs found the same front (they must), and the refinement's hypervolumes.
+Targets (issue 4): 10,000 evaluations serial <= 30 s; 2 workers >= 1.7 x serial. The machine may be shared:
+run the full size once; `--evals 400` is a quick check.
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import hdopt
+from hdopt.optimise import run_optimise
+
+REPO = Path(__file__).resolve().parents[1]
+TARGET_SERIAL_S, TARGET_SPEEDUP = 30.0, 1.7
+
+
+def run(config, overrides, out) -> tuple[dict, float]:
+    t = time.perf_counter()
+    r = run_optimise(hdopt.load_config(config, overrides), out)
+    return r, time.perf_counter() - t
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--evals", type=int, default=10_000, help="evaluations of each run (pop x generations)")
+    ap.add_argument("--pop", type=int, default=100)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--refine-points", type=int, default=4, help="front points refined in the serial run (0: none)")
+    ap.add_argument("--config", default=str(REPO / "configs" / "seed_pareto.yaml"))
+    ap.add_argument("--set", dest="sets", action="append", default=[], help="extra config override (repeatable)")
+    args = ap.parse_args()
+    gens = max(1, round(args.evals / args.pop))
+    base = [f"optimise.pop_size={args.pop}", f"optimise.generations={gens}", *args.sets]
+    print(f"config {args.config}: pop {args.pop} x {gens} generations = {args.pop * gens} evaluations")
+    with tempfile.TemporaryDirectory(prefix="hdopt-bench-") as tmp:
+        serial, t_serial_all = run(args.config, [*base, "optimise.parallel.backend=serial",
+                                                 f"optimise.refine.points={args.refine_points}"], Path(tmp) / "serial")
+        print(f"serial:    generations {serial['wall_time_s']:8.1f} s   {serial['ms_per_evaluation']:6.2f} ms a design"
+              f"   (with refinement and files {t_serial_all:.1f} s)")
+        dask, t_dask_all = run(args.config, [*base, "optimise.parallel.backend=dask",
+                                             f"optimise.parallel.workers={args.workers}"], Path(tmp) / "dask")
+        print(f"dask x{args.workers}:   generations {dask['wall_time_s']:8.1f} s   "
+              f"{1e3 * dask['wall_time_s'] / max(1, dask['evaluations']):6.2f} ms a design (wall)"
+              f"   (with cluster start and files {t_dask_all:.1f} s)")
+        same = _same_evaluations(Path(tmp) / "serial", Path(tmp) / "dask")
+        speedup = serial["wall_time_s"] / dask["wall_time_s"]
+        n = serial["evaluations"]
+        scaled = serial["wall_time_s"] * 10_000 / n
+        print(f"speed-up {speedup:.2f} x on {args.workers} workers "
+              f"(target >= {TARGET_SPEEDUP}: {'met' if speedup >= TARGET_SPEEDUP else 'NOT met'})")
+        print(f"serial time for 10,000 evaluations: {scaled:.1f} s{'' if n == 10_000 else ' (scaled from ' + str(n) + ')'}"
+              f" (target <= {TARGET_SERIAL_S:.0f} s: {'met' if scaled <= TARGET_SERIAL_S else 'NOT met'})")
+        print(f"same evaluations serial and dask (so the same front before refinement): {same}")
+        print(f"hypervolume of the optimiser front: {serial['hypervolume']['final']:.5f}")
+        r = serial.get("refine")
+        if r and "hv_before" in r:
+            print(f"refinement of {r['points']} points: hdopt.refine HV {r['hv_before']:.5f} -> {r['hv_after']:.5f} "
+                  f"(x {r['hv_after'] / r['hv_before']:.4f}); run's map {r['hv_before_run_map']:.5f} -> "
+                  f"{r['hv_after_run_map']:.5f}; {r['added']} points added, {r['kept_on_front']} kept on the front; "
+                  f"refinement and files {t_serial_all - serial['wall_time_s']:.1f} s")
+            print("  kkt per point: " + ", ".join(f"{p['kkt']:.2e}" if p["kkt"] is not None else "—"
+                                                  for p in r["per_point"]))
+        elif r:
+            print(f"refinement: {r.get('note')}")
+
+
+def _same_evaluations(a: Path, b: Path) -> bool:
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    try:
+        pd.testing.assert_frame_equal(pq.read_table(a / "evaluations.parquet").to_pandas(),
+                                      pq.read_table(b / "evaluations.parquet").to_pandas(), check_exact=True)
+    except AssertionError:
+        return False
+    return True
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,404 @@
+"""`hdopt optimise` (OUTPUTS.md): the files and their consistency, the front, same seed same run, resume after
+SIGKILL (once between generations, and at random moments), failures inside workers, the Dask and process
+backends against the serial run, and NSGA-II against random search. Small budgets and coarse numerics."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import pickle
+import random
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+import hdopt
+from conftest import REPO
+
+CONFIG = REPO / "configs" / "seed_pareto.yaml"
+FAST = ["analysis.pose_samples=361", "analysis.flank_samples=121", "analysis.gap_flank_samples=81",
+        "analysis.gap_pose_samples=91"]
+SMALL = ["optimise.pop_size=8", "optimise.generations=4", *FAST]
+LONG = ["optimise.pop_size=8", "optimise.generations=10", *FAST]
+FAULTS = "raise:5,13"                       # two designs of the first two generations raise
+KILL = "kill:19"                            # the worker evaluating design 19 dies (once)
+FILES = ("evaluations.parquet", "evaluations.csv", "pareto.csv", "run.json", "selected.json",
+         "pareto_scatter.png", "pareto_parallel.png", "checkpoint.pkl")
+
+
+def sets(overrides):
+    return [a for o in overrides for a in ("--set", o)]
+
+
+def cli(*args, env=None, timeout=600):
+    e = {**os.environ, **(env or {})}
+    return subprocess.run([sys.executable, "-m", "hdopt.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, env=e)
+
+
+def optimise(out, overrides=SMALL, *extra, env=None):
+    r = cli("optimise", CONFIG, "--out", out, *sets(overrides), *extra, env=env)
+    assert r.returncode == 0, r.stderr + r.stdout
+    return out
+
+
+def popen(out, overrides, *extra):
+    return subprocess.Popen([sys.executable, "-m", "hdopt.cli", "optimise", str(CONFIG), "--out", str(out),
+                             *sets(overrides), *extra], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def evaluations(out) -> pd.DataFrame:
+    return pq.read_table(Path(out) / "evaluations.parquet").to_pandas()
+
+
+def run_json(out) -> dict:
+    return json.loads((Path(out) / "run.json").read_text())
+
+
+def assert_same_run(a, b):
+    """Same evaluations (every column, exactly), same pareto.csv (byte for byte), same hypervolumes."""
+    ta, tb = pq.read_table(Path(a) / "evaluations.parquet"), pq.read_table(Path(b) / "evaluations.parquet")
+    assert ta.schema == tb.schema
+    pd.testing.assert_frame_equal(ta.to_pandas(), tb.to_pandas(), check_exact=True)   # NaN equals NaN here
+    assert (Path(a) / "pareto.csv").read_bytes() == (Path(b) / "pareto.csv").read_bytes()
+    ha = [h["hv"] for h in run_json(a)["hypervolume"]["per_generation"]]
+    hb = [h["hv"] for h in run_json(b)["hypervolume"]["per_generation"]]
+    assert ha == hb
+
+
+def senses():
+    cfg = hdopt.load_config(CONFIG)
+    return hdopt.Objectives(cfg).names, hdopt.Objectives(cfg).senses
+
+
+def dominates(a, b) -> bool:
+    return bool(np.all(a <= b) and np.any(a < b))
+
+
+@pytest.fixture(scope="module")
+def serial_run(tmp_path_factory):
+    return optimise(tmp_path_factory.mktemp("serial") / "run")
+
+
+@pytest.fixture(scope="module")
+def faulty_serial(tmp_path_factory):
+    return optimise(tmp_path_factory.mktemp("faulty") / "run", SMALL, env={"HDOPT_FAULT_INJECT": FAULTS})
+
+
+# ---------------------------------------------------------------------------------------- files
+def test_files_present_and_consistent(serial_run):
+    out = serial_run
+    for name in FILES:
+        assert (out / name).is_file(), name
+    ev = evaluations(out)
+    run = run_json(out)
+    names, _ = senses()
+    n = 8 * 4
+    assert len(ev) == run["evaluations"] == n
+    assert list(ev["eval_id"]) == list(range(n))
+    assert sorted(ev["generation"].unique()) == [1, 2, 3, 4] and (ev.groupby("generation").size() == 8).all()
+    for col in ("generation", "rho_a", "rho_f", "gamma_deg", "valid", "status", "rule", "error", *names,
+                "g_interference_margin_um", "cv", "feasible"):
+        assert col in ev.columns, col
+    assert set(ev["status"]) <= {"ok", "invalid", "failed"}
+    assert (ev["valid"] == (ev["status"] == "ok")).all()
+    ok = ev[ev.valid]
+    np.testing.assert_allclose(ok["g_interference_margin_um"], -0.1 - ok["interference_margin_um"], atol=1e-12)
+    assert (ev["feasible"] == (ev["valid"] & (ev["cv"] <= 0))).all()
+    for lo_hi, v in zip(([0.45, 0.85], [0.45, 0.85], [7, 16]), ("rho_a", "rho_f", "gamma_deg")):
+        assert ev[v].between(*lo_hi).all()
+    csv = pd.read_csv(out / "evaluations.csv")
+    assert list(csv.columns) == list(ev.columns)
+    np.testing.assert_allclose(csv[names].to_numpy(float), ev[names].to_numpy(float), rtol=1e-11)
+    assert run["counts"]["ok"] + run["counts"]["invalid"] + run["counts"]["failed"] == n
+    assert run["counts"]["feasible"] == int(ev["feasible"].sum()) > 0
+    # provenance
+    for key in ("versions", "config", "config_hash", "seed", "algorithm", "evaluations", "wall_time_s",
+                "hypervolume"):
+        assert key in run, key
+    assert run["versions"]["pymoo"] and run["versions"]["hdopt"] == hdopt.__version__
+    assert run["config"]["optimise"]["pop_size"] == 8 and run["seed"] == 1 and run["algorithm"] == "nsga2"
+    hv = [h["hv"] for h in run["hypervolume"]["per_generation"]]
+    fixed = run["hypervolume"]["map"]["fixed_at_generation"]
+    assert len(hv) == 4 and all(v is None for v in hv[:fixed - 1]) and None not in hv[fixed - 1:]
+    assert all(b >= a for a, b in zip(hv[fixed - 1:], hv[fixed:])) and hv[-1] > 0   # a fixed map, a growing archive
+    assert run["hypervolume"]["final"] == hv[-1]
+    assert len(run["hypervolume"]["map"]["reference"]) == len(names)
+    # the map's offset and scale are the best and the range of the first feasible designs
+    first = ev[ev.feasible & (ev.generation <= fixed)]
+    s = np.where(np.array(senses()[1]) == "max", -1.0, 1.0)
+    Fm = first[names].to_numpy(float) * s
+    np.testing.assert_allclose(run["hypervolume"]["map"]["offset_min_form"], Fm.min(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(run["hypervolume"]["map"]["scale"], Fm.max(axis=0) - Fm.min(axis=0), rtol=1e-12)
+    # the front's rows are evaluations, value for value
+    front = pd.read_csv(out / "pareto.csv")
+    assert len(front) == run["front_size"] > 0
+    merged = front.merge(ev, on="eval_id", suffixes=("", "_ev"))
+    assert len(merged) == len(front)
+    for c in ("rho_a", "rho_f", "gamma_deg", *names):
+        np.testing.assert_allclose(merged[c], merged[c + "_ev"], rtol=1e-11)
+
+
+def test_selected_designs_carry_their_analysis(serial_run):
+    sel = json.loads((serial_run / "selected.json").read_text())
+    front = pd.read_csv(serial_run / "pareto.csv")
+    names, _ = senses()
+    assert sel["asf"] is not None and sel["weights"] == [0.4, 0.2, 0.2, 0.2]
+    cfg = hdopt.load_config(CONFIG, FAST)
+    for key in ("knee", "asf"):
+        e = sel[key]
+        if e is None:
+            assert key == "knee" and sel["knee_note"]
+            continue
+        row = front.iloc[e["pareto_row"]]
+        assert e["eval_id"] == row["eval_id"]
+        d = e["design"]
+        a = hdopt.analyse(replace(cfg.design(), rho_a=d["rho_a"], rho_f=d["rho_f"], gamma=math.radians(d["gamma_deg"])),
+                          cfg.numerics())
+        m = a.metrics()
+        assert e["analysis"]["metrics"]["fitted"]["backlash_mean_um"] == pytest.approx(
+            m["fitted"]["backlash_mean_um"], rel=1e-12)
+        assert e["analysis"]["metrics"]["conjugate_length_mm"] == pytest.approx(m["conjugate_length_mm"], rel=1e-12)
+        for n in names:
+            assert e["objectives"][n] == pytest.approx(row[n], rel=1e-10)
+    if sel["knee"] is not None:
+        assert sel["knee"]["pareto_row"] in sel["high_tradeoff_rows"]
+
+
+def test_front_is_feasible_non_dominated_and_complete(serial_run):
+    names, sn = senses()
+    s = np.where(np.array(sn) == "max", -1.0, 1.0)
+    ev = evaluations(serial_run)
+    front = pd.read_csv(serial_run / "pareto.csv")
+    assert front["feasible"].all() and (front["g_interference_margin_um"] <= 0).all()
+    F = front[names].to_numpy(float) * s
+    for i in range(len(F)):
+        for j in range(len(F)):
+            assert not dominates(F[j], F[i]), (i, j)
+    # every feasible design evaluated is on the front or dominated by a point of it
+    on = set(front["eval_id"])
+    for _, row in ev[ev.feasible & ~ev.eval_id.isin(on)].iterrows():
+        f = row[names].to_numpy(float) * s
+        assert any(dominates(g, f) or np.array_equal(g, f) for g in F), row["eval_id"]
+
+
+def test_plot_redraws_an_optimise_folder(serial_run):
+    before = {n: (serial_run / n).stat().st_mtime_ns for n in ("pareto_scatter.png", "pareto_parallel.png")}
+    time.sleep(0.02)
+    r = cli("plot", serial_run)
+    assert r.returncode == 0, r.stderr
+    assert "pareto_scatter.png" in r.stdout and "pareto_parallel.png" in r.stdout
+    for n, t in before.items():
+        assert (serial_run / n).stat().st_mtime_ns > t
+        assert (serial_run / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ---------------------------------------------------------------------------------- reproducibility
+def test_same_seed_same_run_and_another_seed_differs(serial_run, tmp_path):
+    from hdopt.optimise import run_optimise
+
+    run_optimise(hdopt.load_config(CONFIG, SMALL), tmp_path / "again")            # in-process, same seed
+    assert_same_run(serial_run, tmp_path / "again")
+    run_optimise(hdopt.load_config(CONFIG, [*SMALL, "optimise.seed=2"]), tmp_path / "seed2")
+    assert not np.array_equal(evaluations(serial_run)["rho_a"], evaluations(tmp_path / "seed2")["rho_a"])
+
+
+def test_resume_after_sigkill_between_generations_equals_uninterrupted(serial_run, tmp_path):
+    out = tmp_path / "killed"
+    p = popen(out, SMALL)
+    deadline = time.time() + 300
+    while len(list((out / "chunks").glob("gen_*.parquet"))) < 2:   # generation 2 is being checkpointed
+        assert p.poll() is None, "the run ended before it could be killed"
+        assert time.time() < deadline
+        time.sleep(0.01)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    assert p.returncode == -signal.SIGKILL
+    assert not (out / "run.json").exists()
+    state = pickle.loads((out / "checkpoint.pkl").read_bytes())
+    assert 1 <= state["generation"] < 4
+    optimise(out, SMALL, "--resume")
+    assert_same_run(serial_run, out)
+    assert run_json(out)["sessions"] == 2
+
+
+def _assert_intact(out: Path) -> None:
+    """Every file of the run folder (temporaries aside) reads completely."""
+    for p in out.rglob("*"):
+        if p.is_dir() or (p.name.startswith(".") and p.name.endswith(".tmp")):
+            continue
+        if p.suffix == ".parquet":
+            pq.read_table(p)
+        elif p.suffix == ".csv":
+            pd.read_csv(p)
+        elif p.suffix == ".json":
+            json.loads(p.read_text())
+        elif p.suffix == ".pkl":
+            pickle.loads(p.read_bytes())
+        elif p.suffix == ".png":
+            b = p.read_bytes()
+            assert b[:8] == b"\x89PNG\r\n\x1a\n" and b[-8:-4] == b"IEND", p
+
+
+def _generation(out: Path):
+    p = out / "checkpoint.pkl"
+    return pickle.loads(p.read_bytes())["generation"] if p.exists() else None
+
+
+@pytest.mark.slow
+def test_killed_at_random_moments_then_resumed_equals_uninterrupted(tmp_path):
+    from hdopt.optimise import run_optimise
+
+    ref = tmp_path / "reference"
+    run_optimise(hdopt.load_config(CONFIG, LONG), ref)
+    out = tmp_path / "killed"
+    # first, one kill certainly mid-run: once generation 3 is checkpointed
+    p = popen(out, LONG, "--resume")              # --resume without a checkpoint starts the run
+    while (_generation(out) or 0) < 3:
+        assert p.poll() is None, "the run ended before it could be killed"
+        time.sleep(0.005)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    assert 3 <= _generation(out) < 10 and not (out / "run.json").exists()
+    _assert_intact(out)
+    # then at random moments: start-up, generations, the final files, or a finished run being rewritten
+    rng = random.Random(6)
+    kills, moments = 0, []
+    for attempt in range(40):
+        if kills == 5:
+            break
+        p = popen(out, LONG, "--resume")
+        try:
+            p.wait(timeout=rng.uniform(0.3, 5.0))
+            assert p.returncode == 0
+            moments.append("finished")
+            continue
+        except subprocess.TimeoutExpired:
+            p.send_signal(signal.SIGKILL)
+            p.wait()
+        kills += 1
+        moments.append(_generation(out))
+        _assert_intact(out)
+    assert kills == 5, moments
+    optimise(out, LONG, "--resume")
+    _assert_intact(out)
+    assert not list(out.rglob(".*.tmp")), "temporaries left after the last resume"
+    assert_same_run(ref, out)
+
+
+def test_existing_run_needs_resume_and_the_same_config(serial_run, tmp_path):
+    r = cli("optimise", CONFIG, "--out", serial_run, *sets(SMALL))
+    assert r.returncode == 2 and "--resume" in r.stderr and "Traceback" not in r.stderr
+    r = cli("optimise", CONFIG, "--out", serial_run, *sets([*SMALL, "optimise.seed=5"]), "--resume")
+    assert r.returncode == 2 and "optimise.seed" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------------------- failures, backends
+def test_failed_designs_are_recorded_and_the_run_goes_on(faulty_serial):
+    ev = evaluations(faulty_serial)
+    failed = ev[ev.status == "failed"]
+    assert list(failed["eval_id"]) == [5, 13]
+    assert failed["error"].str.contains("RuntimeError: injected fault").all()
+    assert not failed["valid"].any() and not failed["feasible"].any() and failed["interference_margin_um"].isna().all()
+    assert len(ev) == 32 and run_json(faulty_serial)["counts"]["failed"] == 2
+    assert not pd.read_csv(faulty_serial / "pareto.csv")["eval_id"].isin([5, 13]).any()
+
+
+def test_process_pool_survives_a_killed_worker_and_equals_serial(faulty_serial, tmp_path):
+    out = tmp_path / "processes"
+    optimise(out, [*SMALL, "optimise.parallel.backend=processes", "optimise.parallel.workers=2"],
+             env={"HDOPT_FAULT_INJECT": f"{FAULTS};{KILL}", "HDOPT_FAULT_STATE": str(tmp_path)})
+    assert (tmp_path / "kill-19").exists(), "the worker was not killed"
+    run = run_json(out)
+    assert run["resubmitted_batches"] >= 1 and run["evaluator"]["backend"] == "processes"
+    assert_same_run(faulty_serial, out)
+
+
+def test_dask_two_workers_equal_serial(serial_run, tmp_path):
+    out = optimise(tmp_path / "dask", [*SMALL, "optimise.parallel.backend=dask", "optimise.parallel.workers=2"])
+    ev = run_json(out)["evaluator"]
+    assert ev["backend"] == "dask" and ev["workers"] == 2
+    assert_same_run(serial_run, out)
+
+
+def test_dask_run_survives_a_killed_worker_and_equals_serial(faulty_serial, tmp_path):
+    out = tmp_path / "dask"
+    optimise(out, [*SMALL, "optimise.parallel.backend=dask", "optimise.parallel.workers=2"],
+             env={"HDOPT_FAULT_INJECT": f"{FAULTS};{KILL}", "HDOPT_FAULT_STATE": str(tmp_path)})
+    assert (tmp_path / "kill-19").exists(), "the worker was not killed"
+    assert_same_run(faulty_serial, out)
+
+
+# ----------------------------------------------------------------------------------------- quality
+def test_nsga2_front_beats_random_search_with_the_same_budget(tmp_path):
+    from hdopt.optimise import hypervolume, nondominated, signs
+
+    overrides = ["optimise.pop_size=12", "optimise.generations=14", *FAST]
+    from hdopt.optimise import run_optimise
+
+    run = run_optimise(hdopt.load_config(CONFIG, overrides), tmp_path / "nsga2")
+    cfg = hdopt.load_config(CONFIG, overrides)
+    obj = hdopt.Objectives(cfg)
+    s = signs(obj.senses)
+    m = run["hypervolume"]["map"]
+    hv_map = {"offset": np.array(m["offset_min_form"]), "scale": np.array(m["scale"]),
+              "reference_normalised": np.array(m["reference_normalised"])}
+    lo, hi = np.array([[0.45, 0.85], [0.45, 0.85], [7.0, 16.0]]).T
+    random_hv = []
+    for seed in (11, 12, 13):
+        X = lo + (hi - lo) * np.random.default_rng(seed).random((run["evaluations"], 3))
+        e = obj.evaluate(X)
+        F = e.F[e.valid & np.all(e.G <= 0, axis=1)]
+        random_hv.append(hypervolume(F[nondominated(F * s)], s, hv_map))
+    assert run["hypervolume"]["final"] > max(random_hv), (run["hypervolume"]["final"], random_hv)
+
+
+class Interrupt(Exception):
+    pass
+
+
+@pytest.mark.parametrize("algorithm", ["nsga2", "nsga3", "agemoea"])
+def test_each_algorithm_resumes_to_the_same_run(algorithm, tmp_path):
+    from hdopt.optimise import run_optimise
+
+    cfg = hdopt.load_config(CONFIG, ["optimise.pop_size=8", "optimise.generations=3",
+                                     f"optimise.algorithm={algorithm}", *FAST])
+    run = run_optimise(cfg, tmp_path / "whole")
+    assert run["algorithm"] == algorithm and run["evaluations"] >= 16 and run["front_size"] >= 1
+
+    def stop_after_first(report):
+        if report["generation"] == 1:
+            raise Interrupt
+
+    with pytest.raises(Interrupt):
+        run_optimise(cfg, tmp_path / "cut", progress=stop_after_first)
+    assert not (tmp_path / "cut" / "run.json").exists()
+    run_optimise(cfg, tmp_path / "cut", resume=True)
+    assert_same_run(tmp_path / "whole", tmp_path / "cut")
+
+
+def test_refinement_goes_into_run_json_and_the_front(tmp_path):
+    from hdopt.optimise import run_optimise
+
+    names, sn = senses()
+    run = run_optimise(hdopt.load_config(CONFIG, [*SMALL, "optimise.refine.points=2", "optimise.refine.max_iter=3"]),
+                       tmp_path)
+    r = run["refine"]
+    assert r["points"] == 2 and len(r["per_point"]) == 2
+    assert all("kkt" in p for p in r["per_point"])
+    assert r["hv_after"] >= r["hv_before"] and r["hv_after_run_map"] >= r["hv_before_run_map"]
+    front = pd.read_csv(tmp_path / "pareto.csv")
+    assert set(front["source"]) <= {"optimiser", "refine"}
+    assert (front["source"] == "refine").sum() == r["kept_on_front"]
+    s = np.where(np.array(sn) == "max", -1.0, 1.0)
+    F = front[names].to_numpy(float) * s
+    assert not any(dominates(F[j], F[i]) for i in range(len(F)) for j in range(len(F)))
