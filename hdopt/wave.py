@@ -168,7 +168,21 @@ class CosineWave(NeutralCurve):
             r0 = r_m + w0 - e
             return float(np.mean(np.hypot(r0 + e * np.cos(2 * t), 2 * e * np.sin(2 * t)))) - r_m
 
-        e = brentq(excess, 0.0, 3.0 * w0 + 1e-12, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+        # rho > 0 needs e < (r_m + w0) / 2. The perimeter falls from 2 pi (r_m + w0) as e grows, then the
+        # ripples lengthen it again: the first e where it equals 2 pi r_m, if there is one, is the curve
+        e_max = 0.5 * (r_m + w0) * (1.0 - 1e-9)
+        usual = min(3.0 * w0 + 1e-12, e_max)            # where the root lies up to w0 / r_m ~ 0.18
+        es = np.array([0.0, usual]) if excess(usual) <= 0.0 else np.linspace(0.0, e_max, 257)
+        ex = np.array([excess(v) for v in es])
+        down = np.nonzero(ex[1:] <= 0.0)[0]
+        if down.size == 0:
+            from .errors import InvalidDesign
+
+            raise InvalidDesign("cosine_not_inextensible",
+                                f"no cosine curve r0 + e cos 2 phi1 with r0 + e = r_m + w0 has the perimeter "
+                                f"2 pi r_m (w0 / r_m = {w0 / r_m:.3f} is too large for this wave generator)")
+        k = int(down[0])
+        e = brentq(excess, es[k], es[k + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
         return cls(r_m=r_m, r0=r_m + w0 - e, e=e, ratio=d.z_f / d.z_c)
 
     def radius(self, phi1, xp=np):

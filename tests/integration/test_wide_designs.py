@@ -25,11 +25,6 @@ RULE = re.compile(r"^[a-z][a-z0-9_]*$")   # a rule is a short stable identifier 
 WAVES = [("ellipse", "exact"), ("cosine", "exact"), ("cosine", "small_deformation")]
 
 
-def cosine_bracket_fails(d) -> bool:
-    """The known failure of test_cosine_wave_with_a_large_deformation_is_analysed_or_invalid: the exact cosine
-    wave generator raises ValueError (not InvalidDesign) from w0 / r_m = 0.178 on. The property tests skip
-    that region (and only that) until wave.py handles it; the xfail below keeps it in sight."""
-    return d.wave_generator == "cosine" and d.kinematics == "exact" and d.w0 / d.r_m > 0.17
 FINITE = ("conjugate_length_mm", "secondary_length_mm", "double_contact_length_mm", "blank_zone_deg",
           "contact_poses_deg")
 
@@ -46,7 +41,6 @@ designs = st.builds(
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(designs)
 def test_any_design_is_valid_with_finite_metrics_or_invalid_with_a_rule(d):
-    assume(not cosine_bracket_fails(d))
     try:
         a = analyse(d)
     except InvalidDesign as exc:
@@ -109,7 +103,6 @@ def test_objectives_over_wide_basic_dimensions_flag_every_invalid_design_with_it
     """Through the config edge and hdopt.Objectives: a batch never raises; a valid row is finite; an invalid
     row is NaN with a rule, and that rule is the one analyse raises for the same design."""
     cfg = load_config(data)
-    assume(not cosine_bracket_fails(cfg.design()))
     ev = hdopt.Objectives(cfg).evaluate(X)
     assert ev.F.shape == (len(X), len(cfg.optimise.objectives)) and len(ev.rule) == len(X)
     for i, (ra, rf, g) in enumerate(X):
@@ -140,26 +133,35 @@ LARGE_COSINE = {"gear": {"module": 1.0, "z_flexspline": 30, "z_circular": 33, "w
                  "flexspline": {"addendum": 0.5, "dedendum": 0.5, "thickness_ratio": 0.5, "tangent_above": 0.0,
                                 "tangent_below": 0.0, "rim": 1.0, "rho_a": 1.0, "rho_f": 1.0, "gamma_deg": 0.0},
                  "circular": {"addendum": 1.0, "dedendum": 1.0}}
-COSINE_REASON = ("wave.CosineWave.from_design: brentq(excess, 0, 3 w0) has no sign change for w0 / r_m > 0.178 "
-                 "(here w0 3 mm, r_m 15 mm) and raises ValueError('f(a) and f(b) must have different signs'), so "
-                 "analyse and Objectives.evaluate raise and `hdopt analyse` exits 1; up to w0 / r_m ~ 0.25 the root "
-                 "lies beyond 3 w0, above that no inextensible cosine curve exists (an InvalidDesign rule)")
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason=COSINE_REASON)
-def test_cosine_wave_with_a_large_deformation_is_analysed_or_invalid():
+def test_cosine_wave_with_a_large_deformation_is_analysed():
+    """w0 / r_m = 0.2: the perimeter is no longer monotone in e up to 3 w0 (the ripples lengthen it again),
+    so the old bracket [0, 3 w0] had no sign change and raised ValueError (found by these property tests).
+    The curve is the first e of perimeter 2 pi r_m, with rho > 0."""
+    from hdopt.wave import build_wave
+
     d = load_config(LARGE_COSINE).design()
-    assert cosine_bracket_fails(d)
+    assert 0.19 < d.w0 / d.r_m < 0.21
+    w = build_wave(d)
+    assert 0 < w.e < 3 * d.w0 and w.r0 - w.e > 0
+    t = np.linspace(0.0, 2 * math.pi, 8193)[:-1]
+    perimeter = 2 * math.pi * np.mean(np.hypot(w.r0 + w.e * np.cos(2 * t), 2 * w.e * np.sin(2 * t)))
+    assert perimeter == pytest.approx(2 * math.pi * d.r_m, rel=1e-12)
     try:
         analyse(d)
     except InvalidDesign as exc:
         assert RULE.match(exc.rule)
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason=COSINE_REASON)
-def test_objectives_of_a_large_cosine_deformation_never_raise():
-    ev = hdopt.Objectives(load_config(LARGE_COSINE)).evaluate([[1.0, 1.0, 0.0]])
-    assert ev.valid[0] or RULE.match(ev.rule[0])
+def test_no_inextensible_cosine_is_an_invalid_design():
+    """From w0 / r_m ~ 0.225 no cosine curve of the right perimeter exists: a named rule, never a crash."""
+    data = {**LARGE_COSINE, "gear": {**LARGE_COSINE["gear"], "w0_coefficient": 2.5}}      # w0 / r_m 0.26
+    with pytest.raises(InvalidDesign) as exc:
+        analyse(load_config(data).design())
+    assert exc.value.rule == "cosine_not_inextensible"
+    ev = hdopt.Objectives(load_config(data)).evaluate([[1.0, 1.0, 0.0]])
+    assert not ev.valid[0] and ev.rule[0] == "cosine_not_inextensible"
 
 
 _OBJ = []
