@@ -20,6 +20,7 @@ def load_config(source, overrides=()):
 
 def analyse_config(cfg):
     """The full analysis of a Config (or YAML path / dict)."""
+    from .analysis import analyse
     from .config import Config
 
     if not isinstance(cfg, Config):
