@@ -398,13 +398,16 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
 
             ok = np.array([st == OK for st in r.status], dtype=bool)
             feas = table.column("feasible").to_numpy(zero_copy_only=False).astype(bool)
+            fixed_now = state["hv_map"] is None
             if state["hv_map"] is None:             # fixed once, from the feasible designs so far
                 state["hv_map"] = hv_map(np.concatenate([state["feasible_seen"], r.F[feas]]), s, hv_ref)
                 state["feasible_seen"] = (np.concatenate([state["feasible_seen"], r.F[feas]])
                                           if state["hv_map"] is None else np.zeros((0, k)))
                 if state["hv_map"] is not None:
                     state["hv_map"]["generation"] = gen
+            before = state["archive"]["ids"]
             state["archive"] = _archive_update(state["archive"], r.ids[feas], X[feas], r.F[feas], r.G[feas], gen, s)
+            changed = not np.array_equal(before, state["archive"]["ids"])
             cnt = state["counts"]
             for st in r.status:
                 cnt[st] += 1
@@ -419,7 +422,9 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
                 "feasible": int(feas.sum()), "invalid": int(sum(st == "invalid" for st in r.status)),
                 "failed": int(sum(st == "failed" for st in r.status)),
                 "feasible_share_total": cnt["feasible"] / max(1, state["n_evals"]),
-                "hv": None if state["hv_map"] is None else hypervolume(state["archive"]["F"], s, state["hv_map"]),
+                "hv": (None if state["hv_map"] is None
+                       else hypervolume(state["archive"]["F"], s, state["hv_map"]) if changed or fixed_now
+                       else state["history"][-1]["hv"]),                  # same front, same volume
                 "front_size": len(state["archive"]["ids"]), "seconds": dt})
             state["resubmitted"] = resubmitted + ev.resubmitted
             state["np_random"] = np.random.get_state()

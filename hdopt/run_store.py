@@ -139,13 +139,18 @@ def assemble(out: Path, table_schema: pa.Schema) -> int:
 
 
 def save_checkpoint(out: Path, state: dict) -> None:
-    """cloudpickle, since pymoo keeps decorated local functions (NSGA-III's tournament comparison) that the
-    standard pickle cannot name; the file reads back with pickle.load."""
-    import cloudpickle
+    """pickle, or cloudpickle where pymoo keeps decorated local functions (NSGA-III's tournament
+    comparison) that pickle cannot name; either reads back with pickle.load."""
+    try:
+        data = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    except (pickle.PicklingError, AttributeError, TypeError):
+        import cloudpickle
+
+        data = cloudpickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
 
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:
-            cloudpickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
+            f.write(data)
             f.flush()
             os.fsync(f.fileno())
 

@@ -26,10 +26,11 @@ from conftest import REPO
 CONFIG = REPO / "configs" / "seed_pareto.yaml"
 FAST = ["analysis.pose_samples=361", "analysis.flank_samples=121", "analysis.gap_flank_samples=81",
         "analysis.gap_pose_samples=91"]
-SMALL = ["optimise.pop_size=8", "optimise.generations=4", *FAST]
+SMALL = ["optimise.pop_size=8", "optimise.generations=4", "optimise.parallel.batch_size=4", *FAST]
 LONG = ["optimise.pop_size=8", "optimise.generations=10", *FAST]
 FAULTS = "raise:5,13"                       # two designs of the first two generations raise
 KILL = "kill:19"                            # the worker evaluating design 19 dies (once)
+KILL_4 = "kill:16,17,18,19"                 # four deaths of one batch's workers: Dask gives up on the task
 FILES = ("evaluations.parquet", "evaluations.csv", "pareto.csv", "run.json", "selected.json",
          "pareto_scatter.png", "pareto_parallel.png", "checkpoint.pkl")
 
@@ -330,11 +331,35 @@ def test_dask_two_workers_equal_serial(serial_run, tmp_path):
     assert_same_run(serial_run, out)
 
 
-def test_dask_run_survives_a_killed_worker_and_equals_serial(faulty_serial, tmp_path):
+def test_dask_scheduler_address_equals_serial(serial_run, tmp_path):
+    """A cluster started elsewhere (here: another process), reached through optimise.parallel.scheduler_address."""
+    code = ("import sys, logging\nfrom distributed import LocalCluster\n"
+            "c = LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None, silence_logs=logging.ERROR)\n"
+            "print(c.scheduler_address, flush=True)\nsys.stdin.read()\nc.close()\n")
+    with subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                          stderr=subprocess.DEVNULL, text=True) as cluster:
+        try:
+            address = cluster.stdout.readline().strip()
+            assert address.startswith("tcp://"), address
+            out = optimise(tmp_path / "remote", [*SMALL, "optimise.parallel.backend=dask",
+                                                 f"optimise.parallel.scheduler_address={address}"])
+        finally:
+            cluster.stdin.close()                # the cluster closes when its stdin does
+            cluster.wait(timeout=60)
+    ev = run_json(out)["evaluator"]
+    assert ev["scheduler_address"] == address and ev["workers"] == 2
+    assert_same_run(serial_run, out)
+
+
+def test_dask_run_survives_killed_workers_and_equals_serial(faulty_serial, tmp_path):
+    """The batch 16-19 kills a worker four times: the scheduler reschedules it three times, then raises
+    KilledWorker, and the evaluator sends the batch again."""
     out = tmp_path / "dask"
     optimise(out, [*SMALL, "optimise.parallel.backend=dask", "optimise.parallel.workers=2"],
-             env={"HDOPT_FAULT_INJECT": f"{FAULTS};{KILL}", "HDOPT_FAULT_STATE": str(tmp_path)})
-    assert (tmp_path / "kill-19").exists(), "the worker was not killed"
+             env={"HDOPT_FAULT_INJECT": f"{FAULTS};{KILL_4}", "HDOPT_FAULT_STATE": str(tmp_path)})
+    assert all((tmp_path / f"kill-{i}").exists() for i in (16, 17, 18, 19)), "the workers were not killed"
+    run = run_json(out)
+    assert run["resubmitted_batches"] >= 1
     assert_same_run(faulty_serial, out)
 
 
