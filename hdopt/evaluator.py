@@ -24,6 +24,8 @@ import json
 import math
 import os
 import signal
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -88,9 +90,21 @@ def objectives_for(config: dict):
     return obj
 
 
-def _init_worker(config: dict) -> None:
-    """Process-pool initializer: build the model before the first batch arrives."""
+def _exit_with_parent(parent: int, every_s: float = 0.5) -> None:
+    """End this worker when the run that started it is gone (killed with SIGKILL, it cannot say so)."""
+    def watch() -> None:
+        while True:
+            time.sleep(every_s)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="hdopt-parent-watch", daemon=True).start()
+
+
+def _init_worker(config: dict, parent: int) -> None:
+    """Process-pool initializer: build the model before the first batch arrives; die with the run."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # Ctrl-C is the parent's to handle
+    _exit_with_parent(parent)
     objectives_for(config)
 
 
@@ -265,7 +279,7 @@ class ProcessEvaluator(Evaluator):
         import multiprocessing
 
         self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=_init_worker, initargs=(self.config,))
+                                         initializer=_init_worker, initargs=(self.config, os.getpid()))
 
     def _run(self, jobs):
         return self._retry(jobs, lambda job: self._pool.submit(evaluate_batch, self.config, *job), BrokenProcessPool)

@@ -324,6 +324,40 @@ def test_process_pool_survives_a_killed_worker_and_equals_serial(faulty_serial, 
     assert_same_run(faulty_serial, out)
 
 
+def _children(pid: int) -> list[int]:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
+@pytest.mark.parametrize("backend", ["processes", "dask"])
+def test_workers_do_not_outlive_a_killed_run(backend, tmp_path):
+    out = tmp_path / "run"
+    p = popen(out, [*SMALL, "optimise.generations=50", f"optimise.parallel.backend={backend}"])
+    deadline = time.time() + 300
+    while (_generation(out) or 0) < 1:                # workers are up and evaluating
+        assert p.poll() is None and time.time() < deadline
+        time.sleep(0.01)
+    workers = _children(p.pid)
+    assert len(workers) >= 2, workers
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        time.sleep(0.1)
+    alive = [w for w in workers if Path(f"/proc/{w}").exists()]
+    for w in alive:                                   # do not leave them running on a shared machine
+        os.kill(w, signal.SIGKILL)
+    assert not alive, f"{len(alive)} worker(s) outlived the killed run"
+
+
 def test_dask_two_workers_equal_serial(serial_run, tmp_path):
     out = optimise(tmp_path / "dask", [*SMALL, "optimise.parallel.backend=dask", "optimise.parallel.workers=2"])
     ev = run_json(out)["evaluator"]
