@@ -16,8 +16,8 @@ imports pymoo).
   objectives in minimisation form, mapped affinely so that the feasible designs of the first generation
   span [0, 1] in each objective (the front's later points may go below 0, so HV may exceed 1); the
   reference point is 1.1 in each (10 % beyond the worst of them) or `optimise.hv_reference` (objective
-  units). The map is fixed once, at the end of the first generation by which two or more feasible designs
-  span a range in every objective (HV is null before), and stored in the checkpoint and run.json. (A map
+  units). The map is fixed once, at the end of the first generation by which two or more different
+  feasible designs exist (HV is null before), and stored in the checkpoint and run.json. (A map
   from all valid designs would let the infeasible ones, tens of um into interference, set the margin's
   scale, and the front's real trade-off in the margin would not count.)
 - At the end: the knee (pymoo's HighTradeoffPoints on the front normalised to [0, 1]; among several, the
@@ -124,14 +124,15 @@ def nondominated(Fm: np.ndarray) -> np.ndarray:
 
 def hv_map(F_feasible: np.ndarray, s: np.ndarray, reference: np.ndarray | None) -> dict | None:
     """The affine map of the objectives (minimisation form) and the reference point, from feasible designs:
-    None until there are two or more spanning a range in every objective."""
+    None until there are two or more that differ; an objective without a range gets 1e-3 of its size."""
     if len(F_feasible) < 2:
         return None
     Fm = F_feasible * s
     lo, hi = Fm.min(axis=0), Fm.max(axis=0)
     scale = hi - lo
-    if not np.all(scale > 0):
+    if not np.any(scale > 0):
         return None
+    scale = np.where(scale > 0, scale, np.maximum(np.abs(lo), 1.0) * 1e-3)
     ref = np.full(len(s), 1.0 + HV_MARGIN) if reference is None else (reference * s - lo) / scale
     return {"offset": lo, "scale": scale, "reference_normalised": ref, "reference": (lo + ref * scale) * s,
             "source": "feasible designs of the first generations" if reference is None else "config"}
@@ -368,7 +369,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
                      "generation": 0, "generations": o.generations, "n_evals": 0, "hv_map": None,
                      "archive": _empty_archive(k, c), "history": [], "feasible_seen": np.zeros((0, k)),
                      "counts": {"ok": 0, "invalid": 0, "failed": 0, "feasible": 0},
-                     "wall_s": 0.0, "eval_s": 0.0, "sessions": 0, "finished": False}
+                     "wall_s": 0.0, "eval_s": 0.0, "sessions": 0}
         else:
             store.clean(out, state["generation"])
             algorithm = state["algorithm"]
@@ -396,7 +397,6 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
             store.write_chunk(out, gen, table)
             algorithm.tell(infills=pop)
 
-            ok = np.array([st == OK for st in r.status], dtype=bool)
             feas = table.column("feasible").to_numpy(zero_copy_only=False).astype(bool)
             fixed_now = state["hv_map"] is None
             if state["hv_map"] is None:             # fixed once, from the feasible designs so far

@@ -29,10 +29,12 @@ def test_incremental_archive_is_the_front_of_everything_seen():
     assert np.all(np.diff(arc["generation"]) >= 0)   # old rows first, then the new ones
 
 
-def test_hv_map_waits_for_two_feasible_designs_with_a_range():
+def test_hv_map_waits_for_two_different_feasible_designs():
     F = np.array([[60.0, 60.0, -0.05, 0.40]])
     assert hv_map(F, S, None) is None
-    assert hv_map(np.r_[F, F], S, None) is None                     # no range
+    assert hv_map(np.r_[F, F], S, None) is None                     # no range at all
+    flat = hv_map(np.r_[F, [[50.0, 70.0, -0.05, 0.41]]], S, None)   # the margin has no range: 1e-3 of it
+    np.testing.assert_allclose(flat["scale"], [10.0, 10.0, 1e-3, 0.01])
     m = hv_map(np.r_[F, [[50.0, 70.0, -0.01, 0.41]]], S, None)
     np.testing.assert_allclose(m["offset"], [50.0, 60.0, 0.01, -0.41])
     np.testing.assert_allclose(m["scale"], [10.0, 10.0, 0.04, 0.01])
