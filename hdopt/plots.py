@@ -316,3 +316,16 @@ def write_optimise_figures(front, names: list, senses: list, selected: dict | No
     out.mkdir(parents=True, exist_ok=True)
     return [_save(pareto_scatter(front, names, senses, selected), out / OPTIMISE_FIGURES[0]),
             _save(pareto_parallel(front, names, senses, selected), out / OPTIMISE_FIGURES[1])]
+
+
+def show(fig, path) -> Path:
+    """Save a figure (closing it) for a notebook or script; inside a Jupyter kernel also display it."""
+    path = _save(fig, Path(path))
+    try:
+        from IPython import get_ipython
+        from IPython.display import Image, display
+    except ImportError:
+        return path
+    if get_ipython() is not None:
+        display(Image(filename=str(path)))
+    return path

@@ -58,15 +58,8 @@ pd.set_option("display.max_columns", 20)
 
 
 def show(fig, name):
-    """Save a figure to OUT; inside a notebook also display it (hdopt.plots draws with Agg)."""
-    path = OUT / name
-    fig.savefig(path, bbox_inches="tight")
-    plt.close(fig)
-    try:
-        from IPython import get_ipython
-        from IPython.display import Image, display
-    except ImportError:
-        return path
+    """Save a figure to OUT; inside a notebook also display it."""
+    return plots.show(fig, OUT / name)
     if get_ipython() is not None:
         display(Image(filename=str(path)))
     return path

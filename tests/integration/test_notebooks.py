@@ -11,14 +11,13 @@ import json
 import sys
 import time
 
+import ipykernel  # noqa: F401 - the test extra installs all four: a missing one fails, never skips
+import jupytext
+import nbclient
+import nbformat
 import pytest
 
 from conftest import REPO
-
-jupytext = pytest.importorskip("jupytext")
-nbclient = pytest.importorskip("nbclient")
-nbformat = pytest.importorskip("nbformat")
-pytest.importorskip("ipykernel")
 
 NOTEBOOKS = sorted((REPO / "studies").glob("[0-9][0-9]_*.py"))
 KERNEL = "hdopt-notebook-test"
