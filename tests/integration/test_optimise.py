@@ -461,3 +461,12 @@ def test_refinement_goes_into_run_json_and_the_front(tmp_path):
     s = np.where(np.array(sn) == "max", -1.0, 1.0)
     F = front[names].to_numpy(float) * s
     assert not any(dominates(F[j], F[i]) for i in range(len(F)) for j in range(len(F)))
+
+
+def test_pareto_figures_are_images_of_the_expected_size(serial_run):
+    from matplotlib.image import imread
+
+    for name, (min_h, min_w) in {"pareto_scatter.png": (900, 900), "pareto_parallel.png": (400, 900)}.items():
+        img = imread(serial_run / name)
+        assert img.shape[0] >= min_h and img.shape[1] >= min_w, (name, img.shape)
+        assert img[..., :3].std() > 0.05, name                 # something is drawn, not a blank page
