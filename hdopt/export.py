@@ -11,7 +11,6 @@ import math
 from pathlib import Path
 
 import ezdxf
-import numpy as np
 
 from .analysis import Analysis
 from .results import atomic_write

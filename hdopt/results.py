@@ -60,7 +60,7 @@ def write_csv(path, frame: pd.DataFrame) -> None:
 
 
 def summary(a: Analysis, config: dict | None = None) -> dict:
-    d, t = a.design, a.tooth
+    t = a.tooth
     z = a.zones
     return {
         "hdopt_version": __version__,

@@ -8,8 +8,6 @@ hdopt.symbolic; a minimum or maximum takes the derivative of its active element.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .analysis import Analysis
@@ -367,7 +365,7 @@ class BacklashSensitivity:
             tha, thb, dtha, dthb = th[edge, 0], th[edge, 1], dth[edge, 0], dth[edge, 1]
             den = Ra - Rb
             w = (Ra - Re) / den
-            dw = ((dRa - dRe) * den[:, None] - ((Ra - Re))[:, None] * (dRa - dRb)) / (den ** 2)[:, None]
+            dw = ((dRa - dRe) * den[:, None] - (Ra - Re)[:, None] * (dRa - dRb)) / (den ** 2)[:, None]
             dwf = ((fa - dRef) * den - (Ra - Re) * (fa - fb)) / den ** 2
             te, tpe, tRe = self.cs_theta(Re)
             v[edge] = te - (tha + w * (thb - tha))

@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 
 from .conjugate import Contacts
 from .errors import InvalidDesign
-from .profile import crossing_angle, first_crossing
+from .profile import first_crossing
 
 
 @dataclass(frozen=True)

@@ -70,9 +70,6 @@ pd.set_option("display.max_columns", 24)
 def show(fig, name):
     """Save a figure to OUT; inside a notebook also display it."""
     return plots.show(fig, OUT / name)
-    if get_ipython() is not None:
-        display(Image(filename=str(path)))
-    return path
 
 
 CONFIG = REPO / "configs" / "seed_pareto.yaml"

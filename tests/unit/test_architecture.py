@@ -29,3 +29,12 @@ def test_the_public_api_of_the_readme_works():
     assert hdopt.Objectives(hdopt.load_config({})).names[0] == "backlash_mean_um"
     with pytest.raises(AttributeError):
         hdopt.no_such_name  # noqa: B018
+
+
+def test_no_undefined_names_unused_imports_or_dead_locals():
+    """pyflakes' rules (ruff F) over the package, tests, benchmarks and notebooks: an undefined name in a
+    notebook's dead branch or a leftover import is found here, not by a user."""
+    r = subprocess.run([sys.executable, "-m", "ruff", "check", "--select", "F,E9", "--output-format", "concise",
+                        "hdopt", "tests", "benchmarks", "studies"], cwd=REPO, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
