@@ -17,6 +17,7 @@ two. The model's own memory per batch is the same at any run length.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import tempfile
@@ -102,6 +103,9 @@ def main() -> None:
           f"at the end ({last[1]}) {last[2]:.0f} MB: growth {last[2] - first[2]:+.0f} MB over "
           f"{last[1] - first[1]} evaluations; peak (ru_maxrss, finishing included) {peak:.0f} MB")
     print("files: " + ", ".join(f"{k} {v / 2**20:.1f} MB" for k, v in sorted(sizes.items())))
+    half = next(s for s in samples if s[0] >= max(1, gens // 2))
+    print("json: " + json.dumps({"evaluations": last[1], "peak_mb": peak, "rss_mb_at_tenth": first[2],
+                                 "rss_mb_at_half": half[2], "rss_mb_at_end": last[2], "front": last[3]}))
 
 
 if __name__ == "__main__":
