@@ -3,7 +3,7 @@
     python benchmarks/memory.py [--evals 100000] [--pop 100] [--synthetic] [--config configs/seed_pareto.yaml]
 
 Runs the optimisation (serial, in this process) and samples the resident memory after every generation
-(/proc/self/statm); prints the peak (getrusage ru_maxrss), the memory after the first tenth of the run and at
+(/proc/self/statm); prints the peak (VmHWM), the memory after the first tenth of the run and at
 its end (the growth over the rest is what the evaluations would add if they were kept in memory), the front
 size (the archive is the one thing that grows with the run) and the sizes of the files.
 
@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import tempfile
 import time
 from pathlib import Path
@@ -33,6 +32,13 @@ from hdopt.optimise import run_optimise
 
 REPO = Path(__file__).resolve().parents[1]
 PAGE = os.sysconf("SC_PAGE_SIZE")
+
+
+def peak_mb() -> float:
+    """Peak resident memory of this process image (VmHWM). Not getrusage's ru_maxrss: Linux carries that
+    over from the parent across fork and exec, so a benchmark started by a big process reads its size."""
+    with open("/proc/self/status") as f:
+        return next(int(ln.split()[1]) for ln in f if ln.startswith("VmHWM:")) / 1024
 
 
 def rss_mb() -> float:
@@ -94,14 +100,14 @@ def main() -> None:
         wall = time.perf_counter() - t
         sizes = {p.name: p.stat().st_size for p in Path(tmp).iterdir() if p.is_file()}
         n_chunks = len(list((Path(tmp) / "chunks").iterdir()))
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    peak = peak_mb()
     first = next(s for s in samples if s[0] >= max(1, gens // 10))
     last = samples[-1]
     print(f"{run['evaluations']} evaluations in {wall:.1f} s ({run['ms_per_evaluation']:.3f} ms a design), "
           f"{n_chunks} chunks, front {last[3]} designs")
     print(f"resident memory: after generation {first[0]} ({first[1]} evaluations) {first[2]:.0f} MB, "
           f"at the end ({last[1]}) {last[2]:.0f} MB: growth {last[2] - first[2]:+.0f} MB over "
-          f"{last[1] - first[1]} evaluations; peak (ru_maxrss, finishing included) {peak:.0f} MB")
+          f"{last[1] - first[1]} evaluations; peak (VmHWM, finishing included) {peak:.0f} MB")
     print("files: " + ", ".join(f"{k} {v / 2**20:.1f} MB" for k, v in sorted(sizes.items())))
     half = next(s for s in samples if s[0] >= max(1, gens // 2))
     print("json: " + json.dumps({"evaluations": last[1], "peak_mb": peak, "rss_mb_at_tenth": first[2],
