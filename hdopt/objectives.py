@@ -70,6 +70,7 @@ class Objectives:
         self.senses = [k[2] for k in self._keys]
         self.constraint_names = list(self.cfg.optimise.constraints)
         self._bounds = [(resolve(n, prof), v) for n, v in self.cfg.optimise.constraints.items()]
+        # the CS profiles the objectives and constraints read: the only ones analysed and differentiated
         self._profiles = tuple(sorted({p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}))
         self._model = None
         self._cache: OrderedDict = OrderedDict()   # the analyses of the latest designs, for jacobian after evaluate
@@ -107,8 +108,7 @@ class Objectives:
             a = analyse(self._design(x), self.numerics, profiles=self._profiles)
         except InvalidDesign as exc:
             return None, exc.rule
-        needs_fit = any(p == "fitted" for _, p, _ in self._keys) or any(p == "fitted" for (_, p, _), _ in self._bounds)
-        if needs_fit and a.fitted_cs is None:
+        if "fitted" in self._profiles and a.fitted_cs is None:
             return None, a.fitted_error.rule if a.fitted_error else "fitted_missing"
         return a, None
 
@@ -204,8 +204,7 @@ class Objectives:
             "contact_poses_deg": (math.degrees(a.zones.contact_poses), rad * s.contact_poses()),
         }
         out = {None: zones}
-        wanted = {p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}
-        for prof in wanted:
+        for prof in self._profiles:
             bs = BacklashSensitivity(s, prof)
             summ = bs.summary()
             if self.smoothing_um > 0.0:
