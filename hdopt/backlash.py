@@ -69,48 +69,11 @@ class GapModel:
         return np.minimum(R.max(axis=1), hi_cs) - np.maximum(R.min(axis=1), lo_cs)
 
     def candidates(self, phi1):
-        """The values the gap is the least of, at poses phi1 (rad), as (kind, values (n_pose, m), index):
-
-        - "sample": theta_CS(R) - theta_FS at each FS sample inside the common span (index: the sample);
-        - "vertex": the parabola through the least sample and its neighbours (index: the middle sample);
-        - "edge_lo", "edge_hi": the ends of the common span, the FS flank interpolated between the
-          samples k-1 and k (index: k).
-        Values are +inf where a candidate does not apply; the gap is r_c times the least of them. Only
-        the poses where the flanks share radii are worked out (the others have no gap).
-        """
+        """The values the gap is the least of, at poses phi1 (rad): see `gap_candidates`."""
         phi1 = np.atleast_1d(np.asarray(phi1, dtype=float))
-        n, n_u = len(phi1), len(self.u)
         x2, y2 = self._flank_xy(phi1)
-        R_all = np.hypot(x2, y2)
         lo_cs, hi_cs = self.cs.span
-        lo_all = np.maximum(R_all.min(axis=1), lo_cs)
-        hi_all = np.minimum(R_all.max(axis=1), hi_cs)
-        engaged = hi_all >= lo_all
-        e = np.nonzero(engaged)[0]
-        R, th = R_all[e], np.arctan2(x2[e], y2[e])
-        lo, hi = lo_all[e], hi_all[e]
-        d = self.cs.theta_at(R) - th
-        inside = (R >= lo[:, None]) & (R <= hi[:, None])
-        dm = np.where(inside, d, np.inf)
-        k = np.argmin(dm, axis=1) if len(e) else np.zeros(0, int)
-        rows = np.arange(len(e))
-        kk = np.clip(k, 1, n_u - 2)
-        y0, y1, y2 = dm[rows, kk - 1], dm[rows, kk], dm[rows, kk + 1]
-        with np.errstate(invalid="ignore"):
-            curv = y0 - 2.0 * y1 + y2
-            vertex = y1 - (y2 - y0) ** 2 / (8.0 * curv)
-        ok = (k == kk) & np.isfinite(y0) & np.isfinite(y2) & (curv > 0.0)
-
-        def full(values, fill=np.inf):
-            out = np.full((n, *values.shape[1:]), fill, dtype=values.dtype)
-            out[e] = values
-            return out
-
-        out = [("sample", full(dm), None), ("vertex", full(np.where(ok, vertex, np.inf))[:, None], full(kk, 1))]
-        for name, edge in (("edge_lo", lo), ("edge_hi", hi)):
-            val, ke = self._edge_value(R, th, edge)
-            out.append((name, full(val)[:, None], full(ke, 1)))
-        return out, engaged
+        return gap_candidates(x2, y2, lo_cs, hi_cs, lambda R, rows: self.cs.theta_at(R))
 
     def gap(self, phi1):
         """gap_R at poses phi1 (mm), NaN where the flanks share no radius."""
@@ -133,17 +96,62 @@ class GapModel:
                 out.append((name, int(idx[i])))
         return out
 
-    def _edge_value(self, R, th, edge):
-        n = R.shape[1]
-        k = np.clip((R > edge[:, None]).sum(axis=1), 1, n - 1)   # R[k-1] > edge >= R[k] where monotone
-        rows = np.arange(R.shape[0])
-        Ra, Rb = R[rows, k - 1], R[rows, k]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            w = np.clip((Ra - edge) / (Ra - Rb), 0.0, 1.0)
-        th_fs = th[rows, k - 1] + w * (th[rows, k] - th[rows, k - 1])
-        val = self.cs.theta_at(edge) - th_fs
-        valid = (Ra >= edge) & (Rb <= edge) & np.isfinite(val)
-        return np.where(valid, val, np.inf), k
+
+def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
+    """The values the gap is the least of, for the FS flank samples x2, y2 (n_pose, n_u) in S2 against a CS
+    flank spanning [lo_cs, hi_cs] (scalars, or one per pose), as (kind, values (n_pose, m), index):
+
+    - "sample": theta_CS(R) - theta_FS at each FS sample inside the common span (index: the sample);
+    - "vertex": the parabola through the least sample and its neighbours (index: the middle sample);
+    - "edge_lo", "edge_hi": the ends of the common span, the FS flank interpolated between the
+      samples k-1 and k (index: k).
+    Values are +inf where a candidate does not apply; the gap is r_c times the least of them. Only
+    the poses where the flanks share radii are worked out (the others have no gap). theta_at(R, rows):
+    theta_CS at radii R (an array whose first axis is the poses `rows`). Returns (candidates, engaged).
+    """
+    n, n_u = x2.shape
+    R_all = np.hypot(x2, y2)
+    lo_all = np.maximum(R_all.min(axis=1), lo_cs)
+    hi_all = np.minimum(R_all.max(axis=1), hi_cs)
+    engaged = hi_all >= lo_all
+    e = np.nonzero(engaged)[0]
+    R, th = R_all[e], np.arctan2(x2[e], y2[e])
+    lo, hi = lo_all[e], hi_all[e]
+    d = theta_at(R, e) - th
+    inside = (R >= lo[:, None]) & (R <= hi[:, None])
+    dm = np.where(inside, d, np.inf)
+    k = np.argmin(dm, axis=1) if len(e) else np.zeros(0, int)
+    rows = np.arange(len(e))
+    kk = np.clip(k, 1, n_u - 2)
+    y0, y1, y2 = dm[rows, kk - 1], dm[rows, kk], dm[rows, kk + 1]
+    with np.errstate(invalid="ignore"):
+        curv = y0 - 2.0 * y1 + y2
+        vertex = y1 - (y2 - y0) ** 2 / (8.0 * curv)
+    ok = (k == kk) & np.isfinite(y0) & np.isfinite(y2) & (curv > 0.0)
+
+    def full(values, fill=np.inf):
+        out = np.full((n, *values.shape[1:]), fill, dtype=values.dtype)
+        out[e] = values
+        return out
+
+    out = [("sample", full(dm), None), ("vertex", full(np.where(ok, vertex, np.inf))[:, None], full(kk, 1))]
+    for name, edge in (("edge_lo", lo), ("edge_hi", hi)):
+        val, ke = _edge_value(R, th, edge, theta_at(edge, e))
+        out.append((name, full(val)[:, None], full(ke, 1)))
+    return out, engaged
+
+
+def _edge_value(R, th, edge, theta_cs_edge):
+    n = R.shape[1]
+    k = np.clip((R > edge[:, None]).sum(axis=1), 1, n - 1)   # R[k-1] > edge >= R[k] where monotone
+    rows = np.arange(R.shape[0])
+    Ra, Rb = R[rows, k - 1], R[rows, k]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.clip((Ra - edge) / (Ra - Rb), 0.0, 1.0)
+    th_fs = th[rows, k - 1] + w * (th[rows, k] - th[rows, k - 1])
+    val = theta_cs_edge - th_fs
+    valid = (Ra >= edge) & (Rb <= edge) & np.isfinite(val)
+    return np.where(valid, val, np.inf), k
 
 
 def analyse_backlash(model: GapModel, z_f: int, n_pose: int) -> BacklashResult:

@@ -1,6 +1,8 @@
 """Vectorised bracketed root finding: many independent scalar roots at once."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -42,3 +44,74 @@ def bracketed_roots(fun, a, b, fa=None, fb=None, xtol: float = 1e-15, maxiter: i
         side = np.where(left, 1, np.where(right, -1, side))
         done = done | hit | (np.abs(b - a) <= xtol * np.maximum(1.0, np.abs(x)))
     return x
+
+
+def bounded_minima(fun, lo, hi, xatol: float = 1e-5, maxfun: int = 500):
+    """Minima of fun in the brackets [lo_i, hi_i]: scipy's bounded Brent method
+    (`minimize_scalar(method="bounded")`) run elementwise, step for step, on all brackets at once; returns
+    (x, fun(x)) as that method does (xf, fx). fun maps an array of x to an array of values."""
+    a = np.array(lo, dtype=float, copy=True)
+    b = np.array(hi, dtype=float, copy=True)
+    if a.size == 0:
+        return a, a.copy()
+    sqrt_eps = math.sqrt(2.2e-16)
+    golden_mean = 0.5 * (3.0 - math.sqrt(5.0))
+    fulc = a + golden_mean * (b - a)
+    nfc, xf = fulc.copy(), fulc.copy()
+    rat = np.zeros(a.shape)
+    e = np.zeros(a.shape)
+    fx = np.asarray(fun(xf), dtype=float).copy()
+    num = 1
+    ffulc, fnfc = fx.copy(), fx.copy()
+    xm = 0.5 * (a + b)
+    tol1 = sqrt_eps * np.abs(xf) + xatol / 3.0
+    tol2 = 2.0 * tol1
+    run = np.abs(xf - xm) > (tol2 - 0.5 * (b - a))
+    while np.any(run):
+        golden = np.ones(a.shape, dtype=bool)
+        para = np.abs(e) > tol1
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = (xf - nfc) * (fx - ffulc)
+            q = (xf - fulc) * (fx - fnfc)
+            p = (xf - fulc) * q - (xf - nfc) * r
+            q = 2.0 * (q - r)
+            p = np.where(q > 0.0, -p, p)
+            q = np.abs(q)
+            r_old = e
+            e = np.where(para & run, rat, e)
+            accept = para & (np.abs(p) < np.abs(0.5 * q * r_old)) & (p > q * (a - xf)) & (p < q * (b - xf))
+            rat_p = (p + 0.0) / q
+        x_p = xf + rat_p
+        si_m = np.sign(xm - xf) + ((xm - xf) == 0)
+        rat_p = np.where(((x_p - a) < tol2) | ((b - x_p) < tol2), tol1 * si_m, rat_p)
+        rat = np.where(accept & run, rat_p, rat)
+        golden = ~accept
+        e = np.where(golden & run, np.where(xf >= xm, a - xf, b - xf), e)
+        rat = np.where(golden & run, golden_mean * e, rat)
+        si = np.sign(rat) + (rat == 0)
+        x = np.where(run, xf + si * np.maximum(np.abs(rat), tol1), xf)
+        fu = np.asarray(fun(x), dtype=float)
+        num += 1
+        better = run & (fu <= fx)
+        worse = run & ~(fu <= fx)
+        # better: move the bracket end, shift the points
+        a_new = np.where(better & (x >= xf), xf, a)
+        b_new = np.where(better & ~(x >= xf), xf, b)
+        a_new = np.where(worse & (x < xf), x, a_new)
+        b_new = np.where(worse & ~(x < xf), x, b_new)
+        c1 = worse & ((fu <= fnfc) | (nfc == xf))
+        c2 = worse & ~c1 & ((fu <= ffulc) | (fulc == xf) | (fulc == nfc))
+        fulc_n = np.where(better | c1, nfc, np.where(c2, x, fulc))
+        ffulc_n = np.where(better | c1, fnfc, np.where(c2, fu, ffulc))
+        nfc_n = np.where(better, xf, np.where(c1, x, nfc))
+        fnfc_n = np.where(better, fx, np.where(c1, fu, fnfc))
+        xf = np.where(better, x, xf)
+        fx = np.where(better, fu, fx)
+        a, b, fulc, ffulc, nfc, fnfc = a_new, b_new, fulc_n, ffulc_n, nfc_n, fnfc_n
+        xm = 0.5 * (a + b)
+        tol1 = sqrt_eps * np.abs(xf) + xatol / 3.0
+        tol2 = 2.0 * tol1
+        run = run & (np.abs(xf - xm) > (tol2 - 0.5 * (b - a)))
+        if num >= maxfun:
+            break
+    return xf, fx

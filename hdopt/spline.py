@@ -6,7 +6,7 @@ radii ascending, single-valued.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -276,6 +276,12 @@ def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> F
                             f"{n1} and {n2} conjugate points on the two arcs; the fit needs {min_points} each")
     K1, R1 = fit_circle(cs.x2[g1], cs.y2[g1])
     K2, R2 = fit_circle(cs.x2[g2], cs.y2[g2])
+    return fitted_from_circles(cs, band, K1, R1, K2, R2, (n1, n2))
+
+
+def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R1, K2, R2, n_fit) -> FittedCS:
+    """The fitted flank of the two circles (the rest of `fit_cs`); cs None: without the deviations (NaN)."""
+    n1, n2 = n_fit
     D = (K2[0] - K1[0], K2[1] - K1[1])
     dist = math.hypot(*D)
     if dist <= R1 + R2:
@@ -308,6 +314,8 @@ def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> F
         raise InvalidDesign("fitted_not_monotonic", "the fitted flank is not monotonic in radius")
     table = FittedTable.build(R[::-1], np.arctan2(x, y)[::-1], (*K1, R1, *K2, R2), side, P1, P2)
     proto = FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), 0.0, 0.0, (0.0, 0.0), table, (n1, n2))
+    if cs is None:
+        return replace(proto, max_dev=math.nan, rms_dev=math.nan, max_dev_signed=(math.nan, math.nan))
     dev = proto.distance(cs.x2, cs.y2, signed=True)
     return FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), float(np.abs(dev).max()),
                     float(np.sqrt(np.mean(dev ** 2))), (float(dev.min()), float(dev.max())), table, (n1, n2))

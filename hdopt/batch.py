@@ -1,0 +1,618 @@
+"""A design-batched `Objectives.evaluate`: the algorithm of `analysis.analyse` run for many designs at once.
+
+    F, G, valid, rule = evaluate_batch(cfg_or_objectives, X)      # X: (n, 3) = rho_a, rho_f, gamma_deg
+
+Only rho_a, rho_f and gamma vary within a batch, so the wave generator and the kinematics of every fixed
+pose grid (the contact scan's poses, the tooth pairs' poses and the gap grid) are computed once. Every
+stage works on flat arrays over (design, ...) with a design id per element, and every root or minimum of
+all designs is one vectorised call (`roots.bracketed_roots`, `roots.bounded_minima`), whose iterations are
+elementwise, so each design's numbers are those of its own `analyse` (the same brackets, the same
+formula functions of the model). What differs: the least-squares circles (a batched Gauss-Newton from
+the Kasa start, converged to the same optimum as `spline.fit_circle`'s MINPACK LM, to roundoff).
+
+Falls back to the per-design `Objectives` path (whole batch) for objectives or constraints it does not
+compute (anything but the zone lengths and the fitted profile's backlash metrics, or smoothing > 0), and
+per design where the batched path meets a case it does not handle: no conjugate profile, an undercut
+conjugate CS, or any failure of the fitted profile (too few points, overlapping circles, not monotonic);
+`last_stats` says which designs fell back and why.
+"""
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from .backlash import gap_candidates
+from .conjugate import HALF_PI, measure_covered, segment_contact
+from .errors import InvalidDesign
+from .objectives import Objectives
+from .profile import FlexsplineTooth, segment_point
+from .roots import bounded_minima, bracketed_roots
+from .spline import fit_circle, fitted_from_circles, fitted_theta_piece
+from .wave import Kinematics, build_wave, to_s2
+
+ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
+             "conjugate_length_concave_mm": 2, "secondary_length_mm": "sec"}
+FITTED_KEYS = {"backlash_max_um": "max", "backlash_mean_um": "mean", "backlash_std_um": "std",
+               "interference_margin_um": "margin"}
+TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
+GAP_BLOCK = 512            # (design, pose) rows of the gap per block: 512 x 241 samples, ~1 MB an array
+CHUNK = 100                # designs evaluated together (memory: the contact scan is 3 x 1801 poses a design)
+
+last_stats: dict = {}
+
+
+def _take(kin: Kinematics, idx) -> Kinematics:
+    return Kinematics(*(None if f is None else f[idx] for f in kin))
+
+
+def _col(kin: Kinematics) -> Kinematics:
+    return Kinematics(*(None if f is None else f[:, None] for f in kin))
+
+
+def _supported(obj: Objectives) -> bool:
+    keys = list(obj._keys) + [k for k, _ in obj._bounds]
+    if obj.smoothing_um > 0.0:
+        return False
+    for name, prof, _ in keys:
+        if prof is None and name not in ZONE_KEYS:
+            return False
+        if prof is not None and (prof != "fitted" or name not in FITTED_KEYS):
+            return False
+    return True
+
+
+def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK, exact_fit: bool = False):
+    """(F, G, valid, rule) as `Objectives(cfg).evaluate(X)` gives them (see the module's docstring).
+
+    exact_fit: the circles by `spline.fit_circle` itself (MINPACK's LM, one call a circle), so that the
+    fitted CS is bitwise that of `analyse`; the batched Gauss-Newton reaches the same optimum only to
+    roundoff (centres within a few ulp), which moves the interference margin of designs without
+    interference (~ -0.0007 um) by up to ~1e-13 mm: ~1e-7 of its value."""
+    obj = cfg_or_objectives if isinstance(cfg_or_objectives, Objectives) else Objectives(cfg_or_objectives)
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    n, k, c = len(X), len(obj.names), len(obj._bounds)
+    if not _supported(obj):
+        ev = obj.evaluate(X)
+        last_stats.clear()
+        last_stats.update(fallback={i: "unsupported_objectives" for i in range(n)})
+        return ev.F, ev.G, ev.valid, ev.rule
+    F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
+    valid, rule = np.zeros(n, dtype=bool), [None] * n
+    fallback: dict[int, str] = {}
+    shared = _Shared(obj)
+    teeth, idx = [], []
+    for i, x in enumerate(X):
+        if not np.all(np.isfinite(x)):
+            rule[i] = "not_finite"
+            continue
+        try:
+            teeth.append(FlexsplineTooth.from_design(obj._design(x)))
+            idx.append(i)
+        except InvalidDesign as exc:
+            rule[i] = exc.rule
+    for s in range(0, len(idx), chunk):
+        ids = idx[s:s + chunk]
+        res = _Batch(shared, teeth[s:s + chunk], exact_fit).run()
+        for j, i in enumerate(ids):
+            why = res["fallback"].get(j)
+            if why is not None:
+                fallback[i] = why
+                continue
+            f = np.array([res[key[:2]][j] for key in obj._keys])
+            g = np.array([obj._constraint(res[key[:2]][j], bound, key[2]) for key, bound in obj._bounds])
+            if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
+                rule[i] = "metric_undefined"
+                continue
+            F[i], G[i], valid[i] = f, g, True
+    if fallback:
+        fb = sorted(fallback)
+        ev = obj.evaluate(X[fb])
+        F[fb], G[fb], valid[fb] = ev.F, ev.G, ev.valid
+        for j, i in enumerate(fb):
+            rule[i] = ev.rule[j]
+    last_stats.clear()
+    last_stats.update(fallback=fallback)
+    return F, G, valid, rule
+
+
+class _Shared:
+    """What every design of the batch shares: the wave, the pose grids and their kinematics."""
+
+    def __init__(self, obj: Objectives):
+        d, nm = obj.base, obj.numerics
+        self.obj, self.design, self.numerics = obj, d, nm
+        self.wave = build_wave(d)
+        self.band = d.band
+        self.grid = np.linspace(-HALF_PI, HALF_PI, nm.n_pose)
+        self.kin_grid = self.wave.kinematics(self.grid)
+        j = np.arange(d.z_f // 4 + 1)
+        self.phi1_j = self.wave.phi1_of_phi(j * 2.0 * math.pi / d.z_f)
+        self.kin_pairs = self.wave.kinematics(np.r_[self.phi1_j, -self.phi1_j])
+        self.gap_grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, nm.n_gap_pose)
+        self.kin_gap = self.wave.kinematics(self.gap_grid)
+
+
+class _Batch:
+    def __init__(self, shared: _Shared, teeth: list[FlexsplineTooth], exact_fit: bool = False):
+        self.sh, self.nd, self.exact_fit = shared, len(teeth), exact_fit
+        arr = {f: np.array([getattr(t, f) for t in teeth]) for f in TOOTH_FIELDS}
+        for f in ("O_a", "O_f", "B"):
+            arr[f] = tuple(np.array([getattr(t, f)[i] for t in teeth]) for i in (0, 1))
+        self.T = arr
+        self.mid = {0: 0.5 * (arr["gamma"] + arr["psi_a"]), 2: 0.5 * (arr["gamma"] + arr["psi_d"])}
+        self.bounds = {0: (np.zeros(self.nd), arr["l1"]), 1: (arr["l1"], arr["l2"]), 2: (arr["l2"], arr["l3"])}
+        self.fallback: dict[int, str] = {}
+
+    # -- per-element tooth and formulas --------------------------------------------------------------------
+    def tooth(self, gid):
+        """The tooth fields of the designs gid (any shape), as the model's formula functions read them."""
+        T = self.T
+        ns = {f: T[f][gid] for f in TOOTH_FIELDS}
+        for f in ("O_a", "O_f", "B"):
+            ns[f] = (T[f][0][gid], T[f][1][gid])
+        return SimpleNamespace(**ns)
+
+    def contact_u(self, seg, gid, kin):
+        """(u, x1, y1) of segment seg's contact at the poses of kin (`conjugate.segment_contact`)."""
+        mid = self.mid[seg][gid] if seg != 1 else None
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return segment_contact(seg, self.tooth(gid), kin, mid)
+
+    def terms(self, seg, gid, kin):
+        """u and the four margin terms of `ConjugateSolver.margin_terms`."""
+        u, x, y = self.contact_u(seg, gid, kin)
+        x2, y2 = to_s2(kin, x, y)
+        r = np.hypot(x2, y2)
+        lo, hi = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
+        return u, np.stack([u - lo, hi - u, r - self.sh.band[0], self.sh.band[1] - r])
+
+    def on_segment(self, seg, gid, u):
+        lo_b, hi_b = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
+        eps = 1e-12 * self.T["l3"][gid]
+        u = np.clip(u, lo_b, hi_b)
+        return np.where(u - lo_b < eps, lo_b, np.where(hi_b - u < eps, hi_b, u))
+
+    # -- the pipeline ------------------------------------------------------------------------------------------
+    def run(self) -> dict:
+        pieces = [self.seg_pieces(seg) for seg in range(3)]
+        P = {k: np.concatenate([p[k] for p in pieces]) for k in ("gid", "seg", "start", "end")}
+        offs = np.cumsum([0] + [len(p["ph"]) for p in pieces])
+        P["start"] = P["start"] + np.repeat(offs[:-1], [len(p["gid"]) for p in pieces])
+        P["end"] = P["end"] + np.repeat(offs[:-1], [len(p["gid"]) for p in pieces])
+        KPH = np.concatenate([p["ph"] for p in pieces])
+        KU = np.concatenate([p["u"] for p in pieces])
+        P["lo"] = np.minimum(KU[P["start"]], KU[P["end"]])
+        P["hi"] = np.maximum(KU[P["start"]], KU[P["end"]])
+        out = {"fallback": self.fallback}
+        out.update(self.zones(P))
+        prim = self.primary_contacts(P, KPH, KU)
+        circles = self.fit(prim)
+        out.update(self.backlash(circles))
+        return out
+
+    def seg_pieces(self, seg, levels: int = 5, split: int = 24, max_intervals: int = 64):
+        """The monotone pieces of segment seg of all designs (`ConjugateSolver.pieces` with `_seg_grid`):
+        flat knots (ph, u) and per piece its design, first and last knot."""
+        nd, sh = self.nd, self.sh
+        npose = len(sh.grid)
+        g2 = np.arange(nd)[:, None]
+        u2, T2 = self.terms(seg, g2, Kinematics(*(None if f is None else f[None, :] for f in sh.kin_grid)))
+        G = np.repeat(np.arange(nd), npose)
+        ph = np.tile(sh.grid, nd)
+        U = u2.ravel()
+        T = T2.reshape(4, -1)
+        lo, hi = self.bounds[seg]
+        jump = hi - lo
+        active = jump > 1e-9 * self.T["l3"]
+        w = np.linspace(0.0, 1.0, split + 1)[1:-1]
+        for _ in range(levels):
+            H = T.min(axis=0)
+            sgn = np.sign(np.nan_to_num(T[:2], nan=0.0))
+            crosses = np.any(sgn[:, :-1] * sgn[:, 1:] < 0, axis=0)
+            jumps = np.abs(np.diff(T[0])) > jump[G[:-1]]
+            in_band = np.nan_to_num(T[2:].min(axis=0), nan=-1.0) >= 0.0
+            hidden = ((crosses | jumps) & ~(H[:-1] >= 0.0) & ~(H[1:] >= 0.0) & (in_band[:-1] | in_band[1:])
+                      & (np.diff(ph) > 1e-12) & (G[:-1] == G[1:]) & active[G[:-1]])
+            if not hidden.any():
+                break
+            i = np.nonzero(hidden)[0]
+            gi = G[i]
+            over = np.nonzero(np.bincount(gi, minlength=nd) > max_intervals)[0]
+            if over.size:
+                keep = np.ones(len(i), dtype=bool)
+                for dd in over:
+                    sel = np.nonzero(gi == dd)[0]
+                    ii = i[sel]
+                    closest = np.argsort(-np.maximum(H[ii], H[ii + 1]), kind="stable")[:max_intervals]
+                    m = np.zeros(len(sel), dtype=bool)
+                    m[closest] = True
+                    keep[sel] = m
+                i, gi = i[keep], gi[keep]
+            new = (ph[i, None] + (ph[i + 1] - ph[i])[:, None] * w[None, :]).ravel()
+            gnew = np.repeat(gi, len(w))
+            unew, Tnew = self.terms(seg, gnew, sh.wave.kinematics(new))
+            G, ph, U, T = np.r_[G, gnew], np.r_[ph, new], np.r_[U, unew], np.c_[T, Tnew]
+            order = np.lexsort((ph, G))
+            G, ph, U, T = G[order], ph[order], U[order], T[:, order]
+        H = T.min(axis=0)
+        inside = np.nan_to_num(H, nan=-1.0) >= 0.0
+        first = np.r_[True, G[1:] != G[:-1]]
+        last = np.r_[G[1:] != G[:-1], True]
+        start = np.nonzero(inside & ~(np.r_[False, inside[:-1]] & ~first))[0]
+        end = np.nonzero(inside & ~(np.r_[inside[1:], False] & ~last))[0]
+        # the ends of the runs that are not the ends of the pose range, refined
+        has_lo, has_hi = ~first[start], ~last[end]
+        s_in, e_in = start[has_lo], end[has_hi]
+        a = np.r_[ph[s_in - 1], ph[e_in]]
+        b = np.r_[ph[s_in], ph[e_in + 1]]
+        gr = np.r_[G[s_in], G[e_in]]
+
+        def margin(x):
+            return self.terms(seg, gr, sh.wave.kinematics(x))[1].min(axis=0)
+
+        roots = bracketed_roots(margin, a, b)
+        u_roots = self.contact_u(seg, gr, sh.wave.kinematics(roots, pose=False))[0]
+        nrun = len(start)
+        run_of_root = np.r_[np.nonzero(has_lo)[0], np.nonzero(has_hi)[0]]
+        # knots: the run's grid poses and its refined ends, sorted, duplicates removed (np.unique)
+        lens = end - start + 1
+        run_of_grid = np.repeat(np.arange(nrun), lens)
+        gidx = np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens) + np.repeat(start, lens)
+        kr = np.r_[run_of_grid, run_of_root]
+        kph = np.r_[ph[gidx], roots]
+        ku = np.r_[U[gidx], u_roots]
+        order = np.lexsort((kph, kr))
+        kr, kph, ku = kr[order], kph[order], ku[order]
+        keep = np.r_[True, (np.diff(kph) != 0.0) | (np.diff(kr) != 0)]
+        kr, kph, ku = kr[keep], kph[keep], ku[keep]
+        rgid = G[start]
+        kg = rgid[kr]
+        ku = self.on_segment(seg, kg, ku)
+        # turning points of u(phi1), each moved to the exact extremum (ConjugateSolver._monotone)
+        du = np.sign(np.diff(ku))
+        same = kr[1:] == kr[:-1]
+        du = np.where(same, du, np.nan)
+        interior = np.nonzero(same[1:] & same[:-1])[0] + 1      # knot j with j-1, j+1 in its run
+        dl, dr = du[interior - 1], du[interior]
+        turn = interior[(dr != 0) & (dl != 0) & (dr != dl)]
+        if turn.size:
+            sgn_t = du[turn - 1]
+            is_turn = np.zeros(len(kph), dtype=bool)
+            is_turn[turn] = True
+            # a turn right after another uses the moved knot as its bracket: solve chains in order
+            chain = np.zeros(len(turn), dtype=int)
+            for j in range(1, len(turn)):
+                if turn[j] - 1 == turn[j - 1]:
+                    chain[j] = chain[j - 1] + 1
+            for level in range(chain.max() + 1):
+                sel = chain == level
+                tj, sg, gt = turn[sel], sgn_t[sel], kg[turn[sel]]
+
+                def neg_u(x, sg=sg, gt=gt):
+                    return -sg * self.contact_u(seg, gt, sh.wave.kinematics(x, pose=False))[0]
+
+                xf, fx = bounded_minima(neg_u, kph[tj - 1], kph[tj + 1], xatol=1e-13)
+                kph[tj] = xf
+                ku[tj] = self.on_segment(seg, gt, -sg * fx)
+        else:
+            is_turn = np.zeros(len(kph), dtype=bool)
+        # pieces: between consecutive cuts (a run's ends and its turns)
+        cut = is_turn | np.r_[True, kr[1:] != kr[:-1]] | np.r_[kr[1:] != kr[:-1], True]
+        c = np.nonzero(cut)[0]
+        pair = kr[c[1:]] == kr[c[:-1]]
+        p_start, p_end = c[:-1][pair], c[1:][pair]
+        return {"gid": kg[p_start], "seg": np.full(len(p_start), seg), "start": p_start, "end": p_end,
+                "ph": kph, "u": ku}
+
+    def zones(self, P) -> dict:
+        """Zone lengths from the pieces' u-ranges (`ConjugateSolver.zones`, the same measure)."""
+        out = {k: np.zeros(self.nd) for k in ZONE_KEYS}
+        order = np.argsort(P["gid"], kind="stable")
+        bounds = np.searchsorted(P["gid"][order], np.arange(self.nd + 1))
+        lo, hi, seg = P["lo"].tolist(), P["hi"].tolist(), P["seg"].tolist()
+        for d in range(self.nd):
+            ps = order[bounds[d]:bounds[d + 1]].tolist()
+            by = [measure_covered([(lo[p], hi[p]) for p in ps if seg[p] == s], 1) for s in range(3)]
+            out["conjugate_length_mm"][d] = float(sum(by))
+            for s in range(3):
+                out[("conjugate_length_convex_mm", "conjugate_length_tangent_mm", "conjugate_length_concave_mm")[s]][d] = by[s]
+            out["secondary_length_mm"][d] = measure_covered([(lo[p], hi[p]) for p in ps], 2)
+        return {(k, None): v for k, v in out.items()}
+
+    def flank_points(self, P):
+        """`analysis.flank_points` of every design: a padded (nd, L) array (inf beyond each row's end)."""
+        nd, n = self.nd, self.sh.numerics.n_flank
+        l3 = self.T["l3"]
+        cnt = np.bincount(P["gid"], minlength=nd)
+        m = 2 + 2 * (cnt.max() if nd else 0)
+        extra = np.full((nd, m), np.inf)
+        extra[:, 0], extra[:, 1] = self.T["l1"], self.T["l2"]
+        order = np.argsort(P["gid"], kind="stable")
+        rank = np.arange(len(order)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        g = P["gid"][order]
+        extra[g, 2 + 2 * rank] = P["lo"][order]
+        extra[g, 3 + 2 * rank] = P["hi"][order]
+        u = np.sort(np.c_[np.linspace(0.0, l3, n, axis=-1), extra], axis=1)
+        with np.errstate(invalid="ignore"):
+            keep = np.c_[np.ones(nd, dtype=bool), np.diff(u, axis=1) > 1e-9 * l3[:, None]] & np.isfinite(u)
+        L = keep.sum(axis=1)
+        FP = np.full((nd, L.max()), np.inf)
+        FP[np.arange(FP.shape[1])[None, :] < L[:, None]] = u[keep]
+        return FP, L
+
+    def primary_contacts(self, P, KPH, KU):
+        """The primary contact (branch 1) of every flank point of every design (`ConjugateSolver.contacts`),
+        as flat arrays in (design, u) order: gid, u, seg, x2, y2."""
+        sh = self.sh
+        FP, L = self.flank_points(P)
+        rows = FP[P["gid"]]
+        ilo = (rows < P["lo"][:, None]).sum(axis=1)
+        ihi = (rows <= P["hi"][:, None]).sum(axis=1)
+        cnt = ihi - ilo
+        npc = len(cnt)
+        qp = np.repeat(np.arange(npc), cnt)
+        qk = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + ilo[qp]
+        qu = FP[P["gid"][qp], qk]
+        # each piece's knots in ascending u
+        nk = P["end"] - P["start"] + 1
+        asc = KU[P["end"]] >= KU[P["start"]]
+        kp = np.repeat(np.arange(npc), nk)
+        pos = np.arange(nk.sum()) - np.repeat(np.cumsum(nk) - nk, nk)
+        kidx = np.where(asc[kp], P["start"][kp] + pos, P["end"][kp] - pos)
+        uu, ff = KU[kidx], KPH[kidx]
+        koff = np.cumsum(nk) - nk
+        # searchsorted(uu, sel, side="right") within each piece, by one merged sort
+        allp, allv = np.r_[kp, qp], np.r_[uu, qu]
+        allt = np.r_[np.zeros(len(kp), int), np.ones(len(qp), int)]
+        order = np.lexsort((allt, allv, allp))
+        cum = np.cumsum(allt[order] == 0)
+        ss = np.empty(len(qp), dtype=int)
+        qpos = order >= len(kp)
+        ss[order[qpos] - len(kp)] = cum[qpos] - koff[allp[order[qpos]]]
+        k = np.clip(ss - 1, 0, nk[qp] - 2) + koff[qp]
+        a, b, ua, ub = ff[k], ff[k + 1], uu[k], uu[k + 1]
+        exact_a, exact_b = qu == ua, qu == ub
+        ta = np.where(exact_a, a, np.where(exact_b, b, np.minimum(a, b)))
+        tb = np.where(exact_a, a, np.where(exact_b, b, np.maximum(a, b)))
+        root = ta.copy()
+        qg, qs = P["gid"][qp], P["seg"][qp]
+        for seg in range(3):
+            m = (qs == seg) & (ta != tb)
+            if not m.any():
+                continue
+            gm, target = qg[m], qu[m]
+
+            def fun(x, seg=seg, gm=gm, target=target):
+                u = self.contact_u(seg, gm, sh.wave.kinematics(x, pose=False))[0]
+                return self.on_segment(seg, gm, u) - target
+
+            root[m] = bracketed_roots(fun, ta[m], tb[m])
+        order = np.lexsort((root, qu, qg))
+        g, u, phi1 = qg[order], qu[order], root[order]
+        newg = np.r_[True, g[1:] != g[:-1]]
+        dup = np.r_[False, (np.diff(u) == 0.0) & (np.abs(np.diff(phi1)) < 1e-9)] & ~newg
+        g, u, phi1 = g[~dup], u[~dup], phi1[~dup]
+        first = np.r_[True, (np.diff(u) != 0.0) | (g[1:] != g[:-1])]
+        g, u, phi1 = g[first], u[first], phi1[first]
+        l1, l2 = self.T["l1"][g], self.T["l2"][g]
+        seg = np.where(u <= l1, 0, np.where(u <= l2, 1, 2))
+        t = self.tooth(g)
+        parts = [segment_point(s, t, u) for s in range(3)]
+        x1 = np.choose(seg, [p[0] for p in parts])
+        y1 = np.choose(seg, [p[1] for p in parts])
+        x2, y2 = to_s2(sh.wave.kinematics(phi1), x1, y1)
+        return {"gid": g, "u": u, "seg": seg, "x2": x2, "y2": y2}
+
+    def fit(self, c) -> dict:
+        """The fitted CS of every design (`spline.fit_cs`), the circles by a batched Gauss-Newton."""
+        nd = self.nd
+        g = c["gid"]
+        n_pts = np.bincount(g, minlength=nd)
+        R = np.hypot(c["x2"], c["y2"])
+        same = g[1:] == g[:-1]
+        firstR = np.zeros(nd)
+        firstR[g[::-1]] = R[::-1]
+        up = same & (np.diff(R) > 1e-12 * firstR[g[1:]])
+        undercut = np.bincount(g[1:][up], minlength=nd) > 0
+        for d in np.nonzero(n_pts < 2)[0]:
+            self.fallback[int(d)] = "no_conjugate_profile"
+        for d in np.nonzero(undercut & (n_pts >= 2))[0]:
+            self.fallback[int(d)] = "cs_undercut"
+        seg = c["seg"]
+        n1 = np.bincount(g[seg == 0], minlength=nd)
+        n2 = np.bincount(g[seg == 2], minlength=nd)
+        for d in np.nonzero((n1 < 5) | (n2 < 5))[0]:
+            self.fallback.setdefault(int(d), "fitted_too_few_points")
+        m = seg != 1
+        grp = 2 * g[m] + (seg[m] == 2)
+        if self.exact_fit:
+            K, rad = (np.full(2 * nd, np.nan), np.full(2 * nd, np.nan)), np.full(2 * nd, np.nan)
+            order = np.argsort(grp, kind="stable")
+            cuts = np.searchsorted(grp[order], np.arange(2 * nd + 1))
+            xs, ys = c["x2"][m][order], c["y2"][m][order]
+            for q in range(2 * nd):
+                if q // 2 not in self.fallback:
+                    (K[0][q], K[1][q]), rad[q] = fit_circle(xs[cuts[q]:cuts[q + 1]], ys[cuts[q]:cuts[q + 1]])
+        else:
+            K, rad = fit_circles(c["x2"][m], c["y2"][m], grp, 2 * nd)
+        tables = [None] * nd
+        for d in range(nd):
+            if d in self.fallback:
+                continue
+            try:
+                f = fitted_from_circles(None, self.sh.band, (K[0][2 * d], K[1][2 * d]), rad[2 * d],
+                                        (K[0][2 * d + 1], K[1][2 * d + 1]), rad[2 * d + 1], (n1[d], n2[d]))
+            except InvalidDesign as exc:
+                self.fallback[d] = exc.rule
+                continue
+            tables[d] = f.table
+        return tables
+
+    # -- backlash on the fitted CS ---------------------------------------------------------------------------
+    def backlash(self, tables) -> dict:
+        nd, sh = self.nd, self.sh
+        nm = sh.numerics
+        ok = np.array([t is not None for t in tables])
+        dummy = next((t for t in tables if t is not None), None)
+        out = {(name, "fitted"): np.full(nd, np.nan) for name in FITTED_KEYS}
+        if dummy is None:
+            return out
+        tabs = [t if t is not None else dummy for t in tables]
+        self.cs_c = [np.array([t.c[i] for t in tabs]) for i in range(6)]
+        self.cs_sign = [np.array([t.signs[i] for t in tabs]) for i in range(3)]
+        self.cs_side = np.array([t.side for t in tabs])
+        self.cs_rt = [np.array([t.r_tangent[i] for t in tabs]) for i in range(2)]
+        self.cs_lo = np.array([t.span[0] for t in tabs])
+        self.cs_hi = np.array([t.span[1] for t in tabs])
+        u = np.linspace(0.0, self.T["l3"], nm.n_gap_flank, axis=-1)
+        t = self.tooth(np.arange(nd)[:, None])
+        seg = np.where(u <= t.l1, 0, np.where(u <= t.l2, 1, 2))
+        parts = [segment_point(s, t, u) for s in range(3)]
+        self.X1 = np.choose(seg, [p[0] for p in parts])
+        self.Y1 = np.choose(seg, [p[1] for p in parts])
+        r_c = sh.design.r_c
+        dd = np.nonzero(ok)[0]
+        nj = len(sh.phi1_j)
+        # tooth pairs
+        rd = np.repeat(dd, 2 * nj)
+        pose = np.tile(np.arange(2 * nj), len(dd))
+        gp = self.gap(rd, _take(sh.kin_pairs, pose)).reshape(len(dd), 2 * nj)
+        g_r, g_l = gp[:, :nj], gp[:, nj:]
+        engaged = np.isfinite(g_r) & np.isfinite(g_l)
+        blash = np.where(engaged, g_r + g_l, np.nan)
+        for row, d in enumerate(dd):
+            e = blash[row][engaged[row]]
+            if e.size:
+                for k, v in (("max", e.max()), ("mean", e.mean()), ("std", e.std())):
+                    out[("backlash_" + k + "_um", "fitted")][d] = float(v) * 1e3
+        # the least gap: the grid, the ends of engagement and the zoomed local minima
+        ng = len(sh.gap_grid)
+        rd = np.repeat(dd, ng)
+        pose = np.tile(np.arange(ng), len(dd))
+        curve = self.gap(rd, _take(sh.kin_gap, pose)).reshape(len(dd), ng)
+        margin = self.refine_minima(dd, curve)
+        out[("interference_margin_um", "fitted")][dd] = margin * 1e3
+        return out
+
+    def theta_cs(self, R, rd):
+        """theta of the fitted CS at radii R (rows of designs rd: R (n,) or (n, m)), `FittedTable.theta_at`."""
+        col = (lambda a: a[rd][:, None]) if R.ndim == 2 else (lambda a: a[rd])
+        which = np.where(R >= col(self.cs_rt[0]), 0, np.where(R >= col(self.cs_rt[1]), 1, 2))
+        out = np.empty(R.shape)
+        for k, name in enumerate(("concave", "line", "convex")):
+            m = which == k
+            if not np.any(m):
+                continue
+            r = np.nonzero(m)[0]
+            dr = rd[r]
+            with np.errstate(invalid="ignore"):
+                out[m] = fitted_theta_piece(name, tuple(c[dr] for c in self.cs_c), self.cs_sign[k][dr],
+                                            self.cs_side[dr], R[m])
+        return out
+
+    def gap(self, rd, kin):
+        """gap_R (mm) of design rd[i] at the pose of kin[i] (NaN where not engaged): `GapModel.gap`."""
+        out = np.empty(len(rd))
+        r_c = self.sh.design.r_c
+        for b0 in range(0, len(rd), GAP_BLOCK):
+            sl = slice(b0, b0 + GAP_BLOCK)
+            r = rd[sl]
+            x2, y2 = to_s2(_col(_take(kin, sl)), self.X1[r], self.Y1[r])
+            cands, engaged = gap_candidates(x2, y2, self.cs_lo[r], self.cs_hi[r],
+                                            lambda R, rows, r=r: self.theta_cs(R, r[rows]))
+            best = np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
+            out[sl] = np.where(engaged, r_c * best, np.nan)
+        return out
+
+    def overlap(self, rd, phi1):
+        kin = self.sh.wave.kinematics(phi1)
+        x2, y2 = to_s2(_col(kin), self.X1[rd], self.Y1[rd])
+        R = np.hypot(x2, y2)
+        return np.minimum(R.max(axis=1), self.cs_hi[rd]) - np.maximum(R.min(axis=1), self.cs_lo[rd])
+
+    def gap_at(self, rd, phi1):
+        return self.gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)))
+
+    def refine_minima(self, dd, curve, n_local: int = 3, n: int = 17, rounds: int = 5):
+        """`backlash._refine_minima` and `_zoom_minima` for all designs: the least candidate (mm)."""
+        grid = self.sh.gap_grid
+        finite = np.isfinite(curve)
+        c = np.where(finite, curve, np.inf)
+        best = np.min(c, axis=1)
+        best = np.where(finite.any(axis=1), best, np.nan)
+        # ends of engagement
+        er, ei = np.nonzero(np.diff(finite.astype(int), axis=1) != 0)
+        if er.size:
+            rd = dd[er]
+            roots = bracketed_roots(lambda x: self.overlap(rd, x), grid[ei], grid[ei + 1])
+            lo_in = finite[er, ei]
+            g0 = self.gap_at(rd, roots)
+            g1 = self.gap_at(rd, np.where(lo_in, roots - 1e-12, roots + 1e-12))
+            ge = np.where(np.isfinite(g0), g0, g1)
+            fin = np.isfinite(ge)
+            np.minimum.at(best, er[fin], ge[fin])
+        # interior local minima, the n_local lowest of each design
+        loc = finite[:, 1:-1] & (c[:, 1:-1] <= c[:, :-2]) & (c[:, 1:-1] <= c[:, 2:])
+        key = np.where(loc, c[:, 1:-1], np.inf)
+        top = np.argsort(key, axis=1, kind="stable")[:, :n_local]
+        rows = np.repeat(np.arange(len(dd)), top.shape[1])
+        sel = loc[rows, top.ravel()]
+        rows, li = rows[sel], top.ravel()[sel] + 1
+        if rows.size:
+            lo, hi = grid[li - 1], grid[li + 1]
+            rd = dd[rows]
+            t = np.linspace(0.0, 1.0, n)
+            best_x, best_g = 0.5 * (lo + hi), np.full(lo.shape, np.inf)
+            for _ in range(rounds):
+                x = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+                g = np.nan_to_num(self.gap_at(np.repeat(rd, n), x.ravel()).reshape(x.shape), nan=np.inf)
+                k = np.argmin(g, axis=1)
+                r = np.arange(len(lo))
+                better = g[r, k] < best_g
+                best_g = np.where(better, g[r, k], best_g)
+                best_x = np.where(better, x[r, k], best_x)
+                step = (hi - lo) / (n - 1)
+                lo, hi = np.maximum(lo, x[r, k] - step), np.minimum(hi, x[r, k] + step)
+            fin = np.isfinite(best_g)
+            np.minimum.at(best, rows[fin], best_g[fin])
+        return best
+
+
+def fit_circles(x, y, grp, ng, iters: int = 60):
+    """Geometric least-squares circles of the point groups grp (0 .. ng-1), as `spline.fit_circle` (the
+    same centring and scaling, the Kasa start) but by Gauss-Newton on all groups at once, iterated to
+    convergence (a step below roundoff). Returns ((cx, cy), r), NaN for groups of fewer than 3 points."""
+    cnt = np.bincount(grp, minlength=ng).astype(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x0 = np.bincount(grp, x, ng) / cnt
+        y0 = np.bincount(grp, y, ng) / cnt
+        s = np.sqrt(np.bincount(grp, (x - x0[grp]) ** 2 + (y - y0[grp]) ** 2, ng) / cnt)
+    X, Y = (x - x0[grp]) / s[grp], (y - y0[grp]) / s[grp]
+
+    def normal(cols, rhs):
+        M = np.empty((ng, 3, 3))
+        v = np.empty((ng, 3))
+        for i in range(3):
+            v[:, i] = np.bincount(grp, cols[i] * rhs, ng)
+            for j in range(i, 3):
+                M[:, i, j] = M[:, j, i] = np.bincount(grp, cols[i] * cols[j], ng)
+        good = cnt >= 3
+        M[~good] = np.eye(3)
+        v[~good] = 0.0
+        return np.linalg.solve(M, v[..., None])[..., 0]
+
+    one = np.ones_like(X)
+    sol = normal((X, Y, one), X * X + Y * Y)
+    cx, cy = sol[:, 0] / 2.0, sol[:, 1] / 2.0
+    r = np.sqrt(np.maximum(sol[:, 2] + cx * cx + cy * cy, 1e-300))
+    for _ in range(iters):
+        dx, dy = X - cx[grp], Y - cy[grp]
+        d = np.maximum(np.hypot(dx, dy), 1e-300)
+        res = d - r[grp]
+        step = normal((-dx / d, -dy / d, -one), -res)
+        cx, cy, r = cx + step[:, 0], cy + step[:, 1], r + step[:, 2]
+        if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(np.c_[cx, cy, r]))):
+            break
+    return (x0 + s * cx, y0 + s * cy), s * np.abs(r)
