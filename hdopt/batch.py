@@ -497,19 +497,32 @@ class _Batch:
         return out
 
     def theta_cs(self, R, rd):
-        """theta of the fitted CS at radii R (rows of designs rd: R (n,) or (n, m)), `FittedTable.theta_at`."""
-        col = (lambda a: a[rd][:, None]) if R.ndim == 2 else (lambda a: a[rd])
-        which = np.where(R >= col(self.cs_rt[0]), 0, np.where(R >= col(self.cs_rt[1]), 1, 2))
+        """theta of the fitted CS at radii R (rows of designs rd: R (n,) or (n, m)), `FittedTable.theta_at`.
+        2-D: per run of rows of one design, with that design's scalars (cheaper than per-element ones)."""
         out = np.empty(R.shape)
-        for k, name in enumerate(("concave", "line", "convex")):
-            m = which == k
-            if not np.any(m):
-                continue
-            r = np.nonzero(m)[0]
-            dr = rd[r]
-            with np.errstate(invalid="ignore"):
-                out[m] = fitted_theta_piece(name, tuple(c[dr] for c in self.cs_c), self.cs_sign[k][dr],
-                                            self.cs_side[dr], R[m])
+        if R.ndim == 1:
+            which = np.where(R >= self.cs_rt[0][rd], 0, np.where(R >= self.cs_rt[1][rd], 1, 2))
+            for k, name in enumerate(("concave", "line", "convex")):
+                m = which == k
+                if np.any(m):
+                    dr = rd[m]
+                    with np.errstate(invalid="ignore"):
+                        out[m] = fitted_theta_piece(name, tuple(c[dr] for c in self.cs_c), self.cs_sign[k][dr],
+                                                    self.cs_side[dr], R[m])
+            return out
+        if len(rd) == 0:
+            return out
+        cuts = np.r_[0, np.nonzero(np.diff(rd))[0] + 1, len(rd)]
+        for i0, i1 in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
+            d = rd[i0]
+            Rr, o = R[i0:i1], out[i0:i1]
+            c = tuple(float(x[d]) for x in self.cs_c)
+            which = np.where(Rr >= self.cs_rt[0][d], 0, np.where(Rr >= self.cs_rt[1][d], 1, 2))
+            for k, name in enumerate(("concave", "line", "convex")):
+                m = which == k
+                if m.any():
+                    with np.errstate(invalid="ignore"):
+                        o[m] = fitted_theta_piece(name, c, float(self.cs_sign[k][d]), float(self.cs_side[d]), Rr[m])
         return out
 
     def gap(self, rd, kin):
