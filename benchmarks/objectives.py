@@ -4,7 +4,7 @@
 
 Prints ms per design (wall and CPU) for obj.evaluate and obj.jacobian over one batch of random designs
 across the optimisation bounds (rho 0.45-0.85 mm, gamma 7-16 deg): the jacobian right after evaluate (as
-an optimiser calls it; it reuses the analyses) and on designs not evaluated before, their ratios, the
+an optimiser calls it) and with the analysis cache cleared, their ratios, the
 plain `analyse` path (both CS profiles) per design and the speed-up of evaluate over it, all from this run. Targets (issue 3): evaluate <= 2 ms per
 design, jacobian <= 3 x evaluate.
 """

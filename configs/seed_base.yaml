@@ -24,8 +24,8 @@ circular:
 analysis:
   cs_profile: fitted      # profile the backlash objectives use: conjugate | fitted
   contact_tolerance_um: 1.0
-  pose_samples: 1801      # poses over [-90, 90] deg that bracket the exact contact roots
-  flank_samples: 481      # flank points u at which contacts are reported
+  pose_samples: 361       # poses over [-90, 90] deg that bracket the exact contact roots
+  flank_samples: 161      # flank points u at which contacts are reported
   gap_flank_samples: 241  # FS flank samples for the gaps (least gap refined between)
-  gap_pose_samples: 361
+  gap_pose_samples: 121   # poses for the least gap (each low local minimum refined by Brent)
   plot_pose_deg: 0.0      # pose of the tooth-pair figure

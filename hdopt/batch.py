@@ -7,8 +7,7 @@ pose grid (the contact scan's poses, the tooth pairs' poses and the gap grid) ar
 stage works on flat arrays over (design, ...) with a design id per element, and every root or minimum of
 all designs is one vectorised call (`roots.bracketed_roots`, `roots.bounded_minima`), whose iterations are
 elementwise, so each design's numbers are those of its own `analyse` (the same brackets, the same
-formula functions of the model). What differs: the least-squares circles (a batched Gauss-Newton from
-the Kasa start, converged to the same optimum as `spline.fit_circle`'s MINPACK LM, to roundoff).
+formula functions of the model, the same circle fit `spline.fit_circles`).
 
 Falls back to the per-design `Objectives` path (whole batch) for objectives or constraints it does not
 compute (anything but the zone lengths and the fitted profile's backlash metrics, or smoothing > 0), and
@@ -24,12 +23,12 @@ from types import SimpleNamespace
 import numpy as np
 
 from .backlash import gap_candidates
-from .conjugate import HALF_PI, measure_covered, segment_contact
+from .conjugate import HALF_PI, centre_velocity, hidden_intervals, measure_covered, segment_contact
 from .errors import InvalidDesign
 from .objectives import Objectives
 from .profile import FlexsplineTooth, segment_point
 from .roots import bounded_minima, bracketed_roots
-from .spline import fit_circle, fitted_from_circles, fitted_theta_piece
+from .spline import fit_circles, fitted_from_circles, pieces_theta
 from .wave import Kinematics, build_wave, to_s2
 
 ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
@@ -38,7 +37,7 @@ FITTED_KEYS = {"backlash_max_um": "max", "backlash_mean_um": "mean", "backlash_s
                "interference_margin_um": "margin"}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
 GAP_BLOCK = 512            # (design, pose) rows of the gap per block: 512 x 241 samples, ~1 MB an array
-CHUNK = 100                # designs evaluated together (memory: the contact scan is 3 x 1801 poses a design)
+CHUNK = 100                # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
 
 last_stats: dict = {}
 
@@ -63,18 +62,13 @@ def _supported(obj: Objectives) -> bool:
     return True
 
 
-def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK, exact_fit: bool = False):
-    """(F, G, valid, rule) as `Objectives(cfg).evaluate(X)` gives them (see the module's docstring).
-
-    exact_fit: the circles by `spline.fit_circle` itself (MINPACK's LM, one call a circle), so that the
-    fitted CS is bitwise that of `analyse`; the batched Gauss-Newton reaches the same optimum only to
-    roundoff (centres within a few ulp), which moves the interference margin of designs without
-    interference (~ -0.0007 um) by up to ~1e-13 mm: ~1e-7 of its value."""
+def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK):
+    """(F, G, valid, rule) as `Objectives(cfg).evaluate(X)` gives them (see the module's docstring)."""
     obj = cfg_or_objectives if isinstance(cfg_or_objectives, Objectives) else Objectives(cfg_or_objectives)
     X = np.atleast_2d(np.asarray(X, dtype=float))
     n, k, c = len(X), len(obj.names), len(obj._bounds)
     if not _supported(obj):
-        ev = obj.evaluate(X)
+        ev = obj._evaluate_each(X)
         last_stats.clear()
         last_stats.update(fallback={i: "unsupported_objectives" for i in range(n)})
         return ev.F, ev.G, ev.valid, ev.rule
@@ -94,7 +88,7 @@ def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK, exact_fit: bool = F
             rule[i] = exc.rule
     for s in range(0, len(idx), chunk):
         ids = idx[s:s + chunk]
-        res = _Batch(shared, teeth[s:s + chunk], exact_fit).run()
+        res = _Batch(shared, teeth[s:s + chunk]).run()
         for j, i in enumerate(ids):
             why = res["fallback"].get(j)
             if why is not None:
@@ -108,7 +102,7 @@ def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK, exact_fit: bool = F
             F[i], G[i], valid[i] = f, g, True
     if fallback:
         fb = sorted(fallback)
-        ev = obj.evaluate(X[fb])
+        ev = obj._evaluate_each(X[fb])
         F[fb], G[fb], valid[fb] = ev.F, ev.G, ev.valid
         for j, i in enumerate(fb):
             rule[i] = ev.rule[j]
@@ -135,8 +129,8 @@ class _Shared:
 
 
 class _Batch:
-    def __init__(self, shared: _Shared, teeth: list[FlexsplineTooth], exact_fit: bool = False):
-        self.sh, self.nd, self.exact_fit = shared, len(teeth), exact_fit
+    def __init__(self, shared: _Shared, teeth: list[FlexsplineTooth]):
+        self.sh, self.nd = shared, len(teeth)
         arr = {f: np.array([getattr(t, f) for t in teeth]) for f in TOOTH_FIELDS}
         for f in ("O_a", "O_f", "B"):
             arr[f] = tuple(np.array([getattr(t, f)[i] for t in teeth]) for i in (0, 1))
@@ -160,13 +154,17 @@ class _Batch:
         with np.errstate(divide="ignore", invalid="ignore"):
             return segment_contact(seg, self.tooth(gid), kin, mid)
 
-    def terms(self, seg, gid, kin):
-        """u and the four margin terms of `ConjugateSolver.margin_terms`."""
+    def terms(self, seg, gid, kin, turn: bool = False):
+        """u and the four margin terms of `ConjugateSolver.margin_terms` (with turn: and the angle of the
+        arc's centre velocity, None for the line)."""
         u, x, y = self.contact_u(seg, gid, kin)
         x2, y2 = to_s2(kin, x, y)
         r = np.hypot(x2, y2)
         lo, hi = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
-        return u, np.stack([u - lo, hi - u, r - self.sh.band[0], self.sh.band[1] - r])
+        terms = np.stack([u - lo, hi - u, r - self.sh.band[0], self.sh.band[1] - r])
+        if not turn:
+            return u, terms
+        return u, terms, (None if seg == 1 else np.arctan2(*centre_velocity(seg, self.tooth(gid), kin)[::-1]))
 
     def on_segment(self, seg, gid, u):
         lo_b, hi_b = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
@@ -198,23 +196,20 @@ class _Batch:
         nd, sh = self.nd, self.sh
         npose = len(sh.grid)
         g2 = np.arange(nd)[:, None]
-        u2, T2 = self.terms(seg, g2, Kinematics(*(None if f is None else f[None, :] for f in sh.kin_grid)))
+        u2, T2, A2 = self.terms(seg, g2, Kinematics(*(None if f is None else f[None, :] for f in sh.kin_grid)),
+                                turn=True)
         G = np.repeat(np.arange(nd), npose)
         ph = np.tile(sh.grid, nd)
         U = u2.ravel()
         T = T2.reshape(4, -1)
+        A = None if A2 is None else A2.ravel()
         lo, hi = self.bounds[seg]
         jump = hi - lo
         active = jump > 1e-9 * self.T["l3"]
         w = np.linspace(0.0, 1.0, split + 1)[1:-1]
         for _ in range(levels):
             H = T.min(axis=0)
-            sgn = np.sign(np.nan_to_num(T[:2], nan=0.0))
-            crosses = np.any(sgn[:, :-1] * sgn[:, 1:] < 0, axis=0)
-            jumps = np.abs(np.diff(T[0])) > jump[G[:-1]]
-            in_band = np.nan_to_num(T[2:].min(axis=0), nan=-1.0) >= 0.0
-            hidden = ((crosses | jumps) & ~(H[:-1] >= 0.0) & ~(H[1:] >= 0.0) & (in_band[:-1] | in_band[1:])
-                      & (np.diff(ph) > 1e-12) & (G[:-1] == G[1:]) & active[G[:-1]])
+            hidden = hidden_intervals(T, H, ph, jump[G[:-1]], A) & (G[:-1] == G[1:]) & active[G[:-1]]
             if not hidden.any():
                 break
             i = np.nonzero(hidden)[0]
@@ -232,10 +227,12 @@ class _Batch:
                 i, gi = i[keep], gi[keep]
             new = (ph[i, None] + (ph[i + 1] - ph[i])[:, None] * w[None, :]).ravel()
             gnew = np.repeat(gi, len(w))
-            unew, Tnew = self.terms(seg, gnew, sh.wave.kinematics(new))
+            unew, Tnew, Anew = self.terms(seg, gnew, sh.wave.kinematics(new), turn=True)
             G, ph, U, T = np.r_[G, gnew], np.r_[ph, new], np.r_[U, unew], np.c_[T, Tnew]
             order = np.lexsort((ph, G))
             G, ph, U, T = G[order], ph[order], U[order], T[:, order]
+            if A is not None:
+                A = np.r_[A, Anew][order]
         H = T.min(axis=0)
         inside = np.nan_to_num(H, nan=-1.0) >= 0.0
         first = np.r_[True, G[1:] != G[:-1]]
@@ -396,14 +393,16 @@ class _Batch:
         g, u, phi1 = g[~dup], u[~dup], phi1[~dup]
         first = np.r_[True, (np.diff(u) != 0.0) | (g[1:] != g[:-1])]
         g, u, phi1 = g[first], u[first], phi1[first]
-        l1, l2 = self.T["l1"][g], self.T["l2"][g]
-        seg = np.where(u <= l1, 0, np.where(u <= l2, 1, 2))
-        t = self.tooth(g)
-        parts = [segment_point(s, t, u) for s in range(3)]
-        x1 = np.choose(seg, [p[0] for p in parts])
-        y1 = np.choose(seg, [p[1] for p in parts])
+        seg, x1, y1 = self.flank_point(g, u)
         x2, y2 = to_s2(sh.wave.kinematics(phi1), x1, y1)
         return {"gid": g, "u": u, "seg": seg, "x2": x2, "y2": y2}
+
+    def flank_point(self, g, u):
+        """(segment, x1, y1) of the flank points u of designs g (`FlexsplineTooth.point`; any shape)."""
+        t = self.tooth(g)
+        seg = np.where(u <= t.l1, 0, np.where(u <= t.l2, 1, 2))
+        parts = [segment_point(s, t, u) for s in range(3)]
+        return seg, np.choose(seg, [p[0] for p in parts]), np.choose(seg, [p[1] for p in parts])
 
     def fit(self, c) -> dict:
         """The fitted CS of every design (`spline.fit_cs`), the circles by a batched Gauss-Newton."""
@@ -427,16 +426,7 @@ class _Batch:
             self.fallback.setdefault(int(d), "fitted_too_few_points")
         m = seg != 1
         grp = 2 * g[m] + (seg[m] == 2)
-        if self.exact_fit:
-            K, rad = (np.full(2 * nd, np.nan), np.full(2 * nd, np.nan)), np.full(2 * nd, np.nan)
-            order = np.argsort(grp, kind="stable")
-            cuts = np.searchsorted(grp[order], np.arange(2 * nd + 1))
-            xs, ys = c["x2"][m][order], c["y2"][m][order]
-            for q in range(2 * nd):
-                if q // 2 not in self.fallback:
-                    (K[0][q], K[1][q]), rad[q] = fit_circle(xs[cuts[q]:cuts[q + 1]], ys[cuts[q]:cuts[q + 1]])
-        else:
-            K, rad = fit_circles(c["x2"][m], c["y2"][m], grp, 2 * nd)
+        K, rad = fit_circles(c["x2"][m], c["y2"][m], grp, 2 * nd)
         tables = [None] * nd
         for d in range(nd):
             if d in self.fallback:
@@ -460,19 +450,12 @@ class _Batch:
         if dummy is None:
             return out
         tabs = [t if t is not None else dummy for t in tables]
-        self.cs_c = [np.array([t.c[i] for t in tabs]) for i in range(6)]
-        self.cs_sign = [np.array([t.signs[i] for t in tabs]) for i in range(3)]
-        self.cs_side = np.array([t.side for t in tabs])
-        self.cs_rt = [np.array([t.r_tangent[i] for t in tabs]) for i in range(2)]
+        self.cs_K = np.array([t.constants for t in tabs])                  # (nd, 3, 5)
+        self.cs_rt = np.array([t.r_tangent for t in tabs])                 # (nd, 2)
         self.cs_lo = np.array([t.span[0] for t in tabs])
         self.cs_hi = np.array([t.span[1] for t in tabs])
         u = np.linspace(0.0, self.T["l3"], nm.n_gap_flank, axis=-1)
-        t = self.tooth(np.arange(nd)[:, None])
-        seg = np.where(u <= t.l1, 0, np.where(u <= t.l2, 1, 2))
-        parts = [segment_point(s, t, u) for s in range(3)]
-        self.X1 = np.choose(seg, [p[0] for p in parts])
-        self.Y1 = np.choose(seg, [p[1] for p in parts])
-        r_c = sh.design.r_c
+        _, self.X1, self.Y1 = self.flank_point(np.arange(nd)[:, None], u)
         dd = np.nonzero(ok)[0]
         nj = len(sh.phi1_j)
         # tooth pairs
@@ -497,33 +480,9 @@ class _Batch:
         return out
 
     def theta_cs(self, R, rd):
-        """theta of the fitted CS at radii R (rows of designs rd: R (n,) or (n, m)), `FittedTable.theta_at`.
-        2-D: per run of rows of one design, with that design's scalars (cheaper than per-element ones)."""
-        out = np.empty(R.shape)
-        if R.ndim == 1:
-            which = np.where(R >= self.cs_rt[0][rd], 0, np.where(R >= self.cs_rt[1][rd], 1, 2))
-            for k, name in enumerate(("concave", "line", "convex")):
-                m = which == k
-                if np.any(m):
-                    dr = rd[m]
-                    with np.errstate(invalid="ignore"):
-                        out[m] = fitted_theta_piece(name, tuple(c[dr] for c in self.cs_c), self.cs_sign[k][dr],
-                                                    self.cs_side[dr], R[m])
-            return out
-        if len(rd) == 0:
-            return out
-        cuts = np.r_[0, np.nonzero(np.diff(rd))[0] + 1, len(rd)]
-        for i0, i1 in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
-            d = rd[i0]
-            Rr, o = R[i0:i1], out[i0:i1]
-            c = tuple(float(x[d]) for x in self.cs_c)
-            which = np.where(Rr >= self.cs_rt[0][d], 0, np.where(Rr >= self.cs_rt[1][d], 1, 2))
-            for k, name in enumerate(("concave", "line", "convex")):
-                m = which == k
-                if m.any():
-                    with np.errstate(invalid="ignore"):
-                        o[m] = fitted_theta_piece(name, c, float(self.cs_sign[k][d]), float(self.cs_side[d]), Rr[m])
-        return out
+        """theta of the fitted CS at radii R of designs rd (R (n,) or (n, m), a design a row):
+        `FittedTable.theta_at` with each design's piece constants."""
+        return pieces_theta(self.cs_K[rd], self.cs_rt[rd], R)
 
     def gap(self, rd, kin):
         """gap_R (mm) of design rd[i] at the pose of kin[i] (NaN where not engaged): `GapModel.gap`."""
@@ -591,41 +550,3 @@ class _Batch:
             fin = np.isfinite(best_g)
             np.minimum.at(best, rows[fin], best_g[fin])
         return best
-
-
-def fit_circles(x, y, grp, ng, iters: int = 60):
-    """Geometric least-squares circles of the point groups grp (0 .. ng-1), as `spline.fit_circle` (the
-    same centring and scaling, the Kasa start) but by Gauss-Newton on all groups at once, iterated to
-    convergence (a step below roundoff). Returns ((cx, cy), r), NaN for groups of fewer than 3 points."""
-    cnt = np.bincount(grp, minlength=ng).astype(float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        x0 = np.bincount(grp, x, ng) / cnt
-        y0 = np.bincount(grp, y, ng) / cnt
-        s = np.sqrt(np.bincount(grp, (x - x0[grp]) ** 2 + (y - y0[grp]) ** 2, ng) / cnt)
-    X, Y = (x - x0[grp]) / s[grp], (y - y0[grp]) / s[grp]
-
-    def normal(cols, rhs):
-        M = np.empty((ng, 3, 3))
-        v = np.empty((ng, 3))
-        for i in range(3):
-            v[:, i] = np.bincount(grp, cols[i] * rhs, ng)
-            for j in range(i, 3):
-                M[:, i, j] = M[:, j, i] = np.bincount(grp, cols[i] * cols[j], ng)
-        good = cnt >= 3
-        M[~good] = np.eye(3)
-        v[~good] = 0.0
-        return np.linalg.solve(M, v[..., None])[..., 0]
-
-    one = np.ones_like(X)
-    sol = normal((X, Y, one), X * X + Y * Y)
-    cx, cy = sol[:, 0] / 2.0, sol[:, 1] / 2.0
-    r = np.sqrt(np.maximum(sol[:, 2] + cx * cx + cy * cy, 1e-300))
-    for _ in range(iters):
-        dx, dy = X - cx[grp], Y - cy[grp]
-        d = np.maximum(np.hypot(dx, dy), 1e-300)
-        res = d - r[grp]
-        step = normal((-dx / d, -dy / d, -one), -res)
-        cx, cy, r = cx + step[:, 0], cy + step[:, 1], r + step[:, 2]
-        if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(np.c_[cx, cy, r]))):
-            break
-    return (x0 + s * cx, y0 + s * cy), s * np.abs(r)

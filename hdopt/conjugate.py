@@ -97,13 +97,17 @@ class ConjugateSolver:
         u = np.clip(u, lo_b, hi_b)
         return np.where(u - lo_b < eps, lo_b, np.where(hi_b - u < eps, hi_b, u))
 
-    def margin_terms(self, seg: int, phi1):
-        """The four conditions of a contact (>= 0 each): on the segment (u - lo, hi - u) and in the band."""
+    def margin_terms(self, seg: int, phi1, turn: bool = False):
+        """The four conditions of a contact (>= 0 each): on the segment (u - lo, hi - u) and in the band;
+        with turn, also the angle of the arc's `centre_velocity` (None for the line), for the scan."""
         u, x, y, kin = self.contact_on_segment(seg, phi1)
         x2, y2 = to_s2(kin, x, y)
         r = np.hypot(x2, y2)
         lo, hi = self._bounds[seg]
-        return np.stack([u - lo, hi - u, r - self.band[0], self.band[1] - r])
+        terms = np.stack([u - lo, hi - u, r - self.band[0], self.band[1] - r])
+        if not turn:
+            return terms
+        return terms, (None if seg == 1 else np.arctan2(*centre_velocity(seg, self.tooth, kin)[::-1]))
 
     def margin(self, seg: int, phi1):
         """>= 0 where segment seg's contact lies on the segment and in the band (mm)."""
@@ -150,22 +154,16 @@ class ConjugateSolver:
         """The pose grid, subdivided wherever the contact crosses an end of the segment between two poses
         that are both outside: a whole run of contacts can be shorter than a grid step (near the major
         axis the contact may sweep a whole arc within a few hundredths of a degree, and the arc's root may
-        wrap beyond it within the same step). Returns (grid, margin on it)."""
-        terms = self.margin_terms(seg, grid)
+        wrap beyond it within the same step, or turn back where the arc's centre velocity turns fast).
+        Returns (grid, margin on it)."""
+        terms, turn = self.margin_terms(seg, grid, turn=True)
         lo, hi = self._bounds[seg]
         jump = hi - lo
         if jump <= 1e-9 * self.tooth.l3:              # a segment of no length has no run of contacts
             return grid, terms.min(axis=0)
         for _ in range(levels):
             H = terms.min(axis=0)
-            # both ends outside, one of them in the band, and in between the contact crosses an end of
-            # the segment or moves more than the segment's length (it may cross the whole segment)
-            sgn = np.sign(np.nan_to_num(terms[:2], nan=0.0))
-            crosses = np.any(sgn[:, :-1] * sgn[:, 1:] < 0, axis=0)
-            jumps = np.abs(np.diff(terms[0])) > jump
-            in_band = np.nan_to_num(terms[2:].min(axis=0), nan=-1.0) >= 0.0
-            hidden = ((crosses | jumps) & ~(H[:-1] >= 0.0) & ~(H[1:] >= 0.0) & (in_band[:-1] | in_band[1:])
-                      & (np.diff(grid) > 1e-12))
+            hidden = hidden_intervals(terms, H, grid, jump, turn)
             if not hidden.any():
                 break
             i = np.nonzero(hidden)[0]
@@ -175,9 +173,12 @@ class ConjugateSolver:
             w = np.linspace(0.0, 1.0, split + 1)[1:-1]
             new = (grid[i, None] + (grid[i + 1] - grid[i])[:, None] * w[None, :]).ravel()
             grid = np.r_[grid, new]
-            terms = np.c_[terms, self.margin_terms(seg, new)]
+            t_new, turn_new = self.margin_terms(seg, new, turn=True)
+            terms = np.c_[terms, t_new]
             order = np.argsort(grid, kind="stable")
             grid, terms = grid[order], terms[:, order]
+            if turn is not None:
+                turn = np.r_[turn, turn_new][order]
         return grid, terms.min(axis=0)
 
     def _end_kind(self, seg: int, phi1: float) -> str:
@@ -277,6 +278,36 @@ class ConjugateSolver:
         )
 
 
+TURN_STEP = 0.2      # rad: an arc's centre velocity turning more than this between two poses is looked into
+
+
+def hidden_intervals(terms, H, grid, jump, turn=None):
+    """The pose intervals that may hide a whole run of contacts: both ends outside (H < 0, H the least of
+    the four `margin_terms`), one of them in the band, and in between the contact crosses an end of the
+    segment, moves more than the segment's length `jump` (it may cross the whole segment), or the arc's
+    centre velocity turns by more than TURN_STEP (`centre_velocity`: its angle `turn` on the grid; None
+    for the line).
+    terms: (4, n) on the poses grid (n,); jump: a scalar, or per interval (n - 1,)."""
+    sgn = np.sign(np.nan_to_num(terms[:2], nan=0.0))
+    crosses = np.any(sgn[:, :-1] * sgn[:, 1:] < 0, axis=0)
+    jumps = np.abs(np.diff(terms[0])) > jump
+    if turn is not None:
+        jumps |= np.abs((np.diff(turn) + math.pi) % (2.0 * math.pi) - math.pi) > TURN_STEP
+    in_band = np.nan_to_num(terms[2:].min(axis=0), nan=-1.0) >= 0.0
+    return ((crosses | jumps) & ~(H[:-1] >= 0.0) & ~(H[1:] >= 0.0) & (in_band[:-1] | in_band[1:])
+            & (np.diff(grid) > 1e-12))
+
+
+def centre_velocity(seg: int, t, kin, xp=np, v=None):
+    """(A, B): the relative velocity in S1, per radian of phi1, of the centre of arc seg (0 or 2) of tooth t.
+    The arc's contact normal is along it: where it passes near zero (the instantaneous centre near the
+    arc's centre) its direction turns by about pi within a small change of pose, and the contact may sweep
+    the whole arc and come back between two poses of a grid."""
+    vx, vy = velocity_s1(kin, xp) if v is None else v
+    centre = t.O_a if seg == 0 else t.O_f
+    return kin.dbeta * centre[1] + vx, vy - kin.dbeta * centre[0]
+
+
 def segment_contact(seg: int, t, kin, mid, xp=np):
     """(u, x1, y1): the contact of segment seg of tooth t at the pose of `kin`, in closed form.
 
@@ -290,8 +321,7 @@ def segment_contact(seg: int, t, kin, mid, xp=np):
         s = cg * t.B[1] - sg * t.B[0] + (cg * vx + sg * vy) / kin.dbeta
         return t.l1 + s, t.B[0] + s * sg, t.B[1] - s * cg
     centre = t.O_a if seg == 0 else t.O_f
-    A = kin.dbeta * centre[1] + vx
-    B = vy - kin.dbeta * centre[0]
+    A, B = centre_velocity(seg, t, kin, xp, (vx, vy))
     cm, sm = xp.cos(mid), xp.sin(mid)
     P = A * cm + B * sm
     Q = B * cm - A * sm

@@ -118,6 +118,19 @@ class Objectives:
         return flat[f"{prof}_{name}" if prof else name]
 
     def evaluate(self, X, backend: str = "numpy") -> Evaluation:
+        """F, G, valid, rule of the designs X (n, 3). backend "numpy": design-batched (`hdopt.batch`,
+        the numbers of `analyse`, many designs at once) where the objectives allow it, else per design;
+        "analyse": `analyse` design by design; "casadi": the values recomputed from the CasADi graphs."""
+        if backend not in ("numpy", "analyse", "casadi"):
+            raise ConfigError("backend", backend, "must be numpy, analyse or casadi")
+        if backend == "numpy":
+            from .batch import evaluate_batch
+
+            return Evaluation(*evaluate_batch(self, X))
+        return self._evaluate_each(X, backend)
+
+    def _evaluate_each(self, X, backend: str = "analyse") -> Evaluation:
+        """evaluate, one `analyse` per design (cached for the jacobian)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         n, k, c = len(X), len(self.names), len(self._bounds)
         F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
@@ -127,7 +140,7 @@ class Objectives:
             if a is None:
                 rule[i] = why
                 continue
-            flat = self._numpy_values(a) if backend == "numpy" else self._casadi_values(a)
+            flat = self._casadi_values(a) if backend == "casadi" else self._numpy_values(a)
             f = np.array([self._value(flat, key) for key in self._keys])
             g = np.array([self._constraint(self._value(flat, key), bound, key[2]) for key, bound in self._bounds])
             if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):

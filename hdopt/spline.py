@@ -48,24 +48,36 @@ PHI_JUMP = math.radians(1.0)     # without curve ids: primary points further apa
 HIDE_TOL = 1e-6                  # mm: a point this far behind another piece at its radius is hidden
 
 
-def fitted_theta_piece(piece: str, c, sign, side, R, xp=np):
-    """theta at radius R on one piece of the fitted flank, c = (K1x, K1y, R1, K2x, K2y, R2), any namespace.
+def fitted_piece_constants(piece: str, c, sign, side, xp=np):
+    """(A, S, P, Q, W) of one piece of the fitted flank, c = (K1x, K1y, R1, K2x, K2y, R2), any namespace:
+    at radius R the piece is at theta = A + S arccos((P R^2 + Q) / (W R)) (`piece_theta`).
 
     The concave arc is the circle (K1, R1), the convex arc (K2, R2), joined by their common tangent at
     xi0 = angle(K2 - K1) + side * arccos((R1 + R2) / |K2 - K1|). A circle (K, r) meets |q| = R at
     theta_K +- arccos((R^2 + |K|^2 - r^2) / (2 R |K|)) (law of cosines), the line at distance d from O2
-    at theta_foot +- arccos(d / R); `sign` picks the intersection that is the flank.
+    at theta_foot +- arccos(|d| / R); `sign` (S) picks the intersection that is the flank.
     """
     K1x, K1y, R1, K2x, K2y, R2 = c
     if piece in ("concave", "convex"):
         kx, ky, r = (K1x, K1y, R1) if piece == "concave" else (K2x, K2y, R2)
         k2 = kx * kx + ky * ky
-        return xp.arctan2(kx, ky) + sign * xp.arccos((R * R + k2 - r * r) / (2.0 * R * xp.sqrt(k2)))
+        return xp.arctan2(kx, ky), sign, 1.0, k2 - r * r, 2.0 * xp.sqrt(k2)
     Dx, Dy = K2x - K1x, K2y - K1y
     xi0 = xp.arctan2(Dy, Dx) + side * xp.arccos((R1 + R2) / xp.sqrt(Dx * Dx + Dy * Dy))
     nx, ny = xp.cos(xi0), xp.sin(xi0)                    # the line's normal; P1 = K1 + R1 n
     d = (K1x + R1 * nx) * nx + (K1y + R1 * ny) * ny     # signed distance of the line from O2 along n
-    return xp.arctan2(d * nx, d * ny) + sign * xp.arccos(xp.abs(d) / R)
+    return xp.arctan2(d * nx, d * ny), sign, 0.0, xp.abs(d), 1.0
+
+
+def piece_theta(k, R, xp=np):
+    """theta = A + S arccos((P R^2 + Q) / (W R)) of the piece constants k = (A, S, P, Q, W)."""
+    A, S, P, Q, W = k
+    return A + S * xp.arccos((P * R * R + Q) / (W * R))
+
+
+def fitted_theta_piece(piece: str, c, sign, side, R, xp=np):
+    """theta at radius R on one piece of the fitted flank (`fitted_piece_constants`), any namespace."""
+    return piece_theta(fitted_piece_constants(piece, c, sign, side, xp), R, xp)
 
 
 @dataclass(frozen=True)
@@ -76,16 +88,19 @@ class FittedTable(FlankTable):
     side: float = 1.0
     r_tangent: tuple[float, float] = (0.0, 0.0)     # radii of the tangent points on the concave, convex arc
     signs: tuple[float, float, float] = (1.0, 1.0, 1.0)   # the intersection of each piece (concave, line, convex)
+    constants: np.ndarray | None = None   # (3, 5) `fitted_piece_constants` of the pieces, in that order
 
     @classmethod
     def build(cls, R, theta, c, side, P1, P2) -> "FittedTable":
         """The table with each piece's intersection sign chosen so that the piece passes its tangent point."""
         signs = []
-        for piece, P in (("concave", P1), ("line", P1), ("convex", P2)):
+        for piece, P in zip(PIECES, (P1, P1, P2)):
             r, th = math.hypot(*P), math.atan2(P[0], P[1])
             errs = [abs(fitted_theta_piece(piece, c, s, side, r) - th) for s in (1.0, -1.0)]
             signs.append(1.0 if errs[0] <= errs[1] else -1.0)
-        return cls(R, theta, tuple(c), side, (math.hypot(*P1), math.hypot(*P2)), tuple(signs))
+        K = np.array([[float(v) for v in fitted_piece_constants(name, c, signs[k], side)]
+                      for k, name in enumerate(PIECES)])
+        return cls(R, theta, tuple(c), side, (math.hypot(*P1), math.hypot(*P2)), tuple(signs), K)
 
     def piece_of(self, R):
         R = np.asarray(R, dtype=float)
@@ -93,14 +108,23 @@ class FittedTable(FlankTable):
 
     def theta_at(self, R):
         R = np.asarray(R, dtype=float)
-        which = self.piece_of(R)
-        out = np.empty(R.shape)
-        for k, name in enumerate(("concave", "line", "convex")):
-            m = which == k
-            if np.any(m):
-                with np.errstate(invalid="ignore"):
-                    out[m] = fitted_theta_piece(name, self.c, self.signs[k], self.side, R[m])
-        return out
+        return pieces_theta(self.constants, self.r_tangent, R)
+
+
+PIECES = ("concave", "line", "convex")
+
+
+def pieces_theta(K, r_tangent, R):
+    """theta of the fitted flank at radii R: the concave arc above r_tangent[0], the convex arc below
+    r_tangent[1], the line between. K: the pieces' constants (3, 5), or per row of R (rows, 3, 5) with
+    r_tangent (rows, 2) (one design a row: R (rows, m))."""
+    K, rt = np.asarray(K, dtype=float), np.asarray(r_tangent, dtype=float)
+    if K.ndim == 3 and np.ndim(R) == 2:
+        K, rt = K[:, None], rt[:, None]
+    hi, lo = R >= rt[..., 0], R >= rt[..., 1]
+    A, S, P, Q, W = (np.where(hi, K[..., 0, i], np.where(lo, K[..., 1, i], K[..., 2, i])) for i in range(5))
+    with np.errstate(invalid="ignore"):
+        return piece_theta((A, S, P, Q, W), R)
 
 
 @dataclass(frozen=True)
@@ -241,29 +265,76 @@ def _dist_to_arc(P, centre, radius, sign, xi_a, xi_b):
 
 
 def fit_circle(x, y) -> tuple[tuple[float, float], float]:
-    """Geometric least-squares circle (minimises the sum of squared radial distances).
+    """Geometric least-squares circle (minimises the sum of squared radial distances): `fit_circles`
+    with one group."""
+    (cx, cy), r = fit_circles(np.asarray(x, float), np.asarray(y, float), np.zeros(len(x), dtype=int), 1)
+    return (float(cx[0]), float(cy[0])), float(r[0])
 
-    Solved in coordinates centred on the points and scaled by their spread, so that the answer does
-    not depend on where the arc lies or on the unit of length.
-    """
-    x0, y0 = float(np.mean(x)), float(np.mean(y))
-    s = float(np.sqrt(np.mean((x - x0) ** 2 + (y - y0) ** 2)))
-    X, Y = (x - x0) / s, (y - y0) / s
-    A = np.c_[X, Y, np.ones_like(X)]
-    sol, *_ = np.linalg.lstsq(A, X * X + Y * Y, rcond=None)        # Kasa fit as the start
-    cx, cy = sol[0] / 2.0, sol[1] / 2.0
-    r0 = math.sqrt(max(sol[2] + cx * cx + cy * cy, 1e-300))
 
-    def res(p):
-        return np.hypot(X - p[0], Y - p[1]) - p[2]
+def fit_circles(x, y, grp, ng: int, iters: int = 50):
+    """Geometric least-squares circles of the point groups grp (0 .. ng-1), all at once: ((cx, cy), r)
+    arrays of ng, NaN for groups of fewer than 3 points.
 
-    def jac(p):
-        d = np.maximum(np.hypot(X - p[0], Y - p[1]), 1e-300)
-        return np.c_[-(X - p[0]) / d, -(Y - p[1]) / d, -np.ones_like(X)]
+    Each group is solved in coordinates centred on its points and scaled by their spread (the answer does
+    not depend on where the arc lies or on the unit of length), from the Kasa fit, by Gauss-Newton until
+    its step is below roundoff; a group whose step does not fall below 1e-10 in `iters` steps is solved by
+    MINPACK's Levenberg-Marquardt instead. Every group's numbers depend on its own points only, not on the
+    others in the call (the sums are per group, in the points' order; a settled group stops moving), so
+    one design fitted alone and in a batch gives the same circles, bit for bit."""
+    grp = np.asarray(grp, dtype=int)
+    cnt = np.bincount(grp, minlength=ng).astype(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x0 = np.bincount(grp, x, ng) / cnt
+        y0 = np.bincount(grp, y, ng) / cnt
+        s = np.sqrt(np.bincount(grp, (x - x0[grp]) ** 2 + (y - y0[grp]) ** 2, ng) / cnt)
+    good = cnt >= 3
+    X, Y = (x - x0[grp]) / s[grp], (y - y0[grp]) / s[grp]
 
-    out = least_squares(res, [cx, cy, r0], jac=jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    cx, cy, r = out.x
-    return (float(x0 + s * cx), float(y0 + s * cy)), float(s * abs(r))
+    def normal(cols, rhs):
+        """The least-squares step of each group: its normal equations, solved."""
+        M = np.empty((ng, 3, 3))
+        v = np.empty((ng, 3))
+        for i in range(3):
+            v[:, i] = np.bincount(grp, cols[i] * rhs, ng)
+            for j in range(i, 3):
+                M[:, i, j] = M[:, j, i] = np.bincount(grp, cols[i] * cols[j], ng)
+        M[~good] = np.eye(3)
+        v[~good] = 0.0
+        return np.linalg.solve(M, v[..., None])[..., 0]
+
+    one = np.ones_like(X)
+    sol = normal((X, Y, one), X * X + Y * Y)                   # Kasa fit as the start
+    cx, cy = sol[:, 0] / 2.0, sol[:, 1] / 2.0
+    r = np.sqrt(np.maximum(sol[:, 2] + cx * cx + cy * cy, 1e-300))
+    start = (cx.copy(), cy.copy(), r.copy())
+    run, last = good.copy(), np.full(ng, np.inf)
+    for _ in range(iters):
+        if not run.any():
+            break
+        dx, dy = X - cx[grp], Y - cy[grp]
+        d = np.maximum(np.hypot(dx, dy), 1e-300)
+        step = normal((-dx / d, -dy / d, -one), r[grp] - d)
+        step[~run] = 0.0
+        cx, cy, r = cx + step[:, 0], cy + step[:, 1], r + step[:, 2]
+        size = np.max(np.abs(step) / (1.0 + np.abs(np.c_[cx, cy, r])), axis=1)
+        last = np.where(run, size, last)
+        run &= size > 1e-15
+    for q in np.nonzero(good & (last > 1e-10))[0]:            # not settled: Levenberg-Marquardt
+        m = grp == q
+        Xq, Yq = X[m], Y[m]
+
+        def res(p, Xq=Xq, Yq=Yq):
+            return np.hypot(Xq - p[0], Yq - p[1]) - p[2]
+
+        def jac(p, Xq=Xq, Yq=Yq):
+            dd = np.maximum(np.hypot(Xq - p[0], Yq - p[1]), 1e-300)
+            return np.c_[-(Xq - p[0]) / dd, -(Yq - p[1]) / dd, -np.ones_like(Xq)]
+
+        out = least_squares(res, [start[0][q], start[1][q], start[2][q]], jac=jac, method="lm",
+                            xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        cx[q], cy[q], r[q] = out.x
+    nan = np.where(good, 1.0, np.nan)
+    return (nan * (x0 + s * cx), nan * (y0 + s * cy)), nan * s * np.abs(r)
 
 
 def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> FittedCS:

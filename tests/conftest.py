@@ -45,8 +45,10 @@ DESIGNS = {"seed_base": seed_base, "seed_variant": seed_variant, "other_gear_set
 
 
 @lru_cache(maxsize=None)
-def cached_analysis(name: str):
-    return analyse(DESIGNS[name](), Numerics())
+def cached_analysis(name: str, n_flank: int | None = None):
+    """The analysis of a named design with the default numerics (n_flank: that many flank points instead,
+    for checks that difference along the conjugate curve)."""
+    return analyse(DESIGNS[name](), Numerics() if n_flank is None else Numerics(n_flank=n_flank))
 
 
 @pytest.fixture(scope="session")

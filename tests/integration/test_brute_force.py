@@ -28,7 +28,9 @@ def test_minor_axis(pair):
 def test_contacts(pair):
     a, bm = pair
     c = a.contacts
-    u = np.unique(c.u)[::9]
+    # not the ends of the contact pieces: a contact exactly at the band's edge may be seen by one side only
+    ends = [v for p in a.pieces for v in p.u_range]
+    u = np.setdiff1d(np.unique(c.u), ends)[::3]
     brute = bm.contacts(u)
     assert brute, "the brute force found no contact"
     bu = np.array([b[0] for b in brute])

@@ -1,5 +1,5 @@
 """Long runs keep their memory bounded (issue 6): evaluations stream to Parquet chunks, the model keeps a
-bounded cache. Runs benchmarks/memory.py in a subprocess (its own resident memory, not pytest's)."""
+bounded. Runs benchmarks/memory.py in a subprocess (its own resident memory, not pytest's)."""
 import json
 import subprocess
 import sys
@@ -19,9 +19,9 @@ def memory_run(*args) -> dict:
     return json.loads(line[len("json: "):])
 
 
-def test_the_real_model_does_not_grow_once_its_cache_is_full():
-    """1200 evaluations: the Objectives keep the latest 512 analyses (~100 kB each), full by the run's
-    half (600); an unbounded cache would add ~60 MB over the second half."""
+def test_the_real_model_does_not_grow():
+    """1200 real evaluations (the batched evaluate keeps nothing of a design between calls; the per-design
+    path's cache is bounded at 512 analyses of ~100 kB): no growth over the second half."""
     m = memory_run("--evals", "1200", "--pop", "40")
     assert m["evaluations"] == 1200
     assert m["rss_mb_at_end"] - m["rss_mb_at_half"] < 25.0, m

@@ -40,7 +40,7 @@ def test_summary_against_reference(seed_analysis, reference):
 
 @pytest.mark.parametrize("name", DESIGNS)
 def test_contacting_flank_has_zero_gap_at_primary_contact_poses(name):
-    a = cached_analysis(name)
+    a = cached_analysis(name, n_flank=481)       # the conjugate CS a polyline through its points: a fine one
     model = _model(a)
     prim = a.contacts.branch == 1
     phi1 = a.contacts.phi1[prim][::5]

@@ -42,8 +42,9 @@ def test_fitted_flank_is_tangent_continuous_and_spans_the_band(name):
 
 @pytest.mark.parametrize("name", DESIGNS)
 def test_flank_touches_the_conjugate_profile_at_each_conjugate_point(name):
-    """Envelope: the FS flank at the generating pose has the CS point and the CS tangent there."""
-    a = cached_analysis(name)
+    """Envelope: the FS flank at the generating pose has the CS point and the CS tangent there (481 flank
+    points: the tangent of the CS curve is differenced along it)."""
+    a = cached_analysis(name, n_flank=481)
     cs = a.conjugate_cs
     k = a.wave.kinematics(a.wave.phi1_of_phi(cs.phi))
     x, y, nx, ny = a.tooth.point_normal(cs.u)
