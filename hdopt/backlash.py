@@ -204,7 +204,7 @@ def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
     return cands
 
 
-def _zoom_minima(model: GapModel, lo, hi, n: int = 17, rounds: int = 5):
+def _zoom_minima(model: GapModel, lo, hi, n: int = 17, rounds: int = 6):
     """Minimise the gap in each bracket [lo_i, hi_i]: sample, shrink around the least sample, repeat."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     t = np.linspace(0.0, 1.0, n)

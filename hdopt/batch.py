@@ -13,7 +13,9 @@ Falls back to the per-design `Objectives` path (whole batch) for objectives or c
 compute (anything but the zone lengths and the fitted profile's backlash metrics, or smoothing > 0), and
 per design where the batched path meets a case it does not handle: no conjugate profile, an undercut
 conjugate CS, or any failure of the fitted profile (too few points, overlapping circles, not monotonic);
-`last_stats` says which designs fell back and why.
+a whole chunk where the batched path raises (an error it does not expect: recorded as "batch_error"),
+and the whole batch where the wave generator does not exist. `last_stats` says which designs fell back
+and why.
 """
 from __future__ import annotations
 
@@ -75,7 +77,13 @@ def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK):
     F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
     valid, rule = np.zeros(n, dtype=bool), [None] * n
     fallback: dict[int, str] = {}
-    shared = _Shared(obj)
+    try:
+        shared = _Shared(obj)
+    except InvalidDesign as exc:              # the wave generator itself does not exist: per design
+        ev = obj._evaluate_each(X)
+        last_stats.clear()
+        last_stats.update(fallback={i: exc.rule for i in range(n)})
+        return ev.F, ev.G, ev.valid, ev.rule
     teeth, idx = [], []
     for i, x in enumerate(X):
         if not np.all(np.isfinite(x)):
@@ -88,7 +96,11 @@ def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK):
             rule[i] = exc.rule
     for s in range(0, len(idx), chunk):
         ids = idx[s:s + chunk]
-        res = _Batch(shared, teeth[s:s + chunk]).run()
+        try:
+            res = _Batch(shared, teeth[s:s + chunk]).run()
+        except Exception as exc:           # a case the batched path does not handle: the chunk per design
+            fallback.update({i: f"batch_error: {type(exc).__name__}: {exc}" for i in ids})
+            continue
         for j, i in enumerate(ids):
             why = res["fallback"].get(j)
             if why is not None:
@@ -507,7 +519,7 @@ class _Batch:
     def gap_at(self, rd, phi1):
         return self.gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)))
 
-    def refine_minima(self, dd, curve, n_local: int = 3, n: int = 17, rounds: int = 5):
+    def refine_minima(self, dd, curve, n_local: int = 3, n: int = 17, rounds: int = 6):
         """`backlash._refine_minima` and `_zoom_minima` for all designs: the least candidate (mm)."""
         grid = self.sh.gap_grid
         finite = np.isfinite(curve)
