@@ -204,14 +204,22 @@ def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
     return cands
 
 
-def _zoom_minima(model: GapModel, lo, hi, n: int = 17, rounds: int = 6):
-    """Minimise the gap in each bracket [lo_i, hi_i]: sample, shrink around the least sample, repeat."""
+def _zoom_minima(model: GapModel, lo, hi):
+    """The refined least gap in each bracket [lo_i, hi_i], as candidates (`zoom_minima`)."""
+    best_g, best_x = zoom_minima(lambda x: model.gap(x.ravel()).reshape(x.shape), lo, hi)
+    return [(float(g), float(x), "zoom") for g, x in zip(best_g, best_x) if np.isfinite(g)]
+
+
+def zoom_minima(gap, lo, hi, n: int = 17, rounds: int = 6):
+    """Minimise the gap in each bracket [lo_i, hi_i]: sample n poses, shrink around the least sample,
+    repeat. gap maps poses x (brackets, n) to gaps of the same shape (NaN: not engaged). Returns the
+    least gap of each bracket (inf where none is engaged) and its pose."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     t = np.linspace(0.0, 1.0, n)
     best_x, best_g = 0.5 * (lo + hi), np.full(lo.shape, np.inf)
     for _ in range(rounds):
         x = lo[:, None] + (hi - lo)[:, None] * t[None, :]
-        g = np.nan_to_num(model.gap(x.ravel()).reshape(x.shape), nan=np.inf)
+        g = np.nan_to_num(gap(x), nan=np.inf)
         k = np.argmin(g, axis=1)
         rows = np.arange(len(lo))
         better = g[rows, k] < best_g
@@ -219,7 +227,7 @@ def _zoom_minima(model: GapModel, lo, hi, n: int = 17, rounds: int = 6):
         best_x = np.where(better, x[rows, k], best_x)
         step = (hi - lo) / (n - 1)
         lo, hi = np.maximum(lo, x[rows, k] - step), np.minimum(hi, x[rows, k] + step)
-    return [(float(g), float(x), "zoom") for g, x in zip(best_g, best_x) if np.isfinite(g)]
+    return best_g, best_x
 
 
 def soft_extreme(values, tau: float, sense: str):

@@ -24,7 +24,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .backlash import gap_candidates
+from .backlash import gap_candidates, zoom_minima
 from .conjugate import HALF_PI, centre_velocity, hidden_intervals, measure_covered, segment_contact
 from .errors import InvalidDesign
 from .objectives import Objectives
@@ -106,12 +106,7 @@ def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK):
             if why is not None:
                 fallback[i] = why
                 continue
-            f = np.array([res[key[:2]][j] for key in obj._keys])
-            g = np.array([obj._constraint(res[key[:2]][j], bound, key[2]) for key, bound in obj._bounds])
-            if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
-                rule[i] = "metric_undefined"
-                continue
-            F[i], G[i], valid[i] = f, g, True
+            obj._put_row(i, lambda key, j=j: res[key[:2]][j], F, G, valid, rule)
     if fallback:
         fb = sorted(fallback)
         ev = obj._evaluate_each(X[fb])
@@ -251,6 +246,9 @@ class _Batch:
         last = np.r_[G[1:] != G[:-1], True]
         start = np.nonzero(inside & ~(np.r_[False, inside[:-1]] & ~first))[0]
         end = np.nonzero(inside & ~(np.r_[inside[1:], False] & ~last))[0]
+        if start.size == 0:                            # no design has a contact on this segment
+            none = np.zeros(0, dtype=int)
+            return {"gid": none, "seg": none, "start": none, "end": none, "ph": np.zeros(0), "u": np.zeros(0)}
         # the ends of the runs that are not the ends of the pose range, refined
         has_lo, has_hi = ~first[start], ~last[end]
         s_in, e_in = start[has_lo], end[has_hi]
@@ -400,6 +398,8 @@ class _Batch:
             root[m] = bracketed_roots(fun, ta[m], tb[m])
         order = np.lexsort((root, qu, qg))
         g, u, phi1 = qg[order], qu[order], root[order]
+        if g.size == 0:                                # no flank point of any design in a piece
+            return {"gid": g, "u": u, "seg": g, "x2": u, "y2": u}
         newg = np.r_[True, g[1:] != g[:-1]]
         dup = np.r_[False, (np.diff(u) == 0.0) & (np.abs(np.diff(phi1)) < 1e-9)] & ~newg
         g, u, phi1 = g[~dup], u[~dup], phi1[~dup]
@@ -519,7 +519,7 @@ class _Batch:
     def gap_at(self, rd, phi1):
         return self.gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)))
 
-    def refine_minima(self, dd, curve, n_local: int = 3, n: int = 17, rounds: int = 6):
+    def refine_minima(self, dd, curve, n_local: int = 3):
         """`backlash._refine_minima` and `_zoom_minima` for all designs: the least candidate (mm)."""
         grid = self.sh.gap_grid
         finite = np.isfinite(curve)
@@ -545,20 +545,9 @@ class _Batch:
         sel = loc[rows, top.ravel()]
         rows, li = rows[sel], top.ravel()[sel] + 1
         if rows.size:
-            lo, hi = grid[li - 1], grid[li + 1]
             rd = dd[rows]
-            t = np.linspace(0.0, 1.0, n)
-            best_x, best_g = 0.5 * (lo + hi), np.full(lo.shape, np.inf)
-            for _ in range(rounds):
-                x = lo[:, None] + (hi - lo)[:, None] * t[None, :]
-                g = np.nan_to_num(self.gap_at(np.repeat(rd, n), x.ravel()).reshape(x.shape), nan=np.inf)
-                k = np.argmin(g, axis=1)
-                r = np.arange(len(lo))
-                better = g[r, k] < best_g
-                best_g = np.where(better, g[r, k], best_g)
-                best_x = np.where(better, x[r, k], best_x)
-                step = (hi - lo) / (n - 1)
-                lo, hi = np.maximum(lo, x[r, k] - step), np.minimum(hi, x[r, k] + step)
+            best_g, _ = zoom_minima(lambda x: self.gap_at(np.repeat(rd, x.shape[1]), x.ravel()).reshape(x.shape),
+                                    grid[li - 1], grid[li + 1])
             fin = np.isfinite(best_g)
             np.minimum.at(best, rows[fin], best_g[fin])
         return best

@@ -73,7 +73,7 @@ class Objectives:
         # the CS profiles the objectives and constraints read: the only ones analysed and differentiated
         self._profiles = tuple(sorted({p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}))
         self._model = None
-        self._cache: OrderedDict = OrderedDict()   # the analyses of the latest designs, for jacobian after evaluate
+        self._cache: OrderedDict = OrderedDict()   # the latest analyses (jacobian, the per-design evaluate)
 
     def __getstate__(self):
         # what a worker needs is the config; the CasADi graphs and the cache are rebuilt there
@@ -89,7 +89,8 @@ class Objectives:
 
     def _analyse(self, x):
         """(analysis, None) or (None, rule); never raises for a bad design. The latest CACHE_SIZE results
-        are kept, so that a jacobian of the designs just evaluated does not analyse them again."""
+        are kept, so that a jacobian of designs just analysed (a jacobian, or evaluate with
+        backend="analyse") does not analyse them again."""
         key = tuple(float(v) for v in x)
         hit = self._cache.get(key)
         if hit is not None:
@@ -141,13 +142,17 @@ class Objectives:
                 rule[i] = why
                 continue
             flat = self._casadi_values(a) if backend == "casadi" else self._numpy_values(a)
-            f = np.array([self._value(flat, key) for key in self._keys])
-            g = np.array([self._constraint(self._value(flat, key), bound, key[2]) for key, bound in self._bounds])
-            if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
-                rule[i] = "metric_undefined"
-                continue
-            F[i], G[i], valid[i] = f, g, True
+            self._put_row(i, lambda key: self._value(flat, key), F, G, valid, rule)
         return Evaluation(F, G, valid, rule)
+
+    def _put_row(self, i, value, F, G, valid, rule) -> None:
+        """Row i of F and G from value(metric key), valid; or rule "metric_undefined" if one is not finite."""
+        f = np.array([value(key) for key in self._keys])
+        g = np.array([self._constraint(value(key), bound, key[2]) for key, bound in self._bounds])
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
+            rule[i] = "metric_undefined"
+            return
+        F[i], G[i], valid[i] = f, g, True
 
     def _numpy_values(self, a) -> dict:
         """flat_metrics, with the smooth variants of backlash_max and the margin where smoothing is on."""

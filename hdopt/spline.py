@@ -300,7 +300,8 @@ def fit_circles(x, y, grp, ng: int, iters: int = 50):
                 M[:, i, j] = M[:, j, i] = np.bincount(grp, cols[i] * cols[j], ng)
         M[~good] = np.eye(3)
         v[~good] = 0.0
-        return np.linalg.solve(M, v[..., None])[..., 0]
+        # the pseudo-inverse: points on a line (no finite circle) give a finite step, not an exception
+        return (np.linalg.pinv(M) @ v[..., None])[..., 0]
 
     one = np.ones_like(X)
     sol = normal((X, Y, one), X * X + Y * Y)                   # Kasa fit as the start

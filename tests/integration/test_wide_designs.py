@@ -72,10 +72,18 @@ def test_any_design_is_valid_with_finite_metrics_or_invalid_with_a_rule(d):
 def test_objectives_never_raise_and_never_pass_nan_as_valid(ra, rf, g):
     obj = _objectives()
     ev = obj.evaluate([[ra, rf, g]])
+    assert not _batch_errors()
     if ev.valid[0]:
         assert np.all(np.isfinite(ev.F)) and np.all(np.isfinite(ev.G)) and ev.rule[0] is None
     else:
         assert isinstance(ev.rule[0], str) and RULE.match(ev.rule[0]) and np.all(np.isnan(ev.F))
+
+
+def _batch_errors() -> dict:
+    """The designs of the latest batched evaluate that went per design because the batch path raised."""
+    from hdopt import batch
+
+    return {i: why for i, why in batch.last_stats.get("fallback", {}).items() if why.startswith("batch_error")}
 
 
 @st.composite
@@ -103,8 +111,14 @@ def test_objectives_over_wide_basic_dimensions_flag_every_invalid_design_with_it
     """Through the config edge and hdopt.Objectives: a batch never raises; a valid row is finite; an invalid
     row is NaN with a rule, and that rule is the one analyse raises for the same design."""
     cfg = load_config(data)
-    ev = hdopt.Objectives(cfg).evaluate(X)
+    obj = hdopt.Objectives(cfg)
+    ev = obj.evaluate(X)
+    assert not _batch_errors()
     assert ev.F.shape == (len(X), len(cfg.optimise.objectives)) and len(ev.rule) == len(X)
+    # the batched evaluate gives the numbers of analyse design by design, on these wide gears too
+    each = obj.evaluate(X, backend="analyse")
+    assert ev.rule == each.rule and np.array_equal(ev.valid, each.valid)
+    assert np.allclose(ev.F, each.F, rtol=1e-9, atol=0.0, equal_nan=True), (ev.F, each.F)
     for i, (ra, rf, g) in enumerate(X):
         try:
             analyse(replace(cfg.design(), rho_a=ra, rho_f=rf, gamma=math.radians(g)), cfg.numerics())
