@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
 from .profile import FlexsplineTooth
-from .roots import bracketed_roots
+from .roots import bounded_minima, bracketed_roots
 from .spline import FlankTable
 from .wave import NeutralCurve, to_s2
 
@@ -45,10 +46,12 @@ class BacklashResult:
 
 
 class GapModel:
-    """The right flank's gap against one CS flank, at any poses."""
+    """The right flank's gap against one CS flank, at any poses: exact against the fitted CS
+    (`fitted_gap`), on n_u flank samples against the conjugate CS (a table of points: `gap_candidates`)."""
 
     def __init__(self, tooth: FlexsplineTooth, wave: NeutralCurve, cs: FlankTable, r_c: float, n_u: int):
         self.tooth, self.wave, self.cs, self.r_c = tooth, wave, cs, r_c
+        self.exact = getattr(cs, "constants", None) is not None
         self.u = np.linspace(0.0, tooth.l3, n_u)
         self.x1, self.y1 = tooth.point(self.u)
 
@@ -62,8 +65,16 @@ class GapModel:
         x2, y2 = self._flank_xy(phi1)
         return np.hypot(x2, y2), (np.arctan2(x2, y2) if angles else None)
 
+    def fitted(self, phi1) -> dict:
+        """`fitted_gap` at poses phi1 (the fitted CS only)."""
+        cs = self.cs
+        kin = self.wave.kinematics(np.atleast_1d(np.asarray(phi1, dtype=float)))
+        return fitted_gap(self.tooth, kin, cs.constants, cs.r_tangent, *cs.span)
+
     def overlap(self, phi1):
         """Length of the common radial span (negative: no overlap)."""
+        if self.exact:
+            return self.fitted(phi1)["overlap"]
         R, _ = self._flank_s2(np.atleast_1d(phi1), angles=False)
         lo_cs, hi_cs = self.cs.span
         return np.minimum(R.max(axis=1), hi_cs) - np.maximum(R.min(axis=1), lo_cs)
@@ -77,12 +88,15 @@ class GapModel:
 
     def gap(self, phi1):
         """gap_R at poses phi1 (mm), NaN where the flanks share no radius."""
+        if self.exact:
+            return self.r_c * self.fitted(phi1)["gap"]
         cands, engaged = self.candidates(phi1)
         best = np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
         return np.where(engaged, self.r_c * best, np.nan)
 
     def active(self, phi1):
-        """For each pose: (kind, index) of the candidate that is the gap (see `candidates`)."""
+        """For each pose: (kind, index) of the candidate that is the gap (see `candidates`; the sampled
+        gap only)."""
         cands, _ = self.candidates(phi1)
         vals = np.concatenate([v for _, v, _ in cands], axis=1)
         j = np.argmin(vals, axis=1)
@@ -210,24 +224,27 @@ def _zoom_minima(model: GapModel, lo, hi):
     return [(float(g), float(x), "zoom") for g, x in zip(best_g, best_x) if np.isfinite(g)]
 
 
-def zoom_minima(gap, lo, hi, n: int = 17, rounds: int = 6):
-    """Minimise the gap in each bracket [lo_i, hi_i]: sample n poses, shrink around the least sample,
-    repeat. gap maps poses x (brackets, n) to gaps of the same shape (NaN: not engaged). Returns the
-    least gap of each bracket (inf where none is engaged) and its pose."""
+def zoom_minima(gap, lo, hi, xatol: float = 1e-9, probe: float = 1e-6):
+    """Interior local minima of the gap in the brackets [lo_i, hi_i], by bounded Brent
+    (`roots.bounded_minima`, all brackets at once) in the bracket's own coordinate t = (x - lo) / (hi - lo),
+    so that Brent's relative tolerance is one of the bracket (xatol: about 1e-9 of a ~3 deg bracket).
+    gap maps poses x (brackets, 1) to gaps of that shape (NaN: not engaged, taken as far above any gap).
+    A minimum that is not interior - at an end of the bracket, or at an end of engagement (the flank not
+    engaged `probe` of the bracket beside it) - is not one: those are the grid's and the edges' values.
+    Returns the least gap of each bracket (inf where it has no interior minimum) and its pose."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    t = np.linspace(0.0, 1.0, n)
-    best_x, best_g = 0.5 * (lo + hi), np.full(lo.shape, np.inf)
-    for _ in range(rounds):
-        x = lo[:, None] + (hi - lo)[:, None] * t[None, :]
-        g = np.nan_to_num(gap(x), nan=np.inf)
-        k = np.argmin(g, axis=1)
-        rows = np.arange(len(lo))
-        better = g[rows, k] < best_g
-        best_g = np.where(better, g[rows, k], best_g)
-        best_x = np.where(better, x[rows, k], best_x)
-        step = (hi - lo) / (n - 1)
-        lo, hi = np.maximum(lo, x[rows, k] - step), np.minimum(hi, x[rows, k] + step)
-    return best_g, best_x
+
+    def f(t):
+        g = np.asarray(gap((lo + t * (hi - lo))[:, None]), dtype=float).reshape(t.shape)
+        return np.where(np.isfinite(g), g, FAR)
+
+    t, g = bounded_minima(f, np.zeros(lo.shape), np.ones(lo.shape), xatol=xatol)
+    interior = (t > probe) & (t < 1.0 - probe) & (g < FAR)
+    interior &= (f(np.clip(t - probe, 0.0, 1.0)) < FAR) & (f(np.clip(t + probe, 0.0, 1.0)) < FAR)
+    return np.where(interior, g, np.inf), lo + t * (hi - lo)
+
+
+FAR = 1e30           # a pose where the flank is not engaged, to the minimiser of the least gap
 
 
 def soft_extreme(values, tau: float, sense: str):
@@ -260,3 +277,179 @@ def smooth_metrics(result: BacklashResult, tau: float) -> dict[str, float]:
     p = result.pairs
     return {"max": soft_extreme(p.backlash[p.engaged], tau, "max")[0],
             "margin": soft_extreme([v for v, _, _ in smooth_elements(result)], tau, "min")[0]}
+
+
+# -- the exact gap against the fitted CS ----------------------------------------------------------------------
+# The fitted CS is two circles and a line, and so is the FS flank in S2 at any pose (a rigid motion of
+# it): the least of theta_CS(R) - theta_FS over the FS points whose radius lies in the CS span is at an
+# end of a flank segment, where the flank crosses an end of the span, or where the FS flank, turned about
+# O2, touches a CS piece (d/du = 0 there: the curves are tangent) - or, on the line against the CS line,
+# where the flank crosses a CS tangent radius. Each of those points has a closed form; they are found per
+# FS segment in S1 relative to O2 (a rotation about O2 changes none of the distances they follow from),
+# kept where they lie on their segment, and the least theta_CS(R) - theta of them is the gap.
+SPAN_TOL = 1e-9          # mm: a candidate this far outside the CS span (rounding) still counts
+EXACT_KINDS = ("stationary", "span_lo", "span_hi")
+
+
+def _rows(t, n):
+    """The tooth fields the exact gap reads, one row per pose (n,)."""
+    def b(v):
+        return np.broadcast_to(np.asarray(v, dtype=float), (n,))
+    ns = {f: b(getattr(t, f)) for f in ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")}
+    ns.update({f: tuple(b(c) for c in getattr(t, f)) for f in ("O_a", "O_f", "B")})
+    return SimpleNamespace(**ns)
+
+
+def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
+    """Candidate points of the exact gap, relative to O2 in S1: (px, py, valid, seg, kind), each (n, m);
+    kind indexes EXACT_KINDS (1, 2: where the flank crosses an end of the span)."""
+    P, V, SEG, KIND = [], [], [], []
+
+    def add(px, py, ok, seg, kind):
+        P.append((px, py))
+        V.append(ok)
+        SEG.append(seg)
+        KIND.append(kind)
+
+    sg, cg = np.sin(t.gamma), np.cos(t.gamma)
+    for seg in (0, 2):
+        for px, py, ok, kind in _arc_candidates(seg, t, o2x, o2y, sg, cg, circles, d_line, lo, hi):
+            add(px, py, ok, seg, kind)
+    # the line: B + s (sin g, -cos g), 0 <= s <= l2 - l1; outward normal n = (cos g, sin g) = e(theta_n)
+    wx, wy = t.B[0] - o2x, t.B[1] - o2y
+    b = wx * sg - wy * cg
+    df = wx * cg + wy * sg
+    span = t.l2 - t.l1
+
+    def on_line(s):
+        return (s >= 0.0) & (s <= span)
+
+    with np.errstate(invalid="ignore"):
+        for kc, r in circles:                          # tangent to a CS arc
+            for tau in (1.0, -1.0):
+                c = (df + tau * r) / kc
+                s_ = np.sqrt(1.0 - c * c)
+                for sign in (1.0, -1.0):
+                    px = kc * (cg * c + sign * sg * s_) - tau * r * cg
+                    py = kc * (sg * c - sign * cg * s_) - tau * r * sg
+                    add(px, py, on_line((px - wx) * sg - (py - wy) * cg), 1, 0)
+        w2 = wx * wx + wy * wy
+        for kind, Rb in ((1, lo), (2, hi), (0, rt[:, 0]), (0, rt[:, 1])):    # at a radius
+            q = np.sqrt(b * b - w2 + Rb * Rb)
+            for s in (-b + q, -b - q):
+                add(wx + s * sg, wy - s * cg, on_line(s), 1, kind)
+        add(wx - b * sg, wy + b * cg, on_line(-b), 1, 0)  # nearest to O2
+    # the ends of the segments: A, B, C, D
+    n = np.shape(o2x)[0]
+    yes = np.ones(n, dtype=bool)
+    for seg, (cx, cy), rho, psi in ((0, t.O_a, t.rho_a, t.psi_a), (0, t.O_a, t.rho_a, t.gamma),
+                                   (2, t.O_f, -t.rho_f, t.gamma), (2, t.O_f, -t.rho_f, t.psi_d)):
+        add(cx + rho * np.cos(psi) - o2x, cy + rho * np.sin(psi) - o2y, yes, seg, 0)
+    px = np.stack([p[0] for p in P])
+    py = np.stack([p[1] for p in P])
+    return px, py, np.stack(V), np.array(SEG), np.array(KIND)
+
+
+def _arc_candidates(seg, t, o2x, o2y, sg, cg, circles, d_line, lo, hi):
+    """The candidates of `_fitted_candidates` on the FS arc seg (0 convex, 2 concave): (px, py, on the
+    arc, kind) each; the arc is centre + sgn rho (cos psi, sin psi), psi from gamma to its end's angle."""
+    cx, cy = (t.O_a if seg == 0 else t.O_f)
+    rho, sgn, psi_end = (t.rho_a, 1.0, t.psi_a) if seg == 0 else (t.rho_f, -1.0, t.psi_d)
+    ex_end, ey_end = np.cos(psi_end), np.sin(psi_end)
+    kx, ky = cx - o2x, cy - o2y
+    kn = np.hypot(kx, ky)
+    ux, uy = kx / kn, ky / kn                          # e(theta_K): theta clockwise from +y
+    out = []
+
+    def add(px, py, kind=0):
+        dx, dy = sgn * (px - kx), sgn * (py - ky)      # along (cos psi, sin psi) of the point
+        out.append((px, py, (cg * dy - sg * dx >= 0.0) & (dx * ey_end - dy * ex_end >= 0.0), kind))
+
+    def turned(c, s, sign):
+        """e(theta_K - sign a) with cos a = c, sin a = s."""
+        return ux * c - sign * uy * s, uy * c + sign * ux * s
+
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for kc, r in circles:                          # tangent to a CS arc: |centres| = rho + r or |rho - r|
+            for D, sig in ((rho + r, 1.0), (np.abs(rho - r), np.where(rho >= r, 1.0, -1.0))):
+                c = (kn * kn + kc * kc - D * D) / (2.0 * kn * kc)
+                s = np.sqrt(1.0 - c * c)
+                for sign in (1.0, -1.0):
+                    bx, by = turned(c, s, sign)
+                    vx, vy = kc * bx - kx, kc * by - ky
+                    f = sig * rho / np.hypot(vx, vy)
+                    add(kx + f * vx, ky + f * vy)
+        for tau in (1.0, -1.0):                        # tangent to the CS line
+            c = (d_line + tau * rho) / kn
+            s = np.sqrt(1.0 - c * c)
+            for sign in (1.0, -1.0):
+                ex, ey = turned(c, s, sign)
+                add(kx - tau * rho * ex, ky - tau * rho * ey)
+        for kind, Rb in ((1, lo), (2, hi)):            # crossing an end of the span
+            c = sgn * (Rb * Rb - kn * kn - rho * rho) / (2.0 * rho * kn)
+            s = np.sqrt(1.0 - c * c)
+            for sign in (1.0, -1.0):
+                ex, ey = turned(c, s, sign)
+                add(kx + sgn * rho * ex, ky + sgn * rho * ey, kind)
+        for sign in (1.0, -1.0):                       # nearest to and farthest from O2
+            add(kx + sign * rho * ux, ky + sign * rho * uy)
+    return out
+
+
+def _u_of(t, seg, px, py):
+    """Arc length u of the flank point (px, py) (in S1) of segment seg (arrays of one shape)."""
+    psi_a = np.arctan2(py - t.O_a[1], px - t.O_a[0])
+    psi_f = np.arctan2(t.O_f[1] - py, t.O_f[0] - px)
+    two_pi = 2.0 * math.pi
+    u0 = t.rho_a * (t.psi_a - (t.gamma + (psi_a - t.gamma) % two_pi))
+    u2 = t.l2 + t.rho_f * ((psi_f - t.gamma + math.pi) % two_pi - math.pi)
+    u1 = t.l1 + (px - t.B[0]) * np.sin(t.gamma) - (py - t.B[1]) * np.cos(t.gamma)
+    u = np.where(seg == 0, u0, np.where(seg == 1, u1, u2))
+    return np.clip(u, 0.0, t.l3)
+
+
+def fitted_gap(t, kin, K, rt, lo, hi):
+    """The exact gap_R (rad of theta; times r_c: mm) of the right flank of tooth t at the poses of kin (n,)
+    against the fitted CS: K (n, 3, 5) or (3, 5), its pieces' constants (`spline.FittedTable.constants`),
+    rt its tangent radii, [lo, hi] its span (scalars or per pose). NaN where the flanks share no radius.
+    Returns dict(gap, u, seg, kind (index of EXACT_KINDS): the active flank point; engaged; overlap (the
+    common radial span's length, negative: none); u_rmin, seg_rmin, u_rmax, seg_rmax: the FS flank's
+    points nearest to and farthest from O2)."""
+    beta = np.asarray(kin.beta, dtype=float)
+    n = beta.shape[0]
+    t = _rows(t, n)
+    cb, sb = np.cos(beta), np.sin(beta)
+    tx, ty = kin.rho * np.sin(kin.g), kin.rho * np.cos(kin.g)
+    o2x, o2y = -(cb * tx - sb * ty), -(sb * tx + cb * ty)        # O2 in S1: M21^-1 (0, 0)
+    K = np.broadcast_to(np.asarray(K, dtype=float), (n, 3, 5))
+    rt = np.broadcast_to(np.asarray(rt, dtype=float), (n, 2))
+    lo, hi = np.broadcast_to(np.asarray(lo, float), (n,)), np.broadcast_to(np.asarray(hi, float), (n,))
+    # a CS arc centred at distance W/2 from O2: Q = |K|^2 - r^2 (`fitted_piece_constants`); the line at Q
+    circles = [(K[:, k, 4] * 0.5, np.sqrt(np.maximum(K[:, k, 4] ** 2 * 0.25 - K[:, k, 3], 0.0))) for k in (0, 2)]
+    px, py, valid, seg, kind = _fitted_candidates(t, o2x, o2y, circles, K[:, 1, 3], lo, hi, rt)   # (m, n)
+    R2 = px * px + py * py
+    cols = np.arange(n)
+    kmin = np.argmin(np.where(valid, R2, np.inf), axis=0)
+    kmax = np.argmax(np.where(valid, R2, -np.inf), axis=0)
+    overlap = np.minimum(np.sqrt(R2[kmax, cols]), hi) - np.maximum(np.sqrt(R2[kmin, cols]), lo)
+    engaged = overlap >= 0.0
+    with np.errstate(invalid="ignore"):
+        inside = valid & (R2 >= ((lo - SPAN_TOL) ** 2)[None]) & (R2 <= ((hi + SPAN_TOL) ** 2)[None])
+    c_i, r_i = np.nonzero(inside)
+    Ri = np.sqrt(R2[c_i, r_i])
+    piece = (Ri < rt[r_i, 0]).astype(int) + (Ri < rt[r_i, 1])
+    Kf = K.reshape(n, 15)
+    A, S, Pc, Q, W = (Kf[r_i, 5 * piece + j] for j in range(5))
+    with np.errstate(invalid="ignore"):
+        h_i = A + S * np.arccos((Pc * Ri * Ri + Q) / (W * Ri)) - (np.arctan2(px[c_i, r_i], py[c_i, r_i]) + beta[r_i])
+    h = np.full(R2.shape, np.inf)
+    h[c_i, r_i] = np.where(np.isfinite(h_i), h_i, np.inf)
+    k = np.argmin(h, axis=0)
+    Ra = np.sqrt(R2[k, cols])
+    ka = kind[k]
+    ka = np.where((ka == 1) & (np.abs(Ra - lo) <= SPAN_TOL), 1, np.where((ka == 2) & (np.abs(Ra - hi) <= SPAN_TOL), 2, 0))
+    pick = np.stack([k, kmin, kmax])
+    u = _u_of(t, seg[pick], px[pick, cols] + o2x, py[pick, cols] + o2y)
+    return {"gap": np.where(engaged, h[k, cols], np.nan), "u": u[0], "seg": seg[k], "kind": ka,
+            "engaged": engaged, "overlap": overlap, "u_rmin": u[1], "seg_rmin": seg[kmin],
+            "u_rmax": u[2], "seg_rmax": seg[kmax]}

@@ -24,13 +24,19 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .backlash import gap_candidates, zoom_minima
-from .conjugate import HALF_PI, centre_velocity, hidden_intervals, measure_covered, segment_contact
+from .backlash import fitted_gap, zoom_minima
+from .conjugate import (
+    HALF_PI,
+    centre_velocity,
+    hidden_intervals,
+    measure_covered,
+    segment_contact,
+)
 from .errors import InvalidDesign
 from .objectives import Objectives
 from .profile import FlexsplineTooth, segment_point
 from .roots import bounded_minima, bracketed_roots
-from .spline import fit_circles, fitted_from_circles, pieces_theta
+from .spline import fit_circles, fitted_from_circles
 from .wave import Kinematics, build_wave, to_s2
 
 ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
@@ -38,7 +44,7 @@ ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conj
 FITTED_KEYS = {"backlash_max_um": "max", "backlash_mean_um": "mean", "backlash_std_um": "std",
                "interference_margin_um": "margin"}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
-GAP_BLOCK = 512            # (design, pose) rows of the gap per block: 512 x 241 samples, ~1 MB an array
+GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
 CHUNK = 100                # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
 
 last_stats: dict = {}
@@ -214,32 +220,56 @@ class _Batch:
         jump = hi - lo
         active = jump > 1e-9 * self.T["l3"]
         w = np.linspace(0.0, 1.0, split + 1)[1:-1]
+        # each level looks only into the sub-grids of the intervals the level before found hidden (the
+        # intervals elsewhere do not change): the rows of (Gl, phl, Tl, Al) are sequences of poses
+        Gl, phl, Tl, Al = G[None, :], ph[None, :], T[:, None, :], None if A is None else A[None, :]
+        new_G, new_ph, new_U, new_T = [], [], [], []
         for _ in range(levels):
-            H = T.min(axis=0)
-            hidden = hidden_intervals(T, H, ph, jump[G[:-1]], A) & (G[:-1] == G[1:]) & active[G[:-1]]
-            if not hidden.any():
+            rows, m = Gl.shape
+            Hl = Tl.min(axis=0)
+            g_flat = Gl.ravel()
+            hid = hidden_intervals(Tl.reshape(4, -1), Hl.ravel(), phl.ravel(), jump[g_flat[:-1]],
+                                   None if Al is None else Al.ravel())
+            # intervals within a row (a sequence) and of one design
+            hid = np.r_[hid, False].reshape(rows, m)[:, :-1] & (Gl[:, :-1] == Gl[:, 1:]) & active[Gl[:, :-1]]
+            if not hid.any():
                 break
-            i = np.nonzero(hidden)[0]
-            gi = G[i]
+            ri, ci = np.nonzero(hid)
+            gi = Gl[ri, ci]
+            order_h = np.argsort(gi, kind="stable")
+            ri, ci, gi = ri[order_h], ci[order_h], gi[order_h]
+            Hh = np.maximum(Hl[ri, ci], Hl[ri, ci + 1])
             over = np.nonzero(np.bincount(gi, minlength=nd) > max_intervals)[0]
             if over.size:
-                keep = np.ones(len(i), dtype=bool)
+                keep = np.ones(len(gi), dtype=bool)
                 for dd in over:
                     sel = np.nonzero(gi == dd)[0]
-                    ii = i[sel]
-                    closest = np.argsort(-np.maximum(H[ii], H[ii + 1]), kind="stable")[:max_intervals]
-                    m = np.zeros(len(sel), dtype=bool)
-                    m[closest] = True
-                    keep[sel] = m
-                i, gi = i[keep], gi[keep]
-            new = (ph[i, None] + (ph[i + 1] - ph[i])[:, None] * w[None, :]).ravel()
+                    closest = np.argsort(-Hh[sel], kind="stable")[:max_intervals]
+                    mk = np.zeros(len(sel), dtype=bool)
+                    mk[closest] = True
+                    keep[sel] = mk
+                ri, ci, gi = ri[keep], ci[keep], gi[keep]
+            a0, a1 = phl[ri, ci], phl[ri, ci + 1]
+            new = a0[:, None] + (a1 - a0)[:, None] * w[None, :]
             gnew = np.repeat(gi, len(w))
-            unew, Tnew, Anew = self.terms(seg, gnew, sh.wave.kinematics(new), turn=True)
-            G, ph, U, T = np.r_[G, gnew], np.r_[ph, new], np.r_[U, unew], np.c_[T, Tnew]
+            unew, Tnew, Anew = self.terms(seg, gnew, sh.wave.kinematics(new.ravel()), turn=True)
+            new_G.append(gnew)
+            new_ph.append(new.ravel())
+            new_U.append(unew)
+            new_T.append(Tnew)
+            k = len(gi)
+            Gl = np.repeat(gi, split + 1).reshape(k, split + 1)
+            phl = np.c_[a0, new, a1]
+            Tl = np.concatenate([Tl[:, ri, ci][:, :, None], Tnew.reshape(4, k, len(w)), Tl[:, ri, ci + 1][:, :, None]],
+                                axis=2)
+            if Al is not None:
+                Al = np.c_[Al[ri, ci], Anew.reshape(k, len(w)), Al[ri, ci + 1]]
+        if new_G:
+            G, ph = np.r_[G, np.concatenate(new_G)], np.r_[ph, np.concatenate(new_ph)]
+            U = np.r_[U, np.concatenate(new_U)]
+            T = np.c_[T, np.concatenate(new_T, axis=1)]
             order = np.lexsort((ph, G))
             G, ph, U, T = G[order], ph[order], U[order], T[:, order]
-            if A is not None:
-                A = np.r_[A, Anew][order]
         H = T.min(axis=0)
         inside = np.nan_to_num(H, nan=-1.0) >= 0.0
         first = np.r_[True, G[1:] != G[:-1]]
@@ -455,7 +485,6 @@ class _Batch:
     # -- backlash on the fitted CS ---------------------------------------------------------------------------
     def backlash(self, tables) -> dict:
         nd, sh = self.nd, self.sh
-        nm = sh.numerics
         ok = np.array([t is not None for t in tables])
         dummy = next((t for t in tables if t is not None), None)
         out = {(name, "fitted"): np.full(nd, np.nan) for name in FITTED_KEYS}
@@ -466,8 +495,6 @@ class _Batch:
         self.cs_rt = np.array([t.r_tangent for t in tabs])                 # (nd, 2)
         self.cs_lo = np.array([t.span[0] for t in tabs])
         self.cs_hi = np.array([t.span[1] for t in tabs])
-        u = np.linspace(0.0, self.T["l3"], nm.n_gap_flank, axis=-1)
-        _, self.X1, self.Y1 = self.flank_point(np.arange(nd)[:, None], u)
         dd = np.nonzero(ok)[0]
         nj = len(sh.phi1_j)
         # tooth pairs
@@ -491,30 +518,22 @@ class _Batch:
         out[("interference_margin_um", "fitted")][dd] = margin * 1e3
         return out
 
-    def theta_cs(self, R, rd):
-        """theta of the fitted CS at radii R of designs rd (R (n,) or (n, m), a design a row):
-        `FittedTable.theta_at` with each design's piece constants."""
-        return pieces_theta(self.cs_K[rd], self.cs_rt[rd], R)
-
-    def gap(self, rd, kin):
-        """gap_R (mm) of design rd[i] at the pose of kin[i] (NaN where not engaged): `GapModel.gap`."""
-        out = np.empty(len(rd))
-        r_c = self.sh.design.r_c
+    def fitted_gap(self, rd, kin) -> dict:
+        """`backlash.fitted_gap` of design rd[i] at the pose of kin[i], in blocks of GAP_BLOCK rows."""
+        out = []
         for b0 in range(0, len(rd), GAP_BLOCK):
             sl = slice(b0, b0 + GAP_BLOCK)
             r = rd[sl]
-            x2, y2 = to_s2(_col(_take(kin, sl)), self.X1[r], self.Y1[r])
-            cands, engaged = gap_candidates(x2, y2, self.cs_lo[r], self.cs_hi[r],
-                                            lambda R, rows, r=r: self.theta_cs(R, r[rows]))
-            best = np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
-            out[sl] = np.where(engaged, r_c * best, np.nan)
-        return out
+            out.append(fitted_gap(self.tooth(r), _take(kin, sl), self.cs_K[r], self.cs_rt[r],
+                                  self.cs_lo[r], self.cs_hi[r]))
+        return {k: np.concatenate([o[k] for o in out]) for k in ("gap", "overlap")}
+
+    def gap(self, rd, kin):
+        """gap_R (mm) of design rd[i] at the pose of kin[i] (NaN where not engaged): `GapModel.gap`."""
+        return self.sh.design.r_c * self.fitted_gap(rd, kin)["gap"]
 
     def overlap(self, rd, phi1):
-        kin = self.sh.wave.kinematics(phi1)
-        x2, y2 = to_s2(_col(kin), self.X1[rd], self.Y1[rd])
-        R = np.hypot(x2, y2)
-        return np.minimum(R.max(axis=1), self.cs_hi[rd]) - np.maximum(R.min(axis=1), self.cs_lo[rd])
+        return self.fitted_gap(rd, self.sh.wave.kinematics(phi1))["overlap"]
 
     def gap_at(self, rd, phi1):
         return self.gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)))
@@ -546,8 +565,7 @@ class _Batch:
         rows, li = rows[sel], top.ravel()[sel] + 1
         if rows.size:
             rd = dd[rows]
-            best_g, _ = zoom_minima(lambda x: self.gap_at(np.repeat(rd, x.shape[1]), x.ravel()).reshape(x.shape),
-                                    grid[li - 1], grid[li + 1])
+            best_g, _ = zoom_minima(lambda x: self.gap_at(rd, x.ravel()).reshape(x.shape), grid[li - 1], grid[li + 1])
             fin = np.isfinite(best_g)
             np.minimum.at(best, rows[fin], best_g[fin])
         return best

@@ -293,27 +293,57 @@ class BacklashSensitivity:
 
     # -- FS samples at poses ----------------------------------------------------------------------------
     def fs_at(self, phi1, idx):
-        """R, theta of FS sample idx[i] at pose phi1[i] (arrays of one length) with d/dp (total: the samples
-        move with l3) and d/dphi1, from the CasADi graphs: (R, th, dR (n, 3), dth (n, 3), dRf, dthf)."""
-        s, a = self.s, self.s.a
-        phi1, idx = np.asarray(phi1, float), np.asarray(idx, int)
+        """`fs_at_u` of the FS samples idx[i] of the sampled gap (they move with l3)."""
         u_all = self.model.u
-        u = u_all[idx]
-        du = (idx / (len(u_all) - 1))[:, None] * s.dl[2][None, :]
+        idx = np.asarray(idx, int)
+        return self.fs_at_u(phi1, u_all[idx], (idx / (len(u_all) - 1))[:, None] * self.s.dl[2][None, :])
+
+    def fs_at_u(self, phi1, u, du):
+        """R, theta of the FS flank point u[i] at pose phi1[i], u moving by du (n, 3) with the design, with
+        d/dp and d/dphi1 from the CasADi graphs: (R, th, dR (n, 3), dth (n, 3), dRf, dthf)."""
+        R, th, Rp, thp, Ru, thu, dRf, dthf = self.point_partials(phi1, u)
+        return R, th, Rp + Ru[:, None] * du, thp + thu[:, None] * du, dRf, dthf
+
+    def point_partials(self, phi1, u):
+        """R, theta of the FS flank points u[i] at poses phi1[i] and their partial derivatives from the
+        CasADi graphs: (R, th, dR/dp (n, 3), dth/dp (n, 3) at fixed u, dR/du, dth/du, dR/dphi1, dth/dphi1)."""
+        s, a = self.s, self.s.a
+        phi1, u = np.asarray(phi1, float), np.asarray(u, float)
         seg = a.tooth.segment_index(u)
         n = len(u)
-        R, th = np.zeros(n), np.zeros(n)
-        dR, dth, dRf, dthf = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n)
+        out = [np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))] + [np.zeros(n) for _ in range(4)]
         for k in range(3):
             m = np.nonzero(seg == k)[0]
             if m.size == 0:
                 continue
             pt = s.m.call(s.m.point[k], s.p, s.turns, u[m][None, :], phi1[m][None, :])
-            R[m], th[m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
-            dR[m] = blocks(pt["dR_dp"], 3)[:, 0] + np.ravel(pt["dR_du"])[:, None] * du[m]
-            dth[m] = blocks(pt["dtheta_dp"], 3)[:, 0] + np.ravel(pt["dtheta_du"])[:, None] * du[m]
-            dRf[m], dthf[m] = np.ravel(pt["dR_dphi1"]), np.ravel(pt["dtheta_dphi1"])
-        return R, th, dR, dth, dRf, dthf
+            out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
+            out[2][m], out[3][m] = blocks(pt["dR_dp"], 3)[:, 0], blocks(pt["dtheta_dp"], 3)[:, 0]
+            for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):
+                out[4 + i][m] = np.ravel(pt[key])
+        return tuple(out)
+
+    def _end_motion(self, u):
+        """du/dp of flank points held at their place: the root end D moves with l3, every other point is
+        held at fixed u (the tip end A is u = 0; elsewhere the point is stationary in what it serves)."""
+        return np.where((np.asarray(u) == self.s.a.tooth.l3)[:, None], self.s.dl[2][None, :], 0.0)
+
+    def _exact_gap_grads(self, phi1):
+        """`gap_grads` against the fitted CS: the active point of `backlash.fitted_gap` - a stationary
+        point of the gap along the flank (envelope: held at fixed u), an end of the flank, or where the
+        flank crosses an end of the CS span (u moves so that R stays there, with the design and the pose)."""
+        ex = self.model.fitted(phi1)
+        u = ex["u"]
+        R, th, Rp, thp, Ru, thu, Rf, thf = self.point_partials(phi1, u)
+        du, duf = self._end_motion(u), np.zeros(len(u))
+        span = ex["kind"] > 0
+        du[span] = -Rp[span] / Ru[span, None]
+        duf[span] = -Rf[span] / Ru[span]
+        dR, dth = Rp + Ru[:, None] * du, thp + thu[:, None] * du
+        dRf, dthf = Rf + Ru * duf, thf + thu * duf
+        t, tp, tR = self.cs_theta(R)
+        r_c = self.model.r_c
+        return r_c * (t - th), r_c * (tp + tR[:, None] * dR - dth), r_c * (tR * dRf - dthf)
 
     def _extreme_samples(self, phi1):
         """Numeric FS radii at poses phi1: (R (n, n_u), index of the least, index of the largest)."""
@@ -324,6 +354,8 @@ class BacklashSensitivity:
         """gap_R at poses phi1 from the CasADi graphs, its d/dp at fixed pose (n, 3) and d/dphi1 (mm), each
         from the candidate that is active in the numeric solution; all poses in one pass."""
         phi1 = np.atleast_1d(np.asarray(phi1, float))
+        if self.model.exact:
+            return self._exact_gap_grads(phi1)
         n = len(phi1)
         active = self.model.active(phi1)
         kind = np.array([k for k, _ in active])
@@ -423,8 +455,13 @@ class BacklashSensitivity:
 
     def _edge_pose_grad(self, phi1: float) -> np.ndarray:
         """d(pose where the common span closes)/dp: overlap = min(R_fs_max, hi) - max(R_fs_min, lo) = 0."""
-        _, i_min, i_max = self._extreme_samples(np.array([phi1]))
-        R, _, dR, _, dRf, _ = self.fs_at(np.array([phi1, phi1]), np.r_[i_min, i_max])
+        if self.model.exact:
+            ex = self.model.fitted(np.array([phi1]))
+            u = np.r_[ex["u_rmin"], ex["u_rmax"]]
+            R, _, dR, _, dRf, _ = self.fs_at_u(np.array([phi1, phi1]), u, self._end_motion(u))
+        else:
+            _, i_min, i_max = self._extreme_samples(np.array([phi1]))
+            R, _, dR, _, dRf, _ = self.fs_at(np.array([phi1, phi1]), np.r_[i_min, i_max])
         lo_cs, hi_cs = self.model.cs.span
         d_lo, d_hi = self.cs_span_grads()
         top = (dR[1], dRf[1]) if R[1] <= hi_cs else (d_hi, 0.0)
