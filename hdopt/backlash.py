@@ -220,27 +220,30 @@ def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
 
 def _zoom_minima(model: GapModel, lo, hi):
     """The refined least gap in each bracket [lo_i, hi_i], as candidates (`zoom_minima`)."""
-    best_g, best_x = zoom_minima(lambda x: model.gap(x.ravel()).reshape(x.shape), lo, hi)
+    best_g, best_x = zoom_minima(model.gap, lo, hi)
     return [(float(g), float(x), "zoom") for g, x in zip(best_g, best_x) if np.isfinite(g)]
 
 
-def zoom_minima(gap, lo, hi, xatol: float = 1e-9, probe: float = 1e-6):
+def zoom_minima(gap, lo, hi, xatol: float = 1e-9, probe: float = 1e-6, subset: bool = False):
     """Interior local minima of the gap in the brackets [lo_i, hi_i], by bounded Brent
     (`roots.bounded_minima`, all brackets at once) in the bracket's own coordinate t = (x - lo) / (hi - lo),
     so that Brent's relative tolerance is one of the bracket (xatol: about 1e-9 of a ~3 deg bracket).
-    gap maps poses x (brackets, 1) to gaps of that shape (NaN: not engaged, taken as far above any gap).
-    A minimum that is not interior - at an end of the bracket, or at an end of engagement (the flank not
-    engaged `probe` of the bracket beside it) - is not one: those are the grid's and the edges' values.
-    Returns the least gap of each bracket (inf where it has no interior minimum) and its pose."""
+    gap maps poses x (one per bracket) to their gaps (NaN: not engaged, taken as far above any gap);
+    with subset, gap(x, idx) gives those of the brackets idx only. A minimum that is not interior - at
+    an end of the bracket, or at an end of engagement (the flank not engaged `probe` of the bracket beside
+    it) - is not one: those are the grid's and the edges' values. Returns the least gap of each bracket
+    (inf where it has no interior minimum) and its pose."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    every = np.arange(lo.size)
 
-    def f(t):
-        g = np.asarray(gap((lo + t * (hi - lo))[:, None]), dtype=float).reshape(t.shape)
+    def f(t, idx):
+        x = lo[idx] + t * (hi[idx] - lo[idx])
+        g = np.asarray(gap(x, idx) if subset else gap(x), dtype=float)
         return np.where(np.isfinite(g), g, FAR)
 
-    t, g = bounded_minima(f, np.zeros(lo.shape), np.ones(lo.shape), xatol=xatol)
+    t, g = bounded_minima(f, np.zeros(lo.shape), np.ones(lo.shape), xatol=xatol, subset=True)
     interior = (t > probe) & (t < 1.0 - probe) & (g < FAR)
-    interior &= (f(np.clip(t - probe, 0.0, 1.0)) < FAR) & (f(np.clip(t + probe, 0.0, 1.0)) < FAR)
+    interior &= (f(np.clip(t - probe, 0.0, 1.0), every) < FAR) & (f(np.clip(t + probe, 0.0, 1.0), every) < FAR)
     return np.where(interior, g, np.inf), lo + t * (hi - lo)
 
 
@@ -289,111 +292,100 @@ def smooth_metrics(result: BacklashResult, tau: float) -> dict[str, float]:
 # kept where they lie on their segment, and the least theta_CS(R) - theta of them is the gap.
 SPAN_TOL = 1e-9          # mm: a candidate this far outside the CS span (rounding) still counts
 EXACT_KINDS = ("stationary", "span_lo", "span_hi")
+SIGNS = np.array([1.0, -1.0]).reshape(2, 1, 1, 1)          # the two solutions of a cos a = c
+# the segments and kinds of the candidates, in their order in _fitted_candidates: the convex, then the
+# concave arc (each: 8 tangencies to the CS arcs, then 2 x (2 to the CS line, crossings of lo and hi,
+# nearest and farthest)); the line (8 tangencies, the crossings of lo, hi and the two CS tangent radii,
+# two roots each, nearest); the ends A, B, C, D
+ARC_KINDS = np.r_[np.zeros(8, int), np.tile([0, 0, 1, 2, 0, 0], 2)]
+LINE_KINDS = np.r_[np.zeros(8, int), [1, 2, 0, 0, 1, 2, 0, 0], [0]]
+CAND_SEG = np.r_[np.zeros(20, int), np.full(20, 2), np.full(17, 1), [0, 0, 2, 2]]
+CAND_KIND = np.r_[ARC_KINDS, ARC_KINDS, LINE_KINDS, np.zeros(4, int)]
 
 
 def _rows(t, n):
     """The tooth fields the exact gap reads, one row per pose (n,)."""
     def b(v):
-        return np.broadcast_to(np.asarray(v, dtype=float), (n,))
+        v = np.asarray(v, dtype=float)
+        return v if v.shape == (n,) else np.broadcast_to(v, (n,))
     ns = {f: b(getattr(t, f)) for f in ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")}
     ns.update({f: tuple(b(c) for c in getattr(t, f)) for f in ("O_a", "O_f", "B")})
     return SimpleNamespace(**ns)
 
 
 def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
-    """Candidate points of the exact gap, relative to O2 in S1: (px, py, valid, seg, kind), each (n, m);
-    kind indexes EXACT_KINDS (1, 2: where the flank crosses an end of the span)."""
-    P, V, SEG, KIND = [], [], [], []
-
-    def add(px, py, ok, seg, kind):
-        P.append((px, py))
-        V.append(ok)
-        SEG.append(seg)
-        KIND.append(kind)
-
+    """Candidate points of the exact gap, relative to O2 in S1: (px, py, valid, seg, kind), each (m, n)
+    but seg and kind (m,); kind indexes EXACT_KINDS (1, 2: where the flank crosses an end of the span).
+    The candidates of a kind are worked out together, a row of the (m, n) arrays each."""
     sg, cg = np.sin(t.gamma), np.cos(t.gamma)
+    kc = np.stack([c[0] for c in circles])                 # (2, n): the CS arcs' centre distances, radii
+    rc = np.stack([c[1] for c in circles])
+    blocks = []
     for seg in (0, 2):
-        for px, py, ok, kind in _arc_candidates(seg, t, o2x, o2y, sg, cg, circles, d_line, lo, hi):
-            add(px, py, ok, seg, kind)
+        blocks.append(_arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi))
     # the line: B + s (sin g, -cos g), 0 <= s <= l2 - l1; outward normal n = (cos g, sin g) = e(theta_n)
     wx, wy = t.B[0] - o2x, t.B[1] - o2y
     b = wx * sg - wy * cg
     df = wx * cg + wy * sg
-    span = t.l2 - t.l1
-
-    def on_line(s):
-        return (s >= 0.0) & (s <= span)
-
     with np.errstate(invalid="ignore"):
-        for kc, r in circles:                          # tangent to a CS arc
-            for tau in (1.0, -1.0):
-                c = (df + tau * r) / kc
-                s_ = np.sqrt(1.0 - c * c)
-                for sign in (1.0, -1.0):
-                    px = kc * (cg * c + sign * sg * s_) - tau * r * cg
-                    py = kc * (sg * c - sign * cg * s_) - tau * r * sg
-                    add(px, py, on_line((px - wx) * sg - (py - wy) * cg), 1, 0)
-        w2 = wx * wx + wy * wy
-        for kind, Rb in ((1, lo), (2, hi), (0, rt[:, 0]), (0, rt[:, 1])):    # at a radius
-            q = np.sqrt(b * b - w2 + Rb * Rb)
-            for s in (-b + q, -b - q):
-                add(wx + s * sg, wy - s * cg, on_line(s), 1, kind)
-        add(wx - b * sg, wy + b * cg, on_line(-b), 1, 0)  # nearest to O2
+        # tangent to a CS arc: the arc's centre at distance r from the turned line, on either side
+        tr = SIGNS[:, 0] * rc                              # (2, 2, n): either side; CS arc
+        c = (df + tr) / kc
+        s_ = SIGNS * np.sqrt(1.0 - c * c)                  # (2, 2, 2, n): and the turn
+        px_t = kc * (cg * c + sg * s_) - tr * cg
+        py_t = kc * (sg * c - cg * s_) - tr * sg
+        s_t = ((px_t - wx) * sg - (py_t - wy) * cg).reshape(8, -1)
+        # at a radius (the span's ends, the CS tangent radii), and nearest to O2
+        Rb = np.stack([lo, hi, rt[:, 0], rt[:, 1]])
+        q = np.sqrt(b * b - wx * wx - wy * wy + Rb * Rb)
+    s_all = np.concatenate([s_t, -b + q, -b - q, -b[None]])
+    blocks.append((wx + s_all * sg, wy - s_all * cg, (s_all >= 0.0) & (s_all <= t.l2 - t.l1), 1, LINE_KINDS))
     # the ends of the segments: A, B, C, D
-    n = np.shape(o2x)[0]
-    yes = np.ones(n, dtype=bool)
-    for seg, (cx, cy), rho, psi in ((0, t.O_a, t.rho_a, t.psi_a), (0, t.O_a, t.rho_a, t.gamma),
-                                   (2, t.O_f, -t.rho_f, t.gamma), (2, t.O_f, -t.rho_f, t.psi_d)):
-        add(cx + rho * np.cos(psi) - o2x, cy + rho * np.sin(psi) - o2y, yes, seg, 0)
-    px = np.stack([p[0] for p in P])
-    py = np.stack([p[1] for p in P])
-    return px, py, np.stack(V), np.array(SEG), np.array(KIND)
+    ends_r = np.stack([t.rho_a, t.rho_a, -t.rho_f, -t.rho_f])
+    ends_psi = np.stack([t.psi_a, t.gamma, t.gamma, t.psi_d])
+    ends_cx = np.stack([t.O_a[0], t.O_a[0], t.O_f[0], t.O_f[0]])
+    ends_cy = np.stack([t.O_a[1], t.O_a[1], t.O_f[1], t.O_f[1]])
+    blocks.append((ends_cx + ends_r * np.cos(ends_psi) - o2x, ends_cy + ends_r * np.sin(ends_psi) - o2y,
+                   np.ones(ends_r.shape, dtype=bool), None, None))
+    px = np.concatenate([bk[0] for bk in blocks])
+    py = np.concatenate([bk[1] for bk in blocks])
+    valid = np.concatenate([bk[2] for bk in blocks])
+    return px, py, valid, CAND_SEG, CAND_KIND
 
 
-def _arc_candidates(seg, t, o2x, o2y, sg, cg, circles, d_line, lo, hi):
-    """The candidates of `_fitted_candidates` on the FS arc seg (0 convex, 2 concave): (px, py, on the
-    arc, kind) each; the arc is centre + sgn rho (cos psi, sin psi), psi from gamma to its end's angle."""
+def _arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi):
+    """The candidates of `_fitted_candidates` on the FS arc seg (0 convex, 2 concave), the arc being
+    centre + sgn rho (cos psi, sin psi) with psi from gamma to its end's angle: (px, py, on the arc (m, n),
+    seg, kind (m,)). Each is K + lam e(theta_K -+ a) (K: the centre, from O2; e(theta): the unit vector
+    at theta, clockwise from +y), or, for a tangency to a CS arc, on the line of the two centres."""
     cx, cy = (t.O_a if seg == 0 else t.O_f)
     rho, sgn, psi_end = (t.rho_a, 1.0, t.psi_a) if seg == 0 else (t.rho_f, -1.0, t.psi_d)
-    ex_end, ey_end = np.cos(psi_end), np.sin(psi_end)
     kx, ky = cx - o2x, cy - o2y
     kn = np.hypot(kx, ky)
-    ux, uy = kx / kn, ky / kn                          # e(theta_K): theta clockwise from +y
-    out = []
-
-    def add(px, py, kind=0):
-        dx, dy = sgn * (px - kx), sgn * (py - ky)      # along (cos psi, sin psi) of the point
-        out.append((px, py, (cg * dy - sg * dx >= 0.0) & (dx * ey_end - dy * ex_end >= 0.0), kind))
-
-    def turned(c, s, sign):
-        """e(theta_K - sign a) with cos a = c, sin a = s."""
-        return ux * c - sign * uy * s, uy * c + sign * ux * s
-
+    ux, uy = kx / kn, ky / kn                              # e(theta_K)
     with np.errstate(invalid="ignore", divide="ignore"):
-        for kc, r in circles:                          # tangent to a CS arc: |centres| = rho + r or |rho - r|
-            for D, sig in ((rho + r, 1.0), (np.abs(rho - r), np.where(rho >= r, 1.0, -1.0))):
-                c = (kn * kn + kc * kc - D * D) / (2.0 * kn * kc)
-                s = np.sqrt(1.0 - c * c)
-                for sign in (1.0, -1.0):
-                    bx, by = turned(c, s, sign)
-                    vx, vy = kc * bx - kx, kc * by - ky
-                    f = sig * rho / np.hypot(vx, vy)
-                    add(kx + f * vx, ky + f * vy)
-        for tau in (1.0, -1.0):                        # tangent to the CS line
-            c = (d_line + tau * rho) / kn
-            s = np.sqrt(1.0 - c * c)
-            for sign in (1.0, -1.0):
-                ex, ey = turned(c, s, sign)
-                add(kx - tau * rho * ex, ky - tau * rho * ey)
-        for kind, Rb in ((1, lo), (2, hi)):            # crossing an end of the span
-            c = sgn * (Rb * Rb - kn * kn - rho * rho) / (2.0 * rho * kn)
-            s = np.sqrt(1.0 - c * c)
-            for sign in (1.0, -1.0):
-                ex, ey = turned(c, s, sign)
-                add(kx + sgn * rho * ex, ky + sgn * rho * ey, kind)
-        for sign in (1.0, -1.0):                       # nearest to and farthest from O2
-            add(kx + sign * rho * ux, ky + sign * rho * uy)
-    return out
+        # tangent to a CS arc: the turned centres |rho + r| or |rho - r| apart; the point on their line
+        D = np.stack([rho + rc, np.abs(rho - rc)])         # (2, 2, n): external, internal; CS arc
+        sig = np.stack([np.ones_like(rc), np.where(rho >= rc, 1.0, -1.0)])
+        c = (kn * kn + kc * kc - D * D) / (2.0 * kn * kc)
+        s = SIGNS * np.sqrt(1.0 - c * c)                   # (2, 2, 2, n): and the side
+        vx = (kc * (ux * c - uy * s) - kx).reshape(8, -1)
+        vy = (kc * (uy * c + ux * s) - ky).reshape(8, -1)
+        f = np.broadcast_to(sig * rho, (2, 2, 2, len(kn))).reshape(8, -1) / np.hypot(vx, vy)
+        px_a, py_a = kx + f * vx, ky + f * vy
+        # K + lam e(theta_K -+ a): tangent to the CS line (the centre at d +- rho from O2 along its
+        # normal), crossing an end of the span (|p| = lo, hi), nearest to and farthest from O2 (a = 0)
+        lam = np.stack([-rho, rho, sgn * rho, sgn * rho, rho, -rho])
+        c = np.stack([(d_line + rho) / kn, (d_line - rho) / kn,
+                      sgn * (lo * lo - kn * kn - rho * rho) / (2.0 * rho * kn),
+                      sgn * (hi * hi - kn * kn - rho * rho) / (2.0 * rho * kn), np.ones_like(kn), np.ones_like(kn)])
+        s = SIGNS[:, 0] * np.sqrt(1.0 - c * c)             # (2, 6, n)
+        px_b = (kx + lam * (ux * c - uy * s)).reshape(12, -1)
+        py_b = (ky + lam * (uy * c + ux * s)).reshape(12, -1)
+    px, py = np.concatenate([px_a, px_b]), np.concatenate([py_a, py_b])
+    dx, dy = sgn * (px - kx), sgn * (py - ky)              # along (cos psi, sin psi) of the point
+    on = (cg * dy - sg * dx >= 0.0) & (dx * np.sin(psi_end) - dy * np.cos(psi_end) >= 0.0)
+    return px, py, on, seg, ARC_KINDS
 
 
 def _u_of(t, seg, px, py):

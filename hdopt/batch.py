@@ -45,7 +45,7 @@ FITTED_KEYS = {"backlash_max_um": "max", "backlash_mean_um": "mean", "backlash_s
                "interference_margin_um": "margin"}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
 GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
-CHUNK = 100                # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
+CHUNK = 1000               # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
 
 last_stats: dict = {}
 
@@ -286,10 +286,10 @@ class _Batch:
         b = np.r_[ph[s_in], ph[e_in + 1]]
         gr = np.r_[G[s_in], G[e_in]]
 
-        def margin(x):
-            return self.terms(seg, gr, sh.wave.kinematics(x))[1].min(axis=0)
+        def margin(x, idx):
+            return self.terms(seg, gr[idx], sh.wave.kinematics(x))[1].min(axis=0)
 
-        roots = bracketed_roots(margin, a, b)
+        roots = bracketed_roots(margin, a, b, subset=True)
         u_roots = self.contact_u(seg, gr, sh.wave.kinematics(roots, pose=False))[0]
         nrun = len(start)
         run_of_root = np.r_[np.nonzero(has_lo)[0], np.nonzero(has_hi)[0]]
@@ -327,10 +327,10 @@ class _Batch:
                 sel = chain == level
                 tj, sg, gt = turn[sel], sgn_t[sel], kg[turn[sel]]
 
-                def neg_u(x, sg=sg, gt=gt):
-                    return -sg * self.contact_u(seg, gt, sh.wave.kinematics(x, pose=False))[0]
+                def neg_u(x, idx, sg=sg, gt=gt):
+                    return -sg[idx] * self.contact_u(seg, gt[idx], sh.wave.kinematics(x, pose=False))[0]
 
-                xf, fx = bounded_minima(neg_u, kph[tj - 1], kph[tj + 1], xatol=1e-13)
+                xf, fx = bounded_minima(neg_u, kph[tj - 1], kph[tj + 1], xatol=1e-13, subset=True)
                 kph[tj] = xf
                 ku[tj] = self.on_segment(seg, gt, -sg * fx)
         else:
@@ -421,11 +421,11 @@ class _Batch:
                 continue
             gm, target = qg[m], qu[m]
 
-            def fun(x, seg=seg, gm=gm, target=target):
-                u = self.contact_u(seg, gm, sh.wave.kinematics(x, pose=False))[0]
-                return self.on_segment(seg, gm, u) - target
+            def fun(x, idx, seg=seg, gm=gm, target=target):
+                u = self.contact_u(seg, gm[idx], sh.wave.kinematics(x, pose=False))[0]
+                return self.on_segment(seg, gm[idx], u) - target[idx]
 
-            root[m] = bracketed_roots(fun, ta[m], tb[m])
+            root[m] = bracketed_roots(fun, ta[m], tb[m], subset=True)
         order = np.lexsort((root, qu, qg))
         g, u, phi1 = qg[order], qu[order], root[order]
         if g.size == 0:                                # no flank point of any design in a piece
@@ -549,7 +549,7 @@ class _Batch:
         er, ei = np.nonzero(np.diff(finite.astype(int), axis=1) != 0)
         if er.size:
             rd = dd[er]
-            roots = bracketed_roots(lambda x: self.overlap(rd, x), grid[ei], grid[ei + 1])
+            roots = bracketed_roots(lambda x, idx: self.overlap(rd[idx], x), grid[ei], grid[ei + 1], subset=True)
             lo_in = finite[er, ei]
             g0 = self.gap_at(rd, roots)
             g1 = self.gap_at(rd, np.where(lo_in, roots - 1e-12, roots + 1e-12))
@@ -565,7 +565,7 @@ class _Batch:
         rows, li = rows[sel], top.ravel()[sel] + 1
         if rows.size:
             rd = dd[rows]
-            best_g, _ = zoom_minima(lambda x: self.gap_at(rd, x.ravel()).reshape(x.shape), grid[li - 1], grid[li + 1])
+            best_g, _ = zoom_minima(lambda x, idx: self.gap_at(rd[idx], x), grid[li - 1], grid[li + 1], subset=True)
             fin = np.isfinite(best_g)
             np.minimum.at(best, rows[fin], best_g[fin])
         return best

@@ -290,16 +290,18 @@ def fit_circles(x, y, grp, ng: int, iters: int = 50):
     good = cnt >= 3
     X, Y = (x - x0[grp]) / s[grp], (y - y0[grp]) / s[grp]
 
-    def normal(cols, rhs):
-        """The least-squares step of each group: its normal equations, solved."""
-        M = np.empty((ng, 3, 3))
-        v = np.empty((ng, 3))
+    def normal(cols, rhs, g=grp, rows=None):
+        """The least-squares step of each group (of the points of groups g; rows: the groups solved):
+        its normal equations, solved."""
+        sel = np.arange(ng) if rows is None else rows
+        M = np.empty((len(sel), 3, 3))
+        v = np.empty((len(sel), 3))
         for i in range(3):
-            v[:, i] = np.bincount(grp, cols[i] * rhs, ng)
+            v[:, i] = np.bincount(g, cols[i] * rhs, ng)[sel]
             for j in range(i, 3):
-                M[:, i, j] = M[:, j, i] = np.bincount(grp, cols[i] * cols[j], ng)
-        M[~good] = np.eye(3)
-        v[~good] = 0.0
+                M[:, i, j] = M[:, j, i] = np.bincount(g, cols[i] * cols[j], ng)[sel]
+        M[~good[sel]] = np.eye(3)
+        v[~good[sel]] = 0.0
         # the pseudo-inverse: points on a line (no finite circle) give a finite step, not an exception
         return (np.linalg.pinv(M) @ v[..., None])[..., 0]
 
@@ -312,14 +314,18 @@ def fit_circles(x, y, grp, ng: int, iters: int = 50):
     for _ in range(iters):
         if not run.any():
             break
-        dx, dy = X - cx[grp], Y - cy[grp]
+        rows = np.nonzero(run)[0]
+        m = run[grp]                                           # the points of the groups still moving
+        g, Xm, Ym = grp[m], X[m], Y[m]
+        dx, dy = Xm - cx[g], Ym - cy[g]
         d = np.maximum(np.hypot(dx, dy), 1e-300)
-        step = normal((-dx / d, -dy / d, -one), r[grp] - d)
-        step[~run] = 0.0
-        cx, cy, r = cx + step[:, 0], cy + step[:, 1], r + step[:, 2]
-        size = np.max(np.abs(step) / (1.0 + np.abs(np.c_[cx, cy, r])), axis=1)
-        last = np.where(run, size, last)
-        run &= size > 1e-15
+        step = normal((-dx / d, -dy / d, -one[m]), r[g] - d, g, rows)
+        cx[rows], cy[rows], r[rows] = cx[rows] + step[:, 0], cy[rows] + step[:, 1], r[rows] + step[:, 2]
+        size = np.max(np.abs(step) / (1.0 + np.abs(np.c_[cx[rows], cy[rows], r[rows]])), axis=1)
+        # settled: the step below roundoff, or near it and no longer shrinking (roundoff's own floor)
+        moving = (size > 1e-15) & ~((size <= 1e-13) & (size > 0.5 * last[rows]))
+        last[rows] = size
+        run[rows] = moving
     for q in np.nonzero(good & (last > 1e-10))[0]:            # not settled: Levenberg-Marquardt
         m = grp == q
         Xq, Yq = X[m], Y[m]
