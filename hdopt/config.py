@@ -106,7 +106,7 @@ class ParallelConfig(_Section):
     workers: int = Field(2, ge=1, le=1024, description="worker processes (processes, local dask cluster)")
     scheduler_address: str | None = Field(None, min_length=1, description="dask: connect to this scheduler")
     batch_size: int | None = Field(None, ge=1, le=1_000_000,
-                                   description="designs a task; default: a generation in 8 batches")
+                                   description="designs a task; default: a generation in one batch a worker")
     retries: int = Field(3, ge=0, le=100, description="times a batch is resubmitted after its worker died")
 
 

@@ -4,9 +4,10 @@
         r = ev.evaluate(X, first_id)      # X (n, 3) = rho_a [mm], rho_f [mm], gamma_deg [deg]
         r.F, r.G, r.status, r.rule, r.error
 
-Every backend cuts the designs into the same batches (`optimise.parallel.batch_size`, by default a
-generation in 8 batches) and runs the same function on each, `evaluate_batch`, so the backend never
-changes a result. `evaluate_batch` builds `hdopt.Objectives` once per process from the config dict (a
+A backend cuts the designs into batches (`optimise.parallel.batch_size` each; by default a generation
+in one batch a worker: serial, one) and runs the same function on each, `evaluate_batch`. A design's
+numbers do not depend on the batch it is in (`Objectives.evaluate` works out every design on its own,
+bit for bit), so the backend never changes a result. `evaluate_batch` builds `hdopt.Objectives` once per process from the config dict (a
 per-process cache: a pool initializer or a Dask worker plugin warms it) and never raises for one design:
 a design whose evaluation raises is `failed`, with its error text; one the model rejects is `invalid`,
 with its rule. A batch whose worker dies is resubmitted (`optimise.parallel.retries` times, then its
@@ -36,8 +37,15 @@ import numpy as np
 from .errors import ConfigError, HdoptError
 
 OK, INVALID, FAILED = "ok", "invalid", "failed"
+# the local Dask cluster's workers: single-threaded BLAS (as Dask sets it), but glibc's own malloc tuning
+# - Dask's MALLOC_TRIM_THRESHOLD_=65536 turns every numpy temporary above 128 kB into an mmap/munmap with
+# its page faults (the batched model runs 35% slower so) - and no statistical profiler (it takes the GIL
+# every 10 ms from the evaluation)
+LOCAL_WORKER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+    "distributed.worker.profile.enabled": False,
+}
 FAULT_ENV, FAULT_STATE_ENV = "HDOPT_FAULT_INJECT", "HDOPT_FAULT_STATE"
-BATCHES_PER_GENERATION = 8
 
 
 @dataclass(frozen=True)
@@ -194,11 +202,11 @@ def evaluate_batch(config: dict, X, first_id: int) -> BatchResult:
     return BatchResult.concat(parts, k, c)
 
 
-def partition(n: int, batch_size: int | None) -> list[slice]:
-    """The batches of n designs: batch_size each (default ceil(n / 8)); the same on every backend."""
+def partition(n: int, batch_size: int | None, slots: int = 1) -> list[slice]:
+    """The batches of n designs: batch_size each (default: one batch for each of `slots` workers)."""
     if n == 0:
         return []
-    size = batch_size or max(1, math.ceil(n / BATCHES_PER_GENERATION))
+    size = batch_size or max(1, math.ceil(n / max(1, slots)))
     return [slice(i, min(i + size, n)) for i in range(0, n, size)]
 
 
@@ -207,6 +215,7 @@ class Evaluator:
     """Cuts designs into batches and evaluates them in order (serial); subclasses run batches elsewhere."""
 
     backend = "serial"
+    slots = 1                                # batches a generation is cut into by default (its workers)
 
     def __init__(self, config: dict, k: int, c: int, batch_size: int | None = None, retries: int = 3):
         self.config, self.k, self.c = config, k, c
@@ -218,7 +227,7 @@ class Evaluator:
 
     def evaluate(self, X, first_id: int) -> BatchResult:
         X = np.asarray(X, dtype=float).reshape(-1, 3)
-        jobs = [(X[s], first_id + s.start) for s in partition(len(X), self.batch_size)]
+        jobs = [(X[s], first_id + s.start) for s in partition(len(X), self.batch_size, self.slots)]
         return BatchResult.concat(self._run(jobs), self.k, self.c)
 
     def _run(self, jobs) -> list[BatchResult]:
@@ -268,7 +277,7 @@ class ProcessEvaluator(Evaluator):
 
     def __init__(self, config, k, c, batch_size=None, retries=3, workers: int = 2):
         super().__init__(config, k, c, batch_size, retries)
-        self.workers = workers
+        self.workers = self.slots = workers
         self._pool = None
         self._start()
 
@@ -304,14 +313,16 @@ class DaskEvaluator(Evaluator):
         super().__init__(config, k, c, batch_size, retries)
         import logging
 
+        import dask
         from distributed import Client, LocalCluster
 
         self.workers, self.address = workers, address
         self.cluster = None
         try:
             if address is None:
-                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                            dashboard_address=None, silence_logs=logging.ERROR)
+                with dask.config.set(LOCAL_WORKER_CONFIG):
+                    self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                dashboard_address=None, silence_logs=logging.ERROR)
                 self.client = Client(self.cluster)
             else:
                 self.client = Client(address, timeout=20)
@@ -320,6 +331,7 @@ class DaskEvaluator(Evaluator):
             where = f"the Dask scheduler at {address}" if address else "a local Dask cluster"
             raise HdoptError(f"cannot start or reach {where}: {exc}") from None
         self.client.register_plugin(BuildObjectives(config), name=BuildObjectives.name)
+        self.slots = len(self.client.scheduler_info(n_workers=-1).get("workers", {})) or workers
         self._round = 0
 
     def describe(self) -> dict:

@@ -16,13 +16,16 @@ def config():
     return hdopt.load_config(REPO / "configs" / "seed_base.yaml", FAST).as_dict()
 
 
-@pytest.mark.parametrize("n,size", [(0, None), (1, None), (7, None), (8, None), (100, None), (10, 3), (10, 20)])
-def test_partition_covers_every_design_once(n, size):
-    parts = partition(n, size)
+@pytest.mark.parametrize("n,size,slots", [(0, None, 1), (1, None, 1), (7, None, 2), (8, None, 2), (100, None, 1),
+                                          (100, None, 3), (10, 3, 1), (10, 20, 2)])
+def test_partition_covers_every_design_once(n, size, slots):
+    parts = partition(n, size, slots)
     covered = [i for s in parts for i in range(s.start, s.stop)]
     assert covered == list(range(n))
     if size is None and n:
-        assert len(parts) <= 8
+        assert len(parts) == min(n, slots)            # by default one batch a worker
+    elif n:
+        assert max(s.stop - s.start for s in parts) == min(size, n)
 
 
 def test_batch_equals_objectives_and_flags_invalid(config):
