@@ -71,6 +71,11 @@ class GapModel:
         kin = self.wave.kinematics(np.atleast_1d(np.asarray(phi1, dtype=float)))
         return fitted_gap(self.tooth, kin, cs.constants, cs.r_tangent, *cs.span)
 
+    def gap_slope(self, phi1):
+        """(gap_R (mm), d gap_R / d phi1 (mm per rad)) at poses phi1, against the fitted CS."""
+        ex = self.fitted(phi1)
+        return self.r_c * ex["gap"], self.r_c * ex["slope"]
+
     def overlap(self, phi1):
         """Length of the common radial span (negative: no overlap)."""
         if self.exact:
@@ -214,37 +219,72 @@ def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
     loc = [i for i in range(1, len(c) - 1) if finite[i] and c[i] <= c[i - 1] and c[i] <= c[i + 1]]
     loc = sorted(loc, key=lambda i: c[i])[:n_local]
     if loc:
-        cands.extend(_zoom_minima(model, grid[np.array(loc) - 1], grid[np.array(loc) + 1]))
+        li = np.array(loc)
+        best_g, best_x = zoom_minima(model.gap_slope if model.exact else model.gap, grid[li - 1], grid[li + 1],
+                                     grid[li])
+        cands.extend((float(g), float(x), "zoom") for g, x in zip(best_g, best_x) if np.isfinite(g))
     return cands
 
 
-def _zoom_minima(model: GapModel, lo, hi):
-    """The refined least gap in each bracket [lo_i, hi_i], as candidates (`zoom_minima`)."""
-    best_g, best_x = zoom_minima(model.gap, lo, hi)
-    return [(float(g), float(x), "zoom") for g, x in zip(best_g, best_x) if np.isfinite(g)]
+def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6, subset: bool = False,
+                max_steps: int = 12):
+    """Interior local minima of the gap in the brackets [lo_i, hi_i] around the grid's local minima mid_i.
+    gap(x) - with subset gap(x, idx), the brackets idx only - gives the gaps at poses x (one per bracket;
+    NaN: not engaged), or (gaps, slopes d gap/d phi1). Returns the least gap of each bracket (inf where it
+    has no interior minimum) and its pose.
 
-
-def zoom_minima(gap, lo, hi, xatol: float = 1e-9, probe: float = 1e-6, subset: bool = False):
-    """Interior local minima of the gap in the brackets [lo_i, hi_i], by bounded Brent
-    (`roots.bounded_minima`, all brackets at once) in the bracket's own coordinate t = (x - lo) / (hi - lo),
-    so that Brent's relative tolerance is one of the bracket (xatol: about 1e-9 of a ~3 deg bracket).
-    gap maps poses x (one per bracket) to their gaps (NaN: not engaged, taken as far above any gap);
-    with subset, gap(x, idx) gives those of the brackets idx only. A minimum that is not interior - at
-    an end of the bracket, or at an end of engagement (the flank not engaged `probe` of the bracket beside
-    it) - is not one: those are the grid's and the edges' values. Returns the least gap of each bracket
-    (inf where it has no interior minimum) and its pose."""
+    With slopes (the exact gap), the minimum is the root of the slope in the half of the bracket that the
+    slope at mid points into, where it changes sign from - to + (`roots.bracketed_roots`: a few
+    evaluations to roundoff where the gap is smooth; at most max_steps where the least gap's point jumps
+    along the flank - a kink -, which leaves it within ~1e-6 rad of the kink). Otherwise, and where the
+    slope does not change sign so over a bracket engaged at both ends (a touching flank: a gap within
+    the fit's noise of zero, wiggling): bounded Brent (`roots.bounded_minima`, at most max_steps + 1
+    evaluations; it keeps its best point) in the bracket's own coordinate t = (x - lo) / (hi - lo), a
+    minimum that is not interior (at an end of the bracket, or where the flank is not engaged `probe` of
+    the bracket beside it) dropped - those are the grid's and the edges' values. An end of engagement in
+    a bracket is an edge's value: it has no slope root."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     every = np.arange(lo.size)
 
-    def f(t, idx):
-        x = lo[idx] + t * (hi[idx] - lo[idx])
-        g = np.asarray(gap(x, idx) if subset else gap(x), dtype=float)
-        return np.where(np.isfinite(g), g, FAR)
+    def call(x, idx):
+        out = gap(x, idx) if subset else gap(x)
+        return (out, None) if not isinstance(out, tuple) else out
 
-    t, g = bounded_minima(f, np.zeros(lo.shape), np.ones(lo.shape), xatol=xatol, subset=True)
-    interior = (t > probe) & (t < 1.0 - probe) & (g < FAR)
-    interior &= (f(np.clip(t - probe, 0.0, 1.0), every) < FAR) & (f(np.clip(t + probe, 0.0, 1.0), every) < FAR)
-    return np.where(interior, g, np.inf), lo + t * (hi - lo)
+    best_g, best_x = np.full(lo.shape, np.inf), 0.5 * (lo + hi)
+    g_lo, s_lo = call(lo, every)
+    g_hi, s_hi = call(hi, every)
+    brent = np.isfinite(g_lo) & np.isfinite(g_hi)
+    if s_lo is not None and mid is not None:
+        mid = np.asarray(mid, float)
+        g_mid, s_mid = call(mid, every)
+        # the half of the bracket the slope at mid points into; its far end, if engaged
+        right = s_mid < 0.0
+        far, g_far, s_far = np.where(right, hi, lo), np.where(right, g_hi, g_lo), np.where(right, s_hi, s_lo)
+        a, b = np.where(right, mid, far), np.where(right, far, mid)
+        sa, sb = np.where(right, s_mid, s_far), np.where(right, s_far, s_mid)
+        change = np.isfinite(g_far) & (sa < 0.0) & (sb > 0.0)
+        c = np.nonzero(change)[0]
+        if c.size:
+            x = bracketed_roots(lambda x, idx: call(x, c[idx])[1], a[c], b[c], sa[c], sb[c], maxiter=max_steps,
+                                subset=True)
+            g = call(x, c)[0]
+            best_g[c], best_x[c] = np.where(np.isfinite(g), g, np.inf), x
+        brent &= ~change
+    b_i = np.nonzero(brent)[0]
+    if b_i.size:
+        lo_b, w_b = lo[b_i], hi[b_i] - lo[b_i]
+
+        def f(t, idx):
+            g = np.asarray(call(lo_b[idx] + t * w_b[idx], b_i[idx])[0], dtype=float)
+            return np.where(np.isfinite(g), g, FAR)
+
+        t, g = bounded_minima(f, np.zeros(b_i.shape), np.ones(b_i.shape), xatol=xatol, subset=True,
+                              maxfun=max_steps + 1 if s_lo is not None else 500)
+        all_b = np.arange(b_i.size)
+        interior = (t > probe) & (t < 1.0 - probe) & (g < FAR)
+        interior &= (f(np.clip(t - probe, 0.0, 1.0), all_b) < FAR) & (f(np.clip(t + probe, 0.0, 1.0), all_b) < FAR)
+        best_g[b_i], best_x[b_i] = np.where(interior, g, np.inf), lo_b + t * w_b
+    return best_g, best_x
 
 
 FAR = 1e30           # a pose where the flank is not engaged, to the minimiser of the least gap
@@ -442,6 +482,43 @@ def fitted_gap(t, kin, K, rt, lo, hi):
     ka = np.where((ka == 1) & (np.abs(Ra - lo) <= SPAN_TOL), 1, np.where((ka == 2) & (np.abs(Ra - hi) <= SPAN_TOL), 2, 0))
     pick = np.stack([k, kmin, kmax])
     u = _u_of(t, seg[pick], px[pick, cols] + o2x, py[pick, cols] + o2y)
-    return {"gap": np.where(engaged, h[k, cols], np.nan), "u": u[0], "seg": seg[k], "kind": ka,
-            "engaged": engaged, "overlap": overlap, "u_rmin": u[1], "seg_rmin": seg[kmin],
-            "u_rmax": u[2], "seg_rmax": seg[kmax]}
+    slope = _gap_slope(t, kin, cb, sb, px[k, cols], py[k, cols], o2x, o2y, seg[k], ka, Kf, rt)
+    return {"gap": np.where(engaged, h[k, cols], np.nan), "slope": np.where(engaged, slope, np.nan),
+            "u": u[0], "seg": seg[k], "kind": ka, "engaged": engaged, "overlap": overlap,
+            "u_rmin": u[1], "seg_rmin": seg[kmin], "u_rmax": u[2], "seg_rmax": seg[kmax]}
+
+
+def _gap_slope(t, kin, cb, sb, px, py, o2x, o2y, seg, kind, Kf, rt):
+    """d gap / d phi1 at the active flank point (px, py) (relative to O2 in S1): at a stationary point or an
+    end of the flank the point is held (envelope), at a crossing of the span's end it slides along the
+    flank so that its radius stays there. theta clockwise from +y; w_perp = (w_y, -w_x) = d/dtheta of w."""
+    x2, y2 = cb * px + sb * py, -sb * px + cb * py            # the point in S2
+    sgn_, cgn = np.sin(kin.g), np.cos(kin.g)
+    # r2 = Rot_beta r1 + T(phi1): d r2 = beta' (r2 - T)_perp + T'
+    tx, ty = kin.rho * sgn_, kin.rho * cgn
+    dx2 = kin.dbeta * (y2 - ty) + kin.drho * sgn_ + kin.rho * kin.dg * cgn
+    dy2 = -kin.dbeta * (x2 - tx) + kin.drho * cgn - kin.rho * kin.dg * sgn_
+    R2 = x2 * x2 + y2 * y2
+    R = np.sqrt(R2)
+    dR = (x2 * dx2 + y2 * dy2) / R
+    dth = (y2 * dx2 - x2 * dy2) / R2
+    # the flank's direction of increasing u, in S1, then S2
+    ax, ay = px + o2x, py + o2y                                # the point in S1
+    cx = np.where(seg == 0, t.O_a[0], t.O_f[0])
+    cy = np.where(seg == 0, t.O_a[1], t.O_f[1])
+    rho = np.where(seg == 0, t.rho_a, -t.rho_f)
+    ux = np.where(seg == 1, np.sin(t.gamma), (ay - cy) / rho)
+    uy = np.where(seg == 1, -np.cos(t.gamma), -(ax - cx) / rho)
+    tx2, ty2 = cb * ux + sb * uy, -sb * ux + cb * uy
+    R_u = (x2 * tx2 + y2 * ty2) / R
+    th_u = (y2 * tx2 - x2 * ty2) / R2
+    # theta_CS'(R) of the piece at R: theta = A + S arccos(z), z = (P R^2 + Q) / (W R)
+    rows = np.arange(len(R))
+    piece = (R < rt[:, 0]).astype(int) + (R < rt[:, 1])
+    S, P, Q, W = (Kf[rows, 5 * piece + j] for j in (1, 2, 3, 4))
+    z = (P * R2 + Q) / (W * R)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dcs = -S * (P * R2 - Q) / (W * R2) / np.sqrt(1.0 - z * z)
+        held = dcs * dR - dth
+        sliding = -(dth - th_u * dR / R_u)
+    return np.where(kind > 0, sliding, held)

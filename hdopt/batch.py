@@ -518,7 +518,7 @@ class _Batch:
         out[("interference_margin_um", "fitted")][dd] = margin * 1e3
         return out
 
-    def fitted_gap(self, rd, kin) -> dict:
+    def fitted_gap(self, rd, kin, keys=("gap", "overlap")) -> dict:
         """`backlash.fitted_gap` of design rd[i] at the pose of kin[i], in blocks of GAP_BLOCK rows."""
         out = []
         for b0 in range(0, len(rd), GAP_BLOCK):
@@ -526,7 +526,7 @@ class _Batch:
             r = rd[sl]
             out.append(fitted_gap(self.tooth(r), _take(kin, sl), self.cs_K[r], self.cs_rt[r],
                                   self.cs_lo[r], self.cs_hi[r]))
-        return {k: np.concatenate([o[k] for o in out]) for k in ("gap", "overlap")}
+        return {k: np.concatenate([o[k] for o in out]) for k in keys}
 
     def gap(self, rd, kin):
         """gap_R (mm) of design rd[i] at the pose of kin[i] (NaN where not engaged): `GapModel.gap`."""
@@ -534,6 +534,11 @@ class _Batch:
 
     def overlap(self, rd, phi1):
         return self.fitted_gap(rd, self.sh.wave.kinematics(phi1))["overlap"]
+
+    def gap_slope(self, rd, phi1):
+        """(gap_R (mm), d gap_R / d phi1) of designs rd at poses phi1 (`GapModel.gap_slope`)."""
+        out = self.fitted_gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)), ("gap", "slope"))
+        return self.sh.design.r_c * out["gap"], self.sh.design.r_c * out["slope"]
 
     def gap_at(self, rd, phi1):
         return self.gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)))
@@ -565,7 +570,8 @@ class _Batch:
         rows, li = rows[sel], top.ravel()[sel] + 1
         if rows.size:
             rd = dd[rows]
-            best_g, _ = zoom_minima(lambda x, idx: self.gap_at(rd[idx], x), grid[li - 1], grid[li + 1], subset=True)
+            best_g, _ = zoom_minima(lambda x, idx: self.gap_slope(rd[idx], x), grid[li - 1], grid[li + 1], grid[li],
+                                    subset=True)
             fin = np.isfinite(best_g)
             np.minimum.at(best, rows[fin], best_g[fin])
         return best
