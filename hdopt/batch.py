@@ -47,6 +47,9 @@ TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
 GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
 CHUNK = 1000               # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
 
+MARGIN_KINDS = ("grid", "edge", "zoom")
+KNOT_TURN = 5              # knot kinds: 0 a grid pose (a run's end: the pose range's), 1-4 END_KINDS + 1, 5 a turn
+
 last_stats: dict = {}
 
 
@@ -142,8 +145,8 @@ class _Shared:
 
 
 class _Batch:
-    def __init__(self, shared: _Shared, teeth: list[FlexsplineTooth]):
-        self.sh, self.nd = shared, len(teeth)
+    def __init__(self, shared: _Shared, teeth: list[FlexsplineTooth], record: bool = False):
+        self.sh, self.nd, self.teeth = shared, len(teeth), teeth
         arr = {f: np.array([getattr(t, f) for t in teeth]) for f in TOOTH_FIELDS}
         for f in ("O_a", "O_f", "B"):
             arr[f] = tuple(np.array([getattr(t, f)[i] for t in teeth]) for i in (0, 1))
@@ -151,6 +154,7 @@ class _Batch:
         self.mid = {0: 0.5 * (arr["gamma"] + arr["psi_a"]), 2: 0.5 * (arr["gamma"] + arr["psi_d"])}
         self.bounds = {0: (np.zeros(self.nd), arr["l1"]), 1: (arr["l1"], arr["l2"]), 2: (arr["l2"], arr["l3"])}
         self.fallback: dict[int, str] = {}
+        self.record, self.rec = record, {}
 
     # -- per-element tooth and formulas --------------------------------------------------------------------
     def tooth(self, gid):
@@ -194,6 +198,7 @@ class _Batch:
         P["end"] = P["end"] + np.repeat(offs[:-1], [len(p["gid"]) for p in pieces])
         KPH = np.concatenate([p["ph"] for p in pieces])
         KU = np.concatenate([p["u"] for p in pieces])
+        KK = np.concatenate([p["kind"] for p in pieces])
         P["lo"] = np.minimum(KU[P["start"]], KU[P["end"]])
         P["hi"] = np.maximum(KU[P["start"]], KU[P["end"]])
         out = {"fallback": self.fallback}
@@ -201,6 +206,8 @@ class _Batch:
         prim = self.primary_contacts(P, KPH, KU)
         circles = self.fit(prim)
         out.update(self.backlash(circles))
+        if self.record:
+            self.rec.update(P=P, KPH=KPH, KU=KU, KK=KK, prim=prim, tables=circles)
         return out
 
     def seg_pieces(self, seg, levels: int = 5, split: int = 24, max_intervals: int = 64):
@@ -278,7 +285,8 @@ class _Batch:
         end = np.nonzero(inside & ~(np.r_[inside[1:], False] & ~last))[0]
         if start.size == 0:                            # no design has a contact on this segment
             none = np.zeros(0, dtype=int)
-            return {"gid": none, "seg": none, "start": none, "end": none, "ph": np.zeros(0), "u": np.zeros(0)}
+            return {"gid": none, "seg": none, "start": none, "end": none, "ph": np.zeros(0), "u": np.zeros(0),
+                    "kind": none}
         # the ends of the runs that are not the ends of the pose range, refined
         has_lo, has_hi = ~first[start], ~last[end]
         s_in, e_in = start[has_lo], end[has_hi]
@@ -291,6 +299,8 @@ class _Batch:
 
         roots = bracketed_roots(margin, a, b, subset=True)
         u_roots = self.contact_u(seg, gr, sh.wave.kinematics(roots, pose=False))[0]
+        # what ends each refined run end: the margin term that is zero there (ConjugateSolver._end_kind)
+        root_kind = 1 + np.argmin(np.abs(self.terms(seg, gr, sh.wave.kinematics(roots))[1]), axis=0)
         nrun = len(start)
         run_of_root = np.r_[np.nonzero(has_lo)[0], np.nonzero(has_hi)[0]]
         # knots: the run's grid poses and its refined ends, sorted, duplicates removed (np.unique)
@@ -300,9 +310,12 @@ class _Batch:
         kr = np.r_[run_of_grid, run_of_root]
         kph = np.r_[ph[gidx], roots]
         ku = np.r_[U[gidx], u_roots]
+        kk = np.r_[np.zeros(len(gidx), dtype=int), root_kind]
         order = np.lexsort((kph, kr))
-        kr, kph, ku = kr[order], kph[order], ku[order]
+        kr, kph, ku, kk = kr[order], kph[order], ku[order], kk[order]
         keep = np.r_[True, (np.diff(kph) != 0.0) | (np.diff(kr) != 0)]
+        kind = np.zeros(int(keep.sum()), dtype=int)              # a refined end coinciding with a grid pose
+        np.maximum.at(kind, np.cumsum(keep) - 1, kk)             # is still that end
         kr, kph, ku = kr[keep], kph[keep], ku[keep]
         rgid = G[start]
         kg = rgid[kr]
@@ -335,13 +348,14 @@ class _Batch:
                 ku[tj] = self.on_segment(seg, gt, -sg * fx)
         else:
             is_turn = np.zeros(len(kph), dtype=bool)
+        kind[is_turn] = KNOT_TURN
         # pieces: between consecutive cuts (a run's ends and its turns)
         cut = is_turn | np.r_[True, kr[1:] != kr[:-1]] | np.r_[kr[1:] != kr[:-1], True]
         c = np.nonzero(cut)[0]
         pair = kr[c[1:]] == kr[c[:-1]]
         p_start, p_end = c[:-1][pair], c[1:][pair]
         return {"gid": kg[p_start], "seg": np.full(len(p_start), seg), "start": p_start, "end": p_end,
-                "ph": kph, "u": ku}
+                "ph": kph, "u": ku, "kind": kind}
 
     def zones(self, P) -> dict:
         """Zone lengths from the pieces' u-ranges (`ConjugateSolver.zones`, the same measure)."""
@@ -371,12 +385,21 @@ class _Batch:
         g = P["gid"][order]
         extra[g, 2 + 2 * rank] = P["lo"][order]
         extra[g, 3 + 2 * rank] = P["hi"][order]
-        u = np.sort(np.c_[np.linspace(0.0, l3, n, axis=-1), extra], axis=1)
+        # where each point comes from (for the derivatives): a column of [grid (n), l1, l2, piece ends]
+        self.extra_piece = np.full((nd, m), -1)
+        self.extra_piece[g, 2 + 2 * rank] = order
+        self.extra_piece[g, 3 + 2 * rank] = order
+        u = np.c_[np.linspace(0.0, l3, n, axis=-1), extra]
+        src = np.argsort(u, axis=1, kind="stable")
+        u = np.take_along_axis(u, src, axis=1)
         with np.errstate(invalid="ignore"):
             keep = np.c_[np.ones(nd, dtype=bool), np.diff(u, axis=1) > 1e-9 * l3[:, None]] & np.isfinite(u)
         L = keep.sum(axis=1)
         FP = np.full((nd, L.max()), np.inf)
-        FP[np.arange(FP.shape[1])[None, :] < L[:, None]] = u[keep]
+        inside = np.arange(FP.shape[1])[None, :] < L[:, None]
+        FP[inside] = u[keep]
+        self.FSRC = np.full(FP.shape, -1)
+        self.FSRC[inside] = src[keep]
         return FP, L
 
     def primary_contacts(self, P, KPH, KU):
@@ -392,6 +415,7 @@ class _Batch:
         qp = np.repeat(np.arange(npc), cnt)
         qk = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + ilo[qp]
         qu = FP[P["gid"][qp], qk]
+        qsrc = self.FSRC[P["gid"][qp], qk]
         # each piece's knots in ascending u
         nk = P["end"] - P["start"] + 1
         asc = KU[P["end"]] >= KU[P["start"]]
@@ -427,17 +451,17 @@ class _Batch:
 
             root[m] = bracketed_roots(fun, ta[m], tb[m], subset=True)
         order = np.lexsort((root, qu, qg))
-        g, u, phi1 = qg[order], qu[order], root[order]
+        g, u, phi1, src = qg[order], qu[order], root[order], qsrc[order]
         if g.size == 0:                                # no flank point of any design in a piece
-            return {"gid": g, "u": u, "seg": g, "x2": u, "y2": u}
+            return {"gid": g, "u": u, "seg": g, "x2": u, "y2": u, "phi1": u, "src": g}
         newg = np.r_[True, g[1:] != g[:-1]]
         dup = np.r_[False, (np.diff(u) == 0.0) & (np.abs(np.diff(phi1)) < 1e-9)] & ~newg
-        g, u, phi1 = g[~dup], u[~dup], phi1[~dup]
+        g, u, phi1, src = g[~dup], u[~dup], phi1[~dup], src[~dup]
         first = np.r_[True, (np.diff(u) != 0.0) | (g[1:] != g[:-1])]
-        g, u, phi1 = g[first], u[first], phi1[first]
+        g, u, phi1, src = g[first], u[first], phi1[first], src[first]
         seg, x1, y1 = self.flank_point(g, u)
         x2, y2 = to_s2(sh.wave.kinematics(phi1), x1, y1)
-        return {"gid": g, "u": u, "seg": seg, "x2": x2, "y2": y2}
+        return {"gid": g, "u": u, "seg": seg, "x2": x2, "y2": y2, "phi1": phi1, "src": src}
 
     def flank_point(self, g, u):
         """(segment, x1, y1) of the flank points u of designs g (`FlexsplineTooth.point`; any shape)."""
@@ -500,7 +524,10 @@ class _Batch:
         # tooth pairs
         rd = np.repeat(dd, 2 * nj)
         pose = np.tile(np.arange(2 * nj), len(dd))
-        gp = self.gap(rd, _take(sh.kin_pairs, pose)).reshape(len(dd), 2 * nj)
+        ex = self.fitted_gap(rd, _take(sh.kin_pairs, pose), ("gap", "u", "seg", "kind"))
+        gp = (self.sh.design.r_c * ex["gap"]).reshape(len(dd), 2 * nj)
+        if self.record:
+            self.rec["pairs"] = {"dd": dd, "rows": rd, "pose": pose, **ex}
         g_r, g_l = gp[:, :nj], gp[:, nj:]
         engaged = np.isfinite(g_r) & np.isfinite(g_l)
         blash = np.where(engaged, g_r + g_l, np.nan)
@@ -544,23 +571,26 @@ class _Batch:
         return self.gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)))
 
     def refine_minima(self, dd, curve, n_local: int = 3):
-        """`backlash._refine_minima` and `_zoom_minima` for all designs: the least candidate (mm)."""
+        """`backlash._refine_minima` and `_zoom_minima` for all designs: the least candidate (mm); with
+        record, its pose and kind (`MARGIN_KINDS`) in rec["margin"]."""
         grid = self.sh.gap_grid
         finite = np.isfinite(curve)
         c = np.where(finite, curve, np.inf)
-        best = np.min(c, axis=1)
-        best = np.where(finite.any(axis=1), best, np.nan)
+        k = np.argmin(c, axis=1)
+        rows_all = np.arange(len(dd))
+        cand = [(rows_all, c[rows_all, k], grid[k], np.zeros(len(dd), dtype=int))]
         # ends of engagement
         er, ei = np.nonzero(np.diff(finite.astype(int), axis=1) != 0)
         if er.size:
             rd = dd[er]
             roots = bracketed_roots(lambda x, idx: self.overlap(rd[idx], x), grid[ei], grid[ei + 1], subset=True)
             lo_in = finite[er, ei]
+            inner = np.where(lo_in, roots - 1e-12, roots + 1e-12)
             g0 = self.gap_at(rd, roots)
-            g1 = self.gap_at(rd, np.where(lo_in, roots - 1e-12, roots + 1e-12))
+            g1 = self.gap_at(rd, inner)
             ge = np.where(np.isfinite(g0), g0, g1)
             fin = np.isfinite(ge)
-            np.minimum.at(best, er[fin], ge[fin])
+            cand.append((er[fin], ge[fin], np.where(np.isfinite(g0), roots, inner)[fin], np.ones(int(fin.sum()), int)))
         # interior local minima, the n_local lowest of each design
         loc = finite[:, 1:-1] & (c[:, 1:-1] <= c[:, :-2]) & (c[:, 1:-1] <= c[:, 2:])
         key = np.where(loc, c[:, 1:-1], np.inf)
@@ -570,8 +600,17 @@ class _Batch:
         rows, li = rows[sel], top.ravel()[sel] + 1
         if rows.size:
             rd = dd[rows]
-            best_g, _ = zoom_minima(lambda x, idx: self.gap_slope(rd[idx], x), grid[li - 1], grid[li + 1], grid[li],
-                                    subset=True)
+            best_g, best_x = zoom_minima(lambda x, idx: self.gap_slope(rd[idx], x), grid[li - 1], grid[li + 1],
+                                         grid[li], subset=True)
             fin = np.isfinite(best_g)
-            np.minimum.at(best, rows[fin], best_g[fin])
+            cand.append((rows[fin], best_g[fin], best_x[fin], np.full(int(fin.sum()), 2)))
+        r, v, x, kd = (np.concatenate([cc[i] for cc in cand]) for i in range(4))
+        order = np.lexsort((v, r))                          # per design, the least first (the grid's on ties)
+        first = order[np.r_[True, r[order][1:] != r[order][:-1]]]
+        best = np.full(len(dd), np.nan)
+        best[r[first]] = v[first]
+        best = np.where(finite.any(axis=1), best, np.nan)
+        if self.record:
+            self.rec["margin"] = {"dd": dd, "value": best, "phi1": np.where(np.isfinite(best), x[first], np.nan),
+                                  "kind": kd[first]}
         return best

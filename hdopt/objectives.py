@@ -179,29 +179,44 @@ class Objectives:
             self._model = SymbolicModel(self.base)
         return self._model
 
-    def jacobian(self, X) -> np.ndarray:
-        """(n, k, 3): dF/d(rho_a [mm], rho_f [mm], gamma_deg [deg]); NaN rows for invalid designs."""
-        return self._jacobian(X, self._keys, [1.0] * len(self._keys))
+    def jacobian(self, X, backend: str = "batch") -> np.ndarray:
+        """(n, k, 3): dF/d(rho_a [mm], rho_f [mm], gamma_deg [deg]); NaN rows for invalid designs.
+        backend "batch": all designs at once (`batch_grad.jacobian_batch`); "analyse": design by design
+        from each design's `analyse` (the same derivatives)."""
+        return self._jacobian(X, self._keys, [1.0] * len(self._keys), backend)
 
-    def constraint_jacobian(self, X) -> np.ndarray:
+    def constraint_jacobian(self, X, backend: str = "batch") -> np.ndarray:
         """(n, c, 3): dG/d(variables) (G = bound - metric for 'max' metrics, metric - bound for 'min')."""
         keys = [key for key, _ in self._bounds]
-        return self._jacobian(X, keys, [-1.0 if key[2] == "max" else 1.0 for key in keys])
+        return self._jacobian(X, keys, [-1.0 if key[2] == "max" else 1.0 for key in keys], backend)
 
-    def _jacobian(self, X, keys, signs) -> np.ndarray:
+    def _jacobian(self, X, keys, signs, backend: str = "batch") -> np.ndarray:
         for (name, _, _) in keys:
             if name not in DIFFERENTIABLE:
                 raise ConfigError("optimise.objectives", name, "has no exact derivative in hdopt (yet)")
+        if backend not in ("batch", "analyse"):
+            raise ValueError(f"backend must be 'batch' or 'analyse', not {backend!r}")
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if backend == "batch":
+            from .batch_grad import jacobian_batch
+
+            J = jacobian_batch(self, X, keys)
+        else:
+            J = self._jacobian_each(X, keys)
+        per_variable = np.array([1.0, 1.0, DEG])            # gamma in degrees at the API
+        return J * np.asarray(signs, dtype=float)[None, :, None] * per_variable[None, None, :]
+
+    def _jacobian_each(self, X, keys) -> np.ndarray:
+        """(n, len(keys), 3): d metric/dp (p = rho_a, rho_f, gamma [rad]) design by design (`Sensitivity`)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         J = np.full((len(X), len(keys), 3), np.nan)
-        per_variable = np.array([1.0, 1.0, DEG])            # gamma in degrees at the API
         for i, x in enumerate(X):
             a, _ = self._analyse(x)
             if a is None:
                 continue
             grads = self._gradients(a)
-            for j, (key, sign) in enumerate(zip(keys, signs)):
-                J[i, j] = sign * grads[key[1]][key[0]][1] * per_variable
+            for j, key in enumerate(keys):
+                J[i, j] = grads[key[1]][key[0]][1]
         return J
 
     def _gradients(self, a) -> dict:

@@ -1,0 +1,338 @@
+"""Exact derivatives of the design-batched objectives: `Objectives.jacobian` for many designs at once.
+
+    J = jacobian_batch(objectives, X, keys)        # (n, len(keys), 3): d metric / d(rho_a, rho_f, gamma [rad])
+
+The batched evaluate (`batch._Batch`, run with record=True) leaves every solved quantity of every design:
+the ends of the contact pieces (and what ends each), the primary contacts of the flank points (and where
+each flank point comes from), the fitted circles, the active flank point of every gap. Their derivatives
+follow as in `sensitivity` - the implicit function theorem at each root, the active element of each
+minimum or maximum, the circle fit's optimality condition - with the model's partial derivatives from
+the CasADi graphs of `symbolic` evaluated on all elements of all designs at once (`SymbolicModel.call`,
+one mapped call per graph and segment). Designs the batch does not handle go design by design
+(`Objectives._jacobian_each`), as they do in the evaluation.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .batch import CHUNK, FITTED_KEYS, KNOT_TURN, ZONE_KEYS, _Batch, _Shared, _supported
+from .errors import InvalidDesign
+from .profile import FlexsplineTooth
+from .sensitivity import blocks, measure_grad
+from .symbolic import circle_fit_functions, dense, fitted_flank_functions, mapped
+
+last_stats: dict = {}
+
+
+def jacobian_batch(obj, X, keys, chunk: int = CHUNK) -> np.ndarray:
+    """(n, len(keys), 3): d(metric of key)/dp, p = (rho_a [mm], rho_f [mm], gamma [rad]), in the metrics'
+    reported units; NaN rows for invalid designs. keys: `Objectives` keys (name, profile, sense)."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    n = len(X)
+    J = np.full((n, len(keys), 3), np.nan)
+    supported = _supported(obj) and all(
+        (prof is None and name in ZONE_KEYS) or (prof == "fitted" and name in FITTED_KEYS) for name, prof, _ in keys)
+    if not supported:
+        last_stats.clear()
+        last_stats.update(fallback={i: "unsupported_objectives" for i in range(n)})
+        return obj._jacobian_each(X, keys)
+    try:
+        shared = _Shared(obj)
+    except InvalidDesign as exc:
+        last_stats.clear()
+        last_stats.update(fallback={i: exc.rule for i in range(n)})
+        return obj._jacobian_each(X, keys)
+    teeth, idx = [], []
+    for i, x in enumerate(X):
+        if not np.all(np.isfinite(x)):
+            continue
+        try:
+            teeth.append(FlexsplineTooth.from_design(obj._design(x)))
+            idx.append(i)
+        except InvalidDesign:
+            pass
+    fallback: dict[int, str] = {}
+    for s in range(0, len(idx), chunk):
+        ids = idx[s:s + chunk]
+        try:
+            b = _Batch(shared, teeth[s:s + chunk], record=True)
+            res = b.run()
+            grads = _Grad(b, obj.model).metrics()
+        except Exception as exc:  # noqa: BLE001 - a case the batched path does not handle: per design
+            fallback.update({i: f"batch_error: {type(exc).__name__}: {exc}" for i in ids})
+            continue
+        for j, i in enumerate(ids):
+            why = res["fallback"].get(j)
+            if why is not None:
+                fallback[i] = why
+                continue
+            for q, (name, prof, _) in enumerate(keys):
+                J[i, q] = grads[(name, prof)][j]
+    if fallback:
+        fb = sorted(fallback)
+        J[fb] = obj._jacobian_each(X[fb], keys)
+    last_stats.clear()
+    last_stats.update(fallback=fallback)
+    return J
+
+
+class _Grad:
+    """The derivatives of one recorded batch (`_Batch(..., record=True).run()`)."""
+
+    def __init__(self, b: _Batch, model):
+        self.b, self.m = b, model
+        T = b.T
+        self.p = np.c_[T["rho_a"], T["rho_f"], T["gamma"]]                       # (nd, 3)
+        self.turns = np.array([t.turns for t in b.teeth], dtype=float)          # (nd, 2)
+        L = self.m.call(self.m.lengths, self.p.T, self.turns.T)
+        self.dl = blocks(L["dl_dp"], 3)                                          # (nd, 3 (l1, l2, l3), 3)
+
+    def mid(self, seg, g):
+        return self.b.mid[seg][g] if seg != 1 else np.zeros(len(g))
+
+    def contact(self, seg, g, phi1):
+        """The contact graph of segment seg at poses phi1 of designs g: u, R and their partials."""
+        return self.m.call(self.m.contact[seg], self.p[g].T, self.turns[g].T, phi1[None, :],
+                           self.mid(seg, g)[None, :])
+
+    def point(self, seg, g, u, phi1):
+        return self.m.call(self.m.point[seg], self.p[g].T, self.turns[g].T, u[None, :], phi1[None, :])
+
+    # -- the contact pieces' ends ---------------------------------------------------------------------------
+    def piece_end_grads(self):
+        """du/dp (npieces, 2, 3) of every piece's start and end knot (`Sensitivity._piece_ends`)."""
+        rec = self.b.rec
+        P = rec["P"]
+        npc = len(P["gid"])
+        out = np.zeros((npc, 2, 3))
+        for e, key in enumerate(("start", "end")):
+            kn = P[key]
+            for seg in range(3):
+                m = np.nonzero(P["seg"] == seg)[0]
+                if m.size == 0:
+                    continue
+                g = P["gid"][m]
+                r = self.contact(seg, g, rec["KPH"][kn[m]])
+                du_dp, dR_dp = blocks(r["du_dp"], 3)[:, 0], blocks(r["dR_dp"], 3)[:, 0]
+                du_f, dR_f = np.ravel(r["du_dphi1"]), np.ravel(r["dR_dphi1"])
+                kind = rec["KK"][kn[m]]
+                lo_b = (np.zeros((len(m), 3)) if seg == 0 else self.dl[g, seg - 1])
+                hi_b = self.dl[g, seg]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    band = du_dp + du_f[:, None] * (-dR_dp / dR_f[:, None])
+                out[m, e] = np.where((kind == 1)[:, None], lo_b, np.where((kind == 2)[:, None], hi_b,
+                                     np.where(((kind == 0) | (kind == KNOT_TURN))[:, None], du_dp, band)))
+        return out
+
+    def zone_grads(self, ends):
+        """d(zone lengths)/dp of every design (`Sensitivity.conjugate_length_by_segment`, `secondary_length`)."""
+        rec, nd = self.b.rec, self.b.nd
+        P = rec["P"]
+        u0, u1 = rec["KU"][P["start"]], rec["KU"][P["end"]]
+        out = {k: np.zeros((nd, 3)) for k in ZONE_KEYS}
+        order = np.argsort(P["gid"], kind="stable")
+        bounds = np.searchsorted(P["gid"][order], np.arange(nd + 1))
+        names = ("conjugate_length_convex_mm", "conjugate_length_tangent_mm", "conjugate_length_concave_mm")
+        for d in range(nd):
+            ps = order[bounds[d]:bounds[d + 1]]
+            ivs, grads = [], []
+            for q in ps:
+                (a, ga), (c, gc) = (u0[q], ends[q, 0]), (u1[q], ends[q, 1])
+                if a > c:
+                    (a, ga), (c, gc) = (c, gc), (a, ga)
+                ivs.append((a, c))
+                grads.append((ga, gc))
+            tol = 1e-12 * self.b.T["l3"][d]
+            segs = P["seg"][ps]
+            for s in range(3):
+                sel = [i for i in range(len(ps)) if segs[i] == s]
+                out[names[s]][d] = measure_grad([ivs[i] for i in sel], [grads[i] for i in sel], 1, tol)
+            out["conjugate_length_mm"][d] = sum(out[nm][d] for nm in names)
+            out["secondary_length_mm"][d] = measure_grad(ivs, grads, 2, tol)
+        return out
+
+    # -- the conjugate CS points and the fitted circles --------------------------------------------------------
+    def cs_point_grads(self, ends):
+        """d(x2, y2)/dp (N, 2, 3) of the primary contacts (`BacklashSensitivity._cs_points`)."""
+        b, rec = self.b, self.b.rec
+        c = rec["prim"]
+        g, u, seg, phi1, src = c["gid"], c["u"], c["seg"], c["phi1"], c["src"]
+        n = b.sh.numerics.n_flank
+        du = np.zeros((len(g), 3))
+        grid = src < n
+        du[grid] = (src[grid] / (n - 1))[:, None] * self.dl[g[grid], 2]
+        du[src == n] = self.dl[g[src == n], 0]
+        du[src == n + 1] = self.dl[g[src == n + 1], 1]
+        pe = np.nonzero(src >= n + 2)[0]
+        if pe.size:
+            col = src[pe] - n
+            piece = b.extra_piece[g[pe], col]
+            P, KU = rec["P"], rec["KU"]
+            lo_is_start = KU[P["start"][piece]] <= KU[P["end"][piece]]
+            is_lo = col % 2 == 0
+            du[pe] = ends[piece, np.where(is_lo == lo_is_start, 0, 1)]
+        dP = np.zeros((len(g), 2, 3))
+        for s in range(3):
+            m = np.nonzero(seg == s)[0]
+            if m.size == 0:
+                continue
+            r = self.contact(s, g[m], phi1[m])
+            du_dp, du_f = blocks(r["du_dp"], 3)[:, 0], np.ravel(r["du_dphi1"])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dphi1 = (du[m] - du_dp) / du_f[:, None]
+            dphi1 = np.where(np.isfinite(dphi1), dphi1, 0.0)        # a turning point: the pose is stationary
+            pt = self.point(s, g[m], u[m], phi1[m])
+            for i, name in enumerate(("x", "y")):
+                dP[m, i] = (blocks(pt[f"d{name}_dp"], 3)[:, 0] + np.ravel(pt[f"d{name}_du"])[:, None] * du[m]
+                            + np.ravel(pt[f"d{name}_dphi1"])[:, None] * dphi1)
+        return dP
+
+    def circle_grads(self, dP):
+        """dc/dp (nd, 6, 3), c = (K1x, K1y, R1, K2x, K2y, R2): the implicit function theorem on each circle
+        fit's optimum (`BacklashSensitivity._fit`)."""
+        b, rec = self.b, self.b.rec
+        c = rec["prim"]
+        nd = b.nd
+        C = np.array([t.c if t is not None else (np.nan,) * 6 for t in rec["tables"]])      # (nd, 6)
+        m = np.nonzero(c["seg"] != 1)[0]
+        g = c["gid"][m]
+        hi_grp = (c["seg"][m] == 2).astype(int)
+        cc = np.where(hi_grp[:, None] == 1, C[g][:, 3:], C[g][:, :3])                          # (N, 3)
+        out = mapped(circle_fit_functions(), len(m))(cc.T, np.vstack([c["x2"][m], c["y2"][m]]))
+        Hcc = blocks(dense(out[0]), 3)                                                           # (N, 3, 3)
+        HcP = blocks(dense(out[1]), 2)                                                           # (N, 3, 2)
+        rhs_p = np.einsum("nij,njk->nik", HcP, dP[m])                                            # (N, 3, 3)
+        grp = 2 * g + hi_grp
+        H = np.zeros((2 * nd, 3, 3))
+        R = np.zeros((2 * nd, 3, 3))
+        np.add.at(H, grp, Hcc)
+        np.add.at(R, grp, rhs_p)
+        ok = np.isfinite(H).all(axis=(1, 2)) & (np.abs(np.linalg.det(np.where(np.isfinite(H), H, 0.0))) > 0.0)
+        dc = np.full((2 * nd, 3, 3), np.nan)
+        if ok.any():
+            dc[ok] = -np.linalg.solve(H[ok], R[ok])
+        return dc.reshape(nd, 6, 3)
+
+    # -- gaps -------------------------------------------------------------------------------------------------
+    def cs_theta(self, d, R, dc):
+        """theta_CS(R) of designs d at radii R, d theta/dp at fixed R (n, 3) and d theta/dR
+        (`BacklashSensitivity.cs_theta`, the fitted profile)."""
+        tabs = self.b.rec["tables"]
+        rt = np.array([tabs[i].r_tangent for i in d]).reshape(-1, 2)
+        piece = np.where(R >= rt[:, 0], 0, np.where(R >= rt[:, 1], 1, 2))
+        th, dth, dR = np.zeros(len(R)), np.zeros((len(R), 3)), np.zeros(len(R))
+        ff = fitted_flank_functions()
+        C = np.array([tabs[i].c for i in d]).reshape(-1, 6)
+        signs = np.array([tabs[i].signs for i in d]).reshape(-1, 3)
+        side = np.array([tabs[i].side for i in d])
+        for k, name in enumerate(("concave", "line", "convex")):
+            m = np.nonzero(piece == k)[0]
+            if m.size == 0:
+                continue
+            out = [dense(o) for o in mapped(ff[name], m.size)(C[m].T, signs[m, k][None, :], side[m][None, :],
+                                                               R[m][None, :])]
+            th[m] = np.ravel(out[0])
+            dth[m] = np.einsum("nj,njk->nk", blocks(out[1], 6)[:, 0], dc[d[m]])
+            dR[m] = np.ravel(out[2])
+        return th, dth, dR
+
+    def _end_motion(self, d, u):
+        return np.where((u == self.b.T["l3"][d])[:, None], self.dl[d, 2], 0.0)
+
+    def point_partials(self, d, u, phi1):
+        """(R, th, dR/dp, dth/dp, dR/du, dth/du, dR/dphi1, dth/dphi1) of flank points u of designs d."""
+        seg = np.where(u <= self.b.T["l1"][d], 0, np.where(u <= self.b.T["l2"][d], 1, 2))
+        n = len(u)
+        out = [np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))] + [np.zeros(n) for _ in range(4)]
+        for k in range(3):
+            m = np.nonzero(seg == k)[0]
+            if m.size == 0:
+                continue
+            pt = self.point(k, d[m], u[m], phi1[m])
+            out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
+            out[2][m], out[3][m] = blocks(pt["dR_dp"], 3)[:, 0], blocks(pt["dtheta_dp"], 3)[:, 0]
+            for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):
+                out[4 + i][m] = np.ravel(pt[key])
+        return out
+
+    def gap_grads(self, d, phi1, ex, dc):
+        """gap_R (mm) of designs d at poses phi1 with its d/dp (n, 3) and d/dphi1, from the active points ex
+        of `backlash.fitted_gap` (`BacklashSensitivity._exact_gap_grads`)."""
+        u = ex["u"]
+        R, th, Rp, thp, Ru, thu, Rf, thf = self.point_partials(d, u, phi1)
+        du, duf = self._end_motion(d, u), np.zeros(len(u))
+        span = ex["kind"] > 0
+        du[span] = -Rp[span] / Ru[span, None]
+        duf[span] = -Rf[span] / Ru[span]
+        dR, dth = Rp + Ru[:, None] * du, thp + thu[:, None] * du
+        dRf, dthf = Rf + Ru * duf, thf + thu * duf
+        t, tp, tR = self.cs_theta(d, R, dc)
+        r_c = self.b.sh.design.r_c
+        return r_c * (t - th), r_c * (tp + tR[:, None] * dR - dth), r_c * (tR * dRf - dthf)
+
+    def backlash_grads(self, dc):
+        """d(backlash max, mean, std, interference margin)/dp (mm) of every design (`BacklashSensitivity.summary`)."""
+        b, rec = self.b, self.b.rec
+        nd = b.nd
+        out = {k: np.full((nd, 3), np.nan) for k in ("max", "mean", "std", "margin")}
+        pr = rec.get("pairs")
+        if pr is None:
+            return out
+        dd, rows, pose = pr["dd"], pr["rows"], pr["pose"]
+        nj = len(b.sh.phi1_j)
+        phi1 = np.r_[b.sh.phi1_j, -b.sh.phi1_j][pose]
+        fin = np.isfinite(pr["gap"])
+        v, g = np.full(len(rows), np.nan), np.full((len(rows), 3), np.nan)
+        f = np.nonzero(fin)[0]
+        if f.size:
+            v[f], g[f], _ = self.gap_grads(rows[f], phi1[f], {k: pr[k][f] for k in ("u", "kind")}, dc)
+        v, g = v.reshape(len(dd), 2 * nj), g.reshape(len(dd), 2 * nj, 3)
+        B, dB = v[:, :nj] + v[:, nj:], g[:, :nj] + g[:, nj:]
+        for row, d in enumerate(dd):
+            e = np.isfinite(B[row])
+            if not e.any():
+                continue
+            Bv, dBv = B[row][e], dB[row][e]
+            mean, std = Bv.mean(), Bv.std()
+            d_mean = dBv.mean(axis=0)
+            out["mean"][d] = d_mean
+            out["std"][d] = ((Bv - mean)[:, None] * (dBv - d_mean)).mean(axis=0) / std if std > 0 else np.zeros(3)
+            out["max"][d] = dBv[int(np.argmax(Bv))]
+        mg = rec["margin"]
+        ok = np.nonzero(np.isfinite(mg["phi1"]))[0]
+        if ok.size:
+            d, x, kind = mg["dd"][ok], mg["phi1"][ok], mg["kind"][ok]
+            ex = b.fitted_gap(d, b.sh.wave.kinematics(x), ("u", "kind", "u_rmin", "u_rmax"))
+            _, gm, gf = self.gap_grads(d, x, ex, dc)
+            edge = np.nonzero(kind == 1)[0]
+            if edge.size:
+                gm[edge] += gf[edge, None] * self._edge_pose_grads(d[edge], x[edge],
+                                                                  ex["u_rmin"][edge], ex["u_rmax"][edge])
+            out["margin"][d] = gm
+        return out
+
+    def _edge_pose_grads(self, d, phi1, u_min, u_max):
+        """d(pose where the common span closes)/dp (`BacklashSensitivity._edge_pose_grad`, the fitted CS:
+        its span is the band, which does not move)."""
+        u = np.r_[u_min, u_max]
+        dd, ph = np.r_[d, d], np.r_[phi1, phi1]
+        R, _, Rp, _, Ru, _, Rf, _ = self.point_partials(dd, u, ph)
+        dR = Rp + Ru[:, None] * self._end_motion(dd, u)
+        n = len(d)
+        lo = self.b.cs_lo[d]
+        hi = self.b.cs_hi[d]
+        top_in = R[n:] <= hi
+        bot_in = R[:n] >= lo
+        d_ov_dp = np.where(top_in[:, None], dR[n:], 0.0) - np.where(bot_in[:, None], dR[:n], 0.0)
+        d_ov_f = np.where(top_in, Rf[n:], 0.0) - np.where(bot_in, Rf[:n], 0.0)
+        return -d_ov_dp / d_ov_f[:, None]
+
+    # -- all -------------------------------------------------------------------------------------------------------
+    def metrics(self) -> dict:
+        """{(name, profile): d metric/dp (nd, 3)} in the metrics' units (mm; um for the backlash metrics)."""
+        ends = self.piece_end_grads()
+        out = {(k, None): v for k, v in self.zone_grads(ends).items()}
+        dc = self.circle_grads(self.cs_point_grads(ends))
+        for k, v in self.backlash_grads(dc).items():
+            out[(("interference_margin_um" if k == "margin" else f"backlash_{k}_um"), "fitted")] = v * 1e3
+        return out
