@@ -79,7 +79,8 @@ class GapModel:
     def overlap(self, phi1):
         """Length of the common radial span (negative: no overlap)."""
         if self.exact:
-            return self.fitted(phi1)["overlap"]
+            kin = self.wave.kinematics(np.atleast_1d(np.asarray(phi1, dtype=float)))
+            return fitted_overlap(self.tooth, kin, *self.cs.span)
         R, _ = self._flank_s2(np.atleast_1d(phi1), angles=False)
         lo_cs, hi_cs = self.cs.span
         return np.minimum(R.max(axis=1), hi_cs) - np.maximum(R.min(axis=1), lo_cs)
@@ -341,6 +342,7 @@ ARC_KINDS = np.r_[np.zeros(8, int), np.tile([0, 0, 1, 2, 0, 0], 2)]
 LINE_KINDS = np.r_[np.zeros(8, int), [1, 2, 0, 0, 1, 2, 0, 0], [0]]
 CAND_SEG = np.r_[np.zeros(20, int), np.full(20, 2), np.full(17, 1), [0, 0, 2, 2]]
 CAND_KIND = np.r_[ARC_KINDS, ARC_KINDS, LINE_KINDS, np.zeros(4, int)]
+EXTREME_ROWS = np.array([12, 13, 32, 33, 56, 57, 58, 59, 60])   # nearest, farthest of each arc; the line's foot; A-D
 
 
 def _rows(t, n):
@@ -461,8 +463,10 @@ def fitted_gap(t, kin, K, rt, lo, hi):
     px, py, valid, seg, kind = _fitted_candidates(t, o2x, o2y, circles, K[:, 1, 3], lo, hi, rt)   # (m, n)
     R2 = px * px + py * py
     cols = np.arange(n)
-    kmin = np.argmin(np.where(valid, R2, np.inf), axis=0)
-    kmax = np.argmax(np.where(valid, R2, -np.inf), axis=0)
+    # the flank's extreme radii: among its ends and the points nearest to and farthest from O2
+    ext_valid, ext_R2 = valid[EXTREME_ROWS], R2[EXTREME_ROWS]
+    kmin = EXTREME_ROWS[np.argmin(np.where(ext_valid, ext_R2, np.inf), axis=0)]
+    kmax = EXTREME_ROWS[np.argmax(np.where(ext_valid, ext_R2, -np.inf), axis=0)]
     overlap = np.minimum(np.sqrt(R2[kmax, cols]), hi) - np.maximum(np.sqrt(R2[kmin, cols]), lo)
     engaged = overlap >= 0.0
     with np.errstate(invalid="ignore"):
@@ -486,6 +490,38 @@ def fitted_gap(t, kin, K, rt, lo, hi):
     return {"gap": np.where(engaged, h[k, cols], np.nan), "slope": np.where(engaged, slope, np.nan),
             "u": u[0], "seg": seg[k], "kind": ka, "engaged": engaged, "overlap": overlap,
             "u_rmin": u[1], "seg_rmin": seg[kmin], "u_rmax": u[2], "seg_rmax": seg[kmax]}
+
+
+def fitted_overlap(t, kin, lo, hi):
+    """The length of the common radial span of the right flank of tooth t at the poses of kin (n,) and the
+    span [lo, hi] (negative: none): `fitted_gap`'s overlap, from the flank's points nearest to and
+    farthest from O2 only (its ends, the arcs' points on the line through O2 and their centres, the
+    line's foot), for the end-of-engagement roots."""
+    beta = np.asarray(kin.beta, dtype=float)
+    n = beta.shape[0]
+    t = _rows(t, n)
+    cb, sb = np.cos(beta), np.sin(beta)
+    tx, ty = kin.rho * np.sin(kin.g), kin.rho * np.cos(kin.g)
+    o2x, o2y = -(cb * tx - sb * ty), -(sb * tx + cb * ty)
+    sg, cg = np.sin(t.gamma), np.cos(t.gamma)
+    r2 = []
+    for cx, cy, rho, sgn, psi_end in ((t.O_a[0], t.O_a[1], t.rho_a, 1.0, t.psi_a),
+                                      (t.O_f[0], t.O_f[1], t.rho_f, -1.0, t.psi_d)):
+        kx, ky = cx - o2x, cy - o2y
+        kn = np.hypot(kx, ky)
+        for s in (1.0, -1.0):                          # along the line through O2 and the centre
+            dx, dy = sgn * s * kx / kn, sgn * s * ky / kn
+            on = (cg * dy - sg * dx >= 0.0) & (dx * np.sin(psi_end) - dy * np.cos(psi_end) >= 0.0)
+            r2.append(np.where(on, (kn + sgn * s * rho) ** 2, np.nan))
+        for psi in (psi_end, t.gamma):                 # the arc's ends
+            px, py = kx + sgn * rho * np.cos(psi), ky + sgn * rho * np.sin(psi)
+            r2.append(px * px + py * py)
+    wx, wy = t.B[0] - o2x, t.B[1] - o2y
+    s_foot = -(wx * sg - wy * cg)
+    fx, fy = wx + s_foot * sg, wy - s_foot * cg
+    r2.append(np.where((s_foot >= 0.0) & (s_foot <= t.l2 - t.l1), fx * fx + fy * fy, np.nan))
+    R2 = np.stack(r2)
+    return (np.minimum(np.sqrt(np.nanmax(R2, axis=0)), hi) - np.maximum(np.sqrt(np.nanmin(R2, axis=0)), lo))
 
 
 def _gap_slope(t, kin, cb, sb, px, py, o2x, o2y, seg, kind, Kf, rt):

@@ -24,7 +24,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .backlash import fitted_gap, zoom_minima
+from .backlash import fitted_gap, fitted_overlap, zoom_minima
 from .conjugate import (
     HALF_PI,
     centre_velocity,
@@ -560,7 +560,8 @@ class _Batch:
         return self.sh.design.r_c * self.fitted_gap(rd, kin)["gap"]
 
     def overlap(self, rd, phi1):
-        return self.fitted_gap(rd, self.sh.wave.kinematics(phi1))["overlap"]
+        """`backlash.fitted_overlap` of designs rd at poses phi1."""
+        return fitted_overlap(self.tooth(rd), self.sh.wave.kinematics(phi1), self.cs_lo[rd], self.cs_hi[rd])
 
     def gap_slope(self, rd, phi1):
         """(gap_R (mm), d gap_R / d phi1) of designs rd at poses phi1 (`GapModel.gap_slope`)."""

@@ -96,7 +96,7 @@ class _Grad:
                            self.mid(seg, g)[None, :])
 
     def point(self, seg, g, u, phi1):
-        return self.m.call(self.m.point[seg], self.p[g].T, self.turns[g].T, u[None, :], phi1[None, :])
+        return self.m.point_at(seg, self.p[g].T, self.turns[g].T, u[None, :], phi1)
 
     # -- the contact pieces' ends ---------------------------------------------------------------------------
     def piece_end_grads(self):

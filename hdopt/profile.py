@@ -181,12 +181,11 @@ class FlexsplineTooth:
         return cls(r1, r2, gamma, d.r_m, (math.nan, math.nan), B, C, O1, O2, alpha, psi_d, l1, l2, l3, (0, 0))
 
     def _check(self, d: Design) -> None:
-        A, D = self.point(0.0), self.point(self.l3)
-        if not A[0] > 0.0:
-            raise InvalidDesign("tip_land_vanishes", f"the tip point A has x1 = {A[0]:.6g} mm <= 0: "
-                                "the flanks meet before the tip circle")
-        u = np.linspace(0.0, self.l3, 401)
+        u = np.linspace(0.0, self.l3, 401)                  # u[0] = 0: the tip point A
         x, y = self.point(u)
+        if not x[0] > 0.0:
+            raise InvalidDesign("tip_land_vanishes", f"the tip point A has x1 = {x[0]:.6g} mm <= 0: "
+                                "the flanks meet before the tip circle")
         theta = np.arctan2(x, y + self.r_m)
         if np.any(x <= 0.0):
             raise InvalidDesign("flanks_cross", "the right flank crosses the tooth axis")
@@ -195,7 +194,6 @@ class FlexsplineTooth:
                                 f"({math.degrees(theta.max()):.4g} deg >= {180.0 / d.z_f:.4g} deg)")
         if not np.all(np.diff(np.hypot(x, y + self.r_m)) < 0.0):
             raise InvalidDesign("flank_not_monotonic", "the flank's radius does not fall steadily from tip to root")
-        del D
 
     # -- evaluation ----------------------------------------------------------------------------------
     def segment_bounds(self) -> dict[str, tuple[float, float]]:

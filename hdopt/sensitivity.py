@@ -220,7 +220,7 @@ class BacklashSensitivity:
             if m.size == 0:
                 continue
             c = s.m.call(s.m.contact[seg], s.p, s.turns, phi1[m][None, :], s.mids[seg])
-            pt = s.m.call(s.m.point[seg], s.p, s.turns, cs.u[m][None, :], phi1[m][None, :])
+            pt = s.m.point_at(seg, s.p, s.turns, cs.u[m][None, :], phi1[m])
             du_dp, du_dphi1 = blocks(c["du_dp"], 3)[:, 0], np.ravel(c["du_dphi1"])
             with np.errstate(divide="ignore", invalid="ignore"):
                 dphi1 = (du[m] - du_dp) / du_dphi1[:, None]
@@ -316,7 +316,7 @@ class BacklashSensitivity:
             m = np.nonzero(seg == k)[0]
             if m.size == 0:
                 continue
-            pt = s.m.call(s.m.point[k], s.p, s.turns, u[m][None, :], phi1[m][None, :])
+            pt = s.m.point_at(k, s.p, s.turns, u[m][None, :], phi1[m])
             out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
             out[2][m], out[3][m] = blocks(pt["dR_dp"], 3)[:, 0], blocks(pt["dtheta_dp"], 3)[:, 0]
             for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):

@@ -18,7 +18,7 @@ from .conjugate import segment_contact
 from .design import Design
 from .profile import segment_point, tooth_formulas
 from .spline import fitted_theta_piece
-from .wave import build_wave, to_s2
+from .wave import Kinematics, build_wave, to_s2
 
 
 def _jac_function(name, inputs, names_in, outputs, names_out, wrt):
@@ -43,6 +43,7 @@ class SymbolicModel:
         p = ca.SX.sym("p", 3)
         turns = ca.SX.sym("turns", 2)
         phi1, u, mid = ca.SX.sym("phi1"), ca.SX.sym("u"), ca.SX.sym("mid")
+        pose = ca.SX.sym("pose", 3)                  # rho, g, beta of the pose
         t = tooth_formulas(design, p[0], p[1], p[2], (turns[0], turns[1]), xp)
         kin = wave.kinematics(phi1, xp)
         self.lengths = _jac_function("lengths", [p, turns], ["p", "turns"],
@@ -54,23 +55,59 @@ class SymbolicModel:
             self.contact.append(_jac_function(
                 f"contact{seg}", [p, turns, phi1, mid], ["p", "turns", "phi1", "mid"],
                 [cu, ca.sqrt(X * X + Y * Y)], ["u", "R"], ["p", "phi1"]))
+            # a flank point in S2 depends on the pose through rho, g and beta only: those are inputs (from
+            # the numeric wave, `point_at`), so that the graph does without the arc-length quadrature
             x1, y1, _, _ = segment_point(seg, t, u, xp)
-            X, Y = to_s2(kin, x1, y1, xp)
+            X, Y = to_s2(Kinematics(pose[0], None, pose[1], pose[2], None, None, None), x1, y1, xp)
             self.point.append(_jac_function(
-                f"point{seg}", [p, turns, u, phi1], ["p", "turns", "u", "phi1"],
-                [ca.sqrt(X * X + Y * Y), ca.atan2(X, Y), X, Y], ["R", "theta", "x", "y"], ["p", "u", "phi1"]))
+                f"point{seg}", [p, turns, u, pose], ["p", "turns", "u", "pose"],
+                [ca.sqrt(X * X + Y * Y), ca.atan2(X, Y), X, Y], ["R", "theta", "x", "y"], ["p", "u", "pose"]))
+        self.wave = wave
+
+    def point_at(self, seg: int, p, turns, u, phi1) -> dict:
+        """`point[seg]` at flank positions u and poses phi1 (any of them one per column), with the pose
+        derivatives d*_dphi1 by the chain rule through (rho, g, beta)' = (rho', g', beta')."""
+        phi1 = np.ravel(np.asarray(phi1, dtype=float))
+        k = self.wave.kinematics(phi1)
+        out = self.call(self.point[seg], p, turns, u, np.vstack([k.rho, k.g, k.beta]))
+        rates = np.vstack([k.drho, k.dg, k.dbeta])                        # (3, n)
+        for name in ("R", "theta", "x", "y"):
+            out[f"d{name}_dphi1"] = np.sum(blocks3(out[f"d{name}_dpose"]) * rates.T, axis=1)[None, :]
+        return out
 
     @staticmethod
     def call(f: ca.Function, *args):
-        """Evaluate f on columns: every argument is broadcast to N columns; outputs as numpy (rows, N)."""
+        """Evaluate f on columns: every argument is broadcast to N columns; outputs as numpy (rows, N).
+        Many columns go through one map of CALL_BLOCK columns, block by block (a map of each size would
+        be built anew: that costs more than the evaluation)."""
         cols = [np.atleast_2d(np.asarray(a, dtype=float)) for a in args]
         cols = [c.T if c.shape[0] != f.size1_in(i) and c.shape[1] == f.size1_in(i) else c
                 for i, c in enumerate(cols)]
         n = max(c.shape[1] for c in cols)
         cols = [np.broadcast_to(c, (c.shape[0], n)) if c.shape[1] == 1 else c for c in cols]
-        out = mapped(f, n)(*cols)
-        out = out if isinstance(out, (list, tuple)) else [out]
-        return {name: dense(o) for name, o in zip(f.name_out(), out)}
+        if n <= CALL_BLOCK:
+            out = mapped(f, n)(*cols)
+            out = out if isinstance(out, (list, tuple)) else [out]
+            return {name: dense(o) for name, o in zip(f.name_out(), out)}
+        fm = mapped(f, CALL_BLOCK)
+        parts = []
+        for b0 in range(0, n, CALL_BLOCK):
+            blk = [c[:, b0:b0 + CALL_BLOCK] for c in cols]
+            w = blk[0].shape[1]
+            if w < CALL_BLOCK:                                   # the last block, padded with its last column
+                blk = [np.concatenate([c, np.repeat(c[:, -1:], CALL_BLOCK - w, axis=1)], axis=1) for c in blk]
+            out = fm(*blk)
+            out = [dense(o) for o in (out if isinstance(out, (list, tuple)) else [out])]
+            parts.append([o[:, :w * (o.shape[1] // CALL_BLOCK)] for o in out])
+        return {name: np.concatenate([pt[i] for pt in parts], axis=1) for i, name in enumerate(f.name_out())}
+
+
+CALL_BLOCK = 1024
+
+
+def blocks3(arr) -> np.ndarray:
+    """A mapped (1, 3 n) Jacobian row as (n, 3)."""
+    return np.asarray(arr).reshape(-1, 3)
 
 
 def dense(x) -> np.ndarray:
