@@ -195,6 +195,8 @@ class _Grad:
         nd = b.nd
         C = np.array([t.c if t is not None else (np.nan,) * 6 for t in rec["tables"]])      # (nd, 6)
         m = np.nonzero(c["seg"] != 1)[0]
+        if m.size == 0:                                   # no design of the batch has a fitted CS
+            return np.full((nd, 6, 3), np.nan)
         g = c["gid"][m]
         hi_grp = (c["seg"][m] == 2).astype(int)
         cc = np.where(hi_grp[:, None] == 1, C[g][:, 3:], C[g][:, :3])                          # (N, 3)

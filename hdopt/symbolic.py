@@ -84,6 +84,8 @@ class SymbolicModel:
         cols = [c.T if c.shape[0] != f.size1_in(i) and c.shape[1] == f.size1_in(i) else c
                 for i, c in enumerate(cols)]
         n = max(c.shape[1] for c in cols)
+        if min(c.shape[1] for c in cols) == 0:                    # no columns: empty outputs
+            return {name: np.zeros((f.size1_out(i), 0)) for i, name in enumerate(f.name_out())}
         cols = [np.broadcast_to(c, (c.shape[0], n)) if c.shape[1] == 1 else c for c in cols]
         if n <= CALL_BLOCK:
             out = mapped(f, n)(*cols)

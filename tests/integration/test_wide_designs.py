@@ -119,6 +119,16 @@ def test_objectives_over_wide_basic_dimensions_flag_every_invalid_design_with_it
     each = obj.evaluate(X, backend="analyse")
     assert ev.rule == each.rule and np.array_equal(ev.valid, each.valid)
     assert np.allclose(ev.F, each.F, rtol=1e-9, atol=0.0, equal_nan=True), (ev.F, each.F)
+    # and the batched Jacobian the derivatives of Sensitivity design by design
+    from hdopt import batch_grad
+
+    J, J_each = obj.jacobian(X), obj.jacobian(X, backend="analyse")
+    assert not [w for w in batch_grad.last_stats.get("fallback", {}).values() if w.startswith("batch_error")]
+    assert np.array_equal(np.isnan(J), np.isnan(J_each))
+    fin = np.isfinite(J_each)
+    floor = 1e-3 * np.max(np.abs(np.where(fin, J_each, 0.0)), axis=(0, 2), keepdims=True)
+    err = np.abs(np.where(fin, J - J_each, 0.0)) / np.maximum(np.abs(np.where(fin, J_each, 1.0)), floor + 1e-300)
+    assert err.max(initial=0.0) <= 1e-6, (J, J_each)
     for i, (ra, rf, g) in enumerate(X):
         try:
             analyse(replace(cfg.design(), rho_a=ra, rho_f=rf, gamma=math.radians(g)), cfg.numerics())

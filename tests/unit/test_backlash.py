@@ -92,3 +92,78 @@ def test_margin_is_the_least_gap_over_the_path(seed_analysis):
         model = _model(seed_analysis, name)
         fine = np.linspace(-math.pi / 2, math.pi / 2, 20001)
         assert np.nanmin(model.gap(fine)) >= b.margin - 2e-6        # nothing below it, to 0.002 um
+
+
+# -- the exact gap against the fitted CS (backlash.fitted_gap) ----------------------------------------------------
+def _fitted(name):
+    a = cached_analysis(name)
+    return a, a.fitted_cs.table
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_exact_gap_is_the_least_over_a_dense_sweep_of_the_flank(name):
+    """A brute-force check: the least theta_CS(R) - theta_FS over 20,001 flank samples (with the span's ends
+    interpolated) is never below the exact gap, and above it by the samples' spacing squared only."""
+    from hdopt.backlash import gap_candidates
+
+    a, table = _fitted(name)
+    phi1 = np.linspace(-1.5, 1.5, 151)
+    exact = _model(a, "fitted").gap(phi1)
+    u = np.linspace(0.0, a.tooth.l3, 20001)
+    x1, y1 = a.tooth.point(u)
+    x2, y2 = to_s2(a.wave.kinematics(phi1[:, None]), x1[None, :], y1[None, :])
+    cands, engaged = gap_candidates(x2, y2, *table.span, lambda R, rows: table.theta_at(R))
+    dense = np.where(engaged, a.design.r_c * np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1), np.nan)
+    assert np.array_equal(np.isfinite(exact), np.isfinite(dense))
+    both = np.isfinite(exact)
+    assert both.sum() > 50
+    d = (dense[both] - exact[both]) * 1e3                    # um
+    assert d.min() >= -1e-6 and d.max() <= 1e-4, (d.min(), d.max())
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_exact_gap_active_point_is_on_the_flank_and_gives_the_gap(name):
+    """The reported flank point u (segment seg) of the least gap, put through the model's own formulas,
+    gives the gap; a crossing of the span's end lies on that end."""
+    from hdopt.backlash import fitted_gap
+
+    a, table = _fitted(name)
+    phi1 = np.linspace(-1.5, 1.5, 301)
+    kin = a.wave.kinematics(phi1)
+    ex = fitted_gap(a.tooth, kin, table.constants, table.r_tangent, *table.span)
+    e = ex["engaged"]
+    assert e.sum() > 100
+    assert np.all((ex["u"][e] >= 0.0) & (ex["u"][e] <= a.tooth.l3))
+    assert np.array_equal(a.tooth.segment_index(ex["u"][e]), ex["seg"][e]) or np.all(
+        np.isin(ex["u"][e][a.tooth.segment_index(ex["u"][e]) != ex["seg"][e]], (a.tooth.l1, a.tooth.l2)))
+    x1, y1 = a.tooth.point(ex["u"][e])
+    x2, y2 = to_s2(a.wave.kinematics(phi1[e]), x1, y1)
+    R = np.hypot(x2, y2)
+    g = table.theta_at(R) - np.arctan2(x2, y2)
+    assert np.max(np.abs(g - ex["gap"][e])) < 1e-12
+    lo, hi = table.span
+    for kind, edge in ((1, lo), (2, hi)):
+        m = ex["kind"][e] == kind
+        assert np.all(np.abs(R[m] - edge) < 1e-9)
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_exact_gap_slope_and_overlap(name):
+    """d gap/d phi1 of the active point against central differences, where the active point does not jump
+    within the step; backlash.fitted_overlap, the cheap span, equals the gap's."""
+    from hdopt.backlash import fitted_gap, fitted_overlap
+
+    a, table = _fitted(name)
+
+    def f(p):
+        return fitted_gap(a.tooth, a.wave.kinematics(p), table.constants, table.r_tangent, *table.span)
+
+    phi1, h = np.linspace(-1.5, 1.5, 401), 1e-6
+    r0, rp, rm = f(phi1), f(phi1 + h), f(phi1 - h)
+    fd = (rp["gap"] - rm["gap"]) / (2.0 * h)
+    steady = (rp["seg"] == rm["seg"]) & (rp["kind"] == rm["kind"]) & (np.abs(rp["u"] - rm["u"]) < 1e-4) & np.isfinite(fd)
+    assert steady.sum() > 100
+    err = np.abs(r0["slope"][steady] - fd[steady]) / np.maximum(np.abs(fd[steady]), 1e-3)
+    assert err.max() < 2e-5
+    ov = fitted_overlap(a.tooth, a.wave.kinematics(phi1), *table.span)
+    assert np.max(np.abs(ov - r0["overlap"])) < 1e-12

@@ -68,3 +68,20 @@ def test_unsupported_objectives_fall_back_to_the_per_design_path():
     F, G, valid, rule = batch.evaluate_batch(obj, X)
     ev = obj.evaluate(X, backend="analyse")
     assert np.array_equal(F, ev.F, equal_nan=True) and batch.last_stats["fallback"] == {i: "unsupported_objectives" for i in range(3)}
+
+
+def test_batched_jacobian_equals_the_per_design_derivatives(obj):
+    """Objectives.jacobian (batch_grad: all designs at once) against Sensitivity design by design
+    (backend="analyse"): the same active elements, the same formulas - 1e-6 relative (1e-3 of the
+    objective's largest derivative as the floor: a vanishing entry is a difference of large terms)."""
+    from hdopt import batch_grad
+
+    X = designs()[::4]
+    J, J_each = obj.jacobian(X), obj.jacobian(X, backend="analyse")
+    assert batch_grad.last_stats["fallback"] == {}
+    assert np.array_equal(np.isnan(J), np.isnan(J_each))
+    ok = np.isfinite(J_each).all(axis=(1, 2))
+    assert ok.sum() >= 50
+    scale = np.abs(J_each[ok]).max(axis=(0, 2))[None, :, None]
+    err = np.abs(J[ok] - J_each[ok]) / np.maximum(np.abs(J_each[ok]), 1e-3 * scale)
+    assert err.max() <= 1e-6, err.max(axis=(0, 2))
