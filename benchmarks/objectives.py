@@ -2,11 +2,12 @@
 
     python benchmarks/objectives.py [--n 1000] [--config configs/seed_base.yaml]
 
-Prints ms per design (wall and CPU) for obj.evaluate and obj.jacobian over one batch of random designs
-across the optimisation bounds (rho 0.45-0.85 mm, gamma 7-16 deg): the jacobian right after evaluate (as
-an optimiser calls it) and with the analysis cache cleared, their ratios, the
-plain `analyse` path (both CS profiles) per design and the speed-up of evaluate over it, all from this run. Targets (issue 3): evaluate <= 2 ms per
-design, jacobian <= 3 x evaluate.
+Prints ms per design (wall and CPU) for obj.evaluate and obj.jacobian (both design-batched) over one batch
+of random designs across the optimisation bounds (rho 0.45-0.85 mm, gamma 7-16 deg): the jacobian right
+after evaluate (as an optimiser calls it) and on its own (the per-design analysis cache cleared: it only
+serves designs the batch hands to `analyse`), their ratios, the plain `analyse` path (both CS profiles)
+per design and the speed-up of evaluate over it, all from this run. Targets (issue 3): evaluate <= 2 ms
+per design, jacobian <= 3 x evaluate.
 """
 from __future__ import annotations
 

@@ -26,6 +26,6 @@ analysis:
   contact_tolerance_um: 1.0
   pose_samples: 361       # poses over [-90, 90] deg that bracket the exact contact roots
   flank_samples: 161      # flank points u at which contacts are reported
-  gap_flank_samples: 241  # FS flank samples for the gaps (least gap refined between)
-  gap_pose_samples: 121   # poses for the least gap (each low local minimum refined by Brent)
+  gap_flank_samples: 241  # FS flank samples for the gaps against the conjugate CS (the fitted CS: exact)
+  gap_pose_samples: 121   # poses for the least gap (each low local minimum refined)
   plot_pose_deg: 0.0      # pose of the tooth-pair figure

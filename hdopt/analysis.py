@@ -27,7 +27,7 @@ class Numerics:
 
     n_pose: int = 361                 # poses over [-90, 90] deg bracketing the contact curves' ends
     n_flank: int = 161                # flank points u at which contacts are reported
-    n_gap_flank: int = 241            # FS flank samples for the gaps
+    n_gap_flank: int = 241            # FS flank samples for the gaps against the conjugate CS (the fitted: exact)
     n_gap_pose: int = 121             # poses over [-90, 90] deg for the least gap, refined between
     contact_tolerance: float = 1e-3   # mm: a secondary contact this close to the conjugate CS touches it
 

@@ -74,7 +74,7 @@ class AnalysisConfig(_Section):
                                         description="a secondary contact this close to the conjugate CS carries load")
     pose_samples: int = Field(361, ge=181, le=200001, description="poses over [-90, 90] deg bracketing contacts")
     flank_samples: int = Field(161, ge=41, le=100001, description="flank points at which contacts are reported")
-    gap_flank_samples: int = Field(241, ge=41, le=100001, description="flank samples for the gaps")
+    gap_flank_samples: int = Field(241, ge=41, le=100001, description="flank samples for the gaps against the conjugate CS")
     gap_pose_samples: int = Field(121, ge=37, le=200001, description="poses for the least gap (refined between)")
     plot_pose_deg: float = Field(0.0, ge=-90.0, le=90.0, description="pose of the tooth-pair figure, deg")
 
