@@ -448,16 +448,34 @@ def fitted_gap(t, kin, K, rt, lo, hi):
     rt its tangent radii, [lo, hi] its span (scalars or per pose). NaN where the flanks share no radius.
     Returns dict(gap, u, seg, kind (index of EXACT_KINDS): the active flank point; engaged; overlap (the
     common radial span's length, negative: none); u_rmin, seg_rmin, u_rmax, seg_rmax: the FS flank's
-    points nearest to and farthest from O2)."""
+    points nearest to and farthest from O2; at the poses clearly not engaged, NaN, and the overlap of
+    `fitted_overlap`)."""
     beta = np.asarray(kin.beta, dtype=float)
     n = beta.shape[0]
     t = _rows(t, n)
-    cb, sb = np.cos(beta), np.sin(beta)
-    tx, ty = kin.rho * np.sin(kin.g), kin.rho * np.cos(kin.g)
-    o2x, o2y = -(cb * tx - sb * ty), -(sb * tx + cb * ty)        # O2 in S1: M21^-1 (0, 0)
     K = np.broadcast_to(np.asarray(K, dtype=float), (n, 3, 5))
     rt = np.broadcast_to(np.asarray(rt, dtype=float), (n, 2))
     lo, hi = np.broadcast_to(np.asarray(lo, float), (n,)), np.broadcast_to(np.asarray(hi, float), (n,))
+    # the poses where the flank clearly shares no radius with the CS (fitted_overlap, the cheap span,
+    # below -1e-9 mm: far beyond its difference from the span worked out here) are not engaged
+    ov = fitted_overlap(t, kin, lo, hi)
+    work = np.nonzero(ov >= -1e-9)[0]
+    if len(work) < n:
+        out = {"gap": np.full(n, np.nan), "slope": np.full(n, np.nan), "u": np.full(n, np.nan),
+               "seg": np.zeros(n, dtype=int), "kind": np.zeros(n, dtype=int), "engaged": np.zeros(n, dtype=bool),
+               "overlap": ov.copy(), "u_rmin": np.full(n, np.nan), "seg_rmin": np.zeros(n, dtype=int),
+               "u_rmax": np.full(n, np.nan), "seg_rmax": np.zeros(n, dtype=int)}
+        if len(work):
+            sub = fitted_gap(SimpleNamespace(**{f: (tuple(c[work] for c in v) if isinstance(v, tuple) else v[work])
+                                                for f, v in vars(t).items()}),
+                             type(kin)(*(None if f is None else np.asarray(f)[work] for f in kin)),
+                             K[work], rt[work], lo[work], hi[work])
+            for k, v in sub.items():
+                out[k][work] = v
+        return out
+    cb, sb = np.cos(beta), np.sin(beta)
+    tx, ty = kin.rho * np.sin(kin.g), kin.rho * np.cos(kin.g)
+    o2x, o2y = -(cb * tx - sb * ty), -(sb * tx + cb * ty)        # O2 in S1: M21^-1 (0, 0)
     # a CS arc centred at distance W/2 from O2: Q = |K|^2 - r^2 (`fitted_piece_constants`); the line at Q
     circles = [(K[:, k, 4] * 0.5, np.sqrt(np.maximum(K[:, k, 4] ** 2 * 0.25 - K[:, k, 3], 0.0))) for k in (0, 2)]
     px, py, valid, seg, kind = _fitted_candidates(t, o2x, o2y, circles, K[:, 1, 3], lo, hi, rt)   # (m, n)

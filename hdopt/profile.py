@@ -48,7 +48,7 @@ def first_crossing(centre, radius: float, sign: float, target: float, psi0: floa
 class _MathNS:
     """math as an array namespace, for scalar use of the shared formulas."""
 
-    sin, cos, sqrt, arctan2, arccos = math.sin, math.cos, math.sqrt, math.atan2, math.acos
+    sin, cos, sqrt, arctan2, arccos, abs = math.sin, math.cos, math.sqrt, math.atan2, math.acos, abs
 
 
 math_ns = _MathNS()

@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 
 from .conjugate import Contacts
 from .errors import InvalidDesign
-from .profile import first_crossing
+from .profile import first_crossing, math_ns
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,7 @@ class FittedTable(FlankTable):
             r, th = math.hypot(*P), math.atan2(P[0], P[1])
             errs = [abs(fitted_theta_piece(piece, c, s, side, r) - th) for s in (1.0, -1.0)]
             signs.append(1.0 if errs[0] <= errs[1] else -1.0)
-        K = np.array([[float(v) for v in fitted_piece_constants(name, c, signs[k], side)]
+        K = np.array([[float(v) for v in fitted_piece_constants(name, c, signs[k], side, math_ns)]
                       for k, name in enumerate(PIECES)])
         return cls(R, theta, tuple(c), side, (math.hypot(*P1), math.hypot(*P2)), tuple(signs), K)
 
