@@ -44,6 +44,7 @@ ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conj
 FITTED_KEYS = {"backlash_max_um": "max", "backlash_mean_um": "mean", "backlash_std_um": "std",
                "interference_margin_um": "margin"}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
+CONTACT_FIELDS = {0: ("O_a", "rho_a", "psi_a"), 1: ("gamma", "B", "l1"), 2: ("O_f", "rho_f", "l2", "gamma")}
 GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
 CHUNK = 1000               # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
 
@@ -157,19 +158,19 @@ class _Batch:
         self.record, self.rec = record, {}
 
     # -- per-element tooth and formulas --------------------------------------------------------------------
-    def tooth(self, gid):
-        """The tooth fields of the designs gid (any shape), as the model's formula functions read them."""
+    def tooth(self, gid, fields=None):
+        """The tooth fields of the designs gid (any shape), as the model's formula functions read them
+        (fields: only those)."""
         T = self.T
-        ns = {f: T[f][gid] for f in TOOTH_FIELDS}
-        for f in ("O_a", "O_f", "B"):
-            ns[f] = (T[f][0][gid], T[f][1][gid])
-        return SimpleNamespace(**ns)
+        want = TOOTH_FIELDS + ("O_a", "O_f", "B") if fields is None else fields
+        return SimpleNamespace(**{f: (T[f][0][gid], T[f][1][gid]) if isinstance(T[f], tuple) else T[f][gid]
+                                  for f in want})
 
     def contact_u(self, seg, gid, kin):
         """(u, x1, y1) of segment seg's contact at the poses of kin (`conjugate.segment_contact`)."""
         mid = self.mid[seg][gid] if seg != 1 else None
         with np.errstate(divide="ignore", invalid="ignore"):
-            return segment_contact(seg, self.tooth(gid), kin, mid)
+            return segment_contact(seg, self.tooth(gid, CONTACT_FIELDS[seg]), kin, mid)
 
     def terms(self, seg, gid, kin, turn: bool = False):
         """u and the four margin terms of `ConjugateSolver.margin_terms` (with turn: and the angle of the
@@ -439,6 +440,9 @@ class _Batch:
         tb = np.where(exact_a, a, np.where(exact_b, b, np.maximum(a, b)))
         root = ta.copy()
         qg, qs = P["gid"][qp], P["seg"][qp]
+        # the values at the brackets' ends are the knots' u (the same formulas at the same poses)
+        fa_all = np.where(ta == a, ua, ub) - qu
+        fb_all = np.where(tb == a, ua, ub) - qu
         for seg in range(3):
             m = (qs == seg) & (ta != tb)
             if not m.any():
@@ -449,7 +453,7 @@ class _Batch:
                 u = self.contact_u(seg, gm[idx], sh.wave.kinematics(x, pose=False))[0]
                 return self.on_segment(seg, gm[idx], u) - target[idx]
 
-            root[m] = bracketed_roots(fun, ta[m], tb[m], subset=True)
+            root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], subset=True)
         order = np.lexsort((root, qu, qg))
         g, u, phi1, src = qg[order], qu[order], root[order], qsrc[order]
         if g.size == 0:                                # no flank point of any design in a piece

@@ -23,52 +23,63 @@ def bracketed_roots(fun, a, b, fa=None, fb=None, xtol: float = 1e-15, maxiter: i
     """Roots of fun in the brackets [a_i, b_i] (fun(a_i), fun(b_i) of opposite sign or zero).
 
     fun maps an array of x to an array of values - with subset, fun(x, idx) gives the values of the
-    elements idx only, and each iteration evaluates the unsettled elements only. The Illinois variant of
-    regula falsi keeps every bracket, so each root stays in its own interval (no jumping to a
-    neighbouring branch); every element iterates on its own, so a root does not depend on the others.
+    elements idx only, and each iteration evaluates the unsettled elements only. Brent's method (scipy's
+    brentq, step for step, elementwise: inverse quadratic or secant steps, bisection where they fail)
+    keeps every bracket, so each root stays in its own interval (no jumping to a neighbouring branch),
+    to xtol + 4 eps |x|; every element iterates on its own, so a root does not depend on the others.
     """
-    a = np.array(a, dtype=float, copy=True)
-    b = np.array(b, dtype=float, copy=True)
-    if a.size == 0:
-        return a
-    shape = a.shape
-    a, b = a.ravel(), b.ravel()
-    every = np.arange(a.size)
-    f_all = _on_subset(fun, subset, b.copy())
-    fa = np.asarray(f_all(a, every) if fa is None else fa, dtype=float).ravel().copy()
-    fb = np.asarray(f_all(b, every) if fb is None else fb, dtype=float).ravel().copy()
-    out = np.where(fa == 0.0, a, b)
-    act = np.nonzero(~((fa == 0.0) | (fb == 0.0)))[0]
-    a, b, fa, fb = a[act], b[act], fa[act], fb[act]
-    side = np.zeros(act.shape, dtype=int)
+    xa = np.array(a, dtype=float, copy=True)
+    xb = np.array(b, dtype=float, copy=True)
+    if xa.size == 0:
+        return xa
+    shape = xa.shape
+    xa, xb = xa.ravel(), xb.ravel()
+    every = np.arange(xa.size)
+    f_all = _on_subset(fun, subset, xb.copy())
+    fpre = np.asarray(f_all(xa, every) if fa is None else fa, dtype=float).ravel().copy()
+    fcur = np.asarray(f_all(xb, every) if fb is None else fb, dtype=float).ravel().copy()
+    out = np.where(fpre == 0.0, xa, xb)
+    act = np.nonzero(~((fpre == 0.0) | (fcur == 0.0)))[0]
+    xpre, xcur, fpre, fcur = xa[act], xb[act], fpre[act], fcur[act]
+    xblk, fblk = np.zeros(act.size), np.zeros(act.size)
+    spre, scur = np.zeros(act.size), np.zeros(act.size)
     x_all = out.copy()
     f_sub = _on_subset(fun, subset, x_all)
+    rtol = 4.0 * np.finfo(float).eps
     for _ in range(maxiter):
         if act.size == 0:
             break
-        denom = fb - fa
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xs = b - fb * (b - a) / denom
-        bad = ~np.isfinite(xs) | (xs <= np.minimum(a, b)) | (xs >= np.maximum(a, b))
-        x = np.where(bad, 0.5 * (a + b), xs)
-        x_all[act] = x
-        fx = np.asarray(f_sub(x, act), dtype=float)
-        hit = fx == 0.0
-        left = (np.sign(fx) == np.sign(fa)) & ~hit     # root in [x, b]
-        right = ~left & ~hit                            # root in [a, x]
-        # Illinois: halve the stale end's value when the same end is kept twice
-        fb = np.where(left & (side == 1), 0.5 * fb, fb)
-        fa = np.where(right & (side == -1), 0.5 * fa, fa)
-        a = np.where(left, x, a)
-        fa = np.where(left, fx, fa)
-        b = np.where(right, x, b)
-        fb = np.where(right, fx, fb)
-        side = np.where(left, 1, np.where(right, -1, side))
-        done = hit | (np.abs(b - a) <= xtol * np.maximum(1.0, np.abs(x)))
-        out[act] = x
+        flip = (fpre != 0.0) & (fcur != 0.0) & (np.signbit(fpre) != np.signbit(fcur))
+        xblk, fblk = np.where(flip, xpre, xblk), np.where(flip, fpre, fblk)
+        spre = np.where(flip, xcur - xpre, spre)
+        scur = np.where(flip, xcur - xpre, scur)
+        swap = np.abs(fblk) < np.abs(fcur)
+        xpre, xcur, xblk = np.where(swap, xcur, xpre), np.where(swap, xblk, xcur), np.where(swap, xcur, xblk)
+        fpre, fcur, fblk = np.where(swap, fcur, fpre), np.where(swap, fblk, fcur), np.where(swap, fcur, fblk)
+        delta = 0.5 * (xtol + rtol * np.abs(xcur))
+        sbis = 0.5 * (xblk - xcur)
+        done = (fcur == 0.0) | (np.abs(sbis) < delta)
+        out[act] = xcur
         if done.any():
             keep = ~done
-            act, a, b, fa, fb, side = act[keep], a[keep], b[keep], fa[keep], fb[keep], side[keep]
+            act, xpre, xcur, xblk, fpre, fcur, fblk, spre, scur, delta, sbis = (
+                v[keep] for v in (act, xpre, xcur, xblk, fpre, fcur, fblk, spre, scur, delta, sbis))
+            if act.size == 0:
+                break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            secant = -fcur * (xcur - xpre) / (fcur - fpre)
+            dpre = (fpre - fcur) / (xpre - xcur)
+            dblk = (fblk - fcur) / (xblk - xcur)
+            iqi = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+        stry = np.where(xpre == xblk, secant, iqi)
+        interp = (np.abs(spre) > delta) & (np.abs(fcur) < np.abs(fpre))
+        good = interp & (2.0 * np.abs(stry) < np.minimum(np.abs(spre), 3.0 * np.abs(sbis) - delta))
+        spre, scur = np.where(good, scur, sbis), np.where(good, stry, sbis)
+        xpre, fpre = xcur, fcur
+        xcur = xcur + np.where(np.abs(scur) > delta, scur, np.where(sbis > 0.0, delta, -delta))
+        x_all[act] = xcur
+        fcur = np.asarray(f_sub(xcur, act), dtype=float)
+        out[act] = xcur
     return out.reshape(shape)
 
 
