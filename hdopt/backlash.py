@@ -228,7 +228,7 @@ def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
 
 
 def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6, subset: bool = False,
-                max_steps: int = 12):
+                max_steps: int = 8):
     """Interior local minima of the gap in the brackets [lo_i, hi_i] around the grid's local minima mid_i.
     gap(x) - with subset gap(x, idx), the brackets idx only - gives the gaps at poses x (one per bracket;
     NaN: not engaged), or (gaps, slopes d gap/d phi1). Returns the least gap of each bracket (inf where it
@@ -237,7 +237,8 @@ def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6,
     With slopes (the exact gap), the minimum is the root of the slope in the half of the bracket that the
     slope at mid points into, where it changes sign from - to + (`roots.bracketed_roots`: a few
     evaluations to roundoff where the gap is smooth; at most max_steps where the least gap's point jumps
-    along the flank - a kink -, which leaves it within ~1e-6 rad of the kink). Otherwise, and where the
+    along the flank - a kink -, which leaves it within ~1e-4 rad of the kink: the margins of 600 random
+    designs within 1.2e-4 um of 24 steps). Otherwise, and where the
     slope does not change sign so over a bracket engaged at both ends (a touching flank: a gap within
     the fit's noise of zero, wiggling): bounded Brent (`roots.bounded_minima`, at most max_steps + 1
     evaluations; it keeps its best point) in the bracket's own coordinate t = (x - lo) / (hi - lo), a
