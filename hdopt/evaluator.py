@@ -37,13 +37,17 @@ import numpy as np
 from .errors import ConfigError, HdoptError
 
 OK, INVALID, FAILED = "ok", "invalid", "failed"
-# the local Dask cluster's workers: single-threaded BLAS (as Dask sets it), but glibc's own malloc tuning
-# - Dask's MALLOC_TRIM_THRESHOLD_=65536 turns every numpy temporary above 128 kB into an mmap/munmap with
-# its page faults (the batched model runs 35% slower so) - and no statistical profiler (it takes the GIL
-# every 10 ms from the evaluation)
+# the local Dask cluster: single-threaded BLAS (as Dask sets it), but glibc's own malloc tuning - Dask's
+# MALLOC_TRIM_THRESHOLD_=65536 turns every numpy temporary above 128 kB into an mmap/munmap with its page
+# faults (the batched model runs 35% slower so) -, no statistical profiler (it takes the GIL every 10 ms
+# from the evaluation), and the event loops' monitors less often (a generation of 100 designs on 2
+# workers: 14% less wall time)
 LOCAL_WORKER_CONFIG = {
     "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
     "distributed.worker.profile.enabled": False,
+    "distributed.worker.memory.monitor-interval": "2s",
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
 }
 FAULT_ENV, FAULT_STATE_ENV = "HDOPT_FAULT_INJECT", "HDOPT_FAULT_STATE"
 
