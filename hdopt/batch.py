@@ -79,21 +79,35 @@ def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK):
     obj = cfg_or_objectives if isinstance(cfg_or_objectives, Objectives) else Objectives(cfg_or_objectives)
     X = np.atleast_2d(np.asarray(X, dtype=float))
     n, k, c = len(X), len(obj.names), len(obj._bounds)
-    if not _supported(obj):
-        ev = obj._evaluate_each(X)
-        last_stats.clear()
-        last_stats.update(fallback={i: "unsupported_objectives" for i in range(n)})
-        return ev.F, ev.G, ev.valid, ev.rule
     F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
     valid, rule = np.zeros(n, dtype=bool), [None] * n
-    fallback: dict[int, str] = {}
+    fallback = drive(obj, X, chunk, _supported(obj), rule, lambda b, res: res,
+                     lambda i, j, res: obj._put_row(i, lambda key: res[key[:2]][j], F, G, valid, rule))
+    if fallback:
+        fb = sorted(fallback)
+        ev = obj._evaluate_each(X[fb])
+        F[fb], G[fb], valid[fb] = ev.F, ev.G, ev.valid
+        for j, i in enumerate(fb):
+            rule[i] = ev.rule[j]
+    last_stats.clear()
+    last_stats.update(fallback=fallback)
+    return F, G, valid, rule
+
+
+def drive(obj, X, chunk: int, supported: bool, rule: list, prepare, put, record: bool = False) -> dict:
+    """Run the batched path over the designs X in chunks: each design that does not exist gets its rule
+    (rule[i]); each chunk's `_Batch` runs, prepare(batch, result) works out what the caller needs of it,
+    and put(i, j, prepared) takes design i (the chunk's j-th). Returns the designs the batched path
+    leaves to the per-design one, with why: all of them if not supported or the wave generator does
+    not exist, a chunk's where it raises (an error it does not expect: "batch_error"), and each design
+    the batch hands back (`_Batch.fallback`)."""
+    n = len(X)
+    if not supported:
+        return {i: "unsupported_objectives" for i in range(n)}
     try:
         shared = _Shared(obj)
     except InvalidDesign as exc:              # the wave generator itself does not exist: per design
-        ev = obj._evaluate_each(X)
-        last_stats.clear()
-        last_stats.update(fallback={i: exc.rule for i in range(n)})
-        return ev.F, ev.G, ev.valid, ev.rule
+        return {i: exc.rule for i in range(n)}
     teeth, idx = [], []
     for i, x in enumerate(X):
         if not np.all(np.isfinite(x)):
@@ -104,11 +118,14 @@ def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK):
             idx.append(i)
         except InvalidDesign as exc:
             rule[i] = exc.rule
+    fallback: dict[int, str] = {}
     for s in range(0, len(idx), chunk):
         ids = idx[s:s + chunk]
         try:
-            res = _Batch(shared, teeth[s:s + chunk]).run()
-        except Exception as exc:           # a case the batched path does not handle: the chunk per design
+            b = _Batch(shared, teeth[s:s + chunk], record=record)
+            res = b.run()
+            prepared = prepare(b, res)
+        except Exception as exc:  # noqa: BLE001 - a case the batched path does not handle: per design
             fallback.update({i: f"batch_error: {type(exc).__name__}: {exc}" for i in ids})
             continue
         for j, i in enumerate(ids):
@@ -116,16 +133,8 @@ def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK):
             if why is not None:
                 fallback[i] = why
                 continue
-            obj._put_row(i, lambda key, j=j: res[key[:2]][j], F, G, valid, rule)
-    if fallback:
-        fb = sorted(fallback)
-        ev = obj._evaluate_each(X[fb])
-        F[fb], G[fb], valid[fb] = ev.F, ev.G, ev.valid
-        for j, i in enumerate(fb):
-            rule[i] = ev.rule[j]
-    last_stats.clear()
-    last_stats.update(fallback=fallback)
-    return F, G, valid, rule
+            put(i, j, prepared)
+    return fallback
 
 
 class _Shared:

@@ -15,10 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .batch import CHUNK, FITTED_KEYS, KNOT_TURN, ZONE_KEYS, _Batch, _Shared, _supported
-from .errors import InvalidDesign
-from .profile import FlexsplineTooth
-from .sensitivity import blocks, measure_grad
+from .batch import CHUNK, FITTED_KEYS, KNOT_TURN, ZONE_KEYS, _Batch, _supported, drive
+from .sensitivity import blocks, measure_grad, point_partials
 from .symbolic import circle_fit_functions, dense, fitted_flank_functions, mapped
 
 last_stats: dict = {}
@@ -32,42 +30,13 @@ def jacobian_batch(obj, X, keys, chunk: int = CHUNK) -> np.ndarray:
     J = np.full((n, len(keys), 3), np.nan)
     supported = _supported(obj) and all(
         (prof is None and name in ZONE_KEYS) or (prof == "fitted" and name in FITTED_KEYS) for name, prof, _ in keys)
-    if not supported:
-        last_stats.clear()
-        last_stats.update(fallback={i: "unsupported_objectives" for i in range(n)})
-        return obj._jacobian_each(X, keys)
-    try:
-        shared = _Shared(obj)
-    except InvalidDesign as exc:
-        last_stats.clear()
-        last_stats.update(fallback={i: exc.rule for i in range(n)})
-        return obj._jacobian_each(X, keys)
-    teeth, idx = [], []
-    for i, x in enumerate(X):
-        if not np.all(np.isfinite(x)):
-            continue
-        try:
-            teeth.append(FlexsplineTooth.from_design(obj._design(x)))
-            idx.append(i)
-        except InvalidDesign:
-            pass
-    fallback: dict[int, str] = {}
-    for s in range(0, len(idx), chunk):
-        ids = idx[s:s + chunk]
-        try:
-            b = _Batch(shared, teeth[s:s + chunk], record=True)
-            res = b.run()
-            grads = _Grad(b, obj.model).metrics()
-        except Exception as exc:  # noqa: BLE001 - a case the batched path does not handle: per design
-            fallback.update({i: f"batch_error: {type(exc).__name__}: {exc}" for i in ids})
-            continue
-        for j, i in enumerate(ids):
-            why = res["fallback"].get(j)
-            if why is not None:
-                fallback[i] = why
-                continue
-            for q, (name, prof, _) in enumerate(keys):
-                J[i, q] = grads[(name, prof)][j]
+
+    def put(i, j, grads):
+        for q, (name, prof, _) in enumerate(keys):
+            J[i, q] = grads[(name, prof)][j]
+
+    fallback = drive(obj, X, chunk, supported, [None] * n, lambda b, res: _Grad(b, obj.model).metrics(), put,
+                     record=True)
     if fallback:
         fb = sorted(fallback)
         J[fb] = obj._jacobian_each(X[fb], keys)
@@ -242,20 +211,10 @@ class _Grad:
         return np.where((u == self.b.T["l3"][d])[:, None], self.dl[d, 2], 0.0)
 
     def point_partials(self, d, u, phi1):
-        """(R, th, dR/dp, dth/dp, dR/du, dth/du, dR/dphi1, dth/dphi1) of flank points u of designs d."""
+        """(R, th, dR/dp, dth/dp, dR/du, dth/du, dR/dphi1, dth/dphi1) of flank points u of designs d
+        (`sensitivity.point_partials`)."""
         seg = np.where(u <= self.b.T["l1"][d], 0, np.where(u <= self.b.T["l2"][d], 1, 2))
-        n = len(u)
-        out = [np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))] + [np.zeros(n) for _ in range(4)]
-        for k in range(3):
-            m = np.nonzero(seg == k)[0]
-            if m.size == 0:
-                continue
-            pt = self.point(k, d[m], u[m], phi1[m])
-            out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
-            out[2][m], out[3][m] = blocks(pt["dR_dp"], 3)[:, 0], blocks(pt["dtheta_dp"], 3)[:, 0]
-            for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):
-                out[4 + i][m] = np.ravel(pt[key])
-        return out
+        return point_partials(self.m, seg, u, phi1, lambda m: (self.p[d[m]].T, self.turns[d[m]].T))
 
     def gap_grads(self, d, phi1, ex, dc):
         """gap_R (mm) of designs d at poses phi1 with its d/dp (n, 3) and d/dphi1, from the active points ex

@@ -128,6 +128,25 @@ class Sensitivity:
         return g_hi - g_lo
 
 
+def point_partials(model, seg, u, phi1, design):
+    """R, theta of flank points u[i] (on segments seg[i]) at poses phi1[i] and their partial derivatives
+    from the CasADi point graphs: (R, th, dR/dp (n, 3), dth/dp (n, 3) at fixed u, dR/du, dth/du, dR/dphi1,
+    dth/dphi1). design(m) gives (p, turns) of the points m: one design's, or one column each."""
+    phi1, u = np.asarray(phi1, float), np.asarray(u, float)
+    n = len(u)
+    out = [np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))] + [np.zeros(n) for _ in range(4)]
+    for k in range(3):
+        m = np.nonzero(seg == k)[0]
+        if m.size == 0:
+            continue
+        pt = model.point_at(k, *design(m), u[m][None, :], phi1[m])
+        out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
+        out[2][m], out[3][m] = blocks(pt["dR_dp"], 3)[:, 0], blocks(pt["dtheta_dp"], 3)[:, 0]
+        for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):
+            out[4 + i][m] = np.ravel(pt[key])
+    return tuple(out)
+
+
 def blocks(arr, width: int) -> np.ndarray:
     """Split a mapped Jacobian (rows, width * n), blocks side by side, into (n, rows, width)."""
     arr = np.asarray(arr)
@@ -307,21 +326,9 @@ class BacklashSensitivity:
     def point_partials(self, phi1, u):
         """R, theta of the FS flank points u[i] at poses phi1[i] and their partial derivatives from the
         CasADi graphs: (R, th, dR/dp (n, 3), dth/dp (n, 3) at fixed u, dR/du, dth/du, dR/dphi1, dth/dphi1)."""
-        s, a = self.s, self.s.a
-        phi1, u = np.asarray(phi1, float), np.asarray(u, float)
-        seg = a.tooth.segment_index(u)
-        n = len(u)
-        out = [np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))] + [np.zeros(n) for _ in range(4)]
-        for k in range(3):
-            m = np.nonzero(seg == k)[0]
-            if m.size == 0:
-                continue
-            pt = s.m.point_at(k, s.p, s.turns, u[m][None, :], phi1[m])
-            out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
-            out[2][m], out[3][m] = blocks(pt["dR_dp"], 3)[:, 0], blocks(pt["dtheta_dp"], 3)[:, 0]
-            for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):
-                out[4 + i][m] = np.ravel(pt[key])
-        return tuple(out)
+        u = np.asarray(u, float)
+        return point_partials(self.s.m, self.s.a.tooth.segment_index(u), u, phi1,
+                              lambda m: (self.s.p, self.s.turns))
 
     def _end_motion(self, u):
         """du/dp of flank points held at their place: the root end D moves with l3, every other point is

@@ -287,8 +287,8 @@ def fit_circles(x, y, grp, ng: int, iters: int = 50):
         x0 = np.bincount(grp, x, ng) / cnt
         y0 = np.bincount(grp, y, ng) / cnt
         s = np.sqrt(np.bincount(grp, (x - x0[grp]) ** 2 + (y - y0[grp]) ** 2, ng) / cnt)
+        X, Y = (x - x0[grp]) / s[grp], (y - y0[grp]) / s[grp]      # a group of one point: NaN, not fitted
     good = cnt >= 3
-    X, Y = (x - x0[grp]) / s[grp], (y - y0[grp]) / s[grp]
 
     def normal(cols, rhs, g=grp, rows=None):
         """The least-squares step of each group (of the points of groups g; rows: the groups solved):
