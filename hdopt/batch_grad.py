@@ -223,8 +223,9 @@ class _Grad:
         R, th, Rp, thp, Ru, thu, Rf, thf = self.point_partials(d, u, phi1)
         du, duf = self._end_motion(d, u), np.zeros(len(u))
         span = ex["kind"] > 0
-        du[span] = -Rp[span] / Ru[span, None]
-        duf[span] = -Rf[span] / Ru[span]
+        with np.errstate(divide="ignore", invalid="ignore"):     # a flank tangent to the span's end: inf
+            du[span] = -Rp[span] / Ru[span, None]
+            duf[span] = -Rf[span] / Ru[span]
         dR, dth = Rp + Ru[:, None] * du, thp + thu[:, None] * du
         dRf, dthf = Rf + Ru * duf, thf + thu * duf
         t, tp, tR = self.cs_theta(d, R, dc)
@@ -286,7 +287,8 @@ class _Grad:
         bot_in = R[:n] >= lo
         d_ov_dp = np.where(top_in[:, None], dR[n:], 0.0) - np.where(bot_in[:, None], dR[:n], 0.0)
         d_ov_f = np.where(top_in, Rf[n:], 0.0) - np.where(bot_in, Rf[:n], 0.0)
-        return -d_ov_dp / d_ov_f[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):     # a span that does not move with the pose
+            return -d_ov_dp / d_ov_f[:, None]
 
     # -- all -------------------------------------------------------------------------------------------------------
     def metrics(self) -> dict:
