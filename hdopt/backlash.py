@@ -1,10 +1,11 @@
 """Gaps, tooth pairs and the interference margin (MODEL.md §7).
 
 gap_R(phi) = r_c * min over R of (theta_CS(R) - theta_FS(R; phi)), R over the radii both flanks span
-(theta clockwise from +y2). The FS flank is sampled along u and mapped to S2; the minimum is taken over
-those samples that lie in the common span, over the two ends of the span (interpolated on the FS
-flank) and, where the least sample is interior, over the vertex of the parabola through it and its
-neighbours. gap_L(phi) = gap_R(-phi).
+(theta clockwise from +y2); gap_L(phi) = gap_R(-phi). Against the fitted CS the minimum is exact
+(`fitted_gap`: closed-form candidate points, see there). Against the conjugate CS (a table of points)
+the FS flank is sampled along u and mapped to S2; the minimum is taken over those samples that lie in
+the common span, over the two ends of the span (interpolated on the FS flank) and, where the least
+sample is interior, over the vertex of the parabola through it and its neighbours (`gap_candidates`).
 """
 from __future__ import annotations
 
@@ -238,10 +239,10 @@ def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6,
     slope at mid points into, where it changes sign from - to + (`roots.bracketed_roots`: a few
     evaluations to roundoff where the gap is smooth; at most max_steps where the least gap's point jumps
     along the flank - a kink -, which leaves it within ~1e-4 rad of the kink: the margins of 600 random
-    designs within 1.2e-4 um of 24 steps). Otherwise, and where the
-    slope does not change sign so over a bracket engaged at both ends (a touching flank: a gap within
-    the fit's noise of zero, wiggling): bounded Brent (`roots.bounded_minima`, at most max_steps + 1
-    evaluations; it keeps its best point) in the bracket's own coordinate t = (x - lo) / (hi - lo), a
+    designs within 1.2e-4 um of 24 steps). Otherwise, and where the slope does not change sign so over
+    a bracket engaged at both ends (a touching flank: a gap within the fit's noise of zero, wiggling):
+    bounded Brent (`roots.bounded_minima`; with slopes at most max_steps + 1 evaluations, keeping its
+    best point) in the bracket's own coordinate t = (x - lo) / (hi - lo), a
     minimum that is not interior (at an end of the bracket, or where the flank is not engaged `probe` of
     the bracket beside it) dropped - those are the grid's and the edges' values. An end of engagement in
     a bracket is an edge's value: it has no slope root."""
