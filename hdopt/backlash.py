@@ -357,6 +357,20 @@ def _rows(t, n):
     return SimpleNamespace(**ns)
 
 
+def _o2_in_s1(kin):
+    """cos beta, sin beta and O2 in S1 at the poses of kin: M21^-1 (0, 0)."""
+    beta = np.asarray(kin.beta, dtype=float)
+    cb, sb = np.cos(beta), np.sin(beta)
+    tx, ty = kin.rho * np.sin(kin.g), kin.rho * np.cos(kin.g)
+    return cb, sb, -(cb * tx - sb * ty), -(sb * tx + cb * ty)
+
+
+def _on_arc(dx, dy, sg, cg, psi_end):
+    """Whether the direction (dx, dy) ~ (cos psi, sin psi) lies within the arc's range psi in [gamma, psi_end]
+    (shorter than pi)."""
+    return (cg * dy - sg * dx >= 0.0) & (dx * np.sin(psi_end) - dy * np.cos(psi_end) >= 0.0)
+
+
 def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
     """Candidate points of the exact gap, relative to O2 in S1: (px, py, valid, seg, kind), each (m, n)
     but seg and kind (m,); kind indexes EXACT_KINDS (1, 2: where the flank crosses an end of the span).
@@ -383,14 +397,14 @@ def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
         Rb = np.stack([lo, hi, rt[:, 0], rt[:, 1]])
         q = np.sqrt(b * b - wx * wx - wy * wy + Rb * Rb)
     s_all = np.concatenate([s_t, -b + q, -b - q, -b[None]])
-    blocks.append((wx + s_all * sg, wy - s_all * cg, (s_all >= 0.0) & (s_all <= t.l2 - t.l1), 1, LINE_KINDS))
+    blocks.append((wx + s_all * sg, wy - s_all * cg, (s_all >= 0.0) & (s_all <= t.l2 - t.l1)))
     # the ends of the segments: A, B, C, D
     ends_r = np.stack([t.rho_a, t.rho_a, -t.rho_f, -t.rho_f])
     ends_psi = np.stack([t.psi_a, t.gamma, t.gamma, t.psi_d])
     ends_cx = np.stack([t.O_a[0], t.O_a[0], t.O_f[0], t.O_f[0]])
     ends_cy = np.stack([t.O_a[1], t.O_a[1], t.O_f[1], t.O_f[1]])
     blocks.append((ends_cx + ends_r * np.cos(ends_psi) - o2x, ends_cy + ends_r * np.sin(ends_psi) - o2y,
-                   np.ones(ends_r.shape, dtype=bool), None, None))
+                   np.ones(ends_r.shape, dtype=bool)))
     px = np.concatenate([bk[0] for bk in blocks])
     py = np.concatenate([bk[1] for bk in blocks])
     valid = np.concatenate([bk[2] for bk in blocks])
@@ -399,8 +413,8 @@ def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
 
 def _arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi):
     """The candidates of `_fitted_candidates` on the FS arc seg (0 convex, 2 concave), the arc being
-    centre + sgn rho (cos psi, sin psi) with psi from gamma to its end's angle: (px, py, on the arc (m, n),
-    seg, kind (m,)). Each is K + lam e(theta_K -+ a) (K: the centre, from O2; e(theta): the unit vector
+    centre + sgn rho (cos psi, sin psi) with psi from gamma to its end's angle: (px, py, on the arc), each
+    (m, n), in the order of ARC_KINDS. Each is K + lam e(theta_K -+ a) (K: the centre, from O2; e(theta): the unit vector
     at theta, clockwise from +y), or, for a tangency to a CS arc, on the line of the two centres."""
     cx, cy = (t.O_a if seg == 0 else t.O_f)
     rho, sgn, psi_end = (t.rho_a, 1.0, t.psi_a) if seg == 0 else (t.rho_f, -1.0, t.psi_d)
@@ -427,9 +441,7 @@ def _arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi):
         px_b = (kx + lam * (ux * c - uy * s)).reshape(12, -1)
         py_b = (ky + lam * (uy * c + ux * s)).reshape(12, -1)
     px, py = np.concatenate([px_a, px_b]), np.concatenate([py_a, py_b])
-    dx, dy = sgn * (px - kx), sgn * (py - ky)              # along (cos psi, sin psi) of the point
-    on = (cg * dy - sg * dx >= 0.0) & (dx * np.sin(psi_end) - dy * np.cos(psi_end) >= 0.0)
-    return px, py, on, seg, ARC_KINDS
+    return px, py, _on_arc(sgn * (px - kx), sgn * (py - ky), sg, cg, psi_end)
 
 
 def _u_of(t, seg, px, py):
@@ -452,8 +464,7 @@ def fitted_gap(t, kin, K, rt, lo, hi):
     common radial span's length, negative: none); u_rmin, seg_rmin, u_rmax, seg_rmax: the FS flank's
     points nearest to and farthest from O2; at the poses clearly not engaged, NaN, and the overlap of
     `fitted_overlap`)."""
-    beta = np.asarray(kin.beta, dtype=float)
-    n = beta.shape[0]
+    n = np.asarray(kin.beta).shape[0]
     t = _rows(t, n)
     K = np.broadcast_to(np.asarray(K, dtype=float), (n, 3, 5))
     rt = np.broadcast_to(np.asarray(rt, dtype=float), (n, 2))
@@ -462,22 +473,27 @@ def fitted_gap(t, kin, K, rt, lo, hi):
     # below -1e-9 mm: far beyond its difference from the span worked out here) are not engaged
     ov = fitted_overlap(t, kin, lo, hi)
     work = np.nonzero(ov >= -1e-9)[0]
-    if len(work) < n:
-        out = {"gap": np.full(n, np.nan), "slope": np.full(n, np.nan), "u": np.full(n, np.nan),
-               "seg": np.zeros(n, dtype=int), "kind": np.zeros(n, dtype=int), "engaged": np.zeros(n, dtype=bool),
-               "overlap": ov.copy(), "u_rmin": np.full(n, np.nan), "seg_rmin": np.zeros(n, dtype=int),
-               "u_rmax": np.full(n, np.nan), "seg_rmax": np.zeros(n, dtype=int)}
-        if len(work):
-            sub = fitted_gap(SimpleNamespace(**{f: (tuple(c[work] for c in v) if isinstance(v, tuple) else v[work])
-                                                for f, v in vars(t).items()}),
-                             type(kin)(*(None if f is None else np.asarray(f)[work] for f in kin)),
-                             K[work], rt[work], lo[work], hi[work])
-            for k, v in sub.items():
-                out[k][work] = v
-        return out
-    cb, sb = np.cos(beta), np.sin(beta)
-    tx, ty = kin.rho * np.sin(kin.g), kin.rho * np.cos(kin.g)
-    o2x, o2y = -(cb * tx - sb * ty), -(sb * tx + cb * ty)        # O2 in S1: M21^-1 (0, 0)
+    if len(work) == n:
+        return _fitted_gap(t, kin, K, rt, lo, hi)
+    out = {"gap": np.full(n, np.nan), "slope": np.full(n, np.nan), "u": np.full(n, np.nan),
+           "seg": np.zeros(n, dtype=int), "kind": np.zeros(n, dtype=int), "engaged": np.zeros(n, dtype=bool),
+           "overlap": ov.copy(), "u_rmin": np.full(n, np.nan), "seg_rmin": np.zeros(n, dtype=int),
+           "u_rmax": np.full(n, np.nan), "seg_rmax": np.zeros(n, dtype=int)}
+    if len(work):
+        sub = _fitted_gap(SimpleNamespace(**{f: (tuple(c[work] for c in v) if isinstance(v, tuple) else v[work])
+                                             for f, v in vars(t).items()}),
+                          type(kin)(*(None if f is None else np.asarray(f)[work] for f in kin)),
+                          K[work], rt[work], lo[work], hi[work])
+        for k, v in sub.items():
+            out[k][work] = v
+    return out
+
+
+def _fitted_gap(t, kin, K, rt, lo, hi):
+    """`fitted_gap` at poses of which none is clearly not engaged (every argument one row a pose)."""
+    n = len(lo)
+    beta = np.asarray(kin.beta, dtype=float)
+    cb, sb, o2x, o2y = _o2_in_s1(kin)
     # a CS arc centred at distance W/2 from O2: Q = |K|^2 - r^2 (`fitted_piece_constants`); the line at Q
     circles = [(K[:, k, 4] * 0.5, np.sqrt(np.maximum(K[:, k, 4] ** 2 * 0.25 - K[:, k, 3], 0.0))) for k in (0, 2)]
     px, py, valid, seg, kind = _fitted_candidates(t, o2x, o2y, circles, K[:, 1, 3], lo, hi, rt)   # (m, n)
@@ -517,12 +533,8 @@ def fitted_overlap(t, kin, lo, hi):
     span [lo, hi] (negative: none): `fitted_gap`'s overlap, from the flank's points nearest to and
     farthest from O2 only (its ends, the arcs' points on the line through O2 and their centres, the
     line's foot), for the end-of-engagement roots."""
-    beta = np.asarray(kin.beta, dtype=float)
-    n = beta.shape[0]
-    t = _rows(t, n)
-    cb, sb = np.cos(beta), np.sin(beta)
-    tx, ty = kin.rho * np.sin(kin.g), kin.rho * np.cos(kin.g)
-    o2x, o2y = -(cb * tx - sb * ty), -(sb * tx + cb * ty)
+    t = _rows(t, np.asarray(kin.beta).shape[0])
+    _, _, o2x, o2y = _o2_in_s1(kin)
     sg, cg = np.sin(t.gamma), np.cos(t.gamma)
     r2 = []
     for cx, cy, rho, sgn, psi_end in ((t.O_a[0], t.O_a[1], t.rho_a, 1.0, t.psi_a),
@@ -530,8 +542,7 @@ def fitted_overlap(t, kin, lo, hi):
         kx, ky = cx - o2x, cy - o2y
         kn = np.hypot(kx, ky)
         for s in (1.0, -1.0):                          # along the line through O2 and the centre
-            dx, dy = sgn * s * kx / kn, sgn * s * ky / kn
-            on = (cg * dy - sg * dx >= 0.0) & (dx * np.sin(psi_end) - dy * np.cos(psi_end) >= 0.0)
+            on = _on_arc(sgn * s * kx / kn, sgn * s * ky / kn, sg, cg, psi_end)
             r2.append(np.where(on, (kn + sgn * s * rho) ** 2, np.nan))
         for psi in (psi_end, t.gamma):                 # the arc's ends
             px, py = kx + sgn * rho * np.cos(psi), ky + sgn * rho * np.sin(psi)
