@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .batch import CHUNK, FITTED_KEYS, KNOT_TURN, ZONE_KEYS, _Batch, _supported, drive
-from .sensitivity import blocks, measure_grad, point_partials
+from .sensitivity import active_gap_grads, blocks, edge_pose_grads, measure_grad, point_partials
 from .symbolic import circle_fit_functions, dense, fitted_flank_functions, mapped
 
 last_stats: dict = {}
@@ -220,17 +220,8 @@ class _Grad:
         """gap_R (mm) of designs d at poses phi1 with its d/dp (n, 3) and d/dphi1, from the active points ex
         of `backlash.fitted_gap` (`BacklashSensitivity._exact_gap_grads`)."""
         u = ex["u"]
-        R, th, Rp, thp, Ru, thu, Rf, thf = self.point_partials(d, u, phi1)
-        du, duf = self._end_motion(d, u), np.zeros(len(u))
-        span = ex["kind"] > 0
-        with np.errstate(divide="ignore", invalid="ignore"):     # a flank tangent to the span's end: inf
-            du[span] = -Rp[span] / Ru[span, None]
-            duf[span] = -Rf[span] / Ru[span]
-        dR, dth = Rp + Ru[:, None] * du, thp + thu[:, None] * du
-        dRf, dthf = Rf + Ru * duf, thf + thu * duf
-        t, tp, tR = self.cs_theta(d, R, dc)
-        r_c = self.b.sh.design.r_c
-        return r_c * (t - th), r_c * (tp + tR[:, None] * dR - dth), r_c * (tR * dRf - dthf)
+        return active_gap_grads(self.point_partials(d, u, phi1), ex["kind"] > 0, self._end_motion(d, u),
+                                lambda R: self.cs_theta(d, R, dc), self.b.sh.design.r_c)
 
     def backlash_grads(self, dc):
         """d(backlash max, mean, std, interference margin)/dp (mm) of every design (`BacklashSensitivity.summary`)."""
@@ -281,14 +272,8 @@ class _Grad:
         R, _, Rp, _, Ru, _, Rf, _ = self.point_partials(dd, u, ph)
         dR = Rp + Ru[:, None] * self._end_motion(dd, u)
         n = len(d)
-        lo = self.b.cs_lo[d]
-        hi = self.b.cs_hi[d]
-        top_in = R[n:] <= hi
-        bot_in = R[:n] >= lo
-        d_ov_dp = np.where(top_in[:, None], dR[n:], 0.0) - np.where(bot_in[:, None], dR[:n], 0.0)
-        d_ov_f = np.where(top_in, Rf[n:], 0.0) - np.where(bot_in, Rf[:n], 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):     # a span that does not move with the pose
-            return -d_ov_dp / d_ov_f[:, None]
+        return edge_pose_grads(R[:n], R[n:], dR[:n], dR[n:], Rf[:n], Rf[n:], self.b.cs_lo[d], self.b.cs_hi[d],
+                               np.zeros(3), np.zeros(3))
 
     # -- all -------------------------------------------------------------------------------------------------------
     def metrics(self) -> dict:

@@ -147,6 +147,36 @@ def point_partials(model, seg, u, phi1, design):
     return tuple(out)
 
 
+def active_gap_grads(partials, span, du_held, cs_theta, r_c):
+    """gap_R (mm) at the active points of `backlash.fitted_gap`, with its d/dp (n, 3) and d/dphi1.
+
+    partials: `point_partials` of the points; span: where the point is a crossing of an end of the CS
+    span (u moves so that R stays there, with the design and the pose); elsewhere the point moves by
+    du_held (n, 3) - it is held (a stationary point: envelope) or moves with its flank end.
+    cs_theta(R): theta_CS, d theta/dp at fixed R, d theta/dR."""
+    R, th, Rp, thp, Ru, thu, Rf, thf = partials
+    du, duf = du_held.copy(), np.zeros(len(R))
+    with np.errstate(divide="ignore", invalid="ignore"):     # a flank tangent to the span's end: inf
+        du[span] = -Rp[span] / Ru[span, None]
+        duf[span] = -Rf[span] / Ru[span]
+    dR, dth = Rp + Ru[:, None] * du, thp + thu[:, None] * du
+    dRf, dthf = Rf + Ru * duf, thf + thu * duf
+    t, tp, tR = cs_theta(R)
+    return r_c * (t - th), r_c * (tp + tR[:, None] * dR - dth), r_c * (tR * dRf - dthf)
+
+
+def edge_pose_grads(R_min, R_max, dR_min, dR_max, f_min, f_max, lo, hi, d_lo, d_hi):
+    """d(pose where the common span closes)/dp (n, 3): overlap = min(R_max, hi) - max(R_min, lo) = 0, with
+    the FS flank's extreme radii R (n,), their d/dp (n, 3) and d/dphi1 f (n,), and the CS span [lo, hi]
+    with its d/dp d_lo, d_hi (3,)."""
+    top_in, bot_in = R_max <= hi, R_min >= lo
+    d_ov_dp = (np.where(top_in[:, None], dR_max, np.asarray(d_hi)[None, :])
+               - np.where(bot_in[:, None], dR_min, np.asarray(d_lo)[None, :]))
+    d_ov_f = np.where(top_in, f_max, 0.0) - np.where(bot_in, f_min, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):     # a span that does not move with the pose
+        return -d_ov_dp / d_ov_f[:, None]
+
+
 def blocks(arr, width: int) -> np.ndarray:
     """Split a mapped Jacobian (rows, width * n), blocks side by side, into (n, rows, width)."""
     arr = np.asarray(arr)
@@ -341,16 +371,8 @@ class BacklashSensitivity:
         flank crosses an end of the CS span (u moves so that R stays there, with the design and the pose)."""
         ex = self.model.fitted(phi1)
         u = ex["u"]
-        R, th, Rp, thp, Ru, thu, Rf, thf = self.point_partials(phi1, u)
-        du, duf = self._end_motion(u), np.zeros(len(u))
-        span = ex["kind"] > 0
-        du[span] = -Rp[span] / Ru[span, None]
-        duf[span] = -Rf[span] / Ru[span]
-        dR, dth = Rp + Ru[:, None] * du, thp + thu[:, None] * du
-        dRf, dthf = Rf + Ru * duf, thf + thu * duf
-        t, tp, tR = self.cs_theta(R)
-        r_c = self.model.r_c
-        return r_c * (t - th), r_c * (tp + tR[:, None] * dR - dth), r_c * (tR * dRf - dthf)
+        return active_gap_grads(self.point_partials(phi1, u), ex["kind"] > 0, self._end_motion(u), self.cs_theta,
+                                self.model.r_c)
 
     def _extreme_samples(self, phi1):
         """Numeric FS radii at poses phi1: (R (n, n_u), index of the least, index of the largest)."""
@@ -469,9 +491,5 @@ class BacklashSensitivity:
         else:
             _, i_min, i_max = self._extreme_samples(np.array([phi1]))
             R, _, dR, _, dRf, _ = self.fs_at(np.array([phi1, phi1]), np.r_[i_min, i_max])
-        lo_cs, hi_cs = self.model.cs.span
-        d_lo, d_hi = self.cs_span_grads()
-        top = (dR[1], dRf[1]) if R[1] <= hi_cs else (d_hi, 0.0)
-        bot = (dR[0], dRf[0]) if R[0] >= lo_cs else (d_lo, 0.0)
-        d_ov_dp, d_ov_dphi1 = top[0] - bot[0], top[1] - bot[1]
-        return -d_ov_dp / d_ov_dphi1
+        return edge_pose_grads(R[:1], R[1:], dR[:1], dR[1:], dRf[:1], dRf[1:], *self.model.cs.span,
+                               *self.cs_span_grads())[0]
