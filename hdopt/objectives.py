@@ -195,7 +195,7 @@ class Objectives:
             if name not in DIFFERENTIABLE:
                 raise ConfigError("optimise.objectives", name, "has no exact derivative in hdopt (yet)")
         if backend not in ("batch", "analyse"):
-            raise ValueError(f"backend must be 'batch' or 'analyse', not {backend!r}")
+            raise ConfigError("backend", backend, "must be batch or analyse")
         X = np.atleast_2d(np.asarray(X, dtype=float))
         if backend == "batch":
             from .batch_grad import jacobian_batch
