@@ -16,7 +16,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from .profile import FlexsplineTooth
-from .roots import bounded_minima, bracketed_roots
+from .roots import bounded_steps, bracketed_roots, brent_steps, lockstep, mapped
 from .spline import FlankTable
 from .wave import NeutralCurve, to_s2
 
@@ -247,19 +247,27 @@ def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6,
     the bracket beside it) dropped - those are the grid's and the edges' values. An end of engagement in
     a bracket is an edge's value: it has no slope root."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    every = np.arange(lo.size)
+    m = lo.size
+    every = np.arange(m)
 
     def call(x, idx):
         out = gap(x, idx) if subset else gap(x)
-        return (out, None) if not isinstance(out, tuple) else out
+        return (np.asarray(out, dtype=float), None) if not isinstance(out, tuple) else out
+
+    def cut(out, k):
+        return [tuple(None if o is None else o[j * m:(j + 1) * m] for o in out) for j in range(k)]
 
     best_g, best_x = np.full(lo.shape, np.inf), 0.5 * (lo + hi)
-    g_lo, s_lo = call(lo, every)
-    g_hi, s_hi = call(hi, every)
+    # one call for the bracket's ends (and mid); then the slope roots and the bounded minima together
+    # (`roots.lockstep`: one call a step); then one for the gaps at the roots and beside the minima
+    ends = [lo, hi] if mid is None else [lo, hi, np.asarray(mid, float)]
+    parts = cut(call(np.concatenate(ends), np.tile(every, len(ends))), len(ends))
+    (g_lo, s_lo), (g_hi, s_hi) = parts[:2]
     brent = np.isfinite(g_lo) & np.isfinite(g_hi)
+    c = np.zeros(0, dtype=int)
+    steps = []
     if s_lo is not None and mid is not None:
-        mid = np.asarray(mid, float)
-        g_mid, s_mid = call(mid, every)
+        g_mid, s_mid = parts[2]
         # the half of the bracket the slope at mid points into; its far end, if engaged
         right = s_mid < 0.0
         far, g_far, s_far = np.where(right, hi, lo), np.where(right, g_hi, g_lo), np.where(right, s_hi, s_lo)
@@ -267,25 +275,34 @@ def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6,
         sa, sb = np.where(right, s_mid, s_far), np.where(right, s_far, s_mid)
         change = np.isfinite(g_far) & (sa < 0.0) & (sb > 0.0)
         c = np.nonzero(change)[0]
-        if c.size:
-            x = bracketed_roots(lambda x, idx: call(x, c[idx])[1], a[c], b[c], sa[c], sb[c], maxiter=max_steps,
-                                subset=True)
-            g = call(x, c)[0]
-            best_g[c], best_x[c] = np.where(np.isfinite(g), g, np.inf), x
+        steps.append(mapped(brent_steps(a[c], b[c], sa[c], sb[c], maxiter=max_steps),
+                            lambda x, idx: x, lambda out, idx: out[1], ids=c))
         brent &= ~change
     b_i = np.nonzero(brent)[0]
-    if b_i.size:
-        lo_b, w_b = lo[b_i], hi[b_i] - lo[b_i]
+    lo_b, w_b = lo[b_i], hi[b_i] - lo[b_i]
 
-        def f(t, idx):
-            g = np.asarray(call(lo_b[idx] + t * w_b[idx], b_i[idx])[0], dtype=float)
-            return np.where(np.isfinite(g), g, FAR)
+    def far_if_not(out, idx):
+        return np.where(np.isfinite(out[0]), out[0], FAR)
 
-        t, g = bounded_minima(f, np.zeros(b_i.shape), np.ones(b_i.shape), xatol=xatol, subset=True,
-                              maxfun=max_steps + 1 if s_lo is not None else 500)
-        all_b = np.arange(b_i.size)
+    steps.append(mapped(bounded_steps(np.zeros(b_i.shape), np.ones(b_i.shape), xatol=xatol,
+                                      maxfun=max_steps + 1 if s_lo is not None else 500),
+                        lambda t, idx: lo_b[idx] + t * w_b[idx], far_if_not, ids=b_i))
+    solved = lockstep(call, *steps)
+    x_c = solved[0] if c.size else np.zeros(0)
+    t, g = solved[-1]
+    # the gaps at the roots, and beside each bounded minimum (probe of its bracket either side)
+    nb = b_i.size
+    t_side = np.r_[np.clip(t - probe, 0.0, 1.0), np.clip(t + probe, 0.0, 1.0)]
+    if c.size + nb == 0:
+        return best_g, best_x
+    g_fin, _ = call(np.r_[x_c, np.tile(lo_b, 2) + t_side * np.tile(w_b, 2)], np.r_[c, b_i, b_i])
+    if c.size:
+        g_c = g_fin[:c.size]
+        best_g[c], best_x[c] = np.where(np.isfinite(g_c), g_c, np.inf), x_c
+    if nb:
+        side = g_fin[c.size:]
         interior = (t > probe) & (t < 1.0 - probe) & (g < FAR)
-        interior &= (f(np.clip(t - probe, 0.0, 1.0), all_b) < FAR) & (f(np.clip(t + probe, 0.0, 1.0), all_b) < FAR)
+        interior &= np.isfinite(side[:nb]) & np.isfinite(side[nb:])
         best_g[b_i], best_x[b_i] = np.where(interior, g, np.inf), lo_b + t * w_b
     return best_g, best_x
 

@@ -35,7 +35,7 @@ from .conjugate import (
 from .errors import InvalidDesign
 from .objectives import Objectives
 from .profile import FlexsplineTooth, segment_point
-from .roots import bounded_minima, bracketed_roots
+from .roots import CONTACT_XTOL, bounded_minima, bracketed_roots
 from .spline import fit_circles, fitted_from_circles
 from .wave import Kinematics, build_wave, to_s2
 
@@ -462,7 +462,7 @@ class _Batch:
                 u = self.contact_u(seg, gm[idx], sh.wave.kinematics(x, pose=False))[0]
                 return self.on_segment(seg, gm[idx], u) - target[idx]
 
-            root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], subset=True)
+            root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
         order = np.lexsort((root, qu, qg))
         g, u, phi1, src = qg[order], qu[order], root[order], qsrc[order]
         if g.size == 0:                                # no flank point of any design in a piece
@@ -600,8 +600,7 @@ class _Batch:
             roots = bracketed_roots(lambda x, idx: self.overlap(rd[idx], x), grid[ei], grid[ei + 1], subset=True)
             lo_in = finite[er, ei]
             inner = np.where(lo_in, roots - 1e-12, roots + 1e-12)
-            g0 = self.gap_at(rd, roots)
-            g1 = self.gap_at(rd, inner)
+            g0, g1 = self.gap_at(np.r_[rd, rd], np.r_[roots, inner]).reshape(2, -1)
             ge = np.where(np.isfinite(g0), g0, g1)
             fin = np.isfinite(ge)
             cand.append((er[fin], ge[fin], np.where(np.isfinite(g0), roots, inner)[fin], np.ones(int(fin.sum()), int)))

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .profile import FlexsplineTooth
-from .roots import bracketed_roots
+from .roots import CONTACT_XTOL, bracketed_roots
 from .wave import NeutralCurve, to_s2, velocity_s1
 
 HALF_PI = 0.5 * math.pi
@@ -235,7 +235,7 @@ class ConjugateSolver:
             target = uj[open_]
             root[open_] = bracketed_roots(
                 lambda x: self._on_segment(seg, self.contact_on_segment(seg, x, pose=False)[0]) - target,
-                a[open_], b[open_])
+                a[open_], b[open_], xtol=CONTACT_XTOL)
             U.append(uj)
             S.append(np.full(uj.shape, seg))
             F.append(root)

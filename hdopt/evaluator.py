@@ -21,6 +21,7 @@ Evaluation ids count the designs of a run from 0 in the order they are evaluated
 """
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -215,6 +216,16 @@ def partition(n: int, batch_size: int | None, slots: int = 1) -> list[slice]:
 
 
 # ------------------------------------------------------------------------------------ the backends
+class _Lost:
+    """A batch that could not be sent: its result() raises the error that said so."""
+
+    def __init__(self, exc: BaseException):
+        self.exc = exc
+
+    def result(self):
+        raise self.exc
+
+
 class Evaluator:
     """Cuts designs into batches and evaluates them in order (serial); subclasses run batches elsewhere."""
 
@@ -242,8 +253,14 @@ class Evaluator:
         results: list = [None] * len(jobs)
         attempts = [0] * len(jobs)
         pending = list(range(len(jobs)))
+        def send(job):
+            try:
+                return submit(job)
+            except lost as exc:              # the worker was known lost when the batch was sent
+                return _Lost(exc)
+
         while pending:
-            futures = [(j, submit(jobs[j])) for j in pending]
+            futures = [(j, send(jobs[j])) for j in pending]
             pending = []
             for j, fut in futures:
                 try:
@@ -307,11 +324,27 @@ class ProcessEvaluator(Evaluator):
             self._pool = None
 
 
+class BatchRunner:
+    """Dask actor: evaluates batches on its worker with the model built there once (`evaluate_batch`).
+    A call goes from the client straight to the worker and back, not through the scheduler: on 2 local
+    workers a generation's round trip is ~3 ms instead of the ~13 ms of two tasks."""
+
+    def __init__(self, config: dict):
+        self.config = config
+        objectives_for(config)
+
+    def evaluate(self, X, first_id: int) -> BatchResult:
+        return evaluate_batch(self.config, X, first_id)
+
+
 class DaskEvaluator(Evaluator):
-    """Batches as Dask tasks: a LocalCluster of `workers` single-threaded processes, or the scheduler at
-    `address`. The model is built once per worker (worker plugin); a batch whose worker died is retried."""
+    """Batches sent to Dask workers: a LocalCluster of `workers` single-threaded processes, or the
+    scheduler at `address`. Each worker holds one `BatchRunner` actor, the model built once per worker
+    (also by a worker plugin, for workers that join or restart); batch j goes to actor j mod the actors.
+    A batch whose worker died is sent again to the actors of the workers there are then."""
 
     backend = "dask"
+    RECOVER_TIMEOUT_S = 60.0                 # waiting for a lost worker's replacement before going on without
 
     def __init__(self, config, k, c, batch_size=None, retries=3, workers: int = 2, address: str | None = None):
         super().__init__(config, k, c, batch_size, retries)
@@ -322,11 +355,12 @@ class DaskEvaluator(Evaluator):
 
         self.workers, self.address = workers, address
         self.cluster = None
+        self.actors: list = []
         try:
             if address is None:
                 with dask.config.set(LOCAL_WORKER_CONFIG):
                     self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                dashboard_address=None, silence_logs=logging.ERROR)
+                                                dashboard_address=None, silence_logs=logging.CRITICAL)
                 self.client = Client(self.cluster)
             else:
                 self.client = Client(address, timeout=20)
@@ -335,30 +369,47 @@ class DaskEvaluator(Evaluator):
             where = f"the Dask scheduler at {address}" if address else "a local Dask cluster"
             raise HdoptError(f"cannot start or reach {where}: {exc}") from None
         self.client.register_plugin(BuildObjectives(config), name=BuildObjectives.name)
-        self.slots = len(self.client.scheduler_info(n_workers=-1).get("workers", {})) or workers
-        self._round = 0
+        self._start_actors()
+
+    def _worker_addresses(self) -> list[str]:
+        return sorted(self.client.scheduler_info(n_workers=-1).get("workers", {}))
+
+    def _start_actors(self) -> None:
+        addresses = self._worker_addresses()
+        if not addresses:
+            raise HdoptError(f"the Dask scheduler {self.address or 'of the local cluster'} has no workers")
+        futures = [self.client.submit(BatchRunner, self.config, actor=True, pure=False, workers=[a],
+                                      allow_other_workers=False) for a in addresses]
+        self.actors = [f.result() for f in futures]
+        self.slots = len(self.actors)
 
     def describe(self) -> dict:
-        info = self.client.scheduler_info(n_workers=-1) if self.client is not None else {}
-        return {**super().describe(), "workers": len(info.get("workers", {})) or self.workers,
-                "scheduler_address": self.address or "local cluster"}
+        return {**super().describe(), "workers": len(self._worker_addresses()) if self.client else self.workers,
+                "scheduler_address": self.address or "local cluster", "dispatch": "actors"}
 
     def _run(self, jobs):
-        from distributed import KilledWorker
-        from distributed.comm.core import CommClosedError
-
-        self._round += 1
+        turn = itertools.count()
 
         def submit(job):
-            X, i0 = job
-            return self.client.submit(evaluate_batch, self.config, X, i0, pure=False,
-                                      key=f"hdopt-batch-{i0}-{self._round}-{self.resubmitted}")
+            return self.actors[next(turn) % len(self.actors)].evaluate(*job)
 
-        return self._retry(jobs, submit, (KilledWorker, CommClosedError))
+        # a dead worker: OSError (its comm) from a call under way, RuntimeError ("Worker holding Actor was
+        # lost") from a call to an actor the scheduler knows lost
+        return self._retry(jobs, submit, (OSError, RuntimeError))
+
+    def _recover(self) -> None:
+        """Wait for the cluster's workers (a local cluster's nannies restart theirs), then one actor on each."""
+        want = self.workers if self.cluster is not None else 1
+        try:
+            self.client.wait_for_workers(want, timeout=self.RECOVER_TIMEOUT_S)
+        except TimeoutError:
+            pass                                 # go on with the workers there are
+        self._start_actors()
 
     def close(self) -> None:
         client, cluster = getattr(self, "client", None), getattr(self, "cluster", None)
         self.client = self.cluster = None
+        self.actors = []
         if client is not None:
             client.close()
         if cluster is not None:

@@ -357,7 +357,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
     state = open_run(cfg, out, resume)
     t_session = time.perf_counter()
     table_schema = store.schema(names, cnames)
-    with make_evaluator(cfg, k, c) as ev:
+    with make_evaluator(cfg, k, c) as ev, store.Writer(out) as writer:
         problem = DesignProblem(bounds, senses, c, ev)
         if state is None:
             store.clean(out, 0)
@@ -394,7 +394,6 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
             r = problem.last if problem.last is not None else BatchResult.concat([], k, c)
             X = pop.get("X") if len(pop) else np.zeros((0, 3))
             table = store.evaluation_table(r, X, gen, names, o.constraints, metric_senses)
-            store.write_chunk(out, gen, table)
             algorithm.tell(infills=pop)
 
             feas = table.column("feasible").to_numpy(zero_copy_only=False).astype(bool)
@@ -429,7 +428,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
             state["resubmitted"] = resubmitted + ev.resubmitted
             state["np_random"] = np.random.get_state()
             state["py_random"] = random.getstate()
-            store.save_checkpoint(out, state)
+            writer.generation(gen, table, state)
             if progress:
                 progress(_report(state, names, s))
     return _finalise(cfg, obj, out, state, table_schema, bounds, metric_senses, time.perf_counter() - t_session)

@@ -1,50 +1,104 @@
-"""Vectorised bracketed root finding: many independent scalar roots at once."""
+"""Vectorised bracketed root finding and bounded minimisation: many independent scalar problems at once.
+
+Each method is written once, as steps (a generator): it yields the points (x, idx) whose values it needs
+- idx its elements - and is sent their values. `bracketed_roots` and `bounded_minima` drive one such
+method; `lockstep` drives several together, one call of the function a round, so problems that share a
+function (the least gap's slope roots and bounded minima) share its calls, and with them the fixed cost
+of each vectorised call."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
+# the pose of a contact at a given flank point: 1e-12 rad of phi1 moves the contact by ~1e-12 mm, and
+# below it the conjugate condition's own roundoff (~1e-15 mm) leaves Brent's method no sign to work
+# with: it would bisect down to 1e-15 (some 20 steps instead of ~5)
+CONTACT_XTOL = 1e-12
 
-def _on_subset(fun, subset: bool, x_all):
+
+def _on_subset(fun, subset: bool, fill):
     """fun as g(x, idx): the values at the elements idx (x: theirs); fun itself takes (x, idx) if subset,
-    else whole arrays (then the other elements are given their current x)."""
+    else whole arrays of the elements (elementwise; the other elements are given `fill`'s values)."""
     if subset:
         return fun
 
     def g(x, idx):
-        full = x_all.copy()
+        full = np.array(fill, dtype=float, copy=True)
         full[idx] = x
         return np.asarray(fun(full), dtype=float)[idx]
     return g
+
+
+def lockstep(fun, *steps):
+    """Run the step generators together: each round, one call fun(x, idx) on all their requests
+    (concatenated; idx in the caller's own numbering), each sent its part of the values (fun may return
+    a tuple of arrays, or None: each is cut likewise). Returns their results, in order."""
+    results: list = [None] * len(steps)
+    requests = {}
+    for i, st in enumerate(steps):
+        try:
+            requests[i] = next(st)
+        except StopIteration as stop:
+            results[i] = stop.value
+    while requests:
+        order = list(requests)
+        sizes = [len(requests[i][0]) for i in order]
+        x = np.concatenate([np.asarray(requests[i][0], dtype=float) for i in order])
+        idx = np.concatenate([np.asarray(requests[i][1], dtype=int) for i in order])
+        out = fun(x, idx)
+        cuts = np.cumsum([0, *sizes])
+        nxt = {}
+        for i, c0, c1 in zip(order, cuts[:-1], cuts[1:]):
+            part = (tuple(None if o is None else o[c0:c1] for o in out) if isinstance(out, tuple)
+                    else np.asarray(out)[c0:c1])
+            try:
+                nxt[i] = steps[i].send(part)
+            except StopIteration as stop:
+                results[i] = stop.value
+        requests = nxt
+    return results
+
+
+def mapped(steps, to_x, from_values, ids=None):
+    """steps with its requests in another numbering and coordinate: element idx is the caller's ids[idx],
+    at x = to_x(v, idx); the values sent back are from_values(values, idx)."""
+    try:
+        v, idx = next(steps)
+        while True:
+            values = yield to_x(v, idx), (idx if ids is None else ids[idx])
+            v, idx = steps.send(from_values(values, idx))
+    except StopIteration as stop:
+        return stop.value
 
 
 def bracketed_roots(fun, a, b, fa=None, fb=None, xtol: float = 1e-15, maxiter: int = 100, subset: bool = False):
     """Roots of fun in the brackets [a_i, b_i] (fun(a_i), fun(b_i) of opposite sign or zero).
 
     fun maps an array of x to an array of values - with subset, fun(x, idx) gives the values of the
-    elements idx only, and each iteration evaluates the unsettled elements only. Brent's method (scipy's
-    brentq, step for step, elementwise: inverse quadratic or secant steps, bisection where they fail)
-    keeps every bracket, so each root stays in its own interval (no jumping to a neighbouring branch),
-    to xtol + 4 eps |x|; every element iterates on its own, so a root does not depend on the others.
-    """
-    xa = np.array(a, dtype=float, copy=True)
-    xb = np.array(b, dtype=float, copy=True)
+    elements idx only, and each iteration evaluates the unsettled elements only. Brent's method
+    (`brent_steps`)."""
+    a = np.asarray(a, dtype=float)
+    return lockstep(_on_subset(fun, subset, np.ravel(b)), brent_steps(a, b, fa, fb, xtol, maxiter))[0].reshape(a.shape)
+
+
+def brent_steps(a, b, fa=None, fb=None, xtol: float = 1e-15, maxiter: int = 100):
+    """Steps of `bracketed_roots`: scipy's brentq, step for step, elementwise (inverse quadratic or
+    secant steps, bisection where they fail). It keeps every bracket, so each root stays in its own
+    interval (no jumping to a neighbouring branch), to xtol + 4 eps |x|; every element iterates on its
+    own, so a root does not depend on the others. Returns the roots (flat)."""
+    xa = np.array(a, dtype=float, copy=True).ravel()
+    xb = np.array(b, dtype=float, copy=True).ravel()
     if xa.size == 0:
         return xa
-    shape = xa.shape
-    xa, xb = xa.ravel(), xb.ravel()
     every = np.arange(xa.size)
-    f_all = _on_subset(fun, subset, xb.copy())
-    fpre = np.asarray(f_all(xa, every) if fa is None else fa, dtype=float).ravel().copy()
-    fcur = np.asarray(f_all(xb, every) if fb is None else fb, dtype=float).ravel().copy()
+    fpre = np.array((yield xa, every) if fa is None else fa, dtype=float).ravel()
+    fcur = np.array((yield xb, every) if fb is None else fb, dtype=float).ravel()
     out = np.where(fpre == 0.0, xa, xb)
     act = np.nonzero(~((fpre == 0.0) | (fcur == 0.0)))[0]
     xpre, xcur, fpre, fcur = xa[act], xb[act], fpre[act], fcur[act]
     xblk, fblk = np.zeros(act.size), np.zeros(act.size)
     spre, scur = np.zeros(act.size), np.zeros(act.size)
-    x_all = out.copy()
-    f_sub = _on_subset(fun, subset, x_all)
     rtol = 4.0 * np.finfo(float).eps
     for _ in range(maxiter):
         if act.size == 0:
@@ -77,32 +131,37 @@ def bracketed_roots(fun, a, b, fa=None, fb=None, xtol: float = 1e-15, maxiter: i
         spre, scur = np.where(good, scur, sbis), np.where(good, stry, sbis)
         xpre, fpre = xcur, fcur
         xcur = xcur + np.where(np.abs(scur) > delta, scur, np.where(sbis > 0.0, delta, -delta))
-        x_all[act] = xcur
-        fcur = np.asarray(f_sub(xcur, act), dtype=float)
+        fcur = np.asarray((yield xcur, act), dtype=float)
         out[act] = xcur
-    return out.reshape(shape)
+    return out
 
 
 def bounded_minima(fun, lo, hi, xatol: float = 1e-5, maxfun: int = 500, subset: bool = False):
-    """Minima of fun in the brackets [lo_i, hi_i]: scipy's bounded Brent method
-    (`minimize_scalar(method="bounded")`) run elementwise, step for step, on all brackets at once; returns
-    (x, fun(x)) as that method does (xf, fx). fun maps an array of x to an array of values (with subset:
-    fun(x, idx), the values of the elements idx only; each step evaluates the unsettled brackets only)."""
+    """Minima of fun in the brackets [lo_i, hi_i] (`bounded_steps`): (x, fun(x)) as scipy's
+    `minimize_scalar(method="bounded")` gives them (xf, fx). fun maps an array of x to an array of
+    values (with subset: fun(x, idx), the values of the elements idx only; each step evaluates the
+    unsettled brackets only)."""
+    shape = np.shape(lo)
+    x, f = lockstep(_on_subset(fun, subset, np.ravel(lo)), bounded_steps(lo, hi, xatol, maxfun))[0]
+    return x.reshape(shape), f.reshape(shape)
+
+
+def bounded_steps(lo, hi, xatol: float = 1e-5, maxfun: int = 500):
+    """Steps of `bounded_minima`: scipy's bounded Brent method run elementwise, step for step, on all
+    brackets at once, at most maxfun evaluations each. Returns (x, f) (flat)."""
     a = np.array(lo, dtype=float, copy=True).ravel()
     b = np.array(hi, dtype=float, copy=True).ravel()
-    shape = np.shape(lo)
     if a.size == 0:
-        return a.reshape(shape), a.reshape(shape).copy()
+        return a, a.copy()
     sqrt_eps = math.sqrt(2.2e-16)
     golden_mean = 0.5 * (3.0 - math.sqrt(5.0))
     fulc = a + golden_mean * (b - a)
     nfc, xf = fulc.copy(), fulc.copy()
     out_x = xf.copy()
-    f_sub = _on_subset(fun, subset, out_x)
     act = np.arange(a.size)
     rat = np.zeros(a.shape)
     e = np.zeros(a.shape)
-    fx = np.asarray(f_sub(xf, act), dtype=float).copy()
+    fx = np.array((yield xf, act), dtype=float)
     out_f = fx.copy()
     num = 1
     ffulc, fnfc = fx.copy(), fx.copy()
@@ -137,7 +196,7 @@ def bounded_minima(fun, lo, hi, xatol: float = 1e-5, maxfun: int = 500, subset: 
         rat = np.where(golden, golden_mean * e, rat)
         si = np.sign(rat) + (rat == 0)
         x = xf + si * np.maximum(np.abs(rat), tol1)
-        fu = np.asarray(f_sub(x, act), dtype=float)
+        fu = np.asarray((yield x, act), dtype=float)
         num += 1
         better = fu <= fx
         worse = ~better
@@ -160,4 +219,4 @@ def bounded_minima(fun, lo, hi, xatol: float = 1e-5, maxfun: int = 500, subset: 
         tol1 = sqrt_eps * np.abs(xf) + xatol / 3.0
         tol2 = 2.0 * tol1
         run = np.abs(xf - xm) > (tol2 - 0.5 * (b - a))
-    return out_x.reshape(shape), out_f.reshape(shape)
+    return out_x, out_f

@@ -138,16 +138,18 @@ def assemble(out: Path, table_schema: pa.Schema) -> int:
     return rows
 
 
-def save_checkpoint(out: Path, state: dict) -> None:
+def checkpoint_bytes(state: dict) -> bytes:
     """pickle, or cloudpickle where pymoo keeps decorated local functions (NSGA-III's tournament
     comparison) that pickle cannot name; either reads back with pickle.load."""
     try:
-        data = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, AttributeError, TypeError):
         import cloudpickle
 
-        data = cloudpickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        return cloudpickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
 
+
+def write_checkpoint(out: Path, data: bytes) -> None:
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:
             f.write(data)
@@ -155,6 +157,54 @@ def save_checkpoint(out: Path, state: dict) -> None:
             os.fsync(f.fileno())
 
     atomic_write(Path(out) / CHECKPOINT, write)
+
+
+class Writer:
+    """Writes a run's generation files in a background thread, in the order given, while the next
+    generation is evaluated: the files are each atomic as before, and a generation's chunk is on disk
+    before its checkpoint, so a run killed at any moment resumes from its last checkpoint as before.
+    What is given is already immutable (a pyarrow table, the checkpoint's bytes). A failed write is
+    raised by the next call; `close` waits for every write."""
+
+    def __init__(self, out: Path):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.out = Path(out)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hdopt-writer")
+        self._pending: list = []
+
+    def _submit(self, fn, *args) -> None:
+        self._raise_failed(wait=False)
+        self._pending.append(self._pool.submit(fn, *args))
+
+    def _raise_failed(self, wait: bool) -> None:
+        still = []
+        for fut in self._pending:
+            if wait or fut.done():
+                fut.result()                      # raises the write's error
+            else:
+                still.append(fut)
+        self._pending = still
+
+    def generation(self, generation: int, table: pa.Table, state: dict) -> None:
+        """The chunk of a finished generation, then the checkpoint of the state after it (pickled now)."""
+        self._submit(write_chunk, self.out, generation, table)
+        self._submit(write_checkpoint, self.out, checkpoint_bytes(state))
+
+    def flush(self) -> None:
+        self._raise_failed(wait=True)
+
+    def close(self) -> None:
+        try:
+            self.flush()
+        finally:
+            self._pool.shutdown(wait=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def load_checkpoint(out: Path) -> dict | None:

@@ -30,7 +30,8 @@ SMALL = ["optimise.pop_size=8", "optimise.generations=4", "optimise.parallel.bat
 LONG = ["optimise.pop_size=8", "optimise.generations=10", *FAST]
 FAULTS = "raise:5,13"                       # two designs of the first two generations raise
 KILL = "kill:19"                            # the worker evaluating design 19 dies (once)
-KILL_4 = "kill:16,17,18,19"                 # four deaths of one batch's workers: Dask gives up on the task
+KILL_3 = "kill:16,17,18"                    # three deaths of one batch's workers: sent again three times
+KILL_4 = "kill:16,17,18,19"                 # four: more than optimise.parallel.retries (3), the batch fails
 FILES = ("evaluations.parquet", "evaluations.csv", "pareto.csv", "run.json", "selected.json",
          "pareto_scatter.png", "pareto_parallel.png", "checkpoint.pkl")
 
@@ -386,15 +387,29 @@ def test_dask_scheduler_address_equals_serial(serial_run, tmp_path):
 
 
 def test_dask_run_survives_killed_workers_and_equals_serial(faulty_serial, tmp_path):
-    """The batch 16-19 kills a worker four times: the scheduler reschedules it three times, then raises
-    KilledWorker, and the evaluator sends the batch again."""
+    """The batch 16-19 kills its worker three times: each time the local cluster's nanny starts another,
+    and the evaluator sends the batch again, to the actors there are then."""
+    out = tmp_path / "dask"
+    optimise(out, [*SMALL, "optimise.parallel.backend=dask", "optimise.parallel.workers=2"],
+             env={"HDOPT_FAULT_INJECT": f"{FAULTS};{KILL_3}", "HDOPT_FAULT_STATE": str(tmp_path)})
+    assert all((tmp_path / f"kill-{i}").exists() for i in (16, 17, 18)), "the workers were not killed"
+    run = run_json(out)
+    assert run["resubmitted_batches"] == 3 and run["evaluator"]["dispatch"] == "actors"
+    assert_same_run(faulty_serial, out)
+
+
+def test_dask_batch_lost_more_often_than_retries_fails_its_designs_only(faulty_serial, tmp_path):
     out = tmp_path / "dask"
     optimise(out, [*SMALL, "optimise.parallel.backend=dask", "optimise.parallel.workers=2"],
              env={"HDOPT_FAULT_INJECT": f"{FAULTS};{KILL_4}", "HDOPT_FAULT_STATE": str(tmp_path)})
-    assert all((tmp_path / f"kill-{i}").exists() for i in (16, 17, 18, 19)), "the workers were not killed"
-    run = run_json(out)
-    assert run["resubmitted_batches"] >= 1
-    assert_same_run(faulty_serial, out)
+    ev, ref = evaluations(out), evaluations(faulty_serial)
+    lost = ev[ev.eval_id.isin([16, 17, 18, 19])]
+    assert (lost.status == "failed").all() and lost.error.str.contains("worker lost 4 times").all()
+    assert run_json(out)["counts"]["failed"] == 2 + 4 and len(ev) == len(ref)
+    same = ev.eval_id < 16                   # from then on the optimiser goes its own way
+    cols = ["eval_id", "status", *senses()[0]]
+    pd.testing.assert_frame_equal(ev.loc[same, cols].reset_index(drop=True),
+                                  ref.loc[same, cols].reset_index(drop=True), check_exact=True)
 
 
 # ----------------------------------------------------------------------------------------- quality
