@@ -307,7 +307,7 @@ class _Batch:
         def margin(x, idx):
             return self.terms(seg, gr[idx], sh.wave.kinematics(x))[1].min(axis=0)
 
-        roots = bracketed_roots(margin, a, b, subset=True)
+        roots = bracketed_roots(margin, a, b, xtol=CONTACT_XTOL, subset=True)
         u_roots = self.contact_u(seg, gr, sh.wave.kinematics(roots, pose=False))[0]
         # what ends each refined run end: the margin term that is zero there (ConjugateSolver._end_kind)
         root_kind = 1 + np.argmin(np.abs(self.terms(seg, gr, sh.wave.kinematics(roots))[1]), axis=0)
@@ -330,6 +330,9 @@ class _Batch:
         rgid = G[start]
         kg = rgid[kr]
         ku = self.on_segment(seg, kg, ku)
+        # a run that ends where its contact reaches an end of the segment ends there exactly
+        # (ConjugateSolver._end_u)
+        ku = np.where(kind == 1, self.bounds[seg][0][kg], np.where(kind == 2, self.bounds[seg][1][kg], ku))
         # turning points of u(phi1), each moved to the exact extremum (ConjugateSolver._monotone)
         du = np.sign(np.diff(ku))
         same = kr[1:] == kr[:-1]

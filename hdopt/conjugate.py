@@ -133,8 +133,10 @@ class ConjugateSolver:
             fun = lambda x: self.margin(seg, x)  # noqa: E731
             lo_idx = [i0 for i0, _ in runs if i0 > 0]
             hi_idx = [i1 for _, i1 in runs if i1 < len(grid) - 1]
-            starts = dict(zip(lo_idx, bracketed_roots(fun, grid[np.array(lo_idx, int) - 1], grid[lo_idx])))
-            ends = dict(zip(hi_idx, bracketed_roots(fun, grid[hi_idx], grid[np.array(hi_idx, int) + 1])))
+            starts = dict(zip(lo_idx, bracketed_roots(fun, grid[np.array(lo_idx, int) - 1], grid[lo_idx],
+                                                      xtol=CONTACT_XTOL)))
+            ends = dict(zip(hi_idx, bracketed_roots(fun, grid[hi_idx], grid[np.array(hi_idx, int) + 1],
+                                                    xtol=CONTACT_XTOL)))
             for i0, i1 in runs:
                 knots = grid[i0:i1 + 1]
                 kinds = ["range", "range"]
@@ -146,6 +148,7 @@ class ConjugateSolver:
                     kinds[1] = self._end_kind(seg, ends[i1])
                 knots = np.unique(knots)
                 u = self._on_segment(seg, self.contact_on_segment(seg, knots, pose=False)[0])
+                u[0], u[-1] = self._end_u(seg, kinds[0], u[0]), self._end_u(seg, kinds[1], u[-1])
                 run = len({p.curve for p in out})
                 out.extend(replace(p, curve=run) for p in self._monotone(seg, knots, u, tuple(kinds)))
         return _join_at_junctions(out)
@@ -181,6 +184,11 @@ class ConjugateSolver:
                 turn = np.r_[turn, turn_new][order]
         return grid, terms.min(axis=0)
 
+    def _end_u(self, seg: int, kind: str, u: float) -> float:
+        """A run that ends where its contact reaches an end of the segment ends at that end exactly
+        (its pose is a root to CONTACT_XTOL)."""
+        return self._bounds[seg][END_KINDS.index(kind)] if kind in END_KINDS[:2] else u
+
     def _end_kind(self, seg: int, phi1: float) -> str:
         """Which condition ends a run at its refined end pose: the term that is zero there."""
         terms = self.margin_terms(seg, np.array([phi1]))[:, 0]
@@ -205,7 +213,7 @@ class ConjugateSolver:
     # -- contacts at given flank points ------------------------------------------------------------------
     def contacts(self, pieces: list[Piece], u_values: np.ndarray) -> Contacts:
         u_values = np.asarray(u_values, dtype=float)
-        tasks = {0: ([], [], [], []), 1: ([], [], [], []), 2: ([], [], [], [])}
+        tasks = {seg: ([], [], [], [], [], []) for seg in range(3)}
         for p in pieces:
             lo, hi = p.u_range
             sel = u_values[(u_values >= lo) & (u_values <= hi)]
@@ -219,13 +227,18 @@ class ConjugateSolver:
             ua, ub = uu[k], uu[k + 1]
             # a point exactly on a knot: take the knot
             exact_a, exact_b = sel == ua, sel == ub
-            ta, tb, tu, tc = tasks[p.segment]
-            ta.append(np.where(exact_a, a, np.where(exact_b, b, np.minimum(a, b))))
-            tb.append(np.where(exact_a, a, np.where(exact_b, b, np.maximum(a, b))))
+            ta, tb, tu, tc, fa, fb = tasks[p.segment]
+            lo_x = np.where(exact_a, a, np.where(exact_b, b, np.minimum(a, b)))
+            hi_x = np.where(exact_a, a, np.where(exact_b, b, np.maximum(a, b)))
+            ta.append(lo_x)
+            tb.append(hi_x)
             tu.append(sel)
             tc.append(np.full(sel.shape, p.curve))
+            # the values at the brackets' ends: the knots' u (a run's end at a segment's end is that end)
+            fa.append(np.where(lo_x == a, ua, ub) - sel)
+            fb.append(np.where(hi_x == a, ua, ub) - sel)
         U, S, F, K = [], [], [], []
-        for seg, (ta, tb, tu, tc) in tasks.items():
+        for seg, (ta, tb, tu, tc, fa, fb) in tasks.items():
             if not ta:
                 continue
             a, b, uj = np.concatenate(ta), np.concatenate(tb), np.concatenate(tu)
@@ -235,7 +248,7 @@ class ConjugateSolver:
             target = uj[open_]
             root[open_] = bracketed_roots(
                 lambda x: self._on_segment(seg, self.contact_on_segment(seg, x, pose=False)[0]) - target,
-                a[open_], b[open_], xtol=CONTACT_XTOL)
+                a[open_], b[open_], np.concatenate(fa)[open_], np.concatenate(fb)[open_], xtol=CONTACT_XTOL)
             U.append(uj)
             S.append(np.full(uj.shape, seg))
             F.append(root)

@@ -18,21 +18,37 @@ def central_differences(f, x, steps):
     return np.array(out)
 
 
-def assert_gradient(f, jac, x, rtol=1e-5, scale=None, steps=(1e-4, 1e-5, 1e-6), floor=1e-3, min_checked=0.5):
+ROUNDOFF_MM = 1e-14     # an objective's own roundoff, one evaluation to the next (mm)
+
+
+def roundoff(names):
+    """The noise of objectives `names` for assert_gradient: ROUNDOFF_MM in each one's unit (um or mm)."""
+    return np.array([ROUNDOFF_MM * (1e3 if n.endswith("_um") else 1.0) for n in names])
+
+
+def assert_gradient(f, jac, x, rtol=1e-5, scale=None, steps=(1e-4, 1e-5, 1e-6), floor=1e-3, min_checked=0.5,
+                    noise=0.0):
     """Assert that jac (k, n) is the derivative of f: R^n -> R^k at x.
 
     Step control: central differences at relative steps `steps` (times `scale`, default max(|x|, 1));
     for each entry the two neighbouring steps that agree best give the reference, and an entry whose
     best pair disagrees by more than rtol is not smooth at this x (an active element switches within
     the step) and is not judged. At least `min_checked` of the entries must be judged. An entry passes
-    when |jac - D| <= rtol * max(|D|, floor * max|row of D|) + (the disagreement of its best pair: the
-    uncertainty of the reference). Returns (worst relative error judged, share of entries judged).
+    when |jac - D| <= rtol * max(|D|, floor * max|row of D|) + (the uncertainty of the reference: the
+    disagreement of its best pair, plus noise / h, what an absolute error `noise` (scalar, or one per
+    row of f) of each value of f makes of a central difference of step h; `roundoff`: a gap is a
+    difference of angles times r_c, ~1e-14 mm from one evaluation to the next, and where a derivative
+    is itself ~1e-5 um per unit (a touching design's margin) two steps can agree by chance and still be
+    that far off). Returns (worst relative error judged, share of entries judged).
     """
     x = np.asarray(x, float)
     jac = np.atleast_2d(np.asarray(jac, float))
     scale = np.maximum(np.abs(x), 1.0) if scale is None else np.asarray(scale, float)
     D = central_differences(f, x, [s * scale for s in steps])          # (n_steps, k, n)
-    pair_err = np.abs(np.diff(D, axis=0))                               # (n_steps - 1, k, n)
+    h = np.array([s * scale for s in steps])                              # (n_steps, n)
+    # each pair's uncertainty: its disagreement and the noise of its smaller step
+    noise = np.broadcast_to(np.asarray(noise, float), (D.shape[1],))
+    pair_err = np.abs(np.diff(D, axis=0)) + noise[None, :, None] / h[1:, None, :]   # (n_steps - 1, k, n)
     best = np.argmin(pair_err, axis=0)
     ref = np.take_along_axis(D[1:], best[None], axis=0)[0]
     spread = np.take_along_axis(pair_err, best[None], axis=0)[0]

@@ -6,7 +6,7 @@ import pytest
 
 import hdopt
 from conftest import REPO
-from gradcheck import assert_gradient
+from gradcheck import assert_gradient, roundoff
 from hdopt.analysis import analyse
 from hdopt.metrics import flat_metrics
 from hdopt.objectives import Objectives
@@ -73,7 +73,7 @@ def test_exact_jacobian_against_central_differences(obj):
     worst, judged = [], []
     for x in random_designs(20, seed=21):
         J = obj.jacobian(x)[0]
-        w, share = assert_gradient(lambda y: obj.evaluate(y).F[0], J, x, rtol=1e-5)
+        w, share = assert_gradient(lambda y: obj.evaluate(y).F[0], J, x, rtol=1e-5, noise=roundoff(obj.names))
         worst.append(w)
         judged.append(share)
     assert max(worst) <= 1e-5
