@@ -1,20 +1,24 @@
 """Wall time of an `hdopt optimise` run, serial and on Dask workers, and the hypervolume with and without
 gradient refinement, all from this run.
 
-    python benchmarks/optimise.py [--evals 10000] [--pop 100] [--workers 2] [--refine-points 4]
+    python benchmarks/optimise.py [--evals 10000] [--pop 100] [--workers 2] [--rounds 2] [--refine-points 4]
                                   [--config configs/seed_pareto.yaml] [--set KEY=VALUE ...]
 
-Runs the config's optimisation with pop_size = --pop and generations = evals / pop twice: serial (with
-`refine.points` = --refine-points, so its run.json holds the hypervolume before and after refinement), then
-with `parallel.backend: dask` on a local cluster of --workers processes (no refinement). Prints wall times of
-the generations (run.json `wall_time_s`; the refinement and the final files are timed apart), ms a design,
-the speed-up, whether both runs found the same front (they must), and the refinement's hypervolumes.
-Targets (issue 4): 10,000 evaluations serial <= 30 s; 2 workers >= 1.7 x serial. The machine may be shared:
-run the full size once; `--evals 400` is a quick check.
+Runs the config's optimisation with pop_size = --pop and generations = evals / pop, serial and with
+`parallel.backend: dask` on a local cluster of --workers processes, --rounds times in turn (serial, dask,
+serial, dask, ...: this machine's speed drifts by 10-20 % from minute to minute, and runs side by side see
+the same drift). The first serial run also refines `refine.points` = --refine-points front points, so its
+run.json holds the hypervolume before and after refinement. Prints the wall times of the generations
+(run.json `wall_time_s`; the refinement, the cluster's start and the final files are timed apart), ms a
+design, the speed-up of each round and that of the median times, whether every run found the same
+evaluations (they must), and the refinement's hypervolumes.
+Targets (issue 4): 10,000 evaluations serial <= 30 s; 2 workers >= 1.7 x serial. `--evals 400` is a
+quick check.
 """
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -37,43 +41,54 @@ def main() -> None:
     ap.add_argument("--evals", type=int, default=10_000, help="evaluations of each run (pop x generations)")
     ap.add_argument("--pop", type=int, default=100)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--refine-points", type=int, default=4, help="front points refined in the serial run (0: none)")
+    ap.add_argument("--rounds", type=int, default=2, help="serial and dask runs, in turn")
+    ap.add_argument("--refine-points", type=int, default=4, help="front points refined in the first serial run")
     ap.add_argument("--config", default=str(REPO / "configs" / "seed_pareto.yaml"))
     ap.add_argument("--set", dest="sets", action="append", default=[], help="extra config override (repeatable)")
     args = ap.parse_args()
     gens = max(1, round(args.evals / args.pop))
     base = [f"optimise.pop_size={args.pop}", f"optimise.generations={gens}", *args.sets]
-    print(f"config {args.config}: pop {args.pop} x {gens} generations = {args.pop * gens} evaluations")
+    print(f"config {args.config}: pop {args.pop} x {gens} generations = {args.pop * gens} evaluations, "
+          f"{args.rounds} round(s)")
+    serial_s, dask_s, same, first = [], [], [], None
     with tempfile.TemporaryDirectory(prefix="hdopt-bench-") as tmp:
-        serial, t_serial_all = run(args.config, [*base, "optimise.parallel.backend=serial",
-                                                 f"optimise.refine.points={args.refine_points}"], Path(tmp) / "serial")
-        print(f"serial:    generations {serial['wall_time_s']:8.1f} s   {serial['ms_per_evaluation']:6.2f} ms a design"
-              f"   (with refinement and files {t_serial_all:.1f} s)")
-        dask, t_dask_all = run(args.config, [*base, "optimise.parallel.backend=dask",
-                                             f"optimise.parallel.workers={args.workers}"], Path(tmp) / "dask")
-        print(f"dask x{args.workers}:   generations {dask['wall_time_s']:8.1f} s   "
-              f"{1e3 * dask['wall_time_s'] / max(1, dask['evaluations']):6.2f} ms a design (wall)"
-              f"   (with cluster start and files {t_dask_all:.1f} s)")
-        same = _same_evaluations(Path(tmp) / "serial", Path(tmp) / "dask")
-        speedup = serial["wall_time_s"] / dask["wall_time_s"]
-        n = serial["evaluations"]
-        scaled = serial["wall_time_s"] * 10_000 / n
-        print(f"speed-up {speedup:.2f} x on {args.workers} workers "
-              f"(target >= {TARGET_SPEEDUP}: {'met' if speedup >= TARGET_SPEEDUP else 'NOT met'})")
-        print(f"serial time for 10,000 evaluations: {scaled:.1f} s{'' if n == 10_000 else ' (scaled from ' + str(n) + ')'}"
-              f" (target <= {TARGET_SERIAL_S:.0f} s: {'met' if scaled <= TARGET_SERIAL_S else 'NOT met'})")
-        print(f"same evaluations serial and dask (so the same front before refinement): {same}")
-        print(f"hypervolume of the optimiser front: {serial['hypervolume']['final']:.5f}")
-        r = serial.get("refine")
-        if r and "hv_before" in r:
-            print(f"refinement of {r['points']} points: hdopt.refine HV {r['hv_before']:.5f} -> {r['hv_after']:.5f} "
-                  f"(x {r['hv_after'] / r['hv_before']:.4f}); run's map {r['hv_before_run_map']:.5f} -> "
-                  f"{r['hv_after_run_map']:.5f}; {r['added']} points added, {r['kept_on_front']} kept on the front; "
-                  f"refinement and files {t_serial_all - serial['wall_time_s']:.1f} s")
-            print("  kkt per point: " + ", ".join(f"{p['kkt']:.2e}" if p["kkt"] is not None else "—"
-                                                  for p in r["per_point"]))
-        elif r:
-            print(f"refinement: {r.get('note')}")
+        for k in range(args.rounds):
+            refine = args.refine_points if k == 0 else 0
+            serial, t_serial_all = run(args.config, [*base, "optimise.parallel.backend=serial",
+                                                     f"optimise.refine.points={refine}"], Path(tmp) / f"serial{k}")
+            dask, t_dask_all = run(args.config, [*base, "optimise.parallel.backend=dask",
+                                                 f"optimise.parallel.workers={args.workers}",
+                                                 "optimise.refine.points=0"], Path(tmp) / f"dask{k}")
+            first = first or serial
+            serial_s.append(serial["wall_time_s"])
+            dask_s.append(dask["wall_time_s"])
+            same.append(_same_evaluations(Path(tmp) / "serial0", Path(tmp) / f"serial{k}")
+                        and _same_evaluations(Path(tmp) / "serial0", Path(tmp) / f"dask{k}"))
+            n = serial["evaluations"]
+            print(f"round {k + 1}: serial {serial['wall_time_s']:6.1f} s ({1e3 * serial['wall_time_s'] / n:5.2f} ms a "
+                  f"design; with {'refinement and ' if refine else ''}files {t_serial_all:.1f} s)   "
+                  f"dask x{args.workers} {dask['wall_time_s']:6.1f} s ({1e3 * dask['wall_time_s'] / n:5.2f} ms a "
+                  f"design; with cluster start and files {t_dask_all:.1f} s)   "
+                  f"speed-up {serial['wall_time_s'] / dask['wall_time_s']:.2f} x")
+    n = first["evaluations"]
+    ms, md = statistics.median(serial_s), statistics.median(dask_s)
+    speedup = ms / md
+    scaled = ms * 10_000 / n
+    print(f"speed-up of the median times {speedup:.2f} x on {args.workers} workers "
+          f"(target >= {TARGET_SPEEDUP}: {'met' if speedup >= TARGET_SPEEDUP else 'NOT met'})")
+    print(f"serial time for 10,000 evaluations: {scaled:.1f} s{'' if n == 10_000 else ' (scaled from ' + str(n) + ')'}"
+          f" (target <= {TARGET_SERIAL_S:.0f} s: {'met' if scaled <= TARGET_SERIAL_S else 'NOT met'})")
+    print(f"same evaluations in every run, serial and dask (so the same front before refinement): {all(same)}")
+    print(f"hypervolume of the optimiser front: {first['hypervolume']['final']:.5f}")
+    r = first.get("refine")
+    if r and "hv_before" in r:
+        print(f"refinement of {r['points']} points: hdopt.refine HV {r['hv_before']:.5f} -> {r['hv_after']:.5f} "
+              f"(x {r['hv_after'] / r['hv_before']:.4f}); run's map {r['hv_before_run_map']:.5f} -> "
+              f"{r['hv_after_run_map']:.5f}; {r['added']} points added, {r['kept_on_front']} kept on the front")
+        print("  kkt per point: " + ", ".join(f"{p['kkt']:.2e}" if p["kkt"] is not None else "—"
+                                              for p in r["per_point"]))
+    elif r:
+        print(f"refinement: {r.get('note')}")
 
 
 def _same_evaluations(a: Path, b: Path) -> bool:

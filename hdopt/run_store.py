@@ -140,13 +140,22 @@ def assemble(out: Path, table_schema: pa.Schema) -> int:
 
 def checkpoint_bytes(state: dict) -> bytes:
     """pickle, or cloudpickle where pymoo keeps decorated local functions (NSGA-III's tournament
-    comparison) that pickle cannot name; either reads back with pickle.load."""
+    comparison) that pickle cannot name; either reads back with pickle.load. The algorithm's `off`, the
+    offspring of the generation just told (already in its population; pymoo's ask and tell never read
+    it, only its videos do), is left out: it is a third of the pickle's time (10 ms at pop 400)."""
+    alg = state.get("algorithm")
+    off = getattr(alg, "off", None)
+    if off is not None:
+        alg.off = None
     try:
         return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, AttributeError, TypeError):
         import cloudpickle
 
         return cloudpickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    finally:
+        if off is not None:
+            alg.off = off
 
 
 def write_checkpoint(out: Path, data: bytes) -> None:
