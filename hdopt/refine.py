@@ -32,14 +32,17 @@ or is not weakly dominated by any point of the front; otherwise it is dropped fr
 The objectives are minima and maxima over poses (piecewise smooth), so solves often stop at a kink or at
 `max_iter`; the IPOPT status of each is reported, not hidden.
 
-KKT residual. With IPOPT's multipliers (lam_g >= 0 on the ε- and design constraints, lam_x on the
-scaled bounds) and the derivatives at the final point, in the scaled problem above,
+KKT residual. At the final point, in the scaled problem above, with the derivatives there and the
+best multipliers for the constraints active there (lam >= 0 by non-negative least squares, `scipy.optimize.nnls`,
+on the ε- and design constraints within ACTIVE_TOL of their bound and the bounds u = 0 or 1 met),
 
-    kkt = || ∇f + Σ_j lam_g,j ∇g_j + lam_x ||_2 / (1 + ||∇f||_2),
+    kkt = min_{lam >= 0} || ∇f + Σ_active lam_j ∇g_j ||_2 / (1 + ||∇f||_2),
 
 f the scaled objective, g the scaled constraints (ε rows divided by r_j, G rows by the front's range of
-the same metric when it is an objective, else unscaled). It is a stationarity residual only: primal
-feasibility is reported through G and complementarity is IPOPT's business.
+the same metric when it is an objective, else unscaled; a bound's gradient is -e_i at 0, +e_i at 1).
+It is a measure of the point itself, not of IPOPT's multipliers, which mean nothing where a solve stopped
+at its iteration limit: 0 at a first-order (KKT) point, ~1 where the objective could still be improved
+along a feasible direction. Primal feasibility is reported through G.
 
 Hypervolume. Objectives are converted to minimisation ('max' negated) and each is mapped affinely so
 that the front's ideal (best value) goes to 0 and the reference point to 1; `pymoo.indicators.hv.HV`
@@ -58,6 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 DEFAULT_MARGIN = 0.1            # reference point: worst + margin * range, per objective
+ACTIVE_TOL = 1e-5               # a scaled constraint this close to its bound is active (KKT residual)
 _CACHE_SIZE = 8
 
 
@@ -288,12 +292,23 @@ def _solve(model, x0, i, senses, scale, bounds, max_iter, max_evaluations, tol):
     if c and np.any(y[k:] > 0.0):
         return x0, y0, np.nan, f"{status} (infeasible result, kept start)", False
     J = model.jacobian(x) * span                              # dy/du
-    grad_f = a_f @ J
-    lam_g = np.array(sol["lam_g"]).ravel()
-    lam_x = np.array(sol["lam_x"]).ravel()
-    r = grad_f + (A_g @ J).T @ lam_g + lam_x
-    kkt = float(np.linalg.norm(r) / (1.0 + np.linalg.norm(grad_f)))
+    kkt = kkt_residual(a_f @ J, A_g @ J, A_g @ y - ubg, u_opt)
     return x, y, kkt, status, True
+
+
+def kkt_residual(grad_f, grad_g, g, u, active_tol: float = ACTIVE_TOL) -> float:
+    """min over lam >= 0 of |grad_f + sum lam_j grad_j| / (1 + |grad_f|), over the constraints g <= 0
+    (rows of grad_g) with g >= -active_tol and the unit box's bounds u = 0, 1 met (module docstring)."""
+    from scipy.optimize import nnls
+
+    cols = [grad_g[j] for j in np.flatnonzero(np.asarray(g) >= -active_tol)]
+    eye = np.eye(len(u))
+    cols += [-eye[i] for i in np.flatnonzero(u <= 0.0)] + [eye[i] for i in np.flatnonzero(u >= 1.0)]
+    if cols:
+        _, res = nnls(np.array(cols).T, -np.asarray(grad_f, float))
+    else:
+        res = float(np.linalg.norm(grad_f))
+    return float(res / (1.0 + np.linalg.norm(grad_f)))
 
 
 # -- the front ----------------------------------------------------------------------------------------------------

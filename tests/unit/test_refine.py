@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import hdopt
-from hdopt.refine import RefineResult, _farthest_points, refine_front
+from hdopt.refine import RefineResult, _farthest_points, kkt_residual, refine_front
 
 BOUNDS = ((0.4, 1.0), (0.4, 1.0), (6.0, 18.0))
 
@@ -54,6 +54,23 @@ def dominates(a, b):
 
 def to_min(F, senses):
     return np.asarray(F) * np.array([-1.0 if s == "max" else 1.0 for s in senses])
+
+
+def test_kkt_residual_uses_only_active_constraints_with_nonnegative_multipliers():
+    g_f = np.array([1.0, 0.0, 0.0])
+    inner = np.array([0.5, 0.5, 0.5])
+    # an active constraint whose gradient opposes the objective's: a KKT point
+    assert kkt_residual(g_f, np.array([[-2.0, 0.0, 0.0]]), np.array([0.0]), inner) == pytest.approx(0.0, abs=1e-15)
+    # the same constraint inactive, or one pointing the objective's way (lam < 0 would be needed): not
+    assert kkt_residual(g_f, np.array([[-2.0, 0.0, 0.0]]), np.array([-0.1]), inner) == pytest.approx(0.5)
+    assert kkt_residual(g_f, np.array([[2.0, 0.0, 0.0]]), np.array([0.0]), inner) == pytest.approx(0.5)
+    # the box: at u = 0 the bound holds the objective back, at u = 1 it does not
+    at0, at1 = np.array([0.0, 0.5, 0.5]), np.array([1.0, 0.5, 0.5])
+    assert kkt_residual(g_f, np.zeros((0, 3)), np.zeros(0), at0) == pytest.approx(0.0, abs=1e-15)
+    assert kkt_residual(g_f, np.zeros((0, 3)), np.zeros(0), at1) == pytest.approx(0.5)
+    # a part of the gradient no active constraint can balance is what remains
+    g2 = np.array([3.0, 4.0, 0.0])
+    assert kkt_residual(g2, np.array([[-1.0, 0.0, 0.0]]), np.array([0.0]), inner) == pytest.approx(4.0 / 6.0)
 
 
 def test_smooth_problem_reaches_a_kkt_point():
