@@ -241,7 +241,7 @@ def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6,
     along the flank - a kink -, which leaves it within ~1e-4 rad of the kink: the margins of 600 random
     designs within 1.2e-4 um of 24 steps). Otherwise, and where the slope does not change sign so over
     a bracket engaged at both ends (a touching flank: a gap within the fit's noise of zero, wiggling):
-    bounded Brent (`roots.bounded_minima`; with slopes at most max_steps + 1 evaluations, keeping its
+    bounded Brent (`roots.bounded_steps`; with slopes at most max_steps + 1 evaluations, keeping its
     best point) in the bracket's own coordinate t = (x - lo) / (hi - lo), a
     minimum that is not interior (at an end of the bracket, or where the flank is not engaged `probe` of
     the bracket beside it) dropped - those are the grid's and the edges' values. An end of engagement in
@@ -292,9 +292,9 @@ def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6,
     t, g = solved[-1]
     # the gaps at the roots, and beside each bounded minimum (probe of its bracket either side)
     nb = b_i.size
-    t_side = np.r_[np.clip(t - probe, 0.0, 1.0), np.clip(t + probe, 0.0, 1.0)]
     if c.size + nb == 0:
         return best_g, best_x
+    t_side = np.r_[np.clip(t - probe, 0.0, 1.0), np.clip(t + probe, 0.0, 1.0)]
     g_fin, _ = call(np.r_[x_c, np.tile(lo_b, 2) + t_side * np.tile(w_b, 2)], np.r_[c, b_i, b_i])
     if c.size:
         g_c = g_fin[:c.size]

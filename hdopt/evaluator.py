@@ -253,6 +253,7 @@ class Evaluator:
         results: list = [None] * len(jobs)
         attempts = [0] * len(jobs)
         pending = list(range(len(jobs)))
+
         def send(job):
             try:
                 return submit(job)
