@@ -170,10 +170,11 @@ def write_checkpoint(out: Path, data: bytes) -> None:
 
 class Writer:
     """Writes a run's generation files in a background thread, in the order given, while the next
-    generation is evaluated: the files are each atomic as before, and a generation's chunk is on disk
-    before its checkpoint, so a run killed at any moment resumes from its last checkpoint as before.
-    What is given is already immutable (a pyarrow table, the checkpoint's bytes). A failed write is
-    raised by the next call; `close` waits for every write."""
+    generation is evaluated: the files are each atomic as before, and a generation's checkpoint is
+    written only once its chunk is on disk, so a run killed at any moment resumes from its last
+    checkpoint as before. What is given is already immutable (a pyarrow table, the checkpoint's bytes).
+    A failed write stops the writing of every later generation (a checkpoint never gets ahead of a
+    missing chunk) and is raised by the next call; `close` waits for every write."""
 
     def __init__(self, out: Path):
         from concurrent.futures import ThreadPoolExecutor
@@ -181,10 +182,17 @@ class Writer:
         self.out = Path(out)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hdopt-writer")
         self._pending: list = []
+        self._failed: BaseException | None = None
 
-    def _submit(self, fn, *args) -> None:
-        self._raise_failed(wait=False)
-        self._pending.append(self._pool.submit(fn, *args))
+    def _write(self, generation: int, table: pa.Table, data: bytes) -> None:
+        if self._failed is not None:
+            return                                # after a failed generation nothing more is written
+        try:
+            write_chunk(self.out, generation, table)
+            write_checkpoint(self.out, data)
+        except BaseException as exc:
+            self._failed = exc
+            raise
 
     def _raise_failed(self, wait: bool) -> None:
         still = []
@@ -197,8 +205,8 @@ class Writer:
 
     def generation(self, generation: int, table: pa.Table, state: dict) -> None:
         """The chunk of a finished generation, then the checkpoint of the state after it (pickled now)."""
-        self._submit(write_chunk, self.out, generation, table)
-        self._submit(write_checkpoint, self.out, checkpoint_bytes(state))
+        self._raise_failed(wait=False)
+        self._pending.append(self._pool.submit(self._write, generation, table, checkpoint_bytes(state)))
 
     def flush(self) -> None:
         self._raise_failed(wait=True)
