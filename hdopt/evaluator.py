@@ -8,7 +8,7 @@ A backend cuts the designs into batches (`optimise.parallel.batch_size` each; by
 in one batch a worker: serial, one) and runs the same function on each, `evaluate_batch`. A design's
 numbers do not depend on the batch it is in (`Objectives.evaluate` works out every design on its own,
 bit for bit), so the backend never changes a result. `evaluate_batch` builds `hdopt.Objectives` once per process from the config dict (a
-per-process cache: a pool initializer or a Dask worker plugin warms it) and never raises for one design:
+per-process cache: a pool initializer or a Dask actor's constructor warms it) and never raises for one design:
 a design whose evaluation raises is `failed`, with its error text; one the model rejects is `invalid`,
 with its rule. A batch whose worker dies is resubmitted (`optimise.parallel.retries` times, then its
 designs are `failed`).
@@ -28,7 +28,7 @@ import os
 import signal
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
@@ -121,24 +121,6 @@ def _init_worker(config: dict, parent: int) -> None:
     objectives_for(config)
 
 
-try:  # the Dask plugin needs distributed; the serial and process backends do not
-    from distributed.diagnostics.plugin import WorkerPlugin
-except ImportError:  # pragma: no cover - distributed is a dependency
-    WorkerPlugin = object
-
-
-class BuildObjectives(WorkerPlugin):
-    """Dask worker plugin: build the model when a worker starts (and when a restarted one joins)."""
-
-    name = "hdopt-objectives"
-
-    def __init__(self, config: dict):
-        self.config = config
-
-    def setup(self, worker) -> None:
-        objectives_for(self.config)
-
-
 # ------------------------------------------------------------------------------------ fault injection
 def _faults() -> dict[str, set[int]]:
     spec = os.environ.get(FAULT_ENV, "").strip()
@@ -216,16 +198,6 @@ def partition(n: int, batch_size: int | None, slots: int = 1) -> list[slice]:
 
 
 # ------------------------------------------------------------------------------------ the backends
-class _Lost:
-    """A batch that could not be sent: its result() raises the error that said so."""
-
-    def __init__(self, exc: BaseException):
-        self.exc = exc
-
-    def result(self):
-        raise self.exc
-
-
 class Evaluator:
     """Cuts designs into batches and evaluates them in order (serial); subclasses run batches elsewhere."""
 
@@ -258,7 +230,9 @@ class Evaluator:
             try:
                 return submit(job)
             except lost as exc:              # the worker was known lost when the batch was sent
-                return _Lost(exc)
+                failed = Future()
+                failed.set_exception(exc)
+                return failed
 
         while pending:
             futures = [(j, send(jobs[j])) for j in pending]
@@ -340,8 +314,9 @@ class BatchRunner:
 
 class DaskEvaluator(Evaluator):
     """Batches sent to Dask workers: a LocalCluster of `workers` single-threaded processes, or the
-    scheduler at `address`. Each worker holds one `BatchRunner` actor, the model built once per worker
-    (also by a worker plugin, for workers that join or restart); batch j goes to actor j mod the actors.
+    scheduler at `address`. Each worker holds one `BatchRunner` actor, which builds the model there once
+    (actors are made on every worker at the start and after a worker is lost); batch j goes to actor j
+    mod the actors.
     A batch whose worker died is sent again to the actors of the workers there are then."""
 
     backend = "dask"
@@ -369,7 +344,6 @@ class DaskEvaluator(Evaluator):
             self.close()
             where = f"the Dask scheduler at {address}" if address else "a local Dask cluster"
             raise HdoptError(f"cannot start or reach {where}: {exc}") from None
-        self.client.register_plugin(BuildObjectives(config), name=BuildObjectives.name)
         self._start_actors()
 
     def _worker_addresses(self) -> list[str]:
