@@ -117,9 +117,9 @@ def nondominated(Fm: np.ndarray) -> np.ndarray:
     """Indices of the non-dominated rows of Fm (minimisation); equal rows do not dominate each other."""
     if len(Fm) == 0:
         return np.zeros(0, dtype=int)
-    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+    import moocore
 
-    return np.sort(np.asarray(NonDominatedSorting().do(Fm, only_non_dominated_front=True), dtype=int))
+    return np.nonzero(moocore.is_nondominated(Fm, keep_weakly=True))[0]
 
 
 def hv_map(F_feasible: np.ndarray, s: np.ndarray, reference: np.ndarray | None) -> dict | None:
@@ -148,30 +148,14 @@ def hypervolume(F: np.ndarray, s: np.ndarray, m: dict | None) -> float:
     return float(HV(ref_point=m["reference_normalised"]).do(Z))
 
 
-def _dominated_by(P: np.ndarray, Q: np.ndarray, block: int = 4096) -> np.ndarray:
-    """(len(Q),) bool: row q of Q is dominated by some row of P (minimisation)."""
-    out = np.zeros(len(Q), dtype=bool)
-    for i in range(0, len(P), block):
-        A = P[i:i + block, None, :]
-        out |= (np.all(A <= Q[None], axis=2) & np.any(A < Q[None], axis=2)).any(axis=0)
-    return out
-
-
 def _archive_update(arc: dict, ids, X, F, G, gen, s) -> dict:
     """The feasible non-dominated set of arc and the new feasible designs (arc's rows first, then the new
-    ones, each in their order). Incremental: the new designs against the archive, not the archive again."""
-    new = nondominated(F * s)
-    ids, X, F, G = ids[new], X[new], F[new], G[new]
-    A, B = arc["F"] * s, F * s
-    if len(A) and len(B):
-        take = ~_dominated_by(A, B)
-        ids, X, F, G, B = ids[take], X[take], F[take], G[take], B[take]
-        stay = ~_dominated_by(B, A)
-    else:
-        stay = np.ones(len(A), dtype=bool)
-    return {"ids": np.concatenate([arc["ids"][stay], ids]), "X": np.concatenate([arc["X"][stay], X]),
-            "F": np.concatenate([arc["F"][stay], F]), "G": np.concatenate([arc["G"][stay], G]),
-            "generation": np.concatenate([arc["generation"][stay], np.full(len(ids), gen, dtype=np.int64)])}
+    ones, each in their order). moocore's non-dominated filter on the union: the archive is its own front,
+    so this is the new designs against it and each other, and the archive against them."""
+    keep = nondominated(np.concatenate([arc["F"], F]) * s)
+    gens = np.full(len(ids), gen, dtype=np.int64)
+    return {key: np.concatenate([arc[key], new])[keep]
+            for key, new in (("ids", ids), ("X", X), ("F", F), ("G", G), ("generation", gens))}
 
 
 def _empty_archive(k: int, c: int) -> dict:

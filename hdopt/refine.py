@@ -60,6 +60,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .optimise import nondominated
+
 DEFAULT_MARGIN = 0.1            # reference point: worst + margin * range, per objective
 ACTIVE_TOL = 1e-5               # a scaled constraint this close to its bound is active (KKT residual)
 _CACHE_SIZE = 8
@@ -225,14 +227,6 @@ def _farthest_points(Z, points: int, seed: int) -> list[int]:
     return chosen
 
 
-def _non_dominated(Fm) -> np.ndarray:
-    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
-
-    if len(Fm) == 0:
-        return np.zeros(0, dtype=int)
-    return np.asarray(NonDominatedSorting().do(Fm, only_non_dominated_front=True), dtype=int)
-
-
 def _hypervolume(Fm, ideal, ref) -> float:
     from pymoo.indicators.hv import HV
 
@@ -391,7 +385,7 @@ def refine_front(objectives, X_front, F_front, bounds, points: int, seed: int = 
 
     union_X = np.vstack([X_front[finite], X[added]])
     union_m = np.vstack([front_m, _to_min(F[added], senses)])
-    keep = _non_dominated(union_m)
+    keep = nondominated(union_m)
     front_X, front_F = union_X[keep], _to_min(union_m[keep], senses)   # negating twice restores the senses
     hv_after = _hypervolume(union_m[keep], ideal, ref_m)
     return RefineResult(X=X, F=F, G=G, kkt=kkt, hv_before=hv_before, hv_after=hv_after, added=added,
