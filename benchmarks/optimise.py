@@ -12,6 +12,13 @@ run.json holds the hypervolume before and after refinement. Prints the wall time
 (run.json `wall_time_s`; the refinement, the cluster's start and the final files are timed apart), ms a
 design, the speed-up of each round and that of the median times, whether every run found the same
 evaluations (they must), and the refinement's hypervolumes.
+
+With `--bound`, also the most any split of a generation over the workers can give with this model: each
+(every third) generation of the first serial run evaluated in one process, and in --workers processes
+each evaluating its share of it at the same moment (no client, no Dask, no transfer), by the slower
+share; the ratio of the sums. It is below --workers because a vectorised batch costs less a design the
+more designs it holds (its root finders and the least gap's refinement take a round of calls however
+few designs are left), and a share is a smaller batch.
 Targets (issue 4): 10,000 evaluations serial <= 30 s; 2 workers >= 1.7 x serial. `--evals 400` is a
 quick check.
 """
@@ -44,6 +51,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2, help="serial and dask runs, in turn")
     ap.add_argument("--refine-points", type=int, default=4, help="front points refined in the first serial run")
     ap.add_argument("--config", default=str(REPO / "configs" / "seed_pareto.yaml"))
+    ap.add_argument("--bound", action="store_true", help="also time the model alone on shares of each generation")
     ap.add_argument("--set", dest="sets", action="append", default=[], help="extra config override (repeatable)")
     args = ap.parse_args()
     gens = max(1, round(args.evals / args.pop))
@@ -70,6 +78,7 @@ def main() -> None:
                   f"dask x{args.workers} {dask['wall_time_s']:6.1f} s ({1e3 * dask['wall_time_s'] / n:5.2f} ms a "
                   f"design; with cluster start and files {t_dask_all:.1f} s)   "
                   f"speed-up {serial['wall_time_s'] / dask['wall_time_s']:.2f} x")
+        bound = split_bound(first["config"], Path(tmp) / "serial0", args.workers) if args.bound else None
     n = first["evaluations"]
     ms, md = statistics.median(serial_s), statistics.median(dask_s)
     speedup = ms / md
@@ -79,6 +88,10 @@ def main() -> None:
     print(f"serial time for 10,000 evaluations: {scaled:.1f} s{'' if n == 10_000 else ' (scaled from ' + str(n) + ')'}"
           f" (target <= {TARGET_SERIAL_S:.0f} s: {'met' if scaled <= TARGET_SERIAL_S else 'NOT met'})")
     print(f"same evaluations in every run, serial and dask (so the same front before refinement): {all(same)}")
+    if bound:
+        whole, split = bound
+        print(f"the model alone, a generation in one process {whole:.1f} ms, in {args.workers} processes at once "
+              f"{split:.1f} ms (the slower share): at most {whole / split:.2f} x from any split of a generation")
     print(f"hypervolume of the optimiser front: {first['hypervolume']['final']:.5f}")
     r = first.get("refine")
     if r and "hv_before" in r:
@@ -89,6 +102,56 @@ def main() -> None:
                                               for p in r["per_point"]))
     elif r:
         print(f"refinement: {r.get('note')}")
+
+
+def _share_worker(inbox, outbox, start, config) -> None:
+    from hdopt.evaluator import evaluate_batch
+
+    evaluate_batch(config, [[0.62, 0.62, 11.8]], 0)                  # the model built, its code warm
+    while (job := inbox.get()) is not None:
+        X, together = job
+        if together:
+            start.wait()
+        t = time.perf_counter()
+        evaluate_batch(config, X, 0)
+        outbox.put(time.perf_counter() - t)
+
+
+def split_bound(config: dict, run: Path, workers: int, every: int = 3) -> tuple[float, float]:
+    """ms a generation of the run in run/: evaluated whole in one process, and in `workers` processes
+    each evaluating its share (`evaluator.partition`) at once, the slower of them (means over every
+    `every`-th generation)."""
+    import multiprocessing as mp
+
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    from hdopt.evaluator import partition
+
+    df = pq.read_table(run / "evaluations.parquet", columns=["generation", "rho_a", "rho_f", "gamma_deg"]).to_pandas()
+    gens = [g[["rho_a", "rho_f", "gamma_deg"]].to_numpy() for _, g in df.groupby("generation")][::every]
+    gens = [X for X in gens if len(X) >= workers]             # a share for every process
+    ctx = mp.get_context("spawn")
+    start, outbox = ctx.Barrier(workers), ctx.Queue()
+    inboxes = [ctx.Queue() for _ in range(workers)]
+    procs = [ctx.Process(target=_share_worker, args=(q, outbox, start, config), daemon=True) for q in inboxes]
+    for p in procs:
+        p.start()
+    whole, split = [], []
+    try:
+        for X in gens:
+            inboxes[0].put((X, False))
+            whole.append(outbox.get())
+            shares = partition(len(X), None, workers)
+            for q, s in zip(inboxes, shares):
+                q.put((X[s], True))
+            split.append(max(outbox.get() for _ in shares))
+    finally:
+        for q in inboxes:
+            q.put(None)
+        for p in procs:
+            p.join()
+    return 1e3 * float(np.mean(whole)), 1e3 * float(np.mean(split))
 
 
 def _same_evaluations(a: Path, b: Path) -> bool:
