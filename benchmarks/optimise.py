@@ -1,24 +1,27 @@
-"""Wall time of an `hdopt optimise` run, serial and on Dask workers, and the hypervolume with and without
-gradient refinement, all from this run.
+"""Wall time of `hdopt optimise` runs, serial and on Dask workers, the most any split of a generation over
+the workers can give with this model, and the hypervolume with and without gradient refinement, all
+from this run.
 
-    python benchmarks/optimise.py [--evals 10000] [--pop 100] [--workers 2] [--rounds 2] [--refine-points 4]
-                                  [--config configs/seed_pareto.yaml] [--set KEY=VALUE ...]
+    python benchmarks/optimise.py [--evals 10000] [--pop 100 400] [--workers 2] [--rounds 2]
+                                  [--refine-points 4] [--no-bound] [--config configs/seed_pareto.yaml]
+                                  [--set KEY=VALUE ...]
 
-Runs the config's optimisation with pop_size = --pop and generations = evals / pop, serial and with
-`parallel.backend: dask` on a local cluster of --workers processes, --rounds times in turn (serial, dask,
-serial, dask, ...: this machine's speed drifts by 10-20 % from minute to minute, and runs side by side see
-the same drift). The first serial run also refines `refine.points` = --refine-points front points, so its
-run.json holds the hypervolume before and after refinement. Prints the wall times of the generations
-(run.json `wall_time_s`; the refinement, the cluster's start and the final files are timed apart), ms a
-design, the speed-up of each round and that of the median times, whether every run found the same
-evaluations (they must), and the refinement's hypervolumes.
+For each population P of --pop: the config's optimisation with pop_size = P and generations = evals / P,
+serial and with `parallel.backend: dask` on a local cluster of --workers processes, --rounds times in
+turn (serial, dask, serial, dask, ...: this machine's speed drifts by 10-20 % from minute to minute, and
+runs side by side see the same drift). Prints the wall times of the generations (run.json `wall_time_s`;
+the refinement, the cluster's start and the final files are timed apart), ms a design, the speed-up of
+each round and that of the median times, and whether every run found the same evaluations (they must).
 
-With `--bound`, also the most any split of a generation over the workers can give with this model: each
-(every third) generation of the first serial run evaluated in one process, and in --workers processes
-each evaluating its share of it at the same moment (no client, no Dask, no transfer), by the slower
-share; the ratio of the sums. It is below --workers because a vectorised batch costs less a design the
-more designs it holds (its root finders and the least gap's refinement take a round of calls however
-few designs are left), and a share is a smaller batch.
+The bound (unless --no-bound): every third generation of the first serial run evaluated by the model
+alone, whole in one process, and in --workers processes each evaluating its share at the same moment (no
+client, no Dask, no transfer), timed by the slower share; the ratio of the sums is the most any split of
+those generations over the workers can give. It is below --workers where a generation is small: a
+vectorised batch costs less a design the more designs it holds (its root finders and the least gap's
+refinement take a round of calls however few designs are left), and a share is a smaller batch.
+
+The first serial run of the first population also refines --refine-points front points: its run.json
+holds the hypervolume before and after refinement.
 Targets (issue 4): 10,000 evaluations serial <= 30 s; 2 workers >= 1.7 x serial. `--evals 400` is a
 quick check.
 """
@@ -46,22 +49,35 @@ def run(config, overrides, out) -> tuple[dict, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--evals", type=int, default=10_000, help="evaluations of each run (pop x generations)")
-    ap.add_argument("--pop", type=int, default=100)
+    ap.add_argument("--pop", type=int, nargs="+", default=[100, 400], help="populations, each a set of runs")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=2, help="serial and dask runs, in turn")
     ap.add_argument("--refine-points", type=int, default=4, help="front points refined in the first serial run")
+    ap.add_argument("--no-bound", dest="bound", action="store_false", help="skip the model-alone split bound")
     ap.add_argument("--config", default=str(REPO / "configs" / "seed_pareto.yaml"))
-    ap.add_argument("--bound", action="store_true", help="also time the model alone on shares of each generation")
     ap.add_argument("--set", dest="sets", action="append", default=[], help="extra config override (repeatable)")
     args = ap.parse_args()
-    gens = max(1, round(args.evals / args.pop))
-    base = [f"optimise.pop_size={args.pop}", f"optimise.generations={gens}", *args.sets]
-    print(f"config {args.config}: pop {args.pop} x {gens} generations = {args.pop * gens} evaluations, "
-          f"{args.rounds} round(s)")
+    summary = []
+    for i, pop in enumerate(args.pop):
+        summary.append(bench_population(args, pop, args.refine_points if i == 0 else 0))
+    print("\nsummary (median times of the rounds):")
+    for pop, n, ms, md, bound in summary:
+        scaled = ms * 10_000 / n
+        print(f"  pop {pop:5d}: serial {ms:5.1f} s for {n} evaluations (10,000: {scaled:.1f} s, target <= "
+              f"{TARGET_SERIAL_S:.0f} s: {'met' if scaled <= TARGET_SERIAL_S else 'NOT met'}); {args.workers} Dask "
+              f"workers {md:5.1f} s, {ms / md:.2f} x (target >= {TARGET_SPEEDUP}: "
+              f"{'met' if ms / md >= TARGET_SPEEDUP else 'NOT met'})"
+              + ("" if bound is None else f"; any split of a generation: at most {bound[0] / bound[1]:.2f} x"))
+
+
+def bench_population(args, pop: int, refine_points: int):
+    gens = max(1, round(args.evals / pop))
+    base = [f"optimise.pop_size={pop}", f"optimise.generations={gens}", *args.sets]
+    print(f"config {args.config}: pop {pop} x {gens} generations = {pop * gens} evaluations, {args.rounds} round(s)")
     serial_s, dask_s, same, first = [], [], [], None
     with tempfile.TemporaryDirectory(prefix="hdopt-bench-") as tmp:
         for k in range(args.rounds):
-            refine = args.refine_points if k == 0 else 0
+            refine = refine_points if k == 0 else 0
             serial, t_serial_all = run(args.config, [*base, "optimise.parallel.backend=serial",
                                                      f"optimise.refine.points={refine}"], Path(tmp) / f"serial{k}")
             dask, t_dask_all = run(args.config, [*base, "optimise.parallel.backend=dask",
@@ -81,12 +97,7 @@ def main() -> None:
         bound = split_bound(first["config"], Path(tmp) / "serial0", args.workers) if args.bound else None
     n = first["evaluations"]
     ms, md = statistics.median(serial_s), statistics.median(dask_s)
-    speedup = ms / md
-    scaled = ms * 10_000 / n
-    print(f"speed-up of the median times {speedup:.2f} x on {args.workers} workers "
-          f"(target >= {TARGET_SPEEDUP}: {'met' if speedup >= TARGET_SPEEDUP else 'NOT met'})")
-    print(f"serial time for 10,000 evaluations: {scaled:.1f} s{'' if n == 10_000 else ' (scaled from ' + str(n) + ')'}"
-          f" (target <= {TARGET_SERIAL_S:.0f} s: {'met' if scaled <= TARGET_SERIAL_S else 'NOT met'})")
+    print(f"speed-up of the median times {ms / md:.2f} x on {args.workers} workers")
     print(f"same evaluations in every run, serial and dask (so the same front before refinement): {all(same)}")
     if bound:
         whole, split = bound
@@ -102,6 +113,7 @@ def main() -> None:
                                               for p in r["per_point"]))
     elif r:
         print(f"refinement: {r.get('note')}")
+    return pop, n, ms, md, bound
 
 
 def _share_worker(inbox, outbox, start, config) -> None:
