@@ -24,6 +24,8 @@ test: $(VENV)/.test
 
 bench: $(VENV)/.base
 	$(PY) benchmarks/analyse.py
+	$(PY) benchmarks/objectives.py
+	$(PY) benchmarks/optimise.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .hypothesis
