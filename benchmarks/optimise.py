@@ -118,8 +118,6 @@ def bench_population(args, pop: int, refine_points: int):
 
 def _share_worker(inbox, outbox, start, config) -> None:
     from hdopt.evaluator import evaluate_batch
-
-    evaluate_batch(config, [[0.62, 0.62, 11.8]], 0)                  # the model built, its code warm
     while (job := inbox.get()) is not None:
         X, together = job
         if together:
@@ -151,6 +149,10 @@ def split_bound(config: dict, run: Path, workers: int, every: int = 3) -> tuple[
         p.start()
     whole, split = [], []
     try:
+        for q in inboxes:                            # each process's model built and its code warm, untimed
+            q.put((gens[0], False))
+        for _ in inboxes:
+            outbox.get()
         for X in gens:
             inboxes[0].put((X, False))
             whole.append(outbox.get())
