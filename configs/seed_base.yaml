@@ -23,9 +23,10 @@ circular:
 
 analysis:
   cs_profile: fitted      # profile the backlash objectives use: conjugate | fitted
-  contact_tolerance_um: 1.0
+  contact_tolerance_um: 1.0  # a secondary contact this close to the conjugate CS carries load; a gap this
+                             # far above the contact's is a wall of the contact basin (the margin lies beyond)
   pose_samples: 361       # poses over [-90, 90] deg that bracket the exact contact roots
   flank_samples: 161      # flank points u at which contacts are reported
   gap_flank_samples: 241  # FS flank samples for the gaps against the conjugate CS (the fitted CS: exact)
-  gap_pose_samples: 121   # poses for the least gap (each low local minimum refined)
+  gap_pose_samples: 121   # poses for the least gap and the margin (local minima and ends refined)
   plot_pose_deg: 0.0      # pose of the tooth-pair figure

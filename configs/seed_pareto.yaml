@@ -8,10 +8,9 @@ analysis: {cs_profile: fitted}
 optimise:
   variables: {rho_a: [0.45, 0.85], rho_f: [0.45, 0.85], gamma_deg: [7, 16]}   # mm, mm, deg
   objectives: [backlash_mean_um, backlash_std_um, interference_margin_um, conjugate_length_mm]  # MODEL.md §8
-  # metric >= value for "max" metrics (<= for "min"). The fitted CS touches the contacting flank, so its
-  # least gap is zero only up to the fit: in these bounds the best designs reach -0.0005 um and none 0.
-  # -0.1 um accepts the touching designs (about 45 % of the box) and rejects real interference (> 2 um).
-  constraints: {interference_margin_um: -0.1}
+  # metric >= value for "max" metrics (<= for "min"): no interference outside the designed contact
+  # (MODEL.md §7, §8: the margin is the least gap beyond the contact basin's walls)
+  constraints: {interference_margin_um: 0.0}
   algorithm: nsga2            # nsga2 | nsga3 | agemoea (pymoo)
   pop_size: 100
   generations: 100            # the initial population included: 10,000 evaluations

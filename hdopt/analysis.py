@@ -29,7 +29,8 @@ class Numerics:
     n_flank: int = 161                # flank points u at which contacts are reported
     n_gap_flank: int = 241            # FS flank samples for the gaps against the conjugate CS (the fitted: exact)
     n_gap_pose: int = 121             # poses over [-90, 90] deg for the least gap, refined between
-    contact_tolerance: float = 1e-3   # mm: a secondary contact this close to the conjugate CS touches it
+    contact_tolerance: float = 1e-3   # mm: a secondary contact this close to the conjugate CS touches it; a
+                                      # gap this far above the contact basin's least is a wall (MODEL.md §7)
 
 
 @dataclass(frozen=True)
@@ -66,9 +67,13 @@ class Analysis:
                 "backlash_max_um": b.max * 1e3,
                 "backlash_mean_um": b.mean * 1e3,
                 "backlash_std_um": b.std * 1e3,
-                "interference_margin_um": b.margin * 1e3,
-                "interference_at_phi_deg": math.degrees(b.margin_phi),
+                "interference_margin_um": b.margin.value * 1e3,
+                "interference_at_phi_deg": math.degrees(b.margin.phi),
+                "least_gap_um": b.least_gap.value * 1e3,
+                "least_gap_at_phi_deg": math.degrees(b.least_gap.phi),
                 "engaged_pairs": b.engaged_pairs,
+                "contact_basin_deg": [math.degrees(v) for v in b.basin],
+                "walls_deg": [_deg_or_none(v) for v in b.walls],
             }
         return out
 
@@ -90,6 +95,10 @@ class Analysis:
         d, w = self.design, self.wave
         return {"r_f": d.r_f, "r_c": d.r_c, "r_m": d.r_m, "w0": d.w0, **w.axes(),
                 "gamma_deg": math.degrees(self.tooth.gamma)}
+
+
+def _deg_or_none(v: float) -> float | None:
+    return math.degrees(v) if math.isfinite(v) else None
 
 
 def flank_points(tooth: FlexsplineTooth, pieces, n: int) -> np.ndarray:
@@ -121,12 +130,14 @@ def analyse(design: Design, numerics: Numerics = Numerics(), profiles=CS_PROFILE
     except InvalidDesign as exc:
         fit_err = exc
     backlash: dict[str, BacklashResult | None] = {}
+    prim = contacts.phi1[contacts.branch == 1]
+    basin = (float(prim.min()), float(prim.max()))
     for name, table in (("conjugate", conj.table), ("fitted", fitted.table if fitted else None)):
         if table is None or name not in profiles:
             backlash[name] = None
             continue
         model = GapModel(tooth, wave, table, design.r_c, numerics.n_gap_flank)
-        backlash[name] = analyse_backlash(model, design.z_f, numerics.n_gap_pose)
+        backlash[name] = analyse_backlash(model, design.z_f, numerics.n_gap_pose, basin, numerics.contact_tolerance)
     return Analysis(design, numerics, tooth, wave, tuple(pieces), contacts, zones, double, sec_dist,
                     conj, fitted, fit_err, backlash)
 

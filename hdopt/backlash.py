@@ -1,4 +1,4 @@
-"""Gaps, tooth pairs and the interference margin (MODEL.md §7).
+"""Gaps, tooth pairs, the least gap and the interference margin (MODEL.md §7).
 
 gap_R(phi) = r_c * min over R of (theta_CS(R) - theta_FS(R; phi)), R over the radii both flanks span
 (theta clockwise from +y2); gap_L(phi) = gap_R(-phi). Against the fitted CS the minimum is exact
@@ -31,19 +31,31 @@ class PairBacklash:
 
 
 @dataclass(frozen=True)
+class LocalGap:
+    """A least gap of the right flank over the path: value (mm; NaN: never engaged), its pose phi1 and phi
+    (rad), and kind: "grid" (a grid pose), "edge" (an end of engagement), "zoom" (an interior minimum)."""
+
+    value: float
+    phi1: float
+    phi: float
+    kind: str
+
+
+@dataclass(frozen=True)
 class BacklashResult:
     pairs: PairBacklash
     max: float
     mean: float
     std: float
-    margin: float            # least gap of either flank over all poses (mm; NaN: never engaged)
-    margin_phi: float        # pose of the right flank's least gap (rad)
-    margin_kind: str         # "grid", "zoom" (an interior minimum) or "edge" (an end of engagement)
-    margin_phi1: float       # its phi1
+    least_gap: LocalGap      # the least gap of either flank over every engaged pose
+    margin: LocalGap         # the interference margin: the least gap beyond the contact basin's walls
+    g0: float                # the basin's least gap (mm)
+    basin: tuple             # phi (rad) of the first and the last primary contact
+    walls: tuple             # phi (rad) of the entry and the exit wall; NaN: that side has none
     engaged_pairs: int
     curve_phi: np.ndarray    # the right flank's gap on the pose grid, for figures
     curve_gap: np.ndarray
-    minima: tuple = ()       # the refined local least gaps (gap mm, phi1 rad, "zoom" or "edge")
+    minima: tuple = ()       # the refined local least gaps (gap mm, phi1 rad, "zoom" or "edge", beyond the walls)
 
 
 class GapModel:
@@ -175,9 +187,11 @@ def _edge_value(R, th, edge, theta_cs_edge):
     return np.where(valid, val, np.inf), k
 
 
-def analyse_backlash(model: GapModel, z_f: int, n_pose: int) -> BacklashResult:
+def analyse_backlash(model: GapModel, z_f: int, n_pose: int, basin, tol: float) -> BacklashResult:
+    """Backlash of the tooth pairs j = 0 .. Zf/4, and the least gap and the margin over the path (poses
+    over [-90, 90] deg, n_pose of them, refined: `least_gaps`) for the primary contacts' poses basin
+    (phi1 of the first and the last) and the wall height tol (mm)."""
     wave = model.wave
-    # tooth pairs j = 0 .. Zf/4
     j = np.arange(z_f // 4 + 1)
     phi_j = j * 2.0 * math.pi / z_f
     phi1_j = wave.phi1_of_phi(phi_j)
@@ -187,45 +201,184 @@ def analyse_backlash(model: GapModel, z_f: int, n_pose: int) -> BacklashResult:
     blash = np.where(engaged, g_r + g_l, np.nan)
     pairs = PairBacklash(phi_j, g_l, g_r, blash, engaged)
     e = blash[engaged]
-    # the least gap over every pose: a grid, then each low local minimum and each end of engagement refined
     grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, n_pose)
     curve = model.gap(grid)
-    margin, at, kind, minima = math.nan, math.nan, "none", ()
-    if np.any(np.isfinite(curve)):
-        cands = _refine_minima(model, grid, curve)
-        margin, at, kind = min(cands, key=lambda c: c[0])
-        minima = tuple(c for c in cands if c[2] != "grid")
+    lg = least_gaps(grid, curve[None, :], np.reshape(basin, (1, 2)), tol, lambda r, x: model.gap(x),
+                    lambda r, x: model.overlap(x), lambda r, x: (model.gap_slope if model.exact else model.gap)(x))
+    cd = lg.cand
+    minima = tuple((float(v), float(x), GAP_KINDS[k], bool(c)) for v, x, k, c in
+                   zip(cd["value"], cd["phi1"], cd["kind"], cd["counted"]) if k != 0)
+
+    def phi(x):
+        return float(wave.phi_of_phi1(x)) if math.isfinite(x) else math.nan
+
+    def local(v, x, k):
+        return LocalGap(float(v[0]), float(x[0]), phi(float(x[0])), GAP_KINDS[k[0]] if k[0] >= 0 else "none")
+
     return BacklashResult(pairs, float(e.max()) if e.size else math.nan,
                           float(e.mean()) if e.size else math.nan, float(e.std()) if e.size else math.nan,
-                          margin, float(wave.phi_of_phi1(at)) if math.isfinite(at) else math.nan, kind, at,
+                          local(lg.least, lg.least_phi1, lg.least_kind), local(lg.margin, lg.margin_phi1, lg.margin_kind),
+                          float(lg.g0[0]), tuple(phi(v) for v in lg.basin[0]), tuple(phi(v) for v in lg.walls[0]),
                           int(engaged.sum()), wave.phi_of_phi1(grid), curve, minima)
 
 
-def _refine_minima(model: GapModel, grid, curve, n_local: int = 3):
+# -- the least gap and the interference margin over the path (MODEL.md §7) ------------------------------------
+GAP_KINDS = ("grid", "edge", "zoom")       # a least gap at a grid pose, an end of engagement, a zoomed minimum
+
+
+@dataclass(frozen=True)
+class LeastGaps:
+    """The least gap and the margin of nd designs, each (nd,) (NaN, kind -1: the flank is never engaged).
+
+    least, least_phi1, least_kind: the least gap_R (mm) over every engaged pose, its pose, its kind
+    (index of GAP_KINDS); margin, margin_phi1, margin_kind: the least gap_R beyond the walls of the contact
+    basin; g0: the basin's least gap; basin (nd, 2): phi1 of the first and last primary contact; walls
+    (nd, 2): phi1 of the entry and the exit wall (NaN: that side never rises contact_tolerance above g0, so
+    the basin extends over it); cuts (nd, 2): the margin counts the poses <= cuts[:, 0] or >= cuts[:, 1].
+    cand: every candidate (rows, value, phi1, kind, counted: beyond the walls), the least gap's
+    elements and, where counted, the margin's (the smooth variant's)."""
+
+    least: np.ndarray
+    least_phi1: np.ndarray
+    least_kind: np.ndarray
+    margin: np.ndarray
+    margin_phi1: np.ndarray
+    margin_kind: np.ndarray
+    g0: np.ndarray
+    basin: np.ndarray
+    walls: np.ndarray
+    cuts: np.ndarray
+    cand: dict
+
+
+def contact_walls(grid, curve, edge_rows, edge_slot, edge_x, edge_g, basin, g0, tol):
+    """The walls of the contact basin of nd designs (MODEL.md §7), on their gap curves curve (nd, ng)
+    at the poses grid (ng,) (NaN: not engaged) with the exact ends of engagement (edge_rows, edge_slot:
+    between grid poses slot and slot + 1, at pose edge_x with gap edge_g).
+
+    Walking outward from the basin [basin[:, 0], basin[:, 1]] (phi1), the wall is the first local maximum
+    of the gap at least tol above g0 - an end of engagement is a local maximum where the gap rises into
+    it; grid poses and ends of engagement form one sequence, broken where the flank is not engaged.
+    Returns walls (nd, 2): the entry wall (phi1 below the basin) and the exit wall (above; NaN where the
+    side never rises by tol)."""
+    nd, ng = curve.shape
+    L = 2 * ng - 1                       # slot 2i: grid pose i; slot 2i + 1: an end of engagement after it
+    V = np.full((nd, L), np.nan)
+    X = np.empty((nd, L))
+    V[:, 0::2], X[:, 0::2] = curve, grid
+    X[:, 1::2] = 0.5 * (grid[:-1] + grid[1:])
+    V[edge_rows, 2 * edge_slot + 1], X[edge_rows, 2 * edge_slot + 1] = edge_g, edge_x
+    point = np.isfinite(V)
+    # a run of engagement: the points with no non-engaged grid pose between them
+    run = np.cumsum(~point & (np.arange(L) % 2 == 0), axis=1)
+    slots = np.arange(L)
+    prev = np.maximum.accumulate(np.where(point, slots, -1), axis=1)
+    prev = np.c_[np.full(nd, -1), prev[:, :-1]]
+    nxt = np.minimum.accumulate(np.where(point, slots, L)[:, ::-1], axis=1)[:, ::-1]
+    nxt = np.c_[nxt[:, 1:], np.full(nd, L)]
+    rows = np.arange(nd)[:, None]
+
+    def neighbour(j):
+        ok = (j >= 0) & (j < L)
+        jj = np.clip(j, 0, L - 1)
+        same = ok & (run[rows, jj] == run)
+        return np.where(same, V[rows, jj], -np.inf)
+
+    with np.errstate(invalid="ignore"):
+        peak = point & (V >= neighbour(prev)) & (V >= neighbour(nxt)) & (V >= (g0 + tol)[:, None])
+    entry = peak & (X < basin[:, :1])
+    exit_ = peak & (X > basin[:, 1:])
+    walls = np.full((nd, 2), np.nan)
+    has_in, has_out = entry.any(axis=1), exit_.any(axis=1)
+    walls[has_in, 0] = X[has_in, L - 1 - np.argmax(entry[has_in, ::-1], axis=1)]
+    walls[has_out, 1] = X[has_out, np.argmax(exit_[has_out], axis=1)]
+    return walls
+
+
+def least_gaps(grid, curve, basin, tol, gap, overlap, zoom_gap, n_local: int = 3) -> LeastGaps:
+    """The least gap and the interference margin (MODEL.md §7) of nd designs from their gap curves
+    curve (nd, ng) at the poses grid (ng, phi1; NaN: not engaged), refined: the exact ends of engagement
+    (roots of the common span's length), and the n_local lowest interior local minima of the grid,
+    inside and beyond the walls each, zoomed (`zoom_minima`).
+
+    basin (nd, 2): phi1 of each design's first and last primary contact; tol (mm): how far above the
+    basin's least gap a wall stands. gap(rows, x): gap_R (mm) of the designs rows at the poses x (NaN:
+    not engaged); overlap(rows, x): the common radial span's length (negative: none); zoom_gap(rows, x):
+    gap(rows, x) or (gaps, slopes d gap/d phi1), as `zoom_minima` takes it. One driver for one design
+    (`analyse_backlash`) and for many (`batch`)."""
+    nd, ng = curve.shape
+    basin = np.asarray(basin, dtype=float).reshape(nd, 2)
     finite = np.isfinite(curve)
     c = np.where(finite, curve, np.inf)
-    cands = [(float(c[i]), float(grid[i]), "grid") for i in np.nonzero(finite)[0]]
-    # ends of engagement: the pose where the common span closes, found exactly
-    edges = np.nonzero(np.diff(finite.astype(int)) != 0)[0]
-    if edges.size:
-        a, b = grid[edges], grid[edges + 1]
-        roots = bracketed_roots(model.overlap, a, b)
-        # evaluate just inside the engaged side
-        for r, lo_in in zip(roots, finite[edges]):
-            for x in (r, r - 1e-12 if lo_in else r + 1e-12):
-                g = model.gap(np.array([x]))[0]
-                if np.isfinite(g):
-                    cands.append((float(g), float(x), "edge"))
-                    break
-    # interior local minima: zoom in on all of them at once
-    loc = [i for i in range(1, len(c) - 1) if finite[i] and c[i] <= c[i - 1] and c[i] <= c[i + 1]]
-    loc = sorted(loc, key=lambda i: c[i])[:n_local]
-    if loc:
-        li = np.array(loc)
-        best_g, best_x = zoom_minima(model.gap_slope if model.exact else model.gap, grid[li - 1], grid[li + 1],
-                                     grid[li])
-        cands.extend((float(g), float(x), "zoom") for g, x in zip(best_g, best_x) if np.isfinite(g))
-    return cands
+    # ends of engagement: the pose where the common span closes, found exactly; the gap there, or just
+    # inside the engaged side; and the gaps at the basin's ends (its least gap g0)
+    er, ei = np.nonzero(np.diff(finite.astype(int), axis=1) != 0)
+    roots = bracketed_roots(lambda x, idx: overlap(er[idx], x), grid[ei], grid[ei + 1], subset=True)
+    inner = np.where(finite[er, ei], roots - 1e-12, roots + 1e-12)
+    bd = np.nonzero(np.all(np.isfinite(basin), axis=1))[0]
+    g_all = _nonempty(gap, np.r_[er, er, bd, bd], np.r_[roots, inner, basin[bd, 0], basin[bd, 1]])
+    n_e = er.size
+    g_root, g_inner, g_b = g_all[:n_e], g_all[n_e:2 * n_e], g_all[2 * n_e:].reshape(2, -1)
+    ge = np.where(np.isfinite(g_root), g_root, g_inner)
+    xe = np.where(np.isfinite(g_root), roots, inner)
+    fe = np.isfinite(ge)
+    er, ei, ge, xe = er[fe], ei[fe], ge[fe], xe[fe]
+    in_basin = (grid[None, :] >= basin[:, :1]) & (grid[None, :] <= basin[:, 1:])
+    g0 = np.min(np.where(in_basin, c, np.inf), axis=1)
+    g0[bd] = np.fmin(g0[bd], np.fmin(g_b[0], g_b[1]))
+    g0 = np.where(np.isfinite(g0), g0, np.nan)
+    walls = contact_walls(grid, curve, er, ei, xe, ge, basin, g0, tol)
+    # counted: at or beyond a wall; a side without one counts whole, and the basin with it
+    cuts = np.c_[np.where(np.isnan(walls[:, 0]), basin[:, 1], walls[:, 0]),
+                 np.where(np.isnan(walls[:, 1]), basin[:, 0], walls[:, 1])]
+    cuts = np.where(np.isnan(basin), np.c_[np.full(nd, np.inf), np.full(nd, -np.inf)], cuts)
+
+    def counted(rows, x):
+        return (x <= cuts[rows, 0]) | (x >= cuts[rows, 1])
+
+    # interior local minima: the n_local lowest inside the walls and the n_local lowest beyond them
+    loc = finite[:, 1:-1] & (c[:, 1:-1] <= c[:, :-2]) & (c[:, 1:-1] <= c[:, 2:])
+    beyond = counted(np.arange(nd)[:, None], grid[None, 1:-1])
+    picks = []
+    for group in (loc & ~beyond, loc & beyond):
+        top = np.argsort(np.where(group, c[:, 1:-1], np.inf), axis=1, kind="stable")[:, :n_local]
+        r = np.repeat(np.arange(nd), top.shape[1])
+        sel = group[r, top.ravel()]
+        picks.append((r[sel], top.ravel()[sel] + 1))
+    zr = np.concatenate([p[0] for p in picks])
+    zi = np.concatenate([p[1] for p in picks])
+    order = np.lexsort((zi, zr))
+    zr, zi = zr[order], zi[order]
+    zg, zx = np.zeros(0), np.zeros(0)
+    if zr.size:
+        zg, zx = zoom_minima(lambda x, idx: zoom_gap(zr[idx], x), grid[zi - 1], grid[zi + 1], grid[zi], subset=True)
+    fz = np.isfinite(zg)
+    # the candidates: every engaged grid pose, the ends of engagement, the zoomed minima
+    gr, gi = np.nonzero(finite)
+    rows = np.r_[gr, er, zr[fz]]
+    value = np.r_[curve[gr, gi], ge, zg[fz]]
+    x = np.r_[grid[gi], xe, zx[fz]]
+    kind = np.r_[np.zeros(gr.size, int), np.ones(er.size, int), np.full(int(fz.sum()), 2)]
+    cand = {"rows": rows, "value": value, "phi1": x, "kind": kind, "counted": counted(rows, x)}
+    least = _least_of(rows, value, x, kind, np.ones(rows.size, dtype=bool), nd)
+    margin = _least_of(rows, value, x, kind, cand["counted"], nd)
+    return LeastGaps(*least, *margin, g0, basin, walls, cuts, cand)
+
+
+def _nonempty(fun, rows, x):
+    """fun(rows, x), or no values where there are no poses (the gap functions need at least one)."""
+    return fun(rows, x) if x.size else np.zeros(0)
+
+
+def _least_of(rows, value, x, kind, use, nd):
+    """(value, phi1, kind) of the least of the candidates `use` of each design (the first on ties, in the
+    order grid, edge, zoom); NaN and -1 for a design with none."""
+    r, v, xx, k = rows[use], value[use], x[use], kind[use]
+    order = np.lexsort((v, r))
+    first = order[np.r_[True, r[order][1:] != r[order][:-1]]] if order.size else order
+    out_v, out_x, out_k = np.full(nd, np.nan), np.full(nd, np.nan), np.full(nd, -1)
+    out_v[r[first]], out_x[r[first]], out_k[r[first]] = v[first], xx[first], k[first]
+    return out_v, out_x, out_k
 
 
 def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6, subset: bool = False,
@@ -325,11 +478,12 @@ def soft_extreme(values, tau: float, sense: str):
 
 def smooth_elements(result: BacklashResult) -> list[tuple[float, float, str]]:
     """The local least gaps the smooth margin is made of: each refined local minimum and end of
-    engagement (continuous in the design while it exists, unlike grid poses, which enter and leave
-    the engaged range), and the margin itself where it is a grid value."""
-    els = list(result.minima)
-    if result.margin_kind == "grid" or not els:
-        els.append((result.margin, result.margin_phi1, result.margin_kind))
+    engagement beyond the walls (continuous in the design while it exists, unlike grid poses, which enter
+    and leave the engaged range), and the margin itself where it is a grid value."""
+    els = [(v, x, k) for v, x, k, counted in result.minima if counted]
+    m = result.margin
+    if m.kind == "grid" or not els:
+        els.append((m.value, m.phi1, m.kind))
     return els
 
 

@@ -24,7 +24,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .backlash import fitted_gap, fitted_overlap, zoom_minima
+from .backlash import fitted_gap, fitted_overlap, least_gaps
 from .conjugate import (
     HALF_PI,
     centre_velocity,
@@ -33,6 +33,7 @@ from .conjugate import (
     segment_contact,
 )
 from .errors import InvalidDesign
+from .metrics import SUMMARY_METRICS
 from .objectives import Objectives
 from .profile import FlexsplineTooth, segment_point
 from .roots import CONTACT_XTOL, bounded_minima, bracketed_roots
@@ -41,14 +42,12 @@ from .wave import Kinematics, build_wave, to_s2
 
 ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
              "conjugate_length_concave_mm": 2, "secondary_length_mm": "sec"}
-FITTED_KEYS = {"backlash_max_um": "max", "backlash_mean_um": "mean", "backlash_std_um": "std",
-               "interference_margin_um": "margin"}
+FITTED_KEYS = {name: short for short, name in SUMMARY_METRICS.items()}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
 CONTACT_FIELDS = {0: ("O_a", "rho_a", "psi_a"), 1: ("gamma", "B", "l1"), 2: ("O_f", "rho_f", "l2", "gamma")}
 GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
 CHUNK = 1000               # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
 
-MARGIN_KINDS = ("grid", "edge", "zoom")
 KNOT_TURN = 5              # knot kinds: 0 a grid pose (a run's end: the pose range's), 1-4 END_KINDS + 1, 5 a turn
 
 last_stats: dict = {}
@@ -215,7 +214,7 @@ class _Batch:
         out.update(self.zones(P))
         prim = self.primary_contacts(P, KPH, KU)
         circles = self.fit(prim)
-        out.update(self.backlash(circles))
+        out.update(self.backlash(circles, self.basin(prim)))
         if self.record:
             self.rec.update(P=P, KPH=KPH, KU=KU, KK=KK, prim=prim, tables=circles)
         return out
@@ -522,8 +521,16 @@ class _Batch:
             tables[d] = f.table
         return tables
 
+    def basin(self, c):
+        """(nd, 2): phi1 of each design's first and last primary contact (NaN: none)."""
+        lo, hi = np.full(self.nd, np.inf), np.full(self.nd, -np.inf)
+        np.minimum.at(lo, c["gid"], c["phi1"])
+        np.maximum.at(hi, c["gid"], c["phi1"])
+        out = np.c_[lo, hi]
+        return np.where(np.isfinite(out), out, np.nan)
+
     # -- backlash on the fitted CS ---------------------------------------------------------------------------
-    def backlash(self, tables) -> dict:
+    def backlash(self, tables, basin) -> dict:
         nd, sh = self.nd, self.sh
         ok = np.array([t is not None for t in tables])
         dummy = next((t for t in tables if t is not None), None)
@@ -557,8 +564,14 @@ class _Batch:
         rd = np.repeat(dd, ng)
         pose = np.tile(np.arange(ng), len(dd))
         curve = self.gap(rd, _take(sh.kin_gap, pose)).reshape(len(dd), ng)
-        margin = self.refine_minima(dd, curve)
-        out[("interference_margin_um", "fitted")][dd] = margin * 1e3
+        lg = least_gaps(sh.gap_grid, curve, basin[dd], sh.numerics.contact_tolerance,
+                        lambda r, x: self.gap_at(dd[r], x), lambda r, x: self.overlap(dd[r], x),
+                        lambda r, x: self.gap_slope(dd[r], x))
+        out[("interference_margin_um", "fitted")][dd] = lg.margin * 1e3
+        out[("least_gap_um", "fitted")][dd] = lg.least * 1e3
+        if self.record:
+            self.rec["least_gaps"] = {"dd": dd, "margin": (lg.margin_phi1, lg.margin_kind),
+                                      "least_gap": (lg.least_phi1, lg.least_kind)}
         return out
 
     def fitted_gap(self, rd, kin, keys=("gap", "overlap")) -> dict:
@@ -586,47 +599,3 @@ class _Batch:
 
     def gap_at(self, rd, phi1):
         return self.gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)))
-
-    def refine_minima(self, dd, curve, n_local: int = 3):
-        """`backlash._refine_minima` and `_zoom_minima` for all designs: the least candidate (mm); with
-        record, its pose and kind (`MARGIN_KINDS`) in rec["margin"]."""
-        grid = self.sh.gap_grid
-        finite = np.isfinite(curve)
-        c = np.where(finite, curve, np.inf)
-        k = np.argmin(c, axis=1)
-        rows_all = np.arange(len(dd))
-        cand = [(rows_all, c[rows_all, k], grid[k], np.zeros(len(dd), dtype=int))]
-        # ends of engagement
-        er, ei = np.nonzero(np.diff(finite.astype(int), axis=1) != 0)
-        if er.size:
-            rd = dd[er]
-            roots = bracketed_roots(lambda x, idx: self.overlap(rd[idx], x), grid[ei], grid[ei + 1], subset=True)
-            lo_in = finite[er, ei]
-            inner = np.where(lo_in, roots - 1e-12, roots + 1e-12)
-            g0, g1 = self.gap_at(np.r_[rd, rd], np.r_[roots, inner]).reshape(2, -1)
-            ge = np.where(np.isfinite(g0), g0, g1)
-            fin = np.isfinite(ge)
-            cand.append((er[fin], ge[fin], np.where(np.isfinite(g0), roots, inner)[fin], np.ones(int(fin.sum()), int)))
-        # interior local minima, the n_local lowest of each design
-        loc = finite[:, 1:-1] & (c[:, 1:-1] <= c[:, :-2]) & (c[:, 1:-1] <= c[:, 2:])
-        key = np.where(loc, c[:, 1:-1], np.inf)
-        top = np.argsort(key, axis=1, kind="stable")[:, :n_local]
-        rows = np.repeat(np.arange(len(dd)), top.shape[1])
-        sel = loc[rows, top.ravel()]
-        rows, li = rows[sel], top.ravel()[sel] + 1
-        if rows.size:
-            rd = dd[rows]
-            best_g, best_x = zoom_minima(lambda x, idx: self.gap_slope(rd[idx], x), grid[li - 1], grid[li + 1],
-                                         grid[li], subset=True)
-            fin = np.isfinite(best_g)
-            cand.append((rows[fin], best_g[fin], best_x[fin], np.full(int(fin.sum()), 2)))
-        r, v, x, kd = (np.concatenate([cc[i] for cc in cand]) for i in range(4))
-        order = np.lexsort((v, r))                          # per design, the least first (the grid's on ties)
-        first = order[np.r_[True, r[order][1:] != r[order][:-1]]]
-        best = np.full(len(dd), np.nan)
-        best[r[first]] = v[first]
-        best = np.where(finite.any(axis=1), best, np.nan)
-        if self.record:
-            self.rec["margin"] = {"dd": dd, "value": best, "phi1": np.where(np.isfinite(best), x[first], np.nan),
-                                  "kind": kd[first]}
-        return best

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .batch import CHUNK, FITTED_KEYS, KNOT_TURN, ZONE_KEYS, _Batch, _supported, drive
+from .metrics import SUMMARY_METRICS
 from .sensitivity import active_gap_grads, blocks, edge_pose_grads, measure_grad, point_partials
 from .symbolic import circle_fit_functions, dense, fitted_flank_functions, mapped
 
@@ -224,10 +225,11 @@ class _Grad:
                                 lambda R: self.cs_theta(d, R, dc), self.b.sh.design.r_c)
 
     def backlash_grads(self, dc):
-        """d(backlash max, mean, std, interference margin)/dp (mm) of every design (`BacklashSensitivity.summary`)."""
+        """d(backlash max, mean, std, interference margin, least gap)/dp (mm) of every design
+        (`BacklashSensitivity.summary`)."""
         b, rec = self.b, self.b.rec
         nd = b.nd
-        out = {k: np.full((nd, 3), np.nan) for k in ("max", "mean", "std", "margin")}
+        out = {k: np.full((nd, 3), np.nan) for k in ("max", "mean", "std", "margin", "least_gap")}
         pr = rec.get("pairs")
         if pr is None:
             return out
@@ -251,18 +253,25 @@ class _Grad:
             out["mean"][d] = d_mean
             out["std"][d] = ((Bv - mean)[:, None] * (dBv - d_mean)).mean(axis=0) / std if std > 0 else np.zeros(3)
             out["max"][d] = dBv[int(np.argmax(Bv))]
-        mg = rec["margin"]
-        ok = np.nonzero(np.isfinite(mg["phi1"]))[0]
-        if ok.size:
-            d, x, kind = mg["dd"][ok], mg["phi1"][ok], mg["kind"][ok]
-            ex = b.fitted_gap(d, b.sh.wave.kinematics(x), ("u", "kind", "u_rmin", "u_rmax"))
-            _, gm, gf = self.gap_grads(d, x, ex, dc)
-            edge = np.nonzero(kind == 1)[0]
-            if edge.size:
-                gm[edge] += gf[edge, None] * self._edge_pose_grads(d[edge], x[edge],
-                                                                  ex["u_rmin"][edge], ex["u_rmax"][edge])
-            out["margin"][d] = gm
+        lg = rec["least_gaps"]
+        for key in ("margin", "least_gap"):
+            phi1, kind = lg[key]
+            ok = np.nonzero(np.isfinite(phi1))[0]
+            if ok.size:
+                out[key][lg["dd"][ok]] = self.local_gap_grads(lg["dd"][ok], phi1[ok], kind[ok], dc)
         return out
+
+    def local_gap_grads(self, d, x, kind, dc):
+        """d/dp of the local least gaps of designs d at poses x, of kinds kind (index of backlash.GAP_KINDS):
+        an end of engagement (1) moves with the design, the others are stationary
+        (`BacklashSensitivity.local_gap`)."""
+        b = self.b
+        ex = b.fitted_gap(d, b.sh.wave.kinematics(x), ("u", "kind", "u_rmin", "u_rmax"))
+        _, gm, gf = self.gap_grads(d, x, ex, dc)
+        edge = np.nonzero(kind == 1)[0]
+        if edge.size:
+            gm[edge] += gf[edge, None] * self._edge_pose_grads(d[edge], x[edge], ex["u_rmin"][edge], ex["u_rmax"][edge])
+        return gm
 
     def _edge_pose_grads(self, d, phi1, u_min, u_max):
         """d(pose where the common span closes)/dp (`BacklashSensitivity._edge_pose_grad`, the fitted CS:
@@ -282,5 +291,5 @@ class _Grad:
         out = {(k, None): v for k, v in self.zone_grads(ends).items()}
         dc = self.circle_grads(self.cs_point_grads(ends))
         for k, v in self.backlash_grads(dc).items():
-            out[(("interference_margin_um" if k == "margin" else f"backlash_{k}_um"), "fitted")] = v * 1e3
+            out[(SUMMARY_METRICS[k], "fitted")] = v * 1e3
         return out

@@ -96,8 +96,10 @@ def headline_table(metrics: dict) -> Table:
             continue
         t.add_row(f"{name} CS: backlash mean / std / max [µm]",
                   " / ".join(_fmt(m[k], 3) for k in ("backlash_mean_um", "backlash_std_um", "backlash_max_um")))
-        t.add_row(f"{name} CS: interference margin [µm] at φ [deg]",
+        t.add_row(f"{name} CS: margin beyond the contact [µm] at φ [deg]",
                   f"{_fmt(m['interference_margin_um'], 3)} at {_fmt(m['interference_at_phi_deg'], 2)}")
+        t.add_row(f"{name} CS: least gap [µm] at φ [deg]",
+                  f"{_fmt(m['least_gap_um'], 4)} at {_fmt(m['least_gap_at_phi_deg'], 2)}")
     return t
 
 

@@ -71,7 +71,8 @@ class CircularConfig(_Section):
 class AnalysisConfig(_Section):
     cs_profile: Literal["conjugate", "fitted"] = Field("fitted", description="CS profile the objectives use")
     contact_tolerance_um: float = Field(1.0, gt=0.0, le=1000.0,
-                                        description="a secondary contact this close to the conjugate CS carries load")
+                                        description="a secondary contact this close to the conjugate CS carries load; "
+                                                    "a gap this far above the contact's is a wall of the contact basin")
     pose_samples: int = Field(361, ge=181, le=200001, description="poses over [-90, 90] deg bracketing contacts")
     flank_samples: int = Field(161, ge=41, le=100001, description="flank points at which contacts are reported")
     gap_flank_samples: int = Field(241, ge=41, le=100001, description="flank samples for the gaps against the conjugate CS")

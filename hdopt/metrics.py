@@ -13,7 +13,11 @@ ZONE = {
     "blank_zone_deg": "min", "contact_poses_deg": "max",
 }
 PER_PROFILE = {"backlash_max_um": "min", "backlash_mean_um": "min", "backlash_std_um": "min",
-               "interference_margin_um": "max"}
+               "interference_margin_um": "max", "least_gap_um": "max"}
+# the per-profile metrics by the short names the backlash summaries (and their derivatives) use
+SUMMARY_METRICS = {"max": "backlash_max_um", "mean": "backlash_mean_um", "std": "backlash_std_um",
+                   "margin": "interference_margin_um", "least_gap": "least_gap_um"}
+POSES = {"interference_margin_um": "interference_at_phi_deg", "least_gap_um": "least_gap_at_phi_deg"}
 PROFILES = ("conjugate", "fitted")
 
 SENSES: dict[str, str] = dict(ZONE)
@@ -22,11 +26,7 @@ SENSES.update({f"{p}_{k}": v for p in PROFILES for k, v in PER_PROFILE.items()})
 SENSES["fitted_cs_max_dev_um"] = "min"
 
 DEFAULT_OBJECTIVES = ("backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm")
-# MODEL.md §8 says margin >= 0. A design without interference touches its CS at the primary contacts, so
-# its margin is 0 up to the fitted profile's deviation and the table's chords: about -0.0007 um on every
-# such design, never above. Real interference starts near -1 um (150 random designs: 56 at -0.0005 to
-# -0.0007 um, the rest below -2 um). A bound of exactly 0 would make every design infeasible.
-DEFAULT_CONSTRAINTS = {"interference_margin_um": -0.1}
+DEFAULT_CONSTRAINTS = {"interference_margin_um": 0.0}      # MODEL.md §8: no interference outside the contact
 
 
 def resolve(name: str, cs_profile: str) -> tuple[str, str | None, str]:
@@ -48,7 +48,7 @@ def flat_metrics(a) -> dict[str, float]:
     for seg, v in m["conjugate_length_by_segment_mm"].items():
         out[f"conjugate_length_{seg}_mm"] = float(v)
     for p in PROFILES:
-        for k in (*PER_PROFILE, "interference_at_phi_deg", "engaged_pairs"):
+        for k in (*PER_PROFILE, *POSES.values(), "engaged_pairs"):
             out[f"{p}_{k}"] = float(m[p][k]) if m[p] is not None else math.nan
     f = a.fitted_summary()
     out["fitted_cs_concave_radius"] = f["concave"]["radius"] if f else math.nan

@@ -14,9 +14,10 @@ An invalid design is `valid == False` with its rule; it never raises and its F, 
 
 Smooth variant (`optimise.smoothing_um` = tau > 0, or `Objectives(cfg, smoothing_um=tau)`), for
 gradient-based refinement: backlash_max_um becomes the log-sum-exp maximum over the engaged pairs and
-interference_margin_um the log-sum-exp minimum over the local least gaps (each refined local minimum
-and end of engagement: `backlash.smooth_elements`), both with temperature tau (um), so their gradients
-no longer jump where the active pair or local minimum switches. They differ from `analyse`'s values by
+interference_margin_um the log-sum-exp minimum over the local least gaps beyond the contact basin's
+walls (each refined local minimum and end of engagement there: `backlash.smooth_elements`), both with
+temperature tau (um), so their gradients no longer jump where the active pair or local minimum
+switches. They differ from `analyse`'s values by
 at most tau ln(n) (n the pairs or local minima), on the conservative side. The other metrics are unchanged; 0 (the default) is the exact model.
 """
 from __future__ import annotations
@@ -29,14 +30,14 @@ import numpy as np
 
 from .analysis import analyse
 from .errors import ConfigError, InvalidDesign
-from .metrics import flat_metrics, resolve
+from .metrics import SUMMARY_METRICS, flat_metrics, resolve
 
 DEG = math.pi / 180.0
 CACHE_SIZE = 512                # ~100 kB an analysis
 # metrics with an exact derivative; the others may be evaluated but not differentiated
 DIFFERENTIABLE = {"conjugate_length_mm", "conjugate_length_convex_mm", "conjugate_length_tangent_mm",
                   "conjugate_length_concave_mm", "secondary_length_mm", "blank_zone_deg", "contact_poses_deg",
-                  "backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um"}
+                  "backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um", "least_gap_um"}
 
 
 @dataclass(frozen=True)
@@ -242,9 +243,7 @@ class Objectives:
             summ = bs.summary()
             if self.smoothing_um > 0.0:
                 summ.update(bs.smooth_summary(self.smoothing_um * 1e-3))
-            out[prof] = {f"backlash_{k}_um": (v * 1e3, g * 1e3) for k, (v, g) in summ.items() if k != "margin"}
-            v, g = summ["margin"]
-            out[prof]["interference_margin_um"] = (v * 1e3, g * 1e3)
+            out[prof] = {SUMMARY_METRICS[k]: (v * 1e3, g * 1e3) for k, (v, g) in summ.items()}
         return out
 
     def _casadi_values(self, a) -> dict:

@@ -110,9 +110,11 @@ def conjugate_zones(a: Analysis):
 
 
 def backlash(a: Analysis):
-    """Backlash of each tooth pair for both CS profiles, and the right flank's gap over all poses."""
+    """Backlash of each tooth pair for both CS profiles, and the right flank's gap over all poses with the
+    contact basin (shaded), its walls (dotted) and the margin beyond them (▼) beside the least gap (×)."""
     with plt.rc_context(STYLE):
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10.0, 4.0))
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.0, 5.2))
+        shaded = False
         for name in ("conjugate", "fitted"):
             b = a.backlash.get(name)
             if b is None:
@@ -120,22 +122,37 @@ def backlash(a: Analysis):
             p = b.pairs
             m = p.engaged
             big = name == "conjugate"
+            col = COLOURS[name]
             ax1.plot(np.degrees(p.phi[m]), p.backlash[m] * 1e3, "o-" if big else "s--", ms=6 if big else 3,
-                     lw=1.0, color=COLOURS[name], mfc="none" if big else COLOURS[name],
+                     lw=1.0, color=col, mfc="none" if big else col,
                      label=f"{name} CS: mean {b.mean * 1e3:.2f} µm, std {b.std * 1e3:.2f} µm")
-            ax2.plot(np.degrees(b.curve_phi), b.curve_gap * 1e3, lw=1.0, color=COLOURS[name],
-                     label=f"{name} CS: least gap {b.margin * 1e3:.3f} µm at {math.degrees(b.margin_phi):.2f}°")
-            ax2.plot([math.degrees(b.margin_phi)], [b.margin * 1e3], "v", color=COLOURS[name])
+            if not shaded and all(math.isfinite(v) for v in b.basin):
+                lo, hi = np.degrees(b.basin)
+                ax2.axvspan(lo, hi, color="0.8", alpha=0.7, lw=0, zorder=0,
+                            label=f"contact basin {lo:.2f}° … {hi:.2f}°")
+                shaded = True
+            ax2.plot(np.degrees(b.curve_phi), b.curve_gap * 1e3, lw=1.0, color=col, label=f"{name} CS gap")
+            walls = [math.degrees(w) for w in b.walls if math.isfinite(w)]
+            for i, w in enumerate(walls):
+                ax2.axvline(w, color=col, lw=0.9, ls=":", label=f"{name} CS walls" if i == 0 else None)
+            mg, lg = b.margin, b.least_gap
+            if math.isfinite(mg.value):
+                ax2.plot([math.degrees(mg.phi)], [mg.value * 1e3], "v", ms=8, color=col, mec="k", mew=0.5,
+                         label=f"{name} CS margin {mg.value * 1e3:+.3f} µm at {math.degrees(mg.phi):.2f}°")
+            if math.isfinite(lg.value) and (lg.phi1 != mg.phi1 or lg.value != mg.value):
+                ax2.plot([math.degrees(lg.phi)], [lg.value * 1e3], "x", ms=7, color=col,
+                         label=f"{name} CS least gap {lg.value * 1e3:+.4f} µm at {math.degrees(lg.phi):.2f}°")
         ax1.set_xlabel("pose of tooth pair φ_j [deg]")
         ax1.set_ylabel("backlash [µm]")
         ax1.set_title("Backlash per engaged tooth pair")
         ax1.legend(fontsize=8)
         ax2.axhline(0.0, color="k", lw=0.6)
-        ax2.set_xlabel("pose φ [deg]")
+        ax2.set_xlabel("pose φ [deg]  (φ < 0 is also the left flank's exit: gap_L(φ) = gap_R(−φ))")
         ax2.set_ylabel("right-flank gap [µm]  (< 0: interference)")
         ax2.set_yscale("symlog", linthresh=1.0)
-        ax2.set_title("Gap of the right flank over the path")
-        ax2.legend(fontsize=8)
+        ax2.set_title("Gap over the path; the margin: the least gap beyond the walls")
+        ax2.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+        fig.tight_layout()
         return fig
 
 
@@ -180,11 +197,14 @@ def study_figure(df, var: str, cs_profile: str = "fitted"):
         a.legend(fontsize=7, ncol=2)
         a = ax[1, 0]
         for prof, ls in (("fitted", "-"), ("conjugate", "--")):
-            a.plot(x, s[f"{prof}_interference_margin_um"], ls, marker="o", ms=3, label=f"{prof} CS")
+            a.plot(x, s[f"{prof}_interference_margin_um"], ls, marker="o", ms=3, label=f"margin ({prof} CS)")
+            if f"{prof}_least_gap_um" in s:
+                a.plot(x, s[f"{prof}_least_gap_um"], ls, marker="x", ms=3, color="0.5", lw=0.8,
+                       label=f"least gap ({prof} CS)")
         a.axhline(0.0, color="k", lw=0.6)
-        a.set_ylabel("interference margin [µm]  (< 0: interference)")
-        a.set_title("Least gap over the path")
-        a.legend(fontsize=7.5)
+        a.set_ylabel("gap [µm]  (< 0: interference)")
+        a.set_title("Interference margin beyond the contact")
+        a.legend(fontsize=7)
         a = ax[1, 1]
         a.plot(x, s["fitted_cs_concave_radius"], "o-", ms=3, label="CS concave arc")
         a.plot(x, s["fitted_cs_convex_radius"], "s-", ms=3, label="CS convex arc")

@@ -449,14 +449,18 @@ class BacklashSensitivity:
         return val, out
 
     def summary(self) -> dict[str, tuple[float, np.ndarray]]:
-        """(value, d/dp) of backlash max, mean, std and the interference margin (mm), CasADi backend."""
+        """(value, d/dp) of backlash max, mean, std, the interference margin and the least gap (mm), CasADi
+        backend."""
         e = self.result.pairs.engaged
         B, dB = (x[e] for x in self.pairs())
         mean, std = B.mean(), B.std()
         d_mean = dB.mean(axis=0)
         d_std = ((B - mean)[:, None] * (dB - d_mean)).mean(axis=0) / std if std > 0 else np.zeros(3)
         i = int(np.argmax(B))
-        return {"max": (B[i], dB[i]), "mean": (mean, d_mean), "std": (std, d_std), "margin": self.margin()}
+        r = self.result
+        return {"max": (B[i], dB[i]), "mean": (mean, d_mean), "std": (std, d_std),
+                "margin": self.local_gap(r.margin.phi1, r.margin.kind),
+                "least_gap": self.local_gap(r.least_gap.phi1, r.least_gap.kind)}
 
     def smooth_summary(self, tau: float) -> dict[str, tuple[float, np.ndarray]]:
         """(value, d/dp) of the smooth variants (mm; tau in mm): the log-sum-exp maximum of the engaged
@@ -470,9 +474,6 @@ class BacklashSensitivity:
         els = [self.local_gap(phi1, kind) for _, phi1, kind in smooth_elements(self.result)]
         m, wm = soft_extreme([v for v, _ in els], tau, "min")
         return {"max": (bmax, w @ dB), "margin": (m, wm @ np.array([g for _, g in els]))}
-
-    def margin(self) -> tuple[float, np.ndarray]:
-        return self.local_gap(self.result.margin_phi1, self.result.margin_kind)
 
     def local_gap(self, phi1: float, kind: str) -> tuple[float, np.ndarray]:
         """(value, d/dp) of a local least gap at pose phi1: an interior minimum ("grid", "zoom"), whose

@@ -109,7 +109,7 @@ def label(metric: str) -> str:
     if metric in LABELS:
         return LABELS[metric]
     for p in ("conjugate_", "fitted_"):
-        if metric.startswith(p) and ("backlash" in metric or "interference" in metric):
+        if metric.startswith(p) and ("backlash" in metric or "interference" in metric or "least_gap" in metric):
             name = metric.removeprefix(p).removesuffix("_um").replace("_", " ")
             return f"{name} ({p[:-1]} CS)"
     return metric.replace("_", " ")

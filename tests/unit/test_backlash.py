@@ -31,10 +31,11 @@ def test_pairs_against_reference(seed_analysis, reference):
 def test_summary_against_reference(seed_analysis, reference):
     m = seed_analysis.metrics()
     for name in ("conjugate", "fitted"):
-        for key in ("backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um"):
+        for key in ("backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um",
+                    "least_gap_um"):
             assert m[name][key] == pytest.approx(reference["metrics"][name][key], abs=0.01)
-        assert m[name]["interference_at_phi_deg"] == pytest.approx(
-            reference["metrics"][name]["interference_at_phi_deg"], abs=0.01)
+        for key in ("interference_at_phi_deg", "least_gap_at_phi_deg"):
+            assert m[name][key] == pytest.approx(reference["metrics"][name][key], abs=0.01)
         assert m[name]["engaged_pairs"] == reference["metrics"][name]["engaged_pairs"]
 
 
@@ -84,14 +85,41 @@ def test_pairs_are_the_poses_of_teeth(seed_analysis):
     assert np.all(np.isnan(p.backlash[~e]))
 
 
-def test_margin_is_the_least_gap_over_the_path(seed_analysis):
+def test_least_gap_is_the_least_over_the_path(seed_analysis):
     for name in ("conjugate", "fitted"):
         b = seed_analysis.backlash[name]
-        assert b.margin <= np.nanmin(b.curve_gap) + 1e-15
-        assert b.margin <= np.nanmin(b.pairs.gap_right) + 1e-15
+        least = b.least_gap.value
+        assert least <= np.nanmin(b.curve_gap) + 1e-15
+        assert least <= np.nanmin(b.pairs.gap_right) + 1e-15
         model = _model(seed_analysis, name)
         fine = np.linspace(-math.pi / 2, math.pi / 2, 20001)
-        assert np.nanmin(model.gap(fine)) >= b.margin - 2e-6        # nothing below it, to 0.002 um
+        assert np.nanmin(model.gap(fine)) >= least - 2e-6         # nothing below it, to 0.002 um
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_margin_is_the_least_gap_beyond_the_walls(name):
+    """On a dense sweep of the exact gap: the basin is the primary contacts' poses, each wall a pose at or
+    beyond the basin where the gap stands >= 1 um above the basin's least gap, and nothing beyond the walls
+    lies below the margin (to 0.002 um)."""
+    a = cached_analysis(name)
+    b = a.backlash["fitted"]
+    prim = a.contacts.phi[a.contacts.branch == 1]
+    assert b.basin == pytest.approx((prim.min(), prim.max()), abs=1e-12)
+    assert b.least_gap.value <= b.margin.value
+    model = _model(a, "fitted")
+    phi = np.linspace(-math.pi / 2, math.pi / 2, 20001)
+    g = model.gap(a.wave.phi1_of_phi(phi))
+    lo, hi = b.walls
+    assert np.isnan(lo) or lo < b.basin[0]
+    assert np.isnan(hi) or hi > b.basin[1]
+    walls = np.array([w for w in b.walls if np.isfinite(w)])
+    g_walls = model.gap(a.wave.phi1_of_phi(walls))
+    assert np.all(g_walls >= b.g0 + a.numerics.contact_tolerance - 1e-12)
+    beyond = ((phi <= (b.basin[1] if np.isnan(lo) else lo)) | (phi >= (b.basin[0] if np.isnan(hi) else hi)))
+    # the sweep beyond the walls, and the walls themselves (an end of engagement may be one)
+    least_beyond = np.nanmin(np.r_[g[beyond], g_walls])
+    assert least_beyond >= b.margin.value - 2e-6
+    assert least_beyond <= b.margin.value + 2e-4           # and the sweep comes within its spacing
 
 
 # -- the exact gap against the fitted CS (backlash.fitted_gap) ----------------------------------------------------

@@ -41,14 +41,18 @@ def test_values_equal_analyse(obj):
         assert g[0] == pytest.approx(bound - m["fitted_interference_margin_um"], rel=1e-12)
 
 
-def test_default_margin_bound_admits_touching_designs(obj):
-    """A design without interference touches the CS (margin ~ -0.001 um): the default bound admits it,
-    one that runs into the CS by micrometres (the seed's base design, -3.1 um) stays infeasible."""
-    assert obj.cfg.optimise.constraints["interference_margin_um"] == -0.1
-    ev = obj.evaluate(np.array([[0.62, 0.62, 11.8], [0.5, 0.8, 14.0]]))
+def test_default_margin_bound_is_no_interference_beyond_the_contact(obj):
+    """MODEL.md §8: margin >= 0. The seed's base design runs into its CS by 3.1 um on exit (infeasible);
+    rho_a 0.5, rho_f 0.8, gamma 14 keeps 14.8 um of clearance outside its contact (feasible), though its
+    least gap over the path, at the contact, is the fit's -0.0003 um."""
+    assert obj.cfg.optimise.constraints["interference_margin_um"] == 0.0
+    X = np.array([[0.62, 0.62, 11.8], [0.5, 0.8, 14.0]])
+    ev = obj.evaluate(X)
     margin = ev.F[:, obj.names.index("interference_margin_um")]
-    assert margin[0] < -1.0 and ev.G[0, 0] > 0
-    assert -0.01 < margin[1] <= 0.0 and ev.G[1, 0] < 0
+    assert margin[0] == pytest.approx(-3.11, abs=0.01) and ev.G[0, 0] > 0
+    assert margin[1] == pytest.approx(14.78, abs=0.01) and ev.G[1, 0] < 0
+    least = Objectives(hdopt.load_config({"optimise": {"objectives": ["least_gap_um"]}})).evaluate(X).F[:, 0]
+    assert least[0] == pytest.approx(margin[0], abs=1e-12) and -0.001 < least[1] < 0.0
 
 
 def test_invalid_designs_are_flagged_not_raised(obj):
