@@ -54,11 +54,12 @@ def main() -> None:
     brute = _brute_module()
     t0 = time.perf_counter()
     bm = brute.BruteMesh(design, a.tooth)
-    us, _, bx, by = bm.primary(np.linspace(0.0, a.tooth.l3, 241))
+    us, bphi, bx, by = bm.primary(np.linspace(0.0, a.tooth.l3, 241), refine=80)
     p = a.backlash["conjugate"].pairs
     g = bm.gap_right(np.r_[p.phi, -p.phi], bx, by)
     phi = np.linspace(-np.pi / 2, np.pi / 2, 6001)
-    margin = np.nanmin(bm.gap_right(phi, bx, by, n_flank=801))
+    curve = bm.gap_right(phi, bx, by, n_flank=801, cs_phi=bphi)
+    margin, _ = brute.margin_beyond_walls(phi, curve, (bphi.min(), bphi.max()), numerics.contact_tolerance)
     slow = time.perf_counter() - t0
     del us, g
 
@@ -68,8 +69,9 @@ def main() -> None:
           f"{'met' if fast <= 0.050 else 'NOT met'}")
     print(f"brute-force cross-check (241 flank points, 20001 poses, pairs + 6001-pose margin): {slow:8.2f} s")
     print(f"speed-up of the fast solver over the brute force: {slow / fast:8.0f} x")
-    print(f"interference margin (conjugate CS): fast {a.backlash['conjugate'].margin * 1e3:.4f} um, brute "
-          f"{margin * 1e3:.4f} um (the brute CS ends at its last flank sample in the band, so engages less long)")
+    b = a.backlash["conjugate"]
+    print(f"conjugate CS: margin fast {b.margin.value * 1e3:.4f} um, brute {margin * 1e3:.4f} um; least gap fast "
+          f"{b.least_gap.value * 1e3:.4f} um, brute {np.nanmin(curve) * 1e3:.4f} um")
 
 
 if __name__ == "__main__":

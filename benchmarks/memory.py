@@ -47,7 +47,7 @@ def rss_mb() -> float:
 
 
 class Synthetic:
-    """Four conflicting objectives of the unit-scaled variables, one constraint (the margin >= -0.1)."""
+    """Four conflicting objectives of the unit-scaled variables, one constraint (the configured margin bound)."""
 
     def __init__(self, real):
         self.names, self.senses = list(real.names), list(real.senses)

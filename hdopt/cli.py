@@ -253,6 +253,8 @@ def optimise(config: Path = ConfigArg,
                       f"{c['failed']} failed) in {run['wall_time_s']:.1f} s over {run['sessions']} session(s), "
                       f"{run['ms_per_evaluation']:.1f} ms a design; front of {run['front_size']} designs, "
                       f"hypervolume {_fmt(run['hypervolume']['final'])}; wrote {len(run['files'])} files to {out}")
+    if run.get("infeasible"):
+        out_console.print(f"[yellow]{escape(run['infeasible']['message'])}[/]")
     r = run.get("refine")
     if r and "hv_before" in r:
         out_console.print(f"refinement of {r['points']} points: hypervolume {_fmt(r['hv_before_run_map'])} -> "

@@ -118,6 +118,8 @@ class RefineConfig(_Section):
 
 class SelectConfig(_Section):
     weights: list[float] | None = Field(None, description="ASF weights, one per objective (default: equal)")
+    representatives: int = Field(12, ge=0, le=100_000,
+                                 description="designs spread over the front for review (representatives.csv)")
 
     @field_validator("weights")
     @classmethod

@@ -23,7 +23,8 @@ imports pymoo).
 - At the end: the knee (pymoo's HighTradeoffPoints on the front normalised to [0, 1]; among several, the
   one nearest the front's ideal) and the ASF choice for `optimise.select.weights` (pymoo's ASF with
   1/weight: a larger weight, a more important objective), each with its full `analyse` metrics
-  (selected.json); optional gradient refinement (hdopt.refine) of `optimise.refine.points` front points.
+  (selected.json); `optimise.select.representatives` designs spread over the front (representatives.csv:
+  greedy farthest-point in the normalised objective space, from the knee and the ASF choice); optional gradient refinement (hdopt.refine) of `optimise.refine.points` front points.
 """
 from __future__ import annotations
 
@@ -240,8 +241,28 @@ def _normalised_front(F: np.ndarray, s: np.ndarray) -> np.ndarray:
     return (Fm - lo) / np.where(hi > lo, hi - lo, 1.0)
 
 
-def select(F: np.ndarray, s: np.ndarray, weights) -> dict:
-    """Rows of the front: the knee (pymoo HighTradeoffPoints) and the ASF choice for weights."""
+def spread(Z: np.ndarray, k: int, start: list[int]) -> list[int]:
+    """k rows of Z spread over it: the rows `start` first, then greedy farthest-point (each next row the one
+    farthest, in Euclidean distance, from those chosen; the lowest row on ties). From row 0 if start is
+    empty."""
+    n = len(Z)
+    chosen = list(dict.fromkeys(start))[:k] or ([0] if n and k else [])
+    if not chosen:
+        return []
+    d = np.min(np.linalg.norm(Z[:, None, :] - Z[None, chosen, :], axis=2), axis=1)
+    while len(chosen) < min(k, n):
+        i = int(np.argmax(d))
+        if d[i] <= 0.0:                        # the rest repeat chosen points
+            break
+        chosen.append(i)
+        d = np.minimum(d, np.linalg.norm(Z - Z[i], axis=1))
+    return chosen
+
+
+def select(F: np.ndarray, s: np.ndarray, weights, representatives: int = 0) -> dict:
+    """Rows of the front: the knee (pymoo HighTradeoffPoints), the ASF choice for weights and
+    `representatives` rows spread over the front normalised to [0, 1] (`spread`, from the knee and the
+    ASF choice)."""
     from pymoo.decomposition.asf import ASF
 
     with warnings.catch_warnings():              # pymoo 0.6.2 imports scipy.spatial.ckdtree (deprecated)
@@ -249,13 +270,14 @@ def select(F: np.ndarray, s: np.ndarray, weights) -> dict:
         from pymoo.mcdm.high_tradeoff import HighTradeoffPoints
 
     n = len(F)
-    out = {"knee": None, "high_tradeoff": [], "asf": None, "knee_note": None}
+    out = {"knee": None, "high_tradeoff": [], "asf": None, "knee_note": None, "representatives": []}
     if n == 0:
         out["knee_note"] = "the front is empty"
         return out
     Z = _normalised_front(F, s)
     w = np.asarray(weights, dtype=float)
     out["asf"] = int(np.argmin(ASF().do(Z, 1.0 / w)))
+    out["representatives"] = spread(Z, representatives, [out["asf"]])
     if n < 3:
         out["knee_note"] = f"a front of {n} point(s) has no trade-off to measure"
         return out
@@ -268,6 +290,7 @@ def select(F: np.ndarray, s: np.ndarray, weights) -> dict:
     rows = sorted(int(i) for i in np.atleast_1d(rows))
     out["high_tradeoff"] = rows
     out["knee"] = min(rows, key=lambda i: (float(np.linalg.norm(Z[i])), i))
+    out["representatives"] = spread(Z, representatives, [out["knee"], out["asf"]])
     return out
 
 
@@ -388,6 +411,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
                                           if state["hv_map"] is None else np.zeros((0, k)))
                 if state["hv_map"] is not None:
                     state["hv_map"]["generation"] = gen
+            state["closest"] = _closest_update(state.get("closest"), r, X, cnames)
             before = state["archive"]["ids"]
             state["archive"] = _archive_update(state["archive"], r.ids[feas], X[feas], r.F[feas], r.G[feas], gen, s)
             changed = not np.array_equal(before, state["archive"]["ids"])
@@ -416,6 +440,46 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
             if progress:
                 progress(_report(state, names, s))
     return _finalise(cfg, obj, out, state, table_schema, bounds, metric_senses, time.perf_counter() - t_session)
+
+
+def _closest_update(closest: dict | None, r: BatchResult, X: np.ndarray, cnames) -> dict:
+    """Per constraint, the valid design evaluated so far that comes closest to meeting it (least G):
+    {name: {"g", "eval_id", "design"}}, for a run whose every design is infeasible to say how far off
+    it stayed."""
+    closest = dict(closest or {})
+    ok = np.nonzero(np.array([st == OK for st in r.status], dtype=bool))[0]
+    for j, name in enumerate(cnames):
+        if ok.size == 0:
+            break
+        i = ok[int(np.argmin(r.G[ok, j]))]
+        if name not in closest or r.G[i, j] < closest[name]["g"]:
+            closest[name] = {"g": float(r.G[i, j]), "eval_id": int(r.ids[i]),
+                             "design": dict(zip(VARIABLES, (float(v) for v in X[i])))}
+    return closest
+
+
+def infeasible_summary(state: dict, constraints: dict, metric_senses: dict) -> dict | None:
+    """None where a design met every constraint; else, per constraint, its rule, the best value any
+    valid design reached and that design, and one sentence saying so."""
+    if state["counts"]["feasible"] > 0:
+        return None
+    closest = state.get("closest") or {}
+    per, parts = {}, []
+    for name, bound in constraints.items():
+        sense = metric_senses[name]
+        rule = f"{name} {'>=' if sense == 'max' else '<='} {bound:g}"
+        c = closest.get(name)
+        if c is None:
+            per[name] = {"rule": rule, "best": None, "eval_id": None, "design": None}
+            parts.append(f"{rule} (no valid design)")
+            continue
+        best = bound - c["g"] if sense == "max" else c["g"] + bound
+        per[name] = {"rule": rule, "best": best, "eval_id": c["eval_id"], "design": c["design"]}
+        d = ", ".join(f"{k} {v:.4g}" for k, v in c["design"].items())
+        parts.append(f"{rule} (best seen {best:.4g}, design {c['eval_id']}: {d})")
+    if not parts:
+        return {"message": "no valid design: every design evaluated was invalid or failed", "constraints": per}
+    return {"message": "no design met the constraints: " + "; ".join(parts), "constraints": per}
 
 
 def _front_frame(arc: dict, names, constraints: dict, metric_senses, source: str) -> pd.DataFrame:
@@ -477,7 +541,12 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
 
     F = front[names].to_numpy(dtype=float)
     weights = o.select.weights or [1.0] * len(names)
-    choice = select(F, s, weights)
+    choice = select(F, s, weights, o.select.representatives)
+    reps = front.iloc[choice["representatives"]].copy()
+    reps.insert(0, "pareto_row", choice["representatives"])
+    reps.insert(1, "role", ["knee" if i == choice["knee"] else "asf" if i == choice["asf"] else "spread"
+                            for i in choice["representatives"]])
+    store.write_frame_csv(out / "representatives.csv", reps)
 
     def entry(i, method):
         if i is None:
@@ -492,7 +561,10 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
     selected = {"objectives": names, "senses": senses, "weights": list(weights),
                 "knee": entry(choice["knee"], "pymoo HighTradeoffPoints on the front normalised to [0, 1]"),
                 "knee_note": choice["knee_note"], "high_tradeoff_rows": choice["high_tradeoff"],
-                "asf": entry(choice["asf"], "pymoo ASF with weights 1/w on the front normalised to [0, 1]")}
+                "asf": entry(choice["asf"], "pymoo ASF with weights 1/w on the front normalised to [0, 1]"),
+                "representative_rows": choice["representatives"],
+                "representatives_method": "greedy farthest-point on the front normalised to [0, 1], from the knee "
+                                          "and the ASF choice"}
     from .results import write_json
 
     write_json(out / "selected.json", selected)
@@ -529,7 +601,8 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
                                     "pymoo HV with the normalised reference point"},
                         "of": "the feasible non-dominated designs of all evaluations so far"},
         "front_size": len(front), "refine": refine_info,
-        "files": ["evaluations.parquet", "evaluations.csv", "pareto.csv", "selected.json",
+        "infeasible": infeasible_summary(state, dict(o.constraints), metric_senses),
+        "files": ["evaluations.parquet", "evaluations.csv", "pareto.csv", "representatives.csv", "selected.json",
                   *[p.name for p in figures], "run.json", store.CHECKPOINT],
     }
     write_json(out / "run.json", run)

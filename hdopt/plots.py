@@ -233,6 +233,7 @@ def write_study_figures(df, out) -> list[Path]:
 OPTIMISE_FIGURES = ("pareto_scatter.png", "pareto_parallel.png")
 VARIABLE_LABELS = {"rho_a": "ρa [mm]", "rho_f": "ρf [mm]", "gamma_deg": "γ [deg]"}
 MARKS = {"knee": ("*", "#c0392b", "knee (high trade-off)"), "asf": ("D", "#27ae60", "ASF choice (weights)")}
+REPRESENTATIVE = ("o", "#e67e22", "representative designs (representatives.csv)")
 
 
 def metric_label(name: str, sense: str | None = None) -> str:
@@ -254,10 +255,16 @@ def _selected_rows(selected: dict | None) -> dict:
     return out
 
 
+def _representative_rows(selected: dict | None, n: int) -> list[int]:
+    return [int(i) for i in (selected or {}).get("representative_rows") or [] if 0 <= int(i) < n]
+
+
 def pareto_scatter(front, names: list, senses: list, selected: dict | None = None):
-    """Scatter matrix of the objectives over the front (lower triangle; histograms on the diagonal)."""
+    """Scatter matrix of the objectives over the front (lower triangle; histograms on the diagonal), the
+    knee, the ASF choice and the representative designs marked."""
     k = len(names)
     marks = _selected_rows(selected)
+    reps = _representative_rows(selected, len(front))
     with plt.rc_context(STYLE):
         size = max(2.2 * k, 4.5)
         fig, axes = plt.subplots(k, k, figsize=(size, size), squeeze=False)
@@ -275,6 +282,10 @@ def pareto_scatter(front, names: list, senses: list, selected: dict | None = Non
                 else:
                     ax.scatter(F[:, j], F[:, i], s=10, color=COLOURS["fs"], alpha=0.6, lw=0,
                                label="Pareto front" if (i, j) == (1, 0) else None)
+                    if reps:
+                        m, col, lab = REPRESENTATIVE
+                        ax.scatter(F[reps, j], F[reps, i], marker=m, s=34, facecolor="none", edgecolor=col,
+                                   lw=1.2, zorder=4, label=lab if (i, j) == (1, 0) else None)
                     for key, row in marks.items():
                         m, col, lab = MARKS[key]
                         ax.scatter(F[row, j], F[row, i], marker=m, s=90 if m == "*" else 45, color=col,
@@ -288,7 +299,7 @@ def pareto_scatter(front, names: list, senses: list, selected: dict | None = Non
             fig.text(0.5, 0.5, "no feasible design: the front is empty", ha="center", va="center", fontsize=11)
         elif k > 1:
             handles, labels = axes[1, 0].get_legend_handles_labels()
-            fig.legend(handles, labels, loc="upper right", bbox_to_anchor=(0.98, 0.98), fontsize=8)
+            fig.legend(handles, labels, loc="upper right", bbox_to_anchor=(0.98, 0.94), fontsize=8)
         fig.suptitle(f"Pareto front: {len(F)} feasible non-dominated designs (arrows: better direction)",
                      fontsize=10)
         fig.tight_layout()
@@ -301,6 +312,7 @@ def pareto_parallel(front, names: list, senses: list, selected: dict | None = No
     cols = ["rho_a", "rho_f", "gamma_deg", *names]
     labels = [VARIABLE_LABELS[c] for c in cols[:3]] + [metric_label(n, s) for n, s in zip(names, senses)]
     marks = _selected_rows(selected)
+    reps = _representative_rows(selected, len(front))
     with plt.rc_context({**STYLE, "axes.grid": False}):
         fig, ax = plt.subplots(figsize=(1.6 * len(cols) + 2.0, 4.8))
         V = front[cols].to_numpy(dtype=float) if len(front) else np.zeros((0, len(cols)))
@@ -309,6 +321,10 @@ def pareto_parallel(front, names: list, senses: list, selected: dict | None = No
         x = np.arange(len(cols))
         for z in Z:
             ax.plot(x, z, color=COLOURS["fs"], alpha=0.25, lw=0.8)
+        for n_rep, row in enumerate(reps):
+            m, col, lab = REPRESENTATIVE
+            ax.plot(x, Z[row], color=col, lw=1.3, marker=m, ms=3.5, mfc="none", alpha=0.9, zorder=4,
+                    label=lab if n_rep == 0 else None)
         for key, row in marks.items():
             m, col, lab = MARKS[key]
             ax.plot(x, Z[row], color=col, lw=2.2, marker=m, ms=8 if m == "*" else 5, label=lab, zorder=5)
@@ -323,8 +339,8 @@ def pareto_parallel(front, names: list, senses: list, selected: dict | None = No
         ax.spines["left"].set_visible(False)
         if not len(V):
             ax.text(0.5, 0.5, "no feasible design: the front is empty", transform=ax.transAxes, ha="center")
-        if marks:
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8)
+        if marks or reps:
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3, fontsize=8)
         ax.set_title(f"Pareto front in parallel coordinates ({len(V)} designs; each axis from the front's least "
                      "to its greatest value)", fontsize=10)
         fig.tight_layout()

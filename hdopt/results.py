@@ -107,7 +107,11 @@ def frames(a: Analysis) -> dict[str, pd.DataFrame]:
                          p.backlash[j] * 1e3, bool(p.engaged[j])))
     bl = pd.DataFrame(rows, columns=["cs_profile", "j", "phi_deg", "gap_left_um", "gap_right_um",
                                      "backlash_um", "engaged"])
-    return {"fs_profile.csv": fs, "conjugate.csv": conj, "cs_conjugate.csv": csc, "backlash.csv": bl}
+    curves = [pd.DataFrame({"cs_profile": name, "phi_deg": np.degrees(b.curve_phi), "gap_right_um": b.curve_gap * 1e3})
+              for name in CS_PROFILES if (b := a.backlash.get(name)) is not None]
+    gc = pd.concat(curves, ignore_index=True) if curves else pd.DataFrame(columns=["cs_profile", "phi_deg", "gap_right_um"])
+    return {"fs_profile.csv": fs, "conjugate.csv": conj, "cs_conjugate.csv": csc, "backlash.csv": bl,
+            "gap_curve.csv": gc}
 
 
 def write_analysis(a: Analysis, out: str | os.PathLike, config: dict | None = None) -> list[Path]:

@@ -163,6 +163,44 @@ def _shift_cell(df, var, arc, claim_radius, claim_shift) -> str:
     return (f"radius: {text} — {_mark(ok_r)}<br>{shift_text} — {_mark(ok_s)}")
 
 
+NEAR_MAJOR_AXIS = 1 / 16      # of the teeth Zf: the pairs j <= Zf/16, the first quarter of j = 0 .. Zf/4
+
+
+def margin_statements(df: pd.DataFrame, cs_profile: str) -> list[str]:
+    """The seed's statements on the safety margin against interference (its section 3 on rho_a and rho_f),
+    judged by the interference margin (MODEL.md §7: the least gap beyond the contact basin's walls) and
+    the pose where it lies, as markdown lines."""
+    p = f"{cs_profile}_"
+    margin, at = f"{p}interference_margin_um", f"{p}interference_at_phi_deg"
+    near = 360.0 * NEAR_MAJOR_AXIS
+
+    def line(text, checks):
+        return f"- seed: *{text}*<br>" + "<br>".join(
+            f"{'increase' if c.increase else 'decrease'} {SYMBOL[c.var]} → {label(c.metric)}: "
+            f"{evaluate_check(df, c)[0]} — {_mark(evaluate_check(df, c)[1])}" for c in checks)
+
+    out = ["## Safety margin against interference", "",
+           f"The margin ({cs_profile} CS) is the least gap beyond the walls of the contact basin: negative, the tooth "
+           "runs into the CS by that much outside its designed contact; positive, the clearance it keeps there.", "",
+           line("a smaller ρa increases backlash but provides a larger safety margin against interference",
+                [Check("rho_a", False, margin, "+", None, "µm"), Check("rho_a", False, f"{p}backlash_mean_um", "+", None, "µm")]),
+           line("as ρa increases beyond an optimal point, the risk of interference increases",
+                [Check("rho_a", True, margin, "-", None, "µm")]),
+           line("[increasing ρf] again, excessive increase can lead to interference",
+                [Check("rho_f", True, margin, "-", None, "µm")])]
+    s = df[(df["sweep"] == "rho_a") & df["valid"].astype(bool)].sort_values("rho_a")
+    s = s[np.isfinite(s[margin].astype(float))]
+    if len(s):
+        worst = s.loc[s[margin].idxmin()]
+        where = abs(float(worst[at]))
+        ok = where <= near
+        out.append(f"- seed: *[the risk of interference increases] especially near the major axis*<br>the least margin "
+                   f"of the ρa sweep, {worst[margin]:+.3f} µm at ρa = {worst['rho_a']:g}, lies at φ = {worst[at]:+.2f}°: "
+                   f"{'within' if ok else 'beyond'} {near:g}° of the major axis (the pairs j ≤ Zf/16, the first quarter "
+                   f"of j = 0 … Zf/4) — {_mark(ok)}")
+    return out
+
+
 def trends_markdown(df: pd.DataFrame, cs_profile: str) -> str:
     p = f"{cs_profile}_"
     sweeps = ", ".join(f"{SYMBOL[v]} {df[df.sweep == v][v].min():g}–{df[df.sweep == v][v].max():g}"
@@ -251,6 +289,7 @@ def trends_markdown(df: pd.DataFrame, cs_profile: str) -> str:
                 f"{'increase' if c.increase else 'decrease'} {SYMBOL[c.var]} → {label(c.metric)}: "
                 f"{evaluate_check(df, c)[0]} — {_mark(evaluate_check(df, c)[1])}" for c in risks)
         lines.append(f"| {name} ({label(metric)}) | seed: *{claim}*<br>{adj_text} | {risk_text} |")
+    lines += ["", *margin_statements(df, cs_profile)]
     invalid = df[~df["valid"].astype(bool)]
     if len(invalid):
         lines += ["", f"{len(invalid)} design(s) of the sweeps are invalid: "

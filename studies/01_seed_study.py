@@ -154,8 +154,13 @@ show(plots.tooth_pair(a, cfg.analysis.plot_pose_deg), "seed_tooth_pair.png")
 # position, negative meaning interference, and asks for a "minimal, uniformly distributed" backlash over
 # the simultaneously engaged pairs. hdopt's backlash of pair j (MODEL.md §7) is the circumferential play
 # gap_L + gap_R on the CS pitch circle at φ_j = j·360°/Zf, against the conjugate and against the fitted
-# circular spline; the interference margin is the least gap over the *whole path*, not only at the pairs'
-# positions. The table lists every engaged pair; the figure also shows the gap over the path.
+# circular spline. Over the *whole path*, not only at the pairs' positions, two numbers: the least gap, which
+# is zero (up to the fit) wherever the flank touches its CS, so it only says whether anything overlaps; and
+# the interference margin, the least gap *beyond the walls of the contact basin* (the poses of the primary
+# contacts, bounded on each side by the first hump of the gap standing `contact_tolerance_um` above the
+# contact): negative, the tooth runs into the CS outside its designed contact by that much; positive, the
+# clearance it keeps there. The table lists every engaged pair; the figure shows the gap over the path with
+# the basin shaded, the walls dotted and the margin marked.
 
 # %%
 rows = []
@@ -171,7 +176,10 @@ for name in ("conjugate", "fitted"):
     b, mm = a.backlash[name], m[name]
     print(f"{name:9s} CS: {mm['engaged_pairs']} of {a.design.z_f // 4 + 1} pairs engaged; mean {mm['backlash_mean_um']:.2f}, "
           f"std {mm['backlash_std_um']:.2f}, max {mm['backlash_max_um']:.2f} µm; interference margin "
-          f"{mm['interference_margin_um']:+.3f} µm at φ = {mm['interference_at_phi_deg']:.2f}° ({b.margin_kind})")
+          f"{mm['interference_margin_um']:+.3f} µm at φ = {mm['interference_at_phi_deg']:.2f}° ({b.margin.kind}); "
+          f"least gap {mm['least_gap_um']:+.4f} µm at φ = {mm['least_gap_at_phi_deg']:.2f}°; contact basin "
+          f"{mm['contact_basin_deg'][0]:.2f}° … {mm['contact_basin_deg'][1]:.2f}°, walls at "
+          + " and ".join("none" if w is None else f"{w:.2f}°" for w in mm["walls_deg"]))
 both = wide.dropna()
 print(f"largest difference fitted − conjugate over the pairs: {np.abs(both.fitted - both.conjugate).max():.4f} µm")
 show(plots.backlash(a), "seed_backlash.png")
@@ -183,13 +191,16 @@ print(f"backlash grows from the major axis outwards (every pair ≥ the one befo
 print(f"uniformity: std / mean = {m['fitted']['backlash_std_um'] / m['fitted']['backlash_mean_um']:.2f}; the last engaged "
       f"pair has {fb[-1] / max(fb[len(fb) // 2], 1e-9):.1f}× the backlash of the middle one")
 margin = m["fitted"]["interference_margin_um"]
+kind = a.backlash["fitted"].margin.kind
+where = {"edge": "at the end of engagement, where the flanks' radial spans stop overlapping",
+         "zoom": "at a local minimum of the gap", "grid": "at a pose of the grid"}.get(kind, kind)
 if margin < 0:
-    print(f"the base design interferes: its least gap is {margin:+.3f} µm at φ = {m['fitted']['interference_at_phi_deg']:.2f}° "
-          f"({a.backlash['fitted'].margin_kind}: where the flanks' radial spans begin or end to overlap), "
-          f"against the conjugate CS {m['conjugate']['interference_margin_um']:+.3f} µm — the interference is a "
-          "property of the tooth's path, not of the fit")
+    print(f"the base design interferes outside its contact: margin {margin:+.3f} µm at φ = "
+          f"{m['fitted']['interference_at_phi_deg']:.2f}° ({where}), against the conjugate CS "
+          f"{m['conjugate']['interference_margin_um']:+.3f} µm — a property of the tooth's path, not of the fit")
 else:
-    print(f"the base design does not interfere: least gap {margin:+.3f} µm")
+    print(f"the base design keeps {margin:+.3f} µm of clearance outside its contact, at φ = "
+          f"{m['fitted']['interference_at_phi_deg']:.2f}° ({where})")
 
 # %% [markdown]
 # ## 4. The seed's parametric study
@@ -245,6 +256,13 @@ def trend_cells(md: str) -> pd.DataFrame:
                     hit = re.search(r"^(.*) — (agrees|\*\*disagrees\*\*|n/a)$", part)
                     if hit:
                         rows.append((table, cells[0], col, claim, hit.group(1), hit.group(2).strip("*")))
+        elif table and line.startswith("- seed: "):            # a statement of its own, as a list item
+            parts = line.removeprefix("- ").split("<br>")
+            claim = parts[0].removeprefix("seed: ").strip("*")
+            for part in parts[1:]:
+                hit = re.search(r"^(.*) — (agrees|\*\*disagrees\*\*|n/a)$", part)
+                if hit:
+                    rows.append((table, claim, "margin", claim, hit.group(1), hit.group(2).strip("*")))
         elif table and " — " in line and line.startswith("The seed also says"):
             hit = re.search(r"^The seed also says (.*): (.*) — (agrees|\*\*disagrees\*\*|n/a)\.$", line)
             if hit:
@@ -332,9 +350,11 @@ print(f"sweeping γ: the CS radii change by at most {g.radius_change_um.abs().ma
 
 # %% [markdown]
 # **Backlash against interference.** The seed recommends larger ρa, ρf and a smaller γ for less and more
-# uniform backlash, and names interference as the risk of the radii. Our margin is the least gap over the
-# whole path (not only at the pairs' positions), and the check below lists, per sweep, the designs that
-# keep a non-negative margin and their backlash. The seed's table 3 also contains a tension of its own:
+# uniform backlash, and names interference as the risk of the radii: "a smaller ρa increases backlash but
+# provides a larger safety margin against interference". Our margin (the least gap beyond the contact
+# basin's walls, section 3) measures that safety margin; the check below lists, per sweep, the designs that
+# keep a non-negative margin and their backlash, and trends.md's last section judges the seed's margin
+# statements one by one. The seed's table 3 also contains a tension of its own:
 # "maximise conjugate zone: decrease γ" with the risk "increased backlash", while the row above it says
 # decreasing γ *reduces* backlash. Both statements are about the same metric over the same sweep in
 # opposite directions, so a model can agree with at most one of them; the check prints which.
@@ -343,14 +363,16 @@ print(f"sweeping γ: the CS radii change by at most {g.radius_change_um.abs().ma
 p = f"{scfg.analysis.cs_profile}_"
 for var in sweeps:
     s = study[(study.sweep == var) & study.valid.astype(bool)].sort_values(var)
-    ok = s[s[f"{p}interference_margin_um"] >= -1e-3]
-    print(f"{var:9s}: margin ≥ 0 (within 1 nm) at {var} = {', '.join(f'{v:g}' for v in ok[var]) or 'none'}; "
+    ok = s[s[f"{p}interference_margin_um"] >= 0.0]
+    print(f"{var:9s}: margin ≥ 0 at {var} = {', '.join(f'{v:g}' for v in ok[var]) or 'none'}; "
           f"backlash mean there {', '.join(f'{v:.1f}' for v in ok[f'{p}backlash_mean_um']) or '—'} µm; "
           f"least margin of the sweep {s[f'{p}interference_margin_um'].min():+.2f} µm at {var} = "
           f"{s.loc[s[f'{p}interference_margin_um'].idxmin(), var]:g}")
 lo_b = study.loc[study[f"{p}backlash_mean_um"].idxmin()]
 print(f"the least backlash of all sweeps ({lo_b[f'{p}backlash_mean_um']:.1f} µm, {lo_b.sweep} = {lo_b[lo_b.sweep]:g}) "
       f"has margin {lo_b[f'{p}interference_margin_um']:+.2f} µm")
+for r in cells[cells.table == "Safety margin against interference"].itertuples():
+    print(f"seed: '{r.seed}' — ours: {r.ours}: {r.verdict}")
 g_red = cells[(cells.row.str.startswith("Reduce backlash")) & cells.ours.str.startswith("decrease γ")].verdict.iloc[0]
 g_max = cells[(cells.row.str.startswith("Maximise conjugate")) & cells.ours.str.startswith("decrease γ →")].verdict.iloc[0]
 print(f"'decrease γ reduces backlash': {g_red}; 'decrease γ (for a larger zone) increases backlash': {g_max}"
@@ -419,6 +441,11 @@ claims = [
     ("... at the price of more backlash", verdicts("Backlash", "Maximise conjugate", "Associated")),
     ("small ρa, ρf avoid interference", verdicts("Backlash", "Avoid interference", "Recommended")),
     ("... at the price of more backlash", verdicts("Backlash", "Avoid interference", "Associated")),
+    ("a smaller ρa: more backlash but a larger safety margin against interference",
+     verdicts("Safety margin", "a smaller ρa")),
+    ("larger ρa or ρf: interference", verdicts("Safety margin", "as ρa") + " (ρa), "
+     + verdicts("Safety margin", "[increasing ρf]") + " (ρf)"),
+    ("... especially near the major axis", verdicts("Safety margin", "[the risk")),
 ]
 for claim, v in claims:
     print(f"- {claim}: {v}")

@@ -13,12 +13,15 @@
 # `hdopt optimise` searches ρa, ρf, γ for the best compromises between the objectives of MODEL.md §8 —
 # mean and spread of the backlash over the engaged tooth pairs (both down), the interference margin (up,
 # and a constraint) and the conjugate length (up) — and picks two designs from the front: the **knee**
-# (the point of highest trade-off) and the **ASF choice** for the configured weights (`selected.json`).
+# (the point of highest trade-off) and the **ASF choice** for the configured weights (`selected.json`),
+# and a dozen **representative designs** spread over the front (`representatives.csv`). The interference
+# margin is the least gap *beyond the walls of the contact basin* (MODEL.md §7): the clearance the tooth
+# keeps outside its designed contact, negative where it runs into the circular spline.
 # A front is not a drawing. This notebook reviews a run the way a design review would:
 #
 # 1. the run itself — budget, feasibility, convergence of the hypervolume;
 # 2. the front and its trade-offs — which objectives fight, which move together, where in the box the
-#    front lies, and what the seed's guidance predicts about it;
+#    front lies, what the seed's guidance predicts about it, and the representative designs side by side;
 # 3. the selected designs — analysed again, their tooth pair and their backlash per pair, against the
 #    seed's base design;
 # 4. a checklist before manufacture — computed where the model can decide, listed where it cannot.
@@ -60,7 +63,6 @@ OUT = Path(os.environ.get("HDOPT_STUDY_OUT", HERE / "figures"))
 OUT.mkdir(parents=True, exist_ok=True)
 SMALL = os.environ.get("HDOPT_NOTEBOOK_SMALL", "") not in ("", "0")
 BUDGET = {"pop_size": 16, "generations": 6} if SMALL else {"pop_size": 40, "generations": 25}
-TOUCH_UM = 0.01          # µm below zero that still reads as touching (section 4)
 DEV_UM = 1.0             # µm: largest deviation of the conjugate points from the fitted double arc
 TOL_RHO, TOL_GAMMA_DEG = 0.005, 0.05    # mm, deg: the manufacturing tolerances of the robustness check
 pd.set_option("display.width", 170)
@@ -198,10 +200,58 @@ if "backlash_mean_um" in front:
           f"{g:+.2f}: {'reproduced' if g > 0.3 else 'not visible on the front'}")
 pos = {r.variable: (r.front_median - r.lower) / (r.upper - r.lower) for r in box.itertuples()}
 small = pos["rho_a"] < 0.5 and pos["rho_f"] < 0.5
-free = (front["interference_margin_um"] >= -TOUCH_UM).mean() if "interference_margin_um" in front else math.nan
+free = (front["interference_margin_um"] >= 0.0).mean() if "interference_margin_um" in front else math.nan
 print(f"seed: 'moderately small ρa and ρf avoid interference' — the front's median ρa and ρf sit at "
       f"{pos['rho_a']:.0%} and {pos['rho_f']:.0%} of their ranges, and {free:.0%} of the front is free of "
-      f"interference (margin ≥ −{TOUCH_UM:g} µm): {'consistent' if small else 'not what the front shows'}")
+      f"interference (margin ≥ 0): {'consistent' if small else 'not what the front shows'}")
+if {"interference_margin_um", "backlash_mean_um"} <= set(front) and len(front) > 2:
+    r_mb = front["interference_margin_um"].rank().corr(front["backlash_mean_um"].rank())
+    r_am = front["rho_a"].rank().corr(front["interference_margin_um"].rank())
+    print(f"seed: 'a smaller ρa increases backlash but provides a larger safety margin against interference' — "
+          f"on the front the margin's rank correlation with the mean backlash is {r_mb:+.2f} (a larger margin, "
+          f"{'more' if r_mb > 0 else 'less'} backlash) and with ρa {r_am:+.2f}: "
+          f"{'reproduced' if r_mb > 0.3 and r_am < -0.3 else 'not visible on the front'}")
+
+# %% [markdown]
+# **The representative designs.** A front of thousands of designs is read through a few: `representatives.csv`
+# holds `optimise.select.representatives` of them, the knee and the ASF choice first, then each next the
+# front design farthest (in the objectives normalised to the front's range) from those already chosen — so
+# they span the front's corners and its middle. Each is analysed again: its backlash per tooth pair and
+# its gap over the path, the margin marked where it lies.
+
+# %%
+reps = pd.read_csv(RUN / "representatives.csv")
+print(reps[["pareto_row", "role", "eval_id", "rho_a", "rho_f", "gamma_deg", *names]]
+      .to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+rep_an = {}
+for r in reps.itertuples():
+    d = replace(cfg.design(), rho_a=r.rho_a, rho_f=r.rho_f, gamma=math.radians(r.gamma_deg))
+    rep_an[f"{r.role} {r.pareto_row}"] = analyse(d, cfg.numerics())
+if rep_an:
+    with plt.rc_context(plots.STYLE):
+        fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+        cmap = plt.get_cmap("viridis", max(len(rep_an), 2))
+        for i, (k, a) in enumerate(rep_an.items()):
+            b = a.backlash["fitted"]
+            p = b.pairs
+            ax[0].plot(np.degrees(p.phi[p.engaged]), p.backlash[p.engaged] * 1e3, "o-", ms=2.5, lw=0.9,
+                       color=cmap(i), label=k)
+            ax[1].plot(np.degrees(b.curve_phi), b.curve_gap * 1e3, lw=0.9, color=cmap(i))
+            ax[1].plot([math.degrees(b.margin.phi)], [b.margin.value * 1e3], "v", ms=6, color=cmap(i), mec="k", mew=0.4)
+        ax[0].set_xlabel("pose of tooth pair φ_j [deg]")
+        ax[0].set_ylabel("backlash [µm]")
+        ax[0].set_title("Backlash per pair of the representative designs")
+        ax[0].legend(fontsize=6.5, ncol=2)
+        ax[1].axhline(0.0, color="k", lw=0.6)
+        ax[1].set_yscale("symlog", linthresh=1.0)
+        ax[1].set_xlabel("pose φ [deg]")
+        ax[1].set_ylabel("right-flank gap [µm]")
+        ax[1].set_title("Gap over the path (▼: the margin beyond the walls)")
+        fig.tight_layout()
+    show(fig, "review_representatives.png")
+    same = max(abs(flat_metrics(a)[f"{cfg.analysis.cs_profile}_interference_margin_um"] - r.interference_margin_um)
+               for a, r in zip(rep_an.values(), reps.itertuples())) if "interference_margin_um" in reps else math.nan
+    print(f"{len(rep_an)} representatives analysed again; their margins equal the front's to {same:.1e} µm")
 
 # %% [markdown]
 # ## 3. The selected designs
@@ -245,7 +295,7 @@ for key in designs:
         print(f"   {n:24s} seed base {b:10.4f} → {key} {v:10.4f}  ({'better' if better else 'worse'})")
     mb, mk = flat["seed base"]["fitted_interference_margin_um"], flat[key]["fitted_interference_margin_um"]
     bb, bk = flat["seed base"]["fitted_backlash_mean_um"], flat[key]["fitted_backlash_mean_um"]
-    if mb < -TOUCH_UM <= mk:
+    if mb < 0.0 <= mk:
         print(f"   → the seed's base design interferes ({mb:+.2f} µm) and the {key} does not: it "
               + (f"pays {bk - bb:.1f} µm of mean backlash for it" if bk > bb else
                  f"also has {bb - bk:.1f} µm less mean backlash"))
@@ -272,9 +322,9 @@ print(per_pair.to_string(float_format=lambda v: f"{v:.2f}"))
 # What the model can decide, computed for each selected design (✓ passes, ✗ fails, · for information):
 #
 # - **valid, with a fitted circular spline**: the double arc that will be cut exists (MODEL.md §6);
-# - **no interference**, against the fitted and against the conjugate circular spline, over the whole path:
-#   margin ≥ −`TOUCH_UM` — a flank that only touches its conjugate reads a few nanometres below zero (the
-#   fit and the flank tables' chords), which is contact, not interference;
+# - **no interference outside the designed contact**, against the fitted and against the conjugate
+#   circular spline: margin ≥ 0 (the least gap beyond the contact basin's walls; the contact itself reads a
+#   few nanometres below zero with the fitted CS, the fit's deviation, which is contact, not interference);
 # - **the run's constraints** hold in the fresh analysis;
 # - **fitted-CS deviation** at most `DEV_UM`: the double arc the toolmaker gets is the profile analysed;
 # - **no undercut** of the conjugate circular spline;
@@ -302,7 +352,7 @@ def checklist(key):
     out.append(("valid, fitted CS exists", a.fitted_cs is not None, "" if a.fitted_cs else str(a.fitted_error)))
     for prof in ("fitted", "conjugate"):
         mg = f[f"{prof}_interference_margin_um"]
-        out.append((f"no interference ({prof} CS)", bool(mg >= -TOUCH_UM),
+        out.append((f"no interference ({prof} CS)", bool(mg >= 0.0),
                     f"margin {mg:+.4f} µm at φ = {f[f'{prof}_interference_at_phi_deg']:.2f}°"))
     for n, bound in run["constraints"].items():
         v = f[n] if n in f else f[f"{cfg.analysis.cs_profile}_{n}"]
@@ -315,7 +365,7 @@ def checklist(key):
     out.append(("engaged pairs", bool(f["fitted_engaged_pairs"] >= n_base),
                 f"{f['fitted_engaged_pairs']:.0f} (seed base {n_base:.0f})"))
     worst = min(analyse(dc, cfg.numerics()).metrics()["fitted"]["interference_margin_um"] for dc in corners(d))
-    out.append((f"no interference at ±{TOL_RHO:g} mm, ±{TOL_GAMMA_DEG:g}°", bool(worst >= -TOUCH_UM),
+    out.append((f"no interference at ±{TOL_RHO:g} mm, ±{TOL_GAMMA_DEG:g}°", bool(worst >= 0.0),
                 f"least margin of the 8 corners {worst:+.4f} µm"))
     if selected.get(key) is not None:
         same = all(math.isclose(f[n], v, rel_tol=1e-9, abs_tol=1e-12) for n, v in selected[key]["analysis"]["flat"].items()

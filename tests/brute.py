@@ -114,8 +114,17 @@ class BruteMesh:
             out.append((float(np.asarray(u)[j[k]]), float(ph[k]), float(px[k]), float(py[k])))
         return sorted(out)
 
-    def primary(self, u):
-        """The first contact by pose for each flank point: arrays u, phi, x2, y2."""
+    def primary(self, u, refine: int = 0):
+        """The first contact by pose for each flank point: arrays u, phi, x2, y2. With refine, each interval
+        of u between a point with a primary contact and one without is sampled again at that many points
+        (the curve then reaches the band's edge, where its contacts end, to 1/refine of a step)."""
+        u = np.asarray(u, float)
+        if refine:
+            us = self.primary(u)[0]
+            have = np.isin(u, us)
+            cut = np.nonzero(have[1:] != have[:-1])[0]
+            extra = [np.linspace(u[i], u[i + 1], refine + 2)[1:-1] for i in cut]
+            u = np.unique(np.r_[u, *extra])
         first = {}
         for uu, ph, x2, y2 in self.contacts(u):
             if uu not in first or ph < first[uu][0]:
@@ -154,3 +163,43 @@ class BruteMesh:
         d = np.where((R >= Rc[0]) & (R <= Rc[-1]), d, np.inf)
         g = d.min(axis=1) * self.design.r_c
         return np.where(np.isfinite(g), g, np.nan)
+
+
+def margin_beyond_walls(phi, gap, basin, tol):
+    """The interference margin of MODEL.md §7 on a dense pose grid, walked point by point: g0 the least gap
+    at the grid poses in the basin [basin[0], basin[1]] (primary contacts' poses); from the basin outward
+    on each side, the wall is the first point that stands tol above g0 and no lower than either engaged
+    neighbour (a point beside a non-engaged one has no neighbour there: an end of engagement the gap rises
+    into is a wall); the side's least gap from its wall on, or, without a wall, over the side and the
+    basin. Returns (margin, its pose) in the units of gap and phi."""
+    phi, gap = np.asarray(phi, float), np.asarray(gap, float)
+    inside = np.nonzero((phi >= basin[0]) & (phi <= basin[1]))[0]
+    if inside.size == 0:                               # a basin narrower than the grid: its two neighbours
+        k = int(np.searchsorted(phi, basin[0]))
+        inside = np.array([k - 1, k])
+    g0 = np.nanmin(gap[inside])
+    n = len(gap)
+
+    def value(i):
+        return gap[i] if 0 <= i < n and math.isfinite(gap[i]) else -math.inf
+
+    best = (math.inf, math.nan)
+    for first, step in ((int(inside[-1]) + 1, 1), (int(inside[0]) - 1, -1)):
+        wall = None
+        i = first
+        while 0 <= i < n:
+            g = gap[i]
+            if math.isfinite(g) and g >= g0 + tol and g >= value(i - 1) and g >= value(i + 1):
+                wall = i
+                break
+            i += step
+        if wall is None:                                # the side and the basin
+            idx = np.arange(int(inside[0]), n) if step == 1 else np.arange(0, int(inside[-1]) + 1)
+        else:
+            idx = np.arange(wall, n) if step == 1 else np.arange(0, wall + 1)
+        vals = gap[idx]
+        if np.isfinite(vals).any():
+            j = idx[int(np.nanargmin(vals))]
+            if gap[j] < best[0]:
+                best = (float(gap[j]), float(phi[j]))
+    return best

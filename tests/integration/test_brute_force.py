@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from brute import BruteMesh
+from brute import BruteMesh, margin_beyond_walls
 from conftest import DESIGNS, cached_analysis
 
 TOL_MM = 0.5e-3
@@ -76,10 +76,10 @@ def test_backlash(pair):
         assert e.sum() >= p.engaged.sum() - 1            # engagement may differ at the very edge
         assert np.max(np.abs(g_r[e] + g_l[e] - p.backlash[e])) < TOL_MM
         assert np.max(np.abs(g_r[e] - p.gap_right[e])) < TOL_MM
-        # interference margin: a dense pose sweep of the brute gap
+        # the least gap: a dense pose sweep of the brute gap
         phi = np.linspace(-math.pi / 2, math.pi / 2, 6001)
         g = bm.gap_right(phi, cx, cy, n_flank=801)
-        assert np.nanmin(g) == pytest.approx(res.margin, abs=TOL_MM)
+        assert np.nanmin(g) == pytest.approx(res.least_gap.value, abs=TOL_MM)
 
 
 def _random_designs(n=6, seed=11):
@@ -138,3 +138,41 @@ def test_zone_lengths_agree_with_the_brute_force(pair):
     du = u[1] - u[0]
     assert np.sum(n >= 1) * du == pytest.approx(a.zones.conjugate_length, abs=4 * du)
     assert np.sum(n >= 2) * du == pytest.approx(a.zones.secondary_length, abs=4 * du)
+
+
+MARGIN_TOL_MM = 0.3e-3
+
+
+def _margin_check(a, design_id):
+    """The margin (and the least gap) of both CS profiles against the brute force's own: its primary
+    contacts' poses as the basin, its gap on a dense pose grid, its walk to the walls. Returns the
+    margins (um) compared."""
+    bm = BruteMesh(a.design, a.tooth)
+    # the conjugate CS to the band's edges: an end of engagement the gap rises into is often the wall and
+    # the margin, and there a CS that stops one flank sample short engages ~0.03 deg less long
+    us, bphi, bx, by = bm.primary(np.linspace(0.0, a.tooth.l3, 241), refine=80)
+    basin = (bphi.min(), bphi.max())
+    phi = np.linspace(-math.pi / 2, math.pi / 2, 6001)
+    fitted = a.fitted_cs.polyline(1500) + (None,)
+    seen = []
+    for name, (cx, cy, cphi) in (("conjugate", (bx, by, bphi)), ("fitted", fitted)):
+        res = a.backlash[name]
+        g = bm.gap_right(phi, cx, cy, n_flank=801, cs_phi=cphi)
+        margin, at = margin_beyond_walls(phi, g, basin, a.numerics.contact_tolerance)
+        assert margin == pytest.approx(res.margin.value, abs=MARGIN_TOL_MM), (design_id, name, margin, at)
+        if margin < -MARGIN_TOL_MM:                 # a clear interference: the same place (or its mirror)
+            assert min(abs(at - res.margin.phi), abs(at + res.margin.phi)) < math.radians(0.5)
+        assert np.nanmin(g) == pytest.approx(res.least_gap.value, abs=MARGIN_TOL_MM)
+        seen.append(res.margin.value * 1e3)
+    return seen
+
+
+def test_margin_agrees_with_the_brute_force_on_named_and_random_designs():
+    """MODEL.md §7's margin computed the brute force's own way, within 0.3 um, on the named designs and
+    the random ones; among them clearances (positive) and interferences (negative)."""
+    from hdopt.analysis import analyse
+
+    margins = [m for name in DESIGNS for m in _margin_check(cached_analysis(name), name)]
+    for i, d in enumerate(_random_designs()):
+        margins += _margin_check(analyse(d), f"random {i}")
+    assert min(margins) < -1.0 and max(margins) > 1.0

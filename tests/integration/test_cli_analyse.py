@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -45,8 +46,17 @@ def test_files_and_columns(seed_out):
                 "double_contact_length_mm", "blank_zone_deg", "contact_poses_deg", "cs_undercut"):
         assert key in s["metrics"]
     for prof in ("conjugate", "fitted"):
-        assert set(s["metrics"][prof]) == {"backlash_max_um", "backlash_mean_um", "backlash_std_um",
-                                           "interference_margin_um", "interference_at_phi_deg", "engaged_pairs"}
+        assert set(s["metrics"][prof]) >= {"backlash_max_um", "backlash_mean_um", "backlash_std_um",
+                                           "interference_margin_um", "interference_at_phi_deg", "least_gap_um",
+                                           "least_gap_at_phi_deg", "engaged_pairs"}
+        m = s["metrics"][prof]
+        assert m["least_gap_um"] <= m["interference_margin_um"]
+        lo, hi = m["contact_basin_deg"]
+        assert lo < hi and len(m["walls_deg"]) == 2
+    gc = pd.read_csv(out / "gap_curve.csv")
+    assert list(gc.columns) == ["cs_profile", "phi_deg", "gap_right_um"] and set(gc.cs_profile) == {"conjugate", "fitted"}
+    f = gc[gc.cs_profile == "fitted"]
+    assert np.nanmin(f.gap_right_um) >= s["metrics"]["fitted"]["least_gap_um"] - 1e-9
     assert {"concave", "convex", "max_dev_um", "rms_dev_um"} <= set(s["fitted_cs"])
     bl = pd.read_csv(out / "backlash.csv")
     assert len(bl) == 2 * 41

@@ -32,7 +32,7 @@ FAULTS = "raise:5,13"                       # two designs of the first two gener
 KILL = "kill:19"                            # the worker evaluating design 19 dies (once)
 KILL_3 = "kill:16,17,18"                    # three deaths of one batch's workers: sent again three times
 KILL_4 = "kill:16,17,18,19"                 # four: more than optimise.parallel.retries (3), the batch fails
-FILES = ("evaluations.parquet", "evaluations.csv", "pareto.csv", "run.json", "selected.json",
+FILES = ("evaluations.parquet", "evaluations.csv", "pareto.csv", "representatives.csv", "run.json", "selected.json",
          "pareto_scatter.png", "pareto_parallel.png", "checkpoint.pkl")
 
 
@@ -113,7 +113,8 @@ def test_files_present_and_consistent(serial_run):
     assert set(ev["status"]) <= {"ok", "invalid", "failed"}
     assert (ev["valid"] == (ev["status"] == "ok")).all()
     ok = ev[ev.valid]
-    np.testing.assert_allclose(ok["g_interference_margin_um"], -0.1 - ok["interference_margin_um"], atol=1e-12)
+    np.testing.assert_allclose(ok["g_interference_margin_um"], 0.0 - ok["interference_margin_um"], atol=1e-12)
+    assert run["infeasible"] is None
     assert (ev["feasible"] == (ev["valid"] & (ev["cv"] <= 0))).all()
     for lo_hi, v in zip(([0.45, 0.85], [0.45, 0.85], [7, 16]), ("rho_a", "rho_f", "gamma_deg")):
         assert ev[v].between(*lo_hi).all()
@@ -190,6 +191,47 @@ def test_front_is_feasible_non_dominated_and_complete(serial_run):
     for _, row in ev[ev.feasible & ~ev.eval_id.isin(on)].iterrows():
         f = row[names].to_numpy(float) * s
         assert any(dominates(g, f) or np.array_equal(g, f) for g in F), row["eval_id"]
+
+
+def test_representatives_spread_over_the_front_from_the_knee_and_the_asf_choice(serial_run):
+    front = pd.read_csv(serial_run / "pareto.csv")
+    reps = pd.read_csv(serial_run / "representatives.csv")
+    sel = json.loads((serial_run / "selected.json").read_text())
+    assert len(reps) == min(12, len(front)) and reps["pareto_row"].is_unique
+    assert list(reps.columns[:2]) == ["pareto_row", "role"] and list(reps.columns[2:]) == list(front.columns)
+    assert sel["representative_rows"] == list(reps["pareto_row"])
+    for _, r in reps.iterrows():                       # each the front's row it names
+        assert r["eval_id"] == front.loc[r["pareto_row"], "eval_id"]
+    chosen = [sel[k]["pareto_row"] for k in ("knee", "asf") if sel[k] is not None]
+    assert list(reps["pareto_row"][:len(set(chosen))]) == list(dict.fromkeys(chosen))
+
+
+def test_spread_is_greedy_farthest_point():
+    from hdopt.optimise import spread
+
+    Z = np.array([[0.0, 0.0], [1.0, 1.0], [0.1, 0.0], [1.0, 0.0], [0.5, 0.5], [0.0, 1.0], [0.0, 1.0]])
+    assert spread(Z, 4, [4]) == [4, 0, 1, 3]         # the middle, then the farthest corners in turn
+    assert spread(Z, 20, [4]) == [4, 0, 1, 3, 5, 2]  # all distinct points, the repeated one once
+    assert spread(Z, 3, []) == [0, 1, 3] and spread(Z, 0, [4]) == [] and spread(Z[:0], 3, []) == []
+
+
+def test_a_run_without_a_feasible_design_says_why(tmp_path):
+    """Exit 0, every file written, and the run names the constraint, the best value reached and its design."""
+    out = tmp_path / "run"
+    r = cli("optimise", CONFIG, "--out", out, *sets([*SMALL, "optimise.constraints.interference_margin_um=1000"]))
+    assert r.returncode == 0, r.stderr
+    run = run_json(out)
+    inf = run["infeasible"]
+    assert inf is not None and "interference_margin_um >= 1000" in inf["message"]
+    c = inf["constraints"]["interference_margin_um"]
+    ev = evaluations(out)
+    best = ev.loc[ev["interference_margin_um"].idxmax()]
+    assert c["best"] == pytest.approx(best["interference_margin_um"], rel=1e-12) and c["eval_id"] == best["eval_id"]
+    assert c["design"] == pytest.approx({v: best[v] for v in ("rho_a", "rho_f", "gamma_deg")}, rel=1e-12)
+    assert "no design met the constraints: interference_margin_um >= 1000" in " ".join(r.stdout.split())
+    assert len(pd.read_csv(out / "pareto.csv")) == 0 and len(pd.read_csv(out / "representatives.csv")) == 0
+    for name in FILES:
+        assert (out / name).is_file(), name
 
 
 def test_plot_redraws_an_optimise_folder(serial_run):

@@ -2,9 +2,10 @@
 design by design (backend="analyse").
 
 Strict: 1e-9 relative per element (no absolute floor), on 240 random designs across the optimisation bounds
-plus designs outside them (invalid ones included). The interference margin of designs without interference
-(~ -0.0007 um, a difference of nearly equal angles) shows any difference of arithmetic, so this holds only
-because every stage, the circle fit included, is elementwise the per-design arithmetic.
+plus designs outside them (invalid ones included), for the default objectives and the least gap and the
+backlash maximum besides. The least gap of a design touching its CS (~ -0.0003 um, a difference of nearly
+equal angles) shows any difference of arithmetic, so this holds only because every stage, the circle fit
+included, is elementwise the per-design arithmetic.
 """
 import numpy as np
 import pytest
@@ -18,7 +19,9 @@ RTOL = 1e-9
 
 @pytest.fixture(scope="module")
 def obj():
-    return hdopt.Objectives(hdopt.load_config(REPO / "configs" / "seed_base.yaml"))
+    return hdopt.Objectives(hdopt.load_config(REPO / "configs" / "seed_base.yaml", [
+        "optimise.objectives=[backlash_mean_um, backlash_std_um, interference_margin_um, conjugate_length_mm, "
+        "least_gap_um, backlash_max_um]"]))
 
 
 def designs():

@@ -102,7 +102,8 @@ def test_the_gradient_check_catches_a_wrong_derivative(obj):
 
 @pytest.mark.parametrize("name", ["secondary_length_mm", "blank_zone_deg", "contact_poses_deg",
                                   "conjugate_backlash_max_um", "conjugate_interference_margin_um",
-                                  "fitted_backlash_max_um", "conjugate_length_concave_mm"])
+                                  "fitted_backlash_max_um", "conjugate_length_concave_mm", "least_gap_um",
+                                  "conjugate_least_gap_um"])
 def test_other_metrics_have_exact_jacobians(name):
     o = Objectives(hdopt.load_config({"optimise": {"objectives": [name]}}))
     # designs whose least gap is an end of engagement (a clear interference), so every metric is smooth
@@ -110,6 +111,24 @@ def test_other_metrics_have_exact_jacobians(name):
         J = o.jacobian(x)[0]
         worst, share = assert_gradient(lambda y: o.evaluate(y).F[0], J, np.array(x), rtol=1e-5)
         assert share == 1.0 and worst <= 1e-5
+
+
+@pytest.mark.parametrize("x, sign, kind", [([0.5, 0.62, 11.8], +1, "edge"),      # clearance at the exit end
+                                            ([0.5, 0.8, 14.0], +1, "zoom"),       # clearance at a dip beyond the wall
+                                            ([0.62, 0.62, 11.8], -1, "edge")])    # runs into the CS on exit
+def test_margin_jacobian_on_clearance_and_interference(x, sign, kind):
+    """The margin's derivative is that of its active local least gap: an end of engagement moving with
+    the design, or a stationary minimum; batched and per design, against central differences."""
+    o = Objectives(hdopt.load_config({"optimise": {"objectives": ["interference_margin_um", "least_gap_um"]}}))
+    x = np.array(x)
+    b = o._analyse(x)[0].backlash["fitted"]
+    assert np.sign(b.margin.value) == sign and b.margin.kind == kind
+    J = o.jacobian(x)[0]
+    assert np.allclose(J, o.jacobian(x, backend="analyse")[0], rtol=1e-6, atol=1e-9)
+    f = lambda y: o.evaluate(y).F[0][:1]  # noqa: E731
+    worst, share = assert_gradient(f, J[:1], x, rtol=1e-5, noise=roundoff(o.names[:1]))
+    assert share == 1.0 and worst <= 1e-5
+    assert np.all(J[0] != 0.0)
 
 
 def test_constraint_jacobian_is_the_margins_negated(obj):

@@ -126,12 +126,11 @@ def test_an_invalid_start_and_the_edge_of_the_valid_designs():
 
 
 # -- the real objectives ----------------------------------------------------------------------------------------
-# With the fitted CS the interference margin tops out at about -0.0007 µm (touching contact), so the
-# default bound (margin >= 0) leaves no design feasible; the front here allows 5 µm of interference.
+# The default bound, margin >= 0 (no interference beyond the contact): of the 12 designs below, the 5 with
+# clearance (+5 to +34 µm) are feasible.
 @pytest.fixture(scope="module")
 def real_front():
-    obj = hdopt.Objectives(hdopt.load_config("configs/seed_base.yaml",
-                                             ["optimise.constraints.interference_margin_um=-5"]))
+    obj = hdopt.Objectives(hdopt.load_config("configs/seed_base.yaml"))
     X = np.array([[a, f, g] for a in (0.5, 0.8) for f in (0.5, 0.8) for g in (8.0, 11.5, 15.0)])
     ev = obj.evaluate(X)
     ok = ev.valid & np.all(ev.G <= 0.0, axis=1)
@@ -160,7 +159,7 @@ def test_refined_points_of_a_real_front(real_front):
 def test_an_infeasible_start_keeps_its_point():
     strict = hdopt.Objectives(hdopt.load_config("configs/seed_base.yaml",
                                                 ["optimise.constraints.interference_margin_um=10"]))
-    X = np.array([[0.8, 0.8, 8.0], [0.62, 0.62, 13.0]])  # margins about -40 and -0.0007 µm: both infeasible
+    X = np.array([[0.8, 0.8, 8.0], [0.62, 0.62, 13.0]])  # margins about -40.6 and +6.3 µm: both infeasible
     F = strict.evaluate(X).F
     res = refine_front(strict, X, F, BOUNDS, points=1, start=[0], max_iter=5)
     assert not res.added[0]

@@ -13,7 +13,7 @@ from hdopt.backlash import smooth_elements
 TAU = 0.5     # um
 
 DESIGNS = np.array([[0.62, 0.62, 11.8],      # runs into the CS by 3 um: an end of engagement
-                    [0.5, 0.8, 14.0],        # touching: the margin is the noise of the fit, -0.0007 um
+                    [0.5, 0.8, 14.0],        # 14.8 um of clearance at a dip beyond the exit wall
                     [0.7, 0.55, 9.5]])
 
 
@@ -59,12 +59,9 @@ def test_smooth_values_from_casadi_agree(smooth):
 
 
 def test_smooth_jacobian_against_central_differences(smooth):
-    for i, x in enumerate(DESIGNS):
-        # a touching design's margin is the fit's noise (-0.0007 um), whose derivative means nothing:
-        # there only the backlash rows are checked
-        rows = [0, 2] if i == 1 else [0, 1, 2]
-        J = smooth.jacobian(x)[0][rows]
-        worst, share = assert_gradient(lambda y: smooth.evaluate(y).F[0][rows], J, x, rtol=1e-5)
+    for x in DESIGNS:
+        J = smooth.jacobian(x)[0]
+        worst, share = assert_gradient(lambda y: smooth.evaluate(y).F[0], J, x, rtol=1e-5)
         assert worst <= 1e-5 and share == 1.0
 
 
