@@ -38,7 +38,7 @@ def assert_gradient(f, jac, x, rtol=1e-5, scale=None, steps=(1e-4, 1e-5, 1e-6), 
     disagreement of its best pair, plus noise / h, what an absolute error `noise` (scalar, or one per
     row of f) of each value of f makes of a central difference of step h; `roundoff`: a gap is a
     difference of angles times r_c, ~1e-14 mm from one evaluation to the next, and where a derivative
-    is itself ~1e-5 um per unit (a touching design's margin) two steps can agree by chance and still be
+    is itself ~1e-5 um per unit (a touching design's least gap) two steps can agree by chance and still be
     that far off). Returns (worst relative error judged, share of entries judged).
     """
     x = np.asarray(x, float)

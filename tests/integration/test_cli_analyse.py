@@ -80,6 +80,10 @@ def test_reference_compare_passes(seed_out):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stdout.strip().endswith("checks pass")
+    full = subprocess.run([sys.executable, str(SHARED / "reference" / "compare.py"), str(out),
+                           str(SHARED / "reference" / "seed_base.json")], capture_output=True, text=True, timeout=120)
+    least = [line for line in full.stdout.splitlines() if "least_gap_um" in line]
+    assert len(least) == 2 and all("PASS" in line and "not compared" not in line for line in least), least
 
 
 def test_set_override_changes_the_design(tmp_path):

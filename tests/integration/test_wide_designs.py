@@ -126,8 +126,9 @@ def test_objectives_over_wide_basic_dimensions_flag_every_invalid_design_with_it
     assert not [w for w in batch_grad.last_stats.get("fallback", {}).values() if w.startswith("batch_error")]
     assert np.array_equal(np.isnan(J), np.isnan(J_each))
     fin = np.isfinite(J_each)
-    # floor: 1e-3 of the objective's largest derivative, and 1e-4 (um or mm per mm or deg): a touching
-    # design's margin (~ -1e-7 um, the fit's noise) has derivatives of 1e-8..1e-5, differences of large
+    # floor: 1e-3 of the objective's largest derivative, and 1e-4 (um or mm per mm or deg): a design whose
+    # margin is its basin's (a side that never rises to a wall: the contact's gap, ~ -1e-7 um, the fit's
+    # noise) has derivatives of 1e-8..1e-5, differences of large
     # terms that the two paths round differently (by ~1e-11)
     floor = np.maximum(1e-3 * np.max(np.abs(np.where(fin, J_each, 0.0)), axis=(0, 2), keepdims=True), 1e-4)
     err = np.abs(np.where(fin, J - J_each, 0.0)) / np.maximum(np.abs(np.where(fin, J_each, 1.0)), floor)
