@@ -3,7 +3,8 @@ says in at most three lines on stderr, without a traceback, which key has which 
 
 The corpus is tests/data/bad_configs/ (its README.md holds the expected key, value and rule of each file);
 the commands are read from the CLI itself, so a new command that takes a CONFIG is covered when it lands.
-Each case is one subprocess (`python -m hdopt.cli`), run a few at a time in a thread pool.
+Each case runs in-process through typer's test runner (the command's own code, stdout and stderr apart);
+a few of them also as real subprocesses (`python -m hdopt.cli`), which must give the same exit and stderr.
 """
 from __future__ import annotations
 
@@ -12,13 +13,13 @@ import json
 import os
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import pytest
 import typer
+from typer.testing import CliRunner
 
 from hdopt.cli import app
 
@@ -27,7 +28,6 @@ from conftest import REPO
 BAD = REPO / "tests" / "data" / "bad_configs"
 CONFIGS = REPO / "configs"
 HDOPT = [sys.executable, "-m", "hdopt.cli"]
-WORKERS = 2
 # where each required output option of a command points (a new one must be added here: see the test below)
 OUTPUTS = {"out": "out", "dxf": "out.dxf"}
 
@@ -161,27 +161,27 @@ PLOT_CASES = [
 CASES = _cases()
 
 
-def _run(case: Case, tmp: Path) -> subprocess.CompletedProcess:
+@dataclass(frozen=True)
+class Outcome:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def _run(case: Case, tmp: Path) -> Outcome:
+    """The case in-process, as `hdopt` runs it (HDOPT_DEBUG unset: no traceback on purpose)."""
+    r = CliRunner(env={"HDOPT_DEBUG": None}).invoke(app, [str(a) for a in case.args(tmp)])
+    return Outcome(r.exit_code, r.stdout, r.stderr)
+
+
+def _run_subprocess(case: Case, tmp: Path) -> Outcome:
     env = {k: v for k, v in os.environ.items() if k != "HDOPT_DEBUG"}
     args = [str(a) for a in case.args(tmp)]
-    return subprocess.run([*HDOPT, *args], capture_output=True, text=True, cwd=tmp, env=env, timeout=120)
+    r = subprocess.run([*HDOPT, *args], capture_output=True, text=True, cwd=tmp, env=env, timeout=120)
+    return Outcome(r.returncode, r.stdout, r.stderr)
 
 
-@pytest.fixture(scope="module")
-def results(request, tmp_path_factory) -> dict[str, tuple[Path, subprocess.CompletedProcess]]:
-    """Every selected case run once, WORKERS at a time: {case id: (its folder, the finished process)}."""
-    here = request.node
-    wanted = {item.callspec.params["case"].id for item in request.session.items
-              if item.module is here.module and hasattr(item, "callspec") and "case" in item.callspec.params}
-    todo = [(c, tmp_path_factory.mktemp(c.id[:40])) for c in CASES if c.id in wanted]
-    with ThreadPoolExecutor(WORKERS) as pool:
-        done = list(pool.map(lambda ct: _run(*ct), todo))
-    return {c.id: (tmp, r) for (c, tmp), r in zip(todo, done)}
-
-
-@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
-def test_bad_input_exits_2_naming_key_value_and_rule(case, results):
-    tmp, r = results[case.id]
+def _check(case: Case, tmp: Path, r: Outcome) -> None:
     err = r.stderr
     assert "Traceback" not in err, err
     assert r.returncode == 2, f"exit {r.returncode}\n{err}"
@@ -192,6 +192,33 @@ def test_bad_input_exits_2_naming_key_value_and_rule(case, results):
     assert r.stdout.strip() == "", r.stdout
     for name in OUTPUTS.values():                      # a bad input writes nothing
         assert not (tmp / name).exists(), name
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_bad_input_exits_2_naming_key_value_and_rule(case, tmp_path):
+    _check(case, tmp_path, _run(case, tmp_path))
+
+
+# a few cases as real subprocesses: a config file, a --set, an output folder, plot's folder
+SUBPROCESS = [c for c in CASES if c.id in {f"{cmd}-{sub}" for cmd in COMMANDS
+                                           for sub in ("negative_rho_a", "set_unknown_key", "unwritable_out")}
+              | {"plot-empty_folder", "export-teeth_two"}]
+
+
+@pytest.mark.parametrize("case", SUBPROCESS, ids=[c.id for c in SUBPROCESS])
+def test_as_a_subprocess_the_same_answer(case, tmp_path):
+    (tmp_path / "proc").mkdir()
+    (tmp_path / "inproc").mkdir()
+    r = _run_subprocess(case, tmp_path / "proc")
+    _check(case, tmp_path / "proc", r)
+    inproc = _run(case, tmp_path / "inproc")
+    assert (inproc.returncode, inproc.stderr.replace(str(tmp_path / "inproc"), "TMP")) == \
+        (r.returncode, r.stderr.replace(str(tmp_path / "proc"), "TMP"))
+
+
+def test_the_subprocess_sample_covers_every_command():
+    assert {c.id.split("-")[0] for c in SUBPROCESS} == set(COMMANDS) | {"plot"}
+    assert len(SUBPROCESS) >= 3 * len(COMMANDS)
 
 
 def test_corpus_and_its_index_agree():
