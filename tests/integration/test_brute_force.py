@@ -63,23 +63,40 @@ def test_conjugate_profile(pair):
     assert d.max() < TOL_MM
 
 
-def test_backlash(pair):
+def test_backlash_least_gap_and_margin(pair):
+    """Per pair, and over the path the least gap and the margin of MODEL.md §7 (`_check_path`)."""
     a, bm = pair
-    us, _, bx, by = bm.primary(np.linspace(0.0, a.tooth.l3, 241))
-    fitted = a.fitted_cs.polyline(1500)
-    for name, (cx, cy) in (("conjugate", (bx, by)), ("fitted", fitted)):
+    # the conjugate CS to the band's edges (see `_check_path`)
+    us, bphi, bx, by = bm.primary(np.linspace(0.0, a.tooth.l3, 241), refine=80)
+    fitted = a.fitted_cs.polyline(1500) + (None,)
+    for name, (cx, cy, cphi) in (("conjugate", (bx, by, bphi)), ("fitted", fitted)):
         res = a.backlash[name]
         p = res.pairs
-        g_r = bm.gap_right(p.phi, cx, cy)
-        g_l = bm.gap_right(-p.phi, cx, cy)
+        g_r = bm.gap_right(p.phi, cx, cy, cs_phi=cphi)
+        g_l = bm.gap_right(-p.phi, cx, cy, cs_phi=cphi)
         e = p.engaged & np.isfinite(g_r) & np.isfinite(g_l)
         assert e.sum() >= p.engaged.sum() - 1            # engagement may differ at the very edge
         assert np.max(np.abs(g_r[e] + g_l[e] - p.backlash[e])) < TOL_MM
         assert np.max(np.abs(g_r[e] - p.gap_right[e])) < TOL_MM
-        # the least gap: a dense pose sweep of the brute gap
-        phi = np.linspace(-math.pi / 2, math.pi / 2, 6001)
-        g = bm.gap_right(phi, cx, cy, n_flank=801)
-        assert np.nanmin(g) == pytest.approx(res.least_gap.value, abs=TOL_MM)
+        _check_path(a, bm, res, (cx, cy, cphi), (bphi.min(), bphi.max()))
+
+
+MARGIN_TOL_MM = 0.3e-3
+
+
+def _check_path(a, bm, res, cs, basin):
+    """The least gap and the margin against the brute force's own: its gap on a dense pose grid against
+    the CS (x, y, phi), its primary contacts' poses as the basin, its walk to the walls
+    (`brute.margin_beyond_walls`), within 0.3 um. The brute conjugate CS must reach the band's edges
+    (primary(..., refine=)): an end of engagement the gap rises into is often the wall and the margin, and
+    there a CS that stops one flank sample short engages ~0.03 deg less long."""
+    phi = np.linspace(-math.pi / 2, math.pi / 2, 6001)
+    g = bm.gap_right(phi, *cs[:2], n_flank=801, cs_phi=cs[2])
+    assert np.nanmin(g) == pytest.approx(res.least_gap.value, abs=MARGIN_TOL_MM)
+    margin, at = margin_beyond_walls(phi, g, basin, a.numerics.contact_tolerance)
+    assert margin == pytest.approx(res.margin.value, abs=MARGIN_TOL_MM), (margin, at)
+    if margin < -MARGIN_TOL_MM:                 # a clear interference: the same place (or its mirror)
+        assert min(abs(at - res.margin.phi), abs(at + res.margin.phi)) < math.radians(0.5)
 
 
 def _random_designs(n=6, seed=11):
@@ -115,7 +132,7 @@ def test_random_designs_agree_with_the_brute_force(design):
              if np.any(bu == uu)]
     assert len(found) >= 0.97 * sel.sum()
     assert max(found) < TOL_MM
-    _, bphi, bx, by = bm.primary(np.linspace(0.0, a.tooth.l3, 481))
+    _, bphi, bx, by = bm.primary(np.linspace(0.0, a.tooth.l3, 481), refine=40)
     fitted = a.fitted_cs.polyline(1500) + (None,) if a.fitted_cs else (None, None, None)
     for name, (cx, cy, cphi) in (("conjugate", (bx, by, bphi)), ("fitted", fitted)):
         if cx is None:
@@ -125,6 +142,7 @@ def test_random_designs_agree_with_the_brute_force(design):
         e = p.engaged & np.isfinite(g_r) & np.isfinite(g_l)
         assert e.sum() >= p.engaged.sum() - 1
         assert np.max(np.abs(g_r[e] + g_l[e] - p.backlash[e])) < TOL_MM
+        _check_path(a, bm, a.backlash[name], (cx, cy, cphi), (bphi.min(), bphi.max()))
 
 
 def test_zone_lengths_agree_with_the_brute_force(pair):
@@ -140,39 +158,10 @@ def test_zone_lengths_agree_with_the_brute_force(pair):
     assert np.sum(n >= 2) * du == pytest.approx(a.zones.secondary_length, abs=4 * du)
 
 
-MARGIN_TOL_MM = 0.3e-3
-
-
-def _margin_check(a, design_id):
-    """The margin (and the least gap) of both CS profiles against the brute force's own: its primary
-    contacts' poses as the basin, its gap on a dense pose grid, its walk to the walls. Returns the
-    margins (um) compared."""
-    bm = BruteMesh(a.design, a.tooth)
-    # the conjugate CS to the band's edges: an end of engagement the gap rises into is often the wall and
-    # the margin, and there a CS that stops one flank sample short engages ~0.03 deg less long
-    us, bphi, bx, by = bm.primary(np.linspace(0.0, a.tooth.l3, 241), refine=80)
-    basin = (bphi.min(), bphi.max())
-    phi = np.linspace(-math.pi / 2, math.pi / 2, 6001)
-    fitted = a.fitted_cs.polyline(1500) + (None,)
-    seen = []
-    for name, (cx, cy, cphi) in (("conjugate", (bx, by, bphi)), ("fitted", fitted)):
-        res = a.backlash[name]
-        g = bm.gap_right(phi, cx, cy, n_flank=801, cs_phi=cphi)
-        margin, at = margin_beyond_walls(phi, g, basin, a.numerics.contact_tolerance)
-        assert margin == pytest.approx(res.margin.value, abs=MARGIN_TOL_MM), (design_id, name, margin, at)
-        if margin < -MARGIN_TOL_MM:                 # a clear interference: the same place (or its mirror)
-            assert min(abs(at - res.margin.phi), abs(at + res.margin.phi)) < math.radians(0.5)
-        assert np.nanmin(g) == pytest.approx(res.least_gap.value, abs=MARGIN_TOL_MM)
-        seen.append(res.margin.value * 1e3)
-    return seen
-
-
-def test_margin_agrees_with_the_brute_force_on_named_and_random_designs():
-    """MODEL.md §7's margin computed the brute force's own way, within 0.3 um, on the named designs and
-    the random ones; among them clearances (positive) and interferences (negative)."""
+def test_the_brute_force_designs_have_clearances_and_interferences():
+    """The margins the brute force checks above include both signs, clearly (hdopt's own numbers)."""
     from hdopt.analysis import analyse
 
-    margins = [m for name in DESIGNS for m in _margin_check(cached_analysis(name), name)]
-    for i, d in enumerate(_random_designs()):
-        margins += _margin_check(analyse(d), f"random {i}")
-    assert min(margins) < -1.0 and max(margins) > 1.0
+    margins = [cached_analysis(n).backlash[p].margin.value for n in DESIGNS for p in ("conjugate", "fitted")]
+    margins += [analyse(d).backlash["fitted"].margin.value for d in _random_designs()]
+    assert min(margins) < -1e-3 and max(margins) > 1e-3
