@@ -20,8 +20,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from hdopt.analysis import analyse  # noqa: E402
-from hdopt.config import load_config  # noqa: E402
+from hdopt.engine.analysis import analyse
+from hdopt.config import load_config
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 import hdopt
-import hdopt.evaluator as evaluator
-from hdopt.objectives import Evaluation
-from hdopt.optimise import run_optimise
+import hdopt.optimise.evaluator as evaluator
+from hdopt.problem.objectives import Evaluation
+from hdopt.optimise.run import run_optimise
 
 REPO = Path(__file__).resolve().parents[1]
 PAGE = os.sysconf("SC_PAGE_SIZE")

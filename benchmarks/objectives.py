@@ -23,8 +23,8 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 import hdopt  # noqa: E402
-from hdopt.analysis import analyse  # noqa: E402
-from hdopt.objectives import Objectives  # noqa: E402
+from hdopt.engine.analysis import analyse
+from hdopt.problem.objectives import Objectives
 
 REPO = Path(__file__).resolve().parents[1]
 

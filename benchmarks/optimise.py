@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 import hdopt
-from hdopt.optimise import run_optimise
+from hdopt.optimise.run import run_optimise
 
 REPO = Path(__file__).resolve().parents[1]
 TARGET_SERIAL_S, TARGET_SPEEDUP = 30.0, 1.7
@@ -117,7 +117,7 @@ def bench_population(args, pop: int, refine_points: int):
 
 
 def _share_worker(inbox, outbox, start, config) -> None:
-    from hdopt.evaluator import evaluate_batch
+    from hdopt.optimise.evaluator import evaluate_batch
     while (job := inbox.get()) is not None:
         X, together = job
         if together:
@@ -136,7 +136,7 @@ def split_bound(config: dict, run: Path, workers: int, every: int = 3) -> tuple[
     import numpy as np
     import pyarrow.parquet as pq
 
-    from hdopt.evaluator import partition
+    from hdopt.optimise.evaluator import partition
 
     df = pq.read_table(run / "evaluations.parquet", columns=["generation", "rho_a", "rho_f", "gamma_deg"]).to_pandas()
     gens = [g[["rho_a", "rho_f", "gamma_deg"]].to_numpy() for _, g in df.groupby("generation")][::every]

@@ -3,12 +3,12 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .errors import ConfigError, HdoptError, InvalidDesign  # noqa: E402
+from .errors import ConfigError, HdoptError, InvalidDesign
 
 # imported on first use: `python -m hdopt.cli` imports this package, and a bad config should fail before
 # numpy, scipy and the meshing core load
-_LAZY = {"Analysis": ".analysis", "Numerics": ".analysis", "analyse": ".analysis", "Design": ".design",
-         "Objectives": ".objectives"}
+_LAZY = {"Analysis": ".engine.analysis", "Numerics": ".model.design", "analyse": ".engine.analysis",
+         "Design": ".model.design", "Objectives": ".problem.objectives"}
 
 
 def load_config(source, overrides=()):
@@ -20,8 +20,8 @@ def load_config(source, overrides=()):
 
 def analyse_config(cfg):
     """The full analysis of a Config (or YAML path / dict)."""
-    from .analysis import analyse
     from .config import Config
+    from .engine.analysis import analyse
 
     if not isinstance(cfg, Config):
         cfg = load_config(cfg)

@@ -117,9 +117,9 @@ def analyse(config: Path = ConfigArg,
 
     cfg = load_config(config, set_ or [])
     prepare_out(out)
-    from .analysis import analyse as run
-    from .plots import write_figures
-    from .results import write_analysis
+    from .engine.analysis import analyse as run
+    from .io.plots import write_figures
+    from .io.results import write_analysis
 
     with out_console.status("analysing…"):
         a = run(cfg.design(), cfg.numerics())
@@ -148,9 +148,9 @@ def study(config: Path = ConfigArg,
     prepare_out(out)
     from rich.progress import Progress
 
-    from .plots import write_study_figures
-    from .results import atomic_write
-    from .study import run_study, study_designs, trends_markdown
+    from .io.plots import write_study_figures
+    from .io.results import atomic_write
+    from .workflows.study import run_study, study_designs, trends_markdown
 
     base = cfg.study_base()
     n = len(study_designs(base, cfg.study.sweeps))
@@ -181,8 +181,8 @@ def export(config: Path = ConfigArg,
     if dxf.is_dir():
         raise ConfigError("--dxf", str(dxf), "is a folder; give the DXF file to write, e.g. design.dxf")
     prepare_out(dxf.parent if str(dxf.parent) else Path("."), "--dxf")
-    from .analysis import analyse as run
-    from .export import write_dxf
+    from .engine.analysis import analyse as run
+    from .io.export import write_dxf
 
     a = run(cfg.design(), cfg.numerics())
     write_dxf(a, dxf, None if teeth == "all" else int(teeth))
@@ -205,13 +205,19 @@ def optimise(config: Path = ConfigArg,
     """Pareto optimisation of rho_a, rho_f, gamma_deg (pymoo); checkpointed every generation, --resume continues."""
     import json
 
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
     from rich.text import Text
 
     from .config import load_config
 
     cfg = load_config(config, set_ or [])
-    from .optimise import check_run_config, open_run, run_optimise
+    from .optimise.run import check_run_config, open_run, run_optimise
 
     check_run_config(cfg)
     prepare_out(out)
@@ -271,9 +277,9 @@ def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt anal
 
     import pandas as pd
 
-    from .analysis import analyse as run
     from .config import load_config
-    from .plots import write_figures, write_study_figures
+    from .engine.analysis import analyse as run
+    from .io.plots import write_figures, write_study_figures
 
     if not folder.is_dir():
         raise ConfigError("FOLDER", str(folder), "is not a folder")
@@ -289,7 +295,7 @@ def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt anal
     if (folder / "study.csv").exists():
         drawn += write_study_figures(pd.read_csv(folder / "study.csv"), folder)
     if (folder / "pareto.csv").exists() and (folder / "run.json").exists():
-        from .plots import write_optimise_figures
+        from .io.plots import write_optimise_figures
 
         try:
             run = json.loads((folder / "run.json").read_text(encoding="utf-8"))

@@ -16,12 +16,12 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from .design import Design
 from .errors import ConfigError
 from .metrics import DEFAULT_CONSTRAINTS, DEFAULT_OBJECTIVES, SENSES
+from .model.design import Design
 
 if TYPE_CHECKING:                      # the core loads when a config is turned into numerics, not to read one
-    from .analysis import Numerics
+    from .model.design import Numerics
 
 
 class _Section(BaseModel):
@@ -211,7 +211,7 @@ class Config(_Section):
                       wave_generator=g.wave_generator, kinematics=g.kinematics, centres=centres)
 
     def numerics(self) -> Numerics:
-        from .analysis import Numerics
+        from .model.design import Numerics
 
         a = self.analysis
         return Numerics(n_pose=a.pose_samples, n_flank=a.flank_samples, n_gap_flank=a.gap_flank_samples,

@@ -43,10 +43,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import hdopt  # noqa: E402
-from hdopt import plots  # noqa: E402
-from hdopt.analysis import analyse  # noqa: E402
-from hdopt.profile import FlexsplineTooth  # noqa: E402
-from hdopt.study import run_study, trends_markdown  # noqa: E402
+from hdopt.io import plots
+from hdopt.engine.analysis import analyse
+from hdopt.model.profile import FlexsplineTooth
+from hdopt.workflows.study import run_study, trends_markdown
 
 HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 REPO = HERE.parent

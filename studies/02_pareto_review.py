@@ -52,10 +52,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import hdopt  # noqa: E402
-from hdopt import plots  # noqa: E402
-from hdopt.analysis import analyse  # noqa: E402
-from hdopt.export import write_dxf  # noqa: E402
-from hdopt.metrics import SENSES, flat_metrics  # noqa: E402
+from hdopt.io import plots
+from hdopt.engine.analysis import analyse
+from hdopt.io.export import write_dxf
+from hdopt.metrics import SENSES, flat_metrics
 
 HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 REPO = HERE.parent

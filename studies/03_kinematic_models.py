@@ -32,7 +32,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import hdopt  # noqa: E402
-from hdopt.analysis import analyse  # noqa: E402
+from hdopt.engine.analysis import analyse
 
 HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 REPO = HERE.parent

@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from hdopt.analysis import Numerics, analyse
-from hdopt.design import Design, seed_base
+from hdopt.model.design import Numerics
+from hdopt.engine.analysis import analyse
+from hdopt.model.design import Design, seed_base
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("HDOPT_SHARED", REPO.parent / "shared"))

@@ -256,6 +256,6 @@ def test_a_bad_config_fails_before_the_core_loads(command, tmp_path):
             f"*{[str(a) for a in _outputs(command, tmp_path)]!r}]\n"
             "try:\n    hdopt.cli.main()\nexcept SystemExit as exc:\n    code = exc.code\n"
             "print(code, sorted(m for m in ('numpy', 'scipy', 'pandas', 'matplotlib', 'casadi', 'pymoo', "
-            "'hdopt.analysis') if m in sys.modules))")
+            "'hdopt.engine.analysis') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert r.stdout.split(None, 1) == ["2", "[]\n"], r.stdout + r.stderr

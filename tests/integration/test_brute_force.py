@@ -103,7 +103,7 @@ def _random_designs(n=6, seed=11):
     """Designs across the optimisation bounds (rho 0.45-0.85 mm at m 0.32, gamma 7-16 deg), other gear sets."""
     from dataclasses import replace
 
-    from hdopt.design import seed_base
+    from hdopt.model.design import seed_base
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(n):
@@ -117,7 +117,7 @@ def _random_designs(n=6, seed=11):
 
 @pytest.mark.parametrize("design", _random_designs(), ids=lambda d: f"m{d.m}-z{d.z_f}+{d.z_c - d.z_f}")
 def test_random_designs_agree_with_the_brute_force(design):
-    from hdopt.analysis import analyse
+    from hdopt.engine.analysis import analyse
     a = analyse(design)
     bm = BruteMesh(design, a.tooth)
     c = a.contacts
@@ -160,7 +160,7 @@ def test_zone_lengths_agree_with_the_brute_force(pair):
 
 def test_the_brute_force_designs_have_clearances_and_interferences():
     """The margins the brute force checks above include both signs, clearly (hdopt's own numbers)."""
-    from hdopt.analysis import analyse
+    from hdopt.engine.analysis import analyse
 
     margins = [cached_analysis(n).backlash[p].margin.value for n in DESIGNS for p in ("conjugate", "fitted")]
     margins += [analyse(d).backlash["fitted"].margin.value for d in _random_designs()]

@@ -207,7 +207,7 @@ def test_representatives_spread_over_the_front_from_the_knee_and_the_asf_choice(
 
 
 def test_spread_is_greedy_farthest_point():
-    from hdopt.optimise import spread
+    from hdopt.optimise.front import spread
 
     Z = np.array([[0.0, 0.0], [1.0, 1.0], [0.1, 0.0], [1.0, 0.0], [0.5, 0.5], [0.0, 1.0], [0.0, 1.0]])
     assert spread(Z, 4, [4]) == [4, 0, 1, 3]         # the middle, then the farthest corners in turn
@@ -247,7 +247,7 @@ def test_plot_redraws_an_optimise_folder(serial_run):
 
 # ---------------------------------------------------------------------------------- reproducibility
 def test_same_seed_same_run_and_another_seed_differs(serial_run, tmp_path):
-    from hdopt.optimise import run_optimise
+    from hdopt.optimise.run import run_optimise
 
     run_optimise(hdopt.load_config(CONFIG, SMALL), tmp_path / "again")            # in-process, same seed
     assert_same_run(serial_run, tmp_path / "again")
@@ -299,7 +299,7 @@ def _generation(out: Path):
 
 @pytest.mark.slow
 def test_killed_at_random_moments_then_resumed_equals_uninterrupted(tmp_path):
-    from hdopt.optimise import run_optimise
+    from hdopt.optimise.run import run_optimise
 
     ref = tmp_path / "reference"
     run_optimise(hdopt.load_config(CONFIG, LONG), ref)
@@ -456,10 +456,11 @@ def test_dask_batch_lost_more_often_than_retries_fails_its_designs_only(faulty_s
 
 # ----------------------------------------------------------------------------------------- quality
 def test_nsga2_front_beats_random_search_with_the_same_budget(tmp_path):
-    from hdopt.optimise import hypervolume, nondominated, signs
+    from hdopt.optimise.front import hypervolume, nondominated
+    from hdopt.optimise.run import signs
 
     overrides = ["optimise.pop_size=12", "optimise.generations=14", *FAST]
-    from hdopt.optimise import run_optimise
+    from hdopt.optimise.run import run_optimise
 
     run = run_optimise(hdopt.load_config(CONFIG, overrides), tmp_path / "nsga2")
     cfg = hdopt.load_config(CONFIG, overrides)
@@ -484,7 +485,7 @@ class Interrupt(Exception):
 
 @pytest.mark.parametrize("algorithm", ["nsga2", "nsga3", "agemoea"])
 def test_each_algorithm_resumes_to_the_same_run(algorithm, tmp_path):
-    from hdopt.optimise import run_optimise
+    from hdopt.optimise.run import run_optimise
 
     cfg = hdopt.load_config(CONFIG, ["optimise.pop_size=8", "optimise.generations=3",
                                      f"optimise.algorithm={algorithm}", *FAST])
@@ -503,7 +504,7 @@ def test_each_algorithm_resumes_to_the_same_run(algorithm, tmp_path):
 
 
 def test_refinement_goes_into_run_json_and_the_front(tmp_path):
-    from hdopt.optimise import run_optimise
+    from hdopt.optimise.run import run_optimise
 
     names, sn = senses()
     run = run_optimise(hdopt.load_config(CONFIG, [*SMALL, "optimise.refine.points=2", "optimise.refine.max_iter=3"]),

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from conftest import DESIGNS, cached_analysis
-from hdopt.analysis import analyse
-from hdopt.conjugate import ConjugateSolver
+from hdopt.engine.analysis import analyse
+from hdopt.engine.conjugate import ConjugateSolver
 
 LENGTHS = ("conjugate_length_mm", "secondary_length_mm", "double_contact_length_mm")
 PER_PROFILE_LENGTHS = ("backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um")
@@ -47,7 +47,7 @@ def test_left_flank_contacts_mirror_the_right_flank(name):
     c = a.contacts
     x, y, nx, ny = a.tooth.point_normal(c.u)
     k = a.wave.kinematics(-c.phi1)
-    from hdopt.wave import to_s2, velocity_s1
+    from hdopt.model.wave import to_s2, velocity_s1
     vx, vy = velocity_s1(k)
     f_left = (-nx) * (k.dbeta * y + vx) + ny * (vy - k.dbeta * (-x))
     assert np.max(np.abs(f_left)) < 1e-10

@@ -44,8 +44,8 @@ def test_study_csv(study_out):
 def test_a_row_equals_analyse(study_out):
     from dataclasses import replace
 
-    from hdopt.analysis import analyse
-    from hdopt.design import seed_base
+    from hdopt.engine.analysis import analyse
+    from hdopt.model.design import seed_base
     _, df, _ = study_out
     row = df[(df.sweep == "gamma_deg") & (df.gamma_deg == 15.0)].iloc[0]
     m = analyse(replace(seed_base(), gamma=math.radians(15.0))).metrics()

@@ -9,13 +9,13 @@ import pytest
 import hdopt
 from brute import BruteMesh
 from conftest import REPO
-from hdopt.analysis import analyse
-from hdopt.conjugate import ConjugateSolver
-from hdopt.design import seed_base
+from hdopt.engine.analysis import analyse
+from hdopt.engine.conjugate import ConjugateSolver
+from hdopt.model.design import seed_base
 from hdopt.errors import ConfigError, InvalidDesign
-from hdopt.objectives import Objectives
-from hdopt.profile import FlexsplineTooth
-from hdopt.wave import CosineWave
+from hdopt.problem.objectives import Objectives
+from hdopt.model.profile import FlexsplineTooth
+from hdopt.model.wave import CosineWave
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +112,7 @@ def test_exact_cosine_agrees_with_the_brute_force():
 
 def test_small_deformation_is_the_exact_cosine_to_first_order():
     """Liu's kinematics equal the exact cosine curve's up to terms of order (w0/r_m)^2."""
-    from hdopt.wave import build_wave
+    from hdopt.model.wave import build_wave
     d = replace(seed_base(), wave_generator="cosine")
     exact, small = build_wave(d), build_wave(replace(d, kinematics="small_deformation"))
     phi = np.linspace(-math.pi / 2, math.pi / 2, 181)

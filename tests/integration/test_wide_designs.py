@@ -14,12 +14,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import hdopt
-from hdopt.analysis import analyse
+from hdopt.engine.analysis import analyse
 from hdopt.config import load_config
-from hdopt.design import seed_base
+from hdopt.model.design import seed_base
 from hdopt.errors import InvalidDesign
 from hdopt.metrics import flat_metrics
-from hdopt.objectives import Objectives
+from hdopt.problem.objectives import Objectives
 
 RULE = re.compile(r"^[a-z][a-z0-9_]*$")   # a rule is a short stable identifier (InvalidDesign.rule)
 WAVES = [("ellipse", "exact"), ("cosine", "exact"), ("cosine", "small_deformation")]
@@ -72,18 +72,16 @@ def test_any_design_is_valid_with_finite_metrics_or_invalid_with_a_rule(d):
 def test_objectives_never_raise_and_never_pass_nan_as_valid(ra, rf, g):
     obj = _objectives()
     ev = obj.evaluate([[ra, rf, g]])
-    assert not _batch_errors()
+    assert not _batch_errors(obj)
     if ev.valid[0]:
         assert np.all(np.isfinite(ev.F)) and np.all(np.isfinite(ev.G)) and ev.rule[0] is None
     else:
         assert isinstance(ev.rule[0], str) and RULE.match(ev.rule[0]) and np.all(np.isnan(ev.F))
 
 
-def _batch_errors() -> dict:
+def _batch_errors(obj) -> dict:
     """The designs of the latest batched evaluate that went per design because the batch path raised."""
-    from hdopt import batch
-
-    return {i: why for i, why in batch.last_stats.get("fallback", {}).items() if why.startswith("batch_error")}
+    return {i: why for i, why in obj.last_fallback.items() if why.startswith("batch_error")}
 
 
 @st.composite
@@ -113,17 +111,15 @@ def test_objectives_over_wide_basic_dimensions_flag_every_invalid_design_with_it
     cfg = load_config(data)
     obj = hdopt.Objectives(cfg)
     ev = obj.evaluate(X)
-    assert not _batch_errors()
+    assert not _batch_errors(obj)
     assert ev.F.shape == (len(X), len(cfg.optimise.objectives)) and len(ev.rule) == len(X)
     # the batched evaluate gives the numbers of analyse design by design, on these wide gears too
     each = obj.evaluate(X, backend="analyse")
     assert ev.rule == each.rule and np.array_equal(ev.valid, each.valid)
     assert np.allclose(ev.F, each.F, rtol=1e-9, atol=0.0, equal_nan=True), (ev.F, each.F)
     # and the batched Jacobian the derivatives of Sensitivity design by design
-    from hdopt import batch_grad
-
     J, J_each = obj.jacobian(X), obj.jacobian(X, backend="analyse")
-    assert not [w for w in batch_grad.last_stats.get("fallback", {}).values() if w.startswith("batch_error")]
+    assert not [w for w in obj.last_fallback.values() if w.startswith("batch_error")]
     assert np.array_equal(np.isnan(J), np.isnan(J_each))
     fin = np.isfinite(J_each)
     # floor: 1e-3 of the objective's largest derivative, and 1e-4 (um or mm per mm or deg): a design whose
@@ -167,7 +163,7 @@ def test_cosine_wave_with_a_large_deformation_is_analysed():
     """w0 / r_m = 0.2: the perimeter is no longer monotone in e up to 3 w0 (the ripples lengthen it again),
     so the old bracket [0, 3 w0] had no sign change and raised ValueError (found by these property tests).
     The curve is the first e of perimeter 2 pi r_m, with rho > 0."""
-    from hdopt.wave import build_wave
+    from hdopt.model.wave import build_wave
 
     d = load_config(LARGE_COSINE).design()
     assert 0.19 < d.w0 / d.r_m < 0.21

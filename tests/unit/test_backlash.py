@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from conftest import DESIGNS, cached_analysis
-from hdopt.backlash import GapModel
-from hdopt.wave import to_s2
+from hdopt.engine.backlash import GapModel
+from hdopt.model.wave import to_s2
 
 
 def _model(a, profile="conjugate"):
@@ -132,7 +132,7 @@ def _fitted(name):
 def test_exact_gap_is_the_least_over_a_dense_sweep_of_the_flank(name):
     """A brute-force check: the least theta_CS(R) - theta_FS over 20,001 flank samples (with the span's ends
     interpolated) is never below the exact gap, and above it by the samples' spacing squared only."""
-    from hdopt.backlash import gap_candidates
+    from hdopt.model.gap import gap_candidates
 
     a, table = _fitted(name)
     phi1 = np.linspace(-1.5, 1.5, 151)
@@ -153,7 +153,7 @@ def test_exact_gap_is_the_least_over_a_dense_sweep_of_the_flank(name):
 def test_exact_gap_active_point_is_on_the_flank_and_gives_the_gap(name):
     """The reported flank point u (segment seg) of the least gap, put through the model's own formulas,
     gives the gap; a crossing of the span's end lies on that end."""
-    from hdopt.backlash import fitted_gap
+    from hdopt.model.gap import fitted_gap
 
     a, table = _fitted(name)
     phi1 = np.linspace(-1.5, 1.5, 301)
@@ -179,7 +179,7 @@ def test_exact_gap_active_point_is_on_the_flank_and_gives_the_gap(name):
 def test_exact_gap_slope_and_overlap(name):
     """d gap/d phi1 of the active point against central differences, where the active point does not jump
     within the step; backlash.fitted_overlap, the cheap span, equals the gap's."""
-    from hdopt.backlash import fitted_gap, fitted_overlap
+    from hdopt.model.gap import fitted_gap, fitted_overlap
 
     a, table = _fitted(name)
 

@@ -1,5 +1,5 @@
-"""hdopt.batch.evaluate_batch (Objectives.evaluate's default path) gives the F, G, valid, rule of `analyse`
-design by design (backend="analyse").
+"""The batched engine (engine.batch, Objectives.evaluate's default path) gives the F, G, valid, rule of
+`analyse` design by design (backend="analyse").
 
 Strict: 1e-9 relative per element (no absolute floor), on 240 random designs across the optimisation bounds
 plus designs outside them (invalid ones included), for the default objectives and the least gap and the
@@ -12,7 +12,6 @@ import pytest
 
 import hdopt
 from conftest import REPO
-from hdopt import batch
 
 RTOL = 1e-9
 
@@ -50,7 +49,7 @@ def test_batch_equals_per_design_evaluate(obj, reference):
     X, ev = reference
     e = obj.evaluate(X)                                 # the default path: batched
     F, G, valid, rule = e.F, e.G, e.valid, e.rule
-    assert np.array_equal(F, batch.evaluate_batch(obj, X)[0], equal_nan=True)
+    assert np.array_equal(F, obj._evaluate_batched(X).F, equal_nan=True) and obj.last_fallback == {}
     assert list(valid) == list(ev.valid) and rule == ev.rule
     assert ev.valid.sum() >= 200
     assert np.all(rel_diff(F, ev.F) <= RTOL), np.nanmax(rel_diff(F, ev.F), axis=0)
@@ -59,7 +58,8 @@ def test_batch_equals_per_design_evaluate(obj, reference):
 
 def test_small_chunks_give_the_same_numbers(obj, reference):
     X, ev = reference
-    F1, _, v1, r1 = batch.evaluate_batch(obj, X[:30], chunk=7)
+    e = obj._evaluate_batched(X[:30], chunk=7)
+    F1, v1, r1 = e.F, e.valid, e.rule
     assert list(v1) == list(ev.valid[:30]) and r1 == ev.rule[:30]
     assert np.all(rel_diff(F1, ev.F[:30]) <= RTOL)
 
@@ -68,20 +68,20 @@ def test_unsupported_objectives_fall_back_to_the_per_design_path():
     cfg = hdopt.load_config(REPO / "configs" / "seed_base.yaml")
     obj = hdopt.Objectives(cfg, smoothing_um=0.01)
     X = designs()[:3]
-    F, G, valid, rule = batch.evaluate_batch(obj, X)
+    F = obj.evaluate(X).F
+    assert obj.last_fallback == {i: "unsupported_objectives" for i in range(3)}
     ev = obj.evaluate(X, backend="analyse")
-    assert np.array_equal(F, ev.F, equal_nan=True) and batch.last_stats["fallback"] == {i: "unsupported_objectives" for i in range(3)}
+    assert np.array_equal(F, ev.F, equal_nan=True)
 
 
 def test_batched_jacobian_equals_the_per_design_derivatives(obj):
     """Objectives.jacobian (batch_grad: all designs at once) against Sensitivity design by design
     (backend="analyse"): the same active elements, the same formulas - 1e-6 relative (1e-3 of the
     objective's largest derivative as the floor: a vanishing entry is a difference of large terms)."""
-    from hdopt import batch_grad
 
     X = designs()[::4]
     J, J_each = obj.jacobian(X), obj.jacobian(X, backend="analyse")
-    assert batch_grad.last_stats["fallback"] == {}
+    assert obj.last_fallback == {}
     assert np.array_equal(np.isnan(J), np.isnan(J_each))
     ok = np.isfinite(J_each).all(axis=(1, 2))
     assert ok.sum() >= 50

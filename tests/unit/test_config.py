@@ -4,7 +4,7 @@ import math
 import pytest
 
 from hdopt.config import Config, load_config
-from hdopt.design import seed_base
+from hdopt.model.design import seed_base
 from hdopt.errors import ConfigError
 
 from conftest import REPO

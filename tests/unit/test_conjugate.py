@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from conftest import DESIGNS, cached_analysis
-from hdopt.conjugate import ConjugateSolver
-from hdopt.wave import to_s2
+from hdopt.engine.conjugate import ConjugateSolver
+from hdopt.model.wave import to_s2
 
 
 @pytest.mark.parametrize("name", DESIGNS)

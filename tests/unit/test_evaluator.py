@@ -4,7 +4,7 @@ import pytest
 
 import hdopt
 from conftest import REPO
-from hdopt.evaluator import FAILED, INVALID, OK, Evaluator, evaluate_batch, partition
+from hdopt.optimise.evaluator import FAILED, INVALID, OK, Evaluator, evaluate_batch, partition
 
 FAST = ["analysis.pose_samples=361", "analysis.flank_samples=121", "analysis.gap_flank_samples=81",
         "analysis.gap_pose_samples=91"]

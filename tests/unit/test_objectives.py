@@ -7,9 +7,9 @@ import pytest
 import hdopt
 from conftest import REPO
 from gradcheck import assert_gradient, roundoff
-from hdopt.analysis import analyse
+from hdopt.engine.analysis import analyse
 from hdopt.metrics import flat_metrics
-from hdopt.objectives import Objectives
+from hdopt.problem.objectives import Objectives
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from hdopt.optimise import _archive_update, _empty_archive, hv_map, hypervolume, nondominated, select, signs
+from hdopt.optimise.front import archive_update, empty_archive, hv_map, hypervolume, nondominated, select
+from hdopt.optimise.run import signs
 
 S = signs(["min", "min", "max", "max"])
 
@@ -14,12 +15,12 @@ def brute_nondominated(Fm):
 
 def test_incremental_archive_is_the_front_of_everything_seen():
     rng = np.random.default_rng(3)
-    arc, seen = _empty_archive(4, 1), []
+    arc, seen = empty_archive(4, 1), []
     for gen in range(1, 25):
         F = rng.random((30, 4))
         F[rng.random(30) < 0.2] = F[0]                 # repeated designs: equal points do not dominate
         ids = np.arange(30 * gen, 30 * gen + 30)
-        arc = _archive_update(arc, ids, rng.random((30, 3)), F, rng.random((30, 1)), gen, S)
+        arc = archive_update(arc, ids, rng.random((30, 3)), F, rng.random((30, 1)), gen, S)
         seen.append((ids, F))
     ids = np.concatenate([i for i, _ in seen])
     F = np.concatenate([f for _, f in seen])

@@ -5,9 +5,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hdopt.design import seed_base
+from hdopt.model.design import seed_base
 from hdopt.errors import InvalidDesign
-from hdopt.profile import FlexsplineTooth, first_crossing
+from hdopt.model.profile import FlexsplineTooth, first_crossing
 
 
 @pytest.fixture(scope="module")

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from hdopt.conjugate import measure_covered, union_intervals
-from hdopt.roots import bracketed_roots
+from hdopt.numerics.intervals import measure_covered, union_intervals
+from hdopt.numerics.roots import bracketed_roots
 
 
 def test_bracketed_roots_many_at_once():

@@ -6,7 +6,7 @@ import pickle
 import pyarrow as pa
 import pytest
 
-from hdopt import run_store
+from hdopt.optimise import run_store
 
 
 def table(gen: int) -> pa.Table:

@@ -7,8 +7,8 @@ import pytest
 import hdopt
 from conftest import REPO
 from gradcheck import assert_gradient
-from hdopt.analysis import analyse
-from hdopt.backlash import smooth_elements
+from hdopt.engine.analysis import analyse
+from hdopt.engine.backlash import smooth_elements
 
 TAU = 0.5     # um
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import DESIGNS, cached_analysis
-from hdopt.spline import fit_circle
+from hdopt.numerics.circles import fit_circle
 
 
 def test_fit_circle_recovers_a_circle():
@@ -49,7 +49,7 @@ def test_flank_touches_the_conjugate_profile_at_each_conjugate_point(name):
     k = a.wave.kinematics(a.wave.phi1_of_phi(cs.phi))
     x, y, nx, ny = a.tooth.point_normal(cs.u)
     cb, sb = np.cos(k.beta), np.sin(k.beta)
-    from hdopt.wave import to_s2
+    from hdopt.model.wave import to_s2
     X, Y = to_s2(k, x, y)
     assert np.max(np.hypot(X - cs.x2, Y - cs.y2)) < 1e-12
     tx, ty = -ny, nx                                   # FS tangent, turned into S2 below
@@ -68,8 +68,8 @@ def test_flank_touches_the_conjugate_profile_at_each_conjugate_point(name):
 
 
 def test_undercut_keeps_the_larger_theta():
-    from hdopt.conjugate import Contacts
-    from hdopt.spline import ConjugateCS
+    from hdopt.model.contact import Contacts
+    from hdopt.model.spline import ConjugateCS
     # an S-shaped curve in radius: R goes 1.0 -> 0.8 -> 0.9 -> 0.7 with theta growing slowly
     R = np.array([1.0, 0.9, 0.8, 0.85, 0.9, 0.8, 0.7])
     th = np.array([0.0, 0.01, 0.02, 0.015, 0.03, 0.04, 0.05])

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from hdopt.backlash import GAP_KINDS, contact_walls, least_gaps
+from hdopt.engine.backlash import GAP_KINDS, contact_walls, least_gaps
 
 TOL_UM = 1.0                                   # the default contact_tolerance_um
 GRID = np.radians(np.linspace(-90.0, 90.0, 121))

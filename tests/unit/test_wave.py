@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from hdopt.design import seed_base
-from hdopt.wave import EllipticWave, ellipse_minor_axis, to_s2
+from hdopt.model.design import seed_base
+from hdopt.model.wave import EllipticWave, ellipse_minor_axis, to_s2
 
 
 @pytest.fixture(scope="module")

@@ -176,7 +176,7 @@ class CosineWave(NeutralCurve):
         ex = np.array([excess(v) for v in es])
         down = np.nonzero(ex[1:] <= 0.0)[0]
         if down.size == 0:
-            from .errors import InvalidDesign
+            from ..errors import InvalidDesign
 
             raise InvalidDesign("cosine_not_inextensible",
                                 f"no cosine curve r0 + e cos 2 phi1 with r0 + e = r_m + w0 has the perimeter "

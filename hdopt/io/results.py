@@ -11,10 +11,9 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from . import __version__
-from .analysis import CS_PROFILES, Analysis
-from .profile import SEGMENTS
-
+from .. import __version__
+from ..engine.analysis import CS_PROFILES, Analysis
+from ..model.profile import SEGMENTS
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)

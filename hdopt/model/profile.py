@@ -12,8 +12,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from ..errors import InvalidDesign
 from .design import Design
-from .errors import InvalidDesign
 
 SEGMENTS = ("convex", "tangent", "concave")
 

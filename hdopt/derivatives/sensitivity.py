@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .analysis import Analysis
-from .conjugate import Piece
-from .spline import FlankTable
+from ..engine.analysis import Analysis
+from ..engine.conjugate import Piece
+from ..model.spline import FlankTable
 from .symbolic import SymbolicModel, dense, mapped
 
 
@@ -72,7 +72,7 @@ class Sensitivity:
 
     def zone_values_casadi(self) -> dict[str, float]:
         """The zone lengths recomputed from the CasADi graphs' piece ends (the second backend)."""
-        from .conjugate import measure_covered
+        from ..numerics.intervals import measure_covered
 
         bounds = {("seg_lo", 0): 0.0, ("seg_lo", 1): self.l_casadi[0], ("seg_lo", 2): self.l_casadi[1],
                   ("seg_hi", 0): self.l_casadi[0], ("seg_hi", 1): self.l_casadi[1], ("seg_hi", 2): self.l_casadi[2]}
@@ -213,7 +213,7 @@ class BacklashSensitivity:
     """Derivatives of the backlash metrics against one CS profile ("conjugate" or "fitted")."""
 
     def __init__(self, s: Sensitivity, profile: str):
-        from .backlash import GapModel
+        from ..engine.backlash import GapModel
         from .symbolic import fitted_flank_functions
 
         self.s, self.profile = s, profile
@@ -466,7 +466,7 @@ class BacklashSensitivity:
         """(value, d/dp) of the smooth variants (mm; tau in mm): the log-sum-exp maximum of the engaged
         pairs' backlash and the log-sum-exp minimum of the local least gaps (`backlash.smooth_elements`;
         `backlash.smooth_metrics` gives the same values from numpy)."""
-        from .backlash import smooth_elements, soft_extreme
+        from ..engine.backlash import smooth_elements, soft_extreme
 
         e = self.result.pairs.engaged
         B, dB = (x[e] for x in self.pairs())

@@ -10,27 +10,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InvalidDesign
+from ..model.contact import Contacts
+from ..model.design import Design, Numerics
+from ..model.profile import SEGMENTS, FlexsplineTooth
+from ..model.spline import ConjugateCS, FittedCS, fit_cs
+from ..model.wave import NeutralCurve, build_wave
 from .backlash import BacklashResult, GapModel, analyse_backlash
-from .conjugate import ConjugateSolver, Contacts, Piece, Zones
-from .design import Design
-from .errors import InvalidDesign
-from .profile import SEGMENTS, FlexsplineTooth
-from .spline import ConjugateCS, FittedCS, fit_cs
-from .wave import NeutralCurve, build_wave
+from .conjugate import ConjugateSolver, Piece, Zones
 
 CS_PROFILES = ("conjugate", "fitted")
-
-
-@dataclass(frozen=True)
-class Numerics:
-    """Resolutions of the analysis (grids bracket exact roots; they are not the answer's precision)."""
-
-    n_pose: int = 361                 # poses over [-90, 90] deg bracketing the contact curves' ends
-    n_flank: int = 161                # flank points u at which contacts are reported
-    n_gap_flank: int = 241            # FS flank samples for the gaps against the conjugate CS (the fitted: exact)
-    n_gap_pose: int = 121             # poses over [-90, 90] deg for the least gap, refined between
-    contact_tolerance: float = 1e-3   # mm: a secondary contact this close to the conjugate CS touches it; a
-                                      # gap this far above the contact basin's least is a wall (MODEL.md §7)
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ Evaluation ids count the designs of a run from 0 in the order they are evaluated
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import math
@@ -35,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError, HdoptError
+from ..errors import ConfigError, HdoptError
 
 OK, INVALID, FAILED = "ok", "invalid", "failed"
 # the local Dask cluster: single-threaded BLAS (as Dask sets it), but glibc's own malloc tuning - Dask's
@@ -82,25 +83,21 @@ class BatchResult:
 
 
 # ------------------------------------------------------------------------------- the per-process model
-_MODELS: dict[str, object] = {}
-
-
 def config_key(config: dict) -> str:
     return json.dumps(config, sort_keys=True, separators=(",", ":"))
 
 
 def objectives_for(config: dict):
-    """hdopt.Objectives of a config dict, built once per process."""
-    key = config_key(config)
-    obj = _MODELS.get(key)
-    if obj is None:
-        from .config import load_config
-        from .objectives import Objectives
+    """hdopt.Objectives of a config dict, built once per process (one run's model a process)."""
+    return _objectives_of(config_key(config))
 
-        obj = Objectives(load_config(config))
-        _MODELS.clear()                      # one run's model a process
-        _MODELS[key] = obj
-    return obj
+
+@functools.lru_cache(maxsize=1)
+def _objectives_of(key: str):
+    from ..config import load_config
+    from ..problem.objectives import Objectives
+
+    return Objectives(load_config(json.loads(key)))
 
 
 def _exit_with_parent(parent: int, every_s: float = 0.5) -> None:

@@ -28,9 +28,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .analysis import analyse
-from .errors import ConfigError, InvalidDesign
-from .metrics import SUMMARY_METRICS, flat_metrics, resolve
+from ..engine.analysis import analyse
+from ..errors import ConfigError, InvalidDesign
+from ..metrics import SUMMARY_METRICS, flat_metrics, resolve
 
 DEG = math.pi / 180.0
 CACHE_SIZE = 512                # ~100 kB an analysis
@@ -54,7 +54,7 @@ class Objectives:
     variables = ("rho_a", "rho_f", "gamma_deg")
 
     def __init__(self, cfg, smoothing_um: float | None = None):
-        from .config import Config, load_config
+        from ..config import Config, load_config
 
         self.cfg = cfg if isinstance(cfg, Config) else load_config(cfg)
         self.smoothing_um = float(self.cfg.optimise.smoothing_um if smoothing_um is None else smoothing_um)
@@ -75,6 +75,7 @@ class Objectives:
         self._profiles = tuple(sorted({p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}))
         self._model = None
         self._cache: OrderedDict = OrderedDict()   # the latest analyses (jacobian, the per-design evaluate)
+        self.last_fallback: dict = {}              # the designs the last batched call ran per design, and why
 
     def __getstate__(self):
         # what a worker needs is the config; the CasADi graphs and the cache are rebuilt there
@@ -120,16 +121,47 @@ class Objectives:
         return flat[f"{prof}_{name}" if prof else name]
 
     def evaluate(self, X, backend: str = "numpy") -> Evaluation:
-        """F, G, valid, rule of the designs X (n, 3). backend "numpy": design-batched (`hdopt.batch`,
+        """F, G, valid, rule of the designs X (n, 3). backend "numpy": design-batched (`engine.batch`,
         the numbers of `analyse`, many designs at once) where the objectives allow it, else per design;
         "analyse": `analyse` design by design; "casadi": the values recomputed from the CasADi graphs."""
         if backend not in ("numpy", "analyse", "casadi"):
             raise ConfigError("backend", backend, "must be numpy, analyse or casadi")
         if backend == "numpy":
-            from .batch import evaluate_batch
-
-            return Evaluation(*evaluate_batch(self, X))
+            return self._evaluate_batched(X)
         return self._evaluate_each(X, backend)
+
+    def _batched(self, keys) -> bool:
+        """Whether `engine.batch` computes every metric of keys (no smoothing: its soft extremes are
+        per design)."""
+        from ..engine.batch import handles
+
+        return self.smoothing_um == 0.0 and handles([(name, prof) for name, prof, _ in keys])
+
+    def _designs(self, X) -> list:
+        return [self._design(x) if np.all(np.isfinite(x)) else None for x in X]
+
+    def _evaluate_batched(self, X, chunk: int | None = None) -> Evaluation:
+        """evaluate through `engine.batch` (many designs at once), the designs it leaves per design."""
+        from ..engine.batch import CHUNK, drive
+
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        n, k, c = len(X), len(self.names), len(self._bounds)
+        F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
+        valid, rule = np.zeros(n, dtype=bool), [None] * n
+        if self._batched(self._keys + [key for key, _ in self._bounds]):
+            fallback = drive(self.base, self.numerics, self._designs(X), chunk or CHUNK, rule,
+                             lambda b, res: res,
+                             lambda i, j, res: self._put_row(i, lambda key: res[key[:2]][j], F, G, valid, rule))
+        else:
+            fallback = {i: "unsupported_objectives" for i in range(n)}
+        if fallback:
+            fb = sorted(fallback)
+            ev = self._evaluate_each(X[fb])
+            F[fb], G[fb], valid[fb] = ev.F, ev.G, ev.valid
+            for j, i in enumerate(fb):
+                rule[i] = ev.rule[j]
+        self.last_fallback = fallback
+        return Evaluation(F, G, valid, rule)
 
     def _evaluate_each(self, X, backend: str = "analyse") -> Evaluation:
         """evaluate, one `analyse` per design (cached for the jacobian)."""
@@ -159,7 +191,7 @@ class Objectives:
         """flat_metrics, with the smooth variants of backlash_max and the margin where smoothing is on."""
         flat = flat_metrics(a)
         if self.smoothing_um > 0.0:
-            from .backlash import smooth_metrics
+            from ..engine.backlash import smooth_metrics
 
             for prof in self._profiles:
                 sm = smooth_metrics(a.backlash[prof], self.smoothing_um * 1e-3)
@@ -175,14 +207,14 @@ class Objectives:
     @property
     def model(self):
         if self._model is None:
-            from .symbolic import SymbolicModel
+            from ..derivatives.symbolic import SymbolicModel
 
             self._model = SymbolicModel(self.base)
         return self._model
 
     def jacobian(self, X, backend: str = "batch") -> np.ndarray:
         """(n, k, 3): dF/d(rho_a [mm], rho_f [mm], gamma_deg [deg]); NaN rows for invalid designs.
-        backend "batch": all designs at once (`batch_grad.jacobian_batch`); "analyse": design by design
+        backend "batch": all designs at once (`derivatives.batch_grad`); "analyse": design by design
         from each design's `analyse` (the same derivatives)."""
         return self._jacobian(X, self._keys, [1.0] * len(self._keys), backend)
 
@@ -198,14 +230,33 @@ class Objectives:
         if backend not in ("batch", "analyse"):
             raise ConfigError("backend", backend, "must be batch or analyse")
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        if backend == "batch":
-            from .batch_grad import jacobian_batch
-
-            J = jacobian_batch(self, X, keys)
-        else:
-            J = self._jacobian_each(X, keys)
+        J = self._jacobian_batched(X, keys) if backend == "batch" else self._jacobian_each(X, keys)
         per_variable = np.array([1.0, 1.0, DEG])            # gamma in degrees at the API
         return J * np.asarray(signs, dtype=float)[None, :, None] * per_variable[None, None, :]
+
+    def _jacobian_batched(self, X, keys) -> np.ndarray:
+        """(n, len(keys), 3) d metric/dp (p = rho_a, rho_f, gamma [rad]) through `engine.batch` and
+        `derivatives.batch_grad` (many designs at once), the designs the batch leaves per design."""
+        from ..derivatives.batch_grad import BatchGradients
+        from ..engine.batch import CHUNK, drive
+
+        n = len(X)
+        J = np.full((n, len(keys), 3), np.nan)
+
+        def put(i, j, grads):
+            for q, (name, prof, _) in enumerate(keys):
+                J[i, q] = grads[(name, prof)][j]
+
+        if self._batched(keys) and self._batched(self._keys + [key for key, _ in self._bounds]):
+            fallback = drive(self.base, self.numerics, self._designs(X), CHUNK, [None] * n,
+                             lambda b, res: BatchGradients(b, self.model).metrics(), put, record=True)
+        else:
+            fallback = {i: "unsupported_objectives" for i in range(n)}
+        if fallback:
+            fb = sorted(fallback)
+            J[fb] = self._jacobian_each(X[fb], keys)
+        self.last_fallback = fallback
+        return J
 
     def _jacobian_each(self, X, keys) -> np.ndarray:
         """(n, len(keys), 3): d metric/dp (p = rho_a, rho_f, gamma [rad]) design by design (`Sensitivity`)."""
@@ -222,7 +273,7 @@ class Objectives:
 
     def _gradients(self, a) -> dict:
         """{profile or None: {metric: (value from CasADi, d/dp in reported units per (mm, mm, rad))}}."""
-        from .sensitivity import BacklashSensitivity, Sensitivity
+        from ..derivatives.sensitivity import BacklashSensitivity, Sensitivity
 
         s = Sensitivity(a, self.model)
         zone_v = s.zone_values_casadi()

@@ -60,7 +60,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .optimise import nondominated
+from .front import nondominated
 
 DEFAULT_MARGIN = 0.1            # reference point: worst + margin * range, per objective
 ACTIVE_TOL = 1e-5               # a scaled constraint this close to its bound is active (KKT residual)

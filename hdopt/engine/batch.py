@@ -1,21 +1,20 @@
-"""A design-batched `Objectives.evaluate`: the algorithm of `analysis.analyse` run for many designs at once.
+"""The analysis of `analysis.analyse` run for many designs at once (what `Objectives.evaluate` and
+`.jacobian` run by default).
 
-    F, G, valid, rule = evaluate_batch(cfg_or_objectives, X)      # X: (n, 3) = rho_a, rho_f, gamma_deg
+    fallback = drive(base, numerics, designs, chunk, rule, prepare, put)
 
 Only rho_a, rho_f and gamma vary within a batch, so the wave generator and the kinematics of every fixed
 pose grid (the contact scan's poses, the tooth pairs' poses and the gap grid) are computed once. Every
 stage works on flat arrays over (design, ...) with a design id per element, and every root or minimum of
 all designs is one vectorised call (`roots.bracketed_roots`, `roots.bounded_minima`), whose iterations are
 elementwise, so each design's numbers are those of its own `analyse` (the same brackets, the same
-formula functions of the model, the same circle fit `spline.fit_circles`).
+formula functions of the model, the same circle fit `numerics.circles.fit_circles`).
 
-Falls back to the per-design `Objectives` path (whole batch) for objectives or constraints it does not
-compute (anything but the zone lengths and the fitted profile's backlash metrics, or smoothing > 0), and
-per design where the batched path meets a case it does not handle: no conjugate profile, an undercut
+It computes the zone lengths (ZONE_KEYS) and the fitted profile's backlash metrics (FITTED_KEYS). The
+designs it does not handle go back to the caller with the reason: no conjugate profile, an undercut
 conjugate CS, or any failure of the fitted profile (too few points, overlapping circles, not monotonic);
-a whole chunk where the batched path raises (an error it does not expect: recorded as "batch_error"),
-and the whole batch where the wave generator does not exist. `last_stats` says which designs fell back
-and why.
+a whole chunk where the batched path raises (an error it does not expect: "batch_error"), and every
+design where the wave generator does not exist.
 """
 from __future__ import annotations
 
@@ -24,21 +23,17 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .backlash import fitted_gap, fitted_overlap, least_gaps
-from .conjugate import (
-    HALF_PI,
-    centre_velocity,
-    hidden_intervals,
-    measure_covered,
-    segment_contact,
-)
-from .errors import InvalidDesign
-from .metrics import SUMMARY_METRICS
-from .objectives import Objectives
-from .profile import FlexsplineTooth, segment_point
-from .roots import CONTACT_XTOL, bounded_minima, bracketed_roots
-from .spline import fit_circles, fitted_from_circles
-from .wave import Kinematics, build_wave, to_s2
+from ..errors import InvalidDesign
+from ..metrics import SUMMARY_METRICS
+from ..model.contact import HALF_PI, centre_velocity, hidden_intervals, segment_contact
+from ..model.gap import fitted_gap, fitted_overlap
+from ..model.profile import FlexsplineTooth, segment_point
+from ..model.spline import fitted_from_circles
+from ..model.wave import Kinematics, build_wave, to_s2
+from ..numerics.circles import fit_circles
+from ..numerics.intervals import measure_covered
+from ..numerics.roots import CONTACT_XTOL, bounded_minima, bracketed_roots
+from .backlash import least_gaps
 
 ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
              "conjugate_length_concave_mm": 2, "secondary_length_mm": "sec"}
@@ -50,8 +45,6 @@ CHUNK = 1000               # designs evaluated together (memory: the contact sca
 
 KNOT_TURN = 5              # knot kinds: 0 a grid pose (a run's end: the pose range's), 1-4 END_KINDS + 1, 5 a turn
 
-last_stats: dict = {}
-
 
 def _take(kin: Kinematics, idx) -> Kinematics:
     return Kinematics(*(None if f is None else f[idx] for f in kin))
@@ -61,59 +54,32 @@ def _col(kin: Kinematics) -> Kinematics:
     return Kinematics(*(None if f is None else f[:, None] for f in kin))
 
 
-def _supported(obj: Objectives) -> bool:
-    keys = list(obj._keys) + [k for k, _ in obj._bounds]
-    if obj.smoothing_um > 0.0:
-        return False
-    for name, prof, _ in keys:
-        if prof is None and name not in ZONE_KEYS:
-            return False
-        if prof is not None and (prof != "fitted" or name not in FITTED_KEYS):
-            return False
-    return True
+def handles(keys) -> bool:
+    """Whether the batch computes every metric key (name, CS profile or None) of keys."""
+    return all((prof is None and name in ZONE_KEYS) or (prof == "fitted" and name in FITTED_KEYS)
+               for name, prof in keys)
 
 
-def evaluate_batch(cfg_or_objectives, X, chunk: int = CHUNK):
-    """(F, G, valid, rule) as `Objectives(cfg).evaluate(X)` gives them (see the module's docstring)."""
-    obj = cfg_or_objectives if isinstance(cfg_or_objectives, Objectives) else Objectives(cfg_or_objectives)
-    X = np.atleast_2d(np.asarray(X, dtype=float))
-    n, k, c = len(X), len(obj.names), len(obj._bounds)
-    F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
-    valid, rule = np.zeros(n, dtype=bool), [None] * n
-    fallback = drive(obj, X, chunk, _supported(obj), rule, lambda b, res: res,
-                     lambda i, j, res: obj._put_row(i, lambda key: res[key[:2]][j], F, G, valid, rule))
-    if fallback:
-        fb = sorted(fallback)
-        ev = obj._evaluate_each(X[fb])
-        F[fb], G[fb], valid[fb] = ev.F, ev.G, ev.valid
-        for j, i in enumerate(fb):
-            rule[i] = ev.rule[j]
-    last_stats.clear()
-    last_stats.update(fallback=fallback)
-    return F, G, valid, rule
-
-
-def drive(obj, X, chunk: int, supported: bool, rule: list, prepare, put, record: bool = False) -> dict:
-    """Run the batched path over the designs X in chunks: each design that does not exist gets its rule
-    (rule[i]); each chunk's `_Batch` runs, prepare(batch, result) works out what the caller needs of it,
-    and put(i, j, prepared) takes design i (the chunk's j-th). Returns the designs the batched path
-    leaves to the per-design one, with why: all of them if not supported or the wave generator does
-    not exist, a chunk's where it raises (an error it does not expect: "batch_error"), and each design
-    the batch hands back (`_Batch.fallback`)."""
-    n = len(X)
-    if not supported:
-        return {i: "unsupported_objectives" for i in range(n)}
+def drive(base, numerics, designs, chunk: int, rule: list, prepare, put, record: bool = False) -> dict:
+    """Run the batch over designs (Design, or None: not finite) in chunks of `chunk`: each design that does
+    not exist gets its rule (rule[i]); each chunk's `Batch` runs, prepare(batch, result) works out what
+    the caller needs of it, and put(i, j, prepared) takes design i (the chunk's j-th). base and numerics:
+    what every design shares (the wave generator and the resolutions). Returns the designs the batch
+    leaves to the per-design path, with why: all of them where the wave generator does not exist, a
+    chunk's where it raises (an error it does not expect: "batch_error"), and each design the batch
+    hands back (`Batch.fallback`)."""
+    n = len(designs)
     try:
-        shared = _Shared(obj)
+        shared = Shared(base, numerics)
     except InvalidDesign as exc:              # the wave generator itself does not exist: per design
         return {i: exc.rule for i in range(n)}
     teeth, idx = [], []
-    for i, x in enumerate(X):
-        if not np.all(np.isfinite(x)):
+    for i, d in enumerate(designs):
+        if d is None:
             rule[i] = "not_finite"
             continue
         try:
-            teeth.append(FlexsplineTooth.from_design(obj._design(x)))
+            teeth.append(FlexsplineTooth.from_design(d))
             idx.append(i)
         except InvalidDesign as exc:
             rule[i] = exc.rule
@@ -121,7 +87,7 @@ def drive(obj, X, chunk: int, supported: bool, rule: list, prepare, put, record:
     for s in range(0, len(idx), chunk):
         ids = idx[s:s + chunk]
         try:
-            b = _Batch(shared, teeth[s:s + chunk], record=record)
+            b = Batch(shared, teeth[s:s + chunk], record=record)
             res = b.run()
             prepared = prepare(b, res)
         except Exception as exc:  # noqa: BLE001 - a case the batched path does not handle: per design
@@ -136,12 +102,11 @@ def drive(obj, X, chunk: int, supported: bool, rule: list, prepare, put, record:
     return fallback
 
 
-class _Shared:
+class Shared:
     """What every design of the batch shares: the wave, the pose grids and their kinematics."""
 
-    def __init__(self, obj: Objectives):
-        d, nm = obj.base, obj.numerics
-        self.obj, self.design, self.numerics = obj, d, nm
+    def __init__(self, d, nm):
+        self.design, self.numerics = d, nm
         self.wave = build_wave(d)
         self.band = d.band
         self.grid = np.linspace(-HALF_PI, HALF_PI, nm.n_pose)
@@ -153,8 +118,8 @@ class _Shared:
         self.kin_gap = self.wave.kinematics(self.gap_grid)
 
 
-class _Batch:
-    def __init__(self, shared: _Shared, teeth: list[FlexsplineTooth], record: bool = False):
+class Batch:
+    def __init__(self, shared: Shared, teeth: list[FlexsplineTooth], record: bool = False):
         self.sh, self.nd, self.teeth = shared, len(teeth), teeth
         arr = {f: np.array([getattr(t, f) for t in teeth]) for f in TOOTH_FIELDS}
         for f in ("O_a", "O_f", "B"):

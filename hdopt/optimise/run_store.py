@@ -19,8 +19,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ..io.results import atomic_write
 from .evaluator import OK, BatchResult
-from .results import atomic_write
 
 CHUNKS = "chunks"
 CHECKPOINT = "checkpoint.pkl"

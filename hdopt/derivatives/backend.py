@@ -1,11 +1,12 @@
 """Array namespaces: the model's closed forms are written once and evaluated with numpy or CasADi.
 
-`np` itself is the numpy backend. `CASADI` offers the same names over casadi's symbolic and numeric
-types, so `wave.py`, `profile.py` and `conjugate.py` build CasADi graphs from the formulas the numpy
-path runs (the derivatives of hdopt.objectives come from those graphs).
+`np` itself is the numpy backend. `casadi_ns()` offers the same names over casadi's symbolic and
+numeric types, so the closed forms of `model` (wave, profile, contact, spline) build CasADi graphs from
+the formulas the numpy path runs (the derivatives of the objectives come from those graphs).
 """
 from __future__ import annotations
 
+import functools
 import types
 
 
@@ -20,12 +21,7 @@ def _casadi_namespace() -> types.SimpleNamespace:
     )
 
 
-_CASADI = None
-
-
+@functools.lru_cache(maxsize=1)
 def casadi_ns() -> types.SimpleNamespace:
     """The CasADi namespace (imported on first use: the numpy path never loads casadi)."""
-    global _CASADI
-    if _CASADI is None:
-        _CASADI = _casadi_namespace()
-    return _CASADI
+    return _casadi_namespace()

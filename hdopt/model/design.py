@@ -79,3 +79,15 @@ def seed_base() -> Design:
     return Design(m=m, z_f=z_f, z_c=z_c, w0=1.0 * m * (z_c - z_f) / 2.0, ha=0.6, hf=0.8, ks=0.5,
                   tb=0.15, tc=0.15, rim=1.6, ha_c=0.6, hf_c=0.8, rho_a=0.62, rho_f=0.62,
                   gamma=math.radians(11.8))
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Resolutions of the analysis (grids bracket exact roots; they are not the answer's precision)."""
+
+    n_pose: int = 361                 # poses over [-90, 90] deg bracketing the contact curves' ends
+    n_flank: int = 161                # flank points u at which contacts are reported
+    n_gap_flank: int = 241            # FS flank samples for the gaps against the conjugate CS (the fitted: exact)
+    n_gap_pose: int = 121             # poses over [-90, 90] deg for the least gap, refined between
+    contact_tolerance: float = 1e-3   # mm: a secondary contact this close to the conjugate CS touches it; a
+                                      # gap this far above the contact basin's least is a wall (MODEL.md §7)

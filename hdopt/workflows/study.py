@@ -14,9 +14,9 @@ from typing import Callable, Iterable
 import numpy as np
 import pandas as pd
 
-from .analysis import analyse
-from .errors import InvalidDesign
-from .metrics import flat_metrics
+from ..engine.analysis import analyse
+from ..errors import InvalidDesign
+from ..metrics import flat_metrics
 
 VARIABLES = ("rho_a", "rho_f", "gamma_deg")
 SYMBOL = {"rho_a": "ρa", "rho_f": "ρf", "gamma_deg": "γ"}

@@ -29,16 +29,12 @@ imports pymoo).
 from __future__ import annotations
 
 import hashlib
-import importlib
-import importlib.util
-import inspect
 import json
 import math
 import platform
 import random
 import sys
 import time
-import warnings
 from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
@@ -48,15 +44,23 @@ import numpy as np
 import pandas as pd
 from pymoo.core.problem import Problem
 
-from . import __version__
+from .. import __version__
+from ..errors import ConfigError, HdoptError
 from . import run_store as store
-from .errors import ConfigError, HdoptError
 from .evaluator import OK, BatchResult, make_evaluator
+from .front import (
+    archive_update,
+    empty_archive,
+    hv_map,
+    hypervolume,
+    nondominated,
+    select,
+)
+from .refine import refine_front
 
 VARIABLES = ("rho_a", "rho_f", "gamma_deg")
 CHECKPOINT_VERSION = 1
 INVALID_CV = 1e9
-HV_MARGIN = 0.1                      # default reference point: 10 % beyond the first generation's worst
 DEPENDENCIES = ("numpy", "scipy", "pymoo", "moocore", "casadi", "pandas", "pyarrow", "dask", "distributed",
                 "pydantic", "matplotlib")
 
@@ -113,57 +117,6 @@ def make_algorithm(o, k: int):
                  n_offsprings=n_off)
 
 
-# ------------------------------------------------------------------------------ front and hypervolume
-def nondominated(Fm: np.ndarray) -> np.ndarray:
-    """Indices of the non-dominated rows of Fm (minimisation); equal rows do not dominate each other."""
-    if len(Fm) == 0:
-        return np.zeros(0, dtype=int)
-    import moocore
-
-    return np.nonzero(moocore.is_nondominated(Fm, keep_weakly=True))[0]
-
-
-def hv_map(F_feasible: np.ndarray, s: np.ndarray, reference: np.ndarray | None) -> dict | None:
-    """The affine map of the objectives (minimisation form) and the reference point, from feasible designs:
-    None until there are two or more that differ; an objective without a range gets 1e-3 of its size."""
-    if len(F_feasible) < 2:
-        return None
-    Fm = F_feasible * s
-    lo, hi = Fm.min(axis=0), Fm.max(axis=0)
-    scale = hi - lo
-    if not np.any(scale > 0):
-        return None
-    scale = np.where(scale > 0, scale, np.maximum(np.abs(lo), 1.0) * 1e-3)
-    ref = np.full(len(s), 1.0 + HV_MARGIN) if reference is None else (reference * s - lo) / scale
-    return {"offset": lo, "scale": scale, "reference_normalised": ref, "reference": (lo + ref * scale) * s,
-            "source": "feasible designs of the first generations" if reference is None else "config"}
-
-
-def hypervolume(F: np.ndarray, s: np.ndarray, m: dict | None) -> float:
-    """HV of F (objective units and senses) under the map m; 0 without points or a map."""
-    if m is None or len(F) == 0:
-        return 0.0
-    from pymoo.indicators.hv import HV
-
-    Z = (F * s - m["offset"]) / m["scale"]
-    return float(HV(ref_point=m["reference_normalised"]).do(Z))
-
-
-def _archive_update(arc: dict, ids, X, F, G, gen, s) -> dict:
-    """The feasible non-dominated set of arc and the new feasible designs (arc's rows first, then the new
-    ones, each in their order). moocore's non-dominated filter on the union: the archive is its own front,
-    so this is the new designs against it and each other, and the archive against them."""
-    keep = nondominated(np.concatenate([arc["F"], F]) * s)
-    gens = np.full(len(ids), gen, dtype=np.int64)
-    return {key: np.concatenate([arc[key], new])[keep]
-            for key, new in (("ids", ids), ("X", X), ("F", F), ("G", G), ("generation", gens))}
-
-
-def _empty_archive(k: int, c: int) -> dict:
-    return {"ids": np.zeros(0, dtype=np.int64), "X": np.zeros((0, 3)), "F": np.zeros((0, k)),
-            "G": np.zeros((0, c)), "generation": np.zeros(0, dtype=np.int64)}
-
-
 # ----------------------------------------------------------------------------------- provenance
 def config_hash(config: dict) -> str:
     """sha256 of the config without optimise.parallel (the backend never changes a result)."""
@@ -201,104 +154,31 @@ def versions() -> dict:
 
 
 # ----------------------------------------------------------------------------------- refinement
-def refine_available() -> bool:
-    return importlib.util.find_spec("hdopt.refine") is not None
-
-
 def check_run_config(cfg) -> None:
     """Rules that need more than the config file (fail before any work)."""
-    if cfg.optimise.refine.points > 0 and not refine_available():
-        raise ConfigError("optimise.refine.points", cfg.optimise.refine.points,
-                          "gradient refinement needs hdopt.refine, which this installation does not have; set 0")
     if cfg.flexspline.construction != "standard":
         raise ConfigError("flexspline.construction", cfg.flexspline.construction,
                           "optimising over rho_a, rho_f, gamma_deg needs the standard construction")
 
 
 def _refine(cfg, obj, front: dict, bounds, m: dict | None) -> dict:
-    """hdopt.refine.refine_front on the front; its result as plain arrays and numbers."""
-    mod = importlib.import_module("hdopt.refine")
+    """`refine.refine_front` on the front; its result as plain arrays and numbers."""
     r = cfg.optimise.refine
     s = signs(obj.senses)
-    kwargs = {"points": r.points, "seed": cfg.optimise.seed}
-    params = inspect.signature(mod.refine_front).parameters
-    if "max_iter" in params:
-        kwargs["max_iter"] = r.max_iter
-    if m is not None and "ref_point" in params and np.all(m["reference"] * s > (front["F"] * s).min(axis=0)):
-        kwargs["ref_point"] = m["reference"]
-    res = mod.refine_front(obj, front["X"], front["F"], [tuple(b) for b in bounds], **kwargs)
+    ref = m["reference"] if m is not None and np.all(m["reference"] * s > (front["F"] * s).min(axis=0)) else None
+    res = refine_front(obj, front["X"], front["F"], [tuple(b) for b in bounds], points=r.points,
+                       seed=cfg.optimise.seed, max_iter=r.max_iter, ref_point=ref)
     return {"X": np.atleast_2d(res.X), "F": np.atleast_2d(res.F), "G": np.atleast_2d(res.G),
             "kkt": np.asarray(res.kkt, dtype=float), "added": np.asarray(res.added, dtype=bool),
-            "status": [str(v) for v in getattr(res, "status", [None] * len(res.X))],
-            "hv_before": float(res.hv_before), "hv_after": float(res.hv_after),
-            "ref_point": np.asarray(getattr(res, "ref_point", np.full(len(s), np.nan)), dtype=float)}
-
-
-# ----------------------------------------------------------------------------------- selection
-def _normalised_front(F: np.ndarray, s: np.ndarray) -> np.ndarray:
-    Fm = F * s
-    lo, hi = Fm.min(axis=0), Fm.max(axis=0)
-    return (Fm - lo) / np.where(hi > lo, hi - lo, 1.0)
-
-
-def spread(Z: np.ndarray, k: int, start: list[int]) -> list[int]:
-    """k rows of Z spread over it: the rows `start` first, then greedy farthest-point (each next row the one
-    farthest, in Euclidean distance, from those chosen; the lowest row on ties). From row 0 if start is
-    empty."""
-    n = len(Z)
-    chosen = list(dict.fromkeys(start))[:k] or ([0] if n and k else [])
-    if not chosen:
-        return []
-    d = np.min(np.linalg.norm(Z[:, None, :] - Z[None, chosen, :], axis=2), axis=1)
-    while len(chosen) < min(k, n):
-        i = int(np.argmax(d))
-        if d[i] <= 0.0:                        # the rest repeat chosen points
-            break
-        chosen.append(i)
-        d = np.minimum(d, np.linalg.norm(Z - Z[i], axis=1))
-    return chosen
-
-
-def select(F: np.ndarray, s: np.ndarray, weights, representatives: int = 0) -> dict:
-    """Rows of the front: the knee (pymoo HighTradeoffPoints), the ASF choice for weights and
-    `representatives` rows spread over the front normalised to [0, 1] (`spread`, from the knee and the
-    ASF choice)."""
-    from pymoo.decomposition.asf import ASF
-
-    with warnings.catch_warnings():              # pymoo 0.6.2 imports scipy.spatial.ckdtree (deprecated)
-        warnings.filterwarnings("ignore", message=r".*scipy\.spatial\.ckdtree.*", category=DeprecationWarning)
-        from pymoo.mcdm.high_tradeoff import HighTradeoffPoints
-
-    n = len(F)
-    out = {"knee": None, "high_tradeoff": [], "asf": None, "knee_note": None, "representatives": []}
-    if n == 0:
-        out["knee_note"] = "the front is empty"
-        return out
-    Z = _normalised_front(F, s)
-    w = np.asarray(weights, dtype=float)
-    out["asf"] = int(np.argmin(ASF().do(Z, 1.0 / w)))
-    out["representatives"] = spread(Z, representatives, [out["asf"]])
-    if n < 3:
-        out["knee_note"] = f"a front of {n} point(s) has no trade-off to measure"
-        return out
-    with warnings.catch_warnings(), np.errstate(all="ignore"):   # pymoo divides by zero gains on purpose
-        warnings.simplefilter("ignore")
-        rows = HighTradeoffPoints().do(Z)
-    if rows is None or len(np.atleast_1d(rows)) == 0:
-        out["knee_note"] = "pymoo found no high trade-off point (no outlier of the trade-off)"
-        return out
-    rows = sorted(int(i) for i in np.atleast_1d(rows))
-    out["high_tradeoff"] = rows
-    out["knee"] = min(rows, key=lambda i: (float(np.linalg.norm(Z[i])), i))
-    out["representatives"] = spread(Z, representatives, [out["knee"], out["asf"]])
-    return out
+            "status": [str(v) for v in res.status], "hv_before": float(res.hv_before),
+            "hv_after": float(res.hv_after), "ref_point": np.asarray(res.ref_point, dtype=float)}
 
 
 def _analysed(cfg, x) -> dict:
     """The full analyse metrics of one design (as summary.json has them)."""
-    from .analysis import analyse
-    from .metrics import flat_metrics
-    from .results import summary
+    from ..engine.analysis import analyse
+    from ..io.results import summary
+    from ..metrics import flat_metrics
 
     d = replace(cfg.design(), rho_a=float(x[0]), rho_f=float(x[1]), gamma=math.radians(float(x[2])))
     try:
@@ -344,7 +224,7 @@ def open_run(cfg, out, resume: bool) -> dict | None:
 
 def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None] | None = None) -> dict:
     """Run (or continue) the optimisation of cfg.optimise into the folder out; returns run.json's content."""
-    from .objectives import Objectives
+    from ..problem.objectives import Objectives
 
     out = Path(out)
     check_run_config(cfg)
@@ -356,7 +236,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
     k, c = len(names), len(cnames)
     s = signs(senses)
     bounds = [list(getattr(o.variables, v)) for v in VARIABLES]
-    from .metrics import resolve
+    from ..metrics import resolve
 
     metric_senses = {n: resolve(n, cfg.analysis.cs_profile)[2] for n in cnames}
     hv_ref = None if o.hv_reference is None else np.array([o.hv_reference[n] for n in names], dtype=float)
@@ -374,7 +254,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
             algorithm.setup(problem, seed=o.seed, termination=("n_gen", o.generations), verbose=False)
             state = {"version": CHECKPOINT_VERSION, "config": config, "config_hash": chash, "algorithm": algorithm,
                      "generation": 0, "generations": o.generations, "n_evals": 0, "hv_map": None,
-                     "archive": _empty_archive(k, c), "history": [], "feasible_seen": np.zeros((0, k)),
+                     "archive": empty_archive(k, c), "history": [], "feasible_seen": np.zeros((0, k)),
                      "counts": {"ok": 0, "invalid": 0, "failed": 0, "feasible": 0},
                      "wall_s": 0.0, "eval_s": 0.0, "sessions": 0}
         else:
@@ -413,7 +293,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
                     state["hv_map"]["generation"] = gen
             state["closest"] = _closest_update(state.get("closest"), r, X, cnames)
             before = state["archive"]["ids"]
-            state["archive"] = _archive_update(state["archive"], r.ids[feas], X[feas], r.F[feas], r.G[feas], gen, s)
+            state["archive"] = archive_update(state["archive"], r.ids[feas], X[feas], r.F[feas], r.G[feas], gen, s)
             changed = not np.array_equal(before, state["archive"]["ids"])
             cnt = state["counts"]
             for st in r.status:
@@ -514,7 +394,6 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
     front = _front_frame(arc, names, o.constraints, metric_senses, "optimiser")
     refine_info = None
     if o.refine.points > 0 and len(arc["X"]):
-        # call site of hdopt.refine (ANOTHER engineer's module): refine_front(obj, X, F, bounds, points, seed)
         r = _refine(cfg, obj, arc, bounds, state["hv_map"])
         added = r["added"] & np.all(np.isfinite(r["F"]), axis=1)
         extra = {"ids": np.full(int(added.sum()), -1, dtype=np.int64), "X": r["X"][added], "F": r["F"][added],
@@ -565,11 +444,11 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
                 "representative_rows": choice["representatives"],
                 "representatives_method": "greedy farthest-point on the front normalised to [0, 1], from the knee "
                                           "and the ASF choice"}
-    from .results import write_json
+    from ..io.results import write_json
 
     write_json(out / "selected.json", selected)
 
-    from .plots import write_optimise_figures
+    from ..io.plots import write_optimise_figures
 
     figures = write_optimise_figures(front, names, senses, selected, out)
 

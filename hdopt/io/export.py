@@ -12,7 +12,7 @@ from pathlib import Path
 
 import ezdxf
 
-from .analysis import Analysis
+from ..engine.analysis import Analysis
 from .results import atomic_write
 
 LAYERS = {"FS": 5, "CS_CONJUGATE": 1, "CS_FITTED": 3}

@@ -1,55 +1,35 @@
-"""Exact derivatives of the design-batched objectives: `Objectives.jacobian` for many designs at once.
+"""Exact derivatives of the design-batched metrics, for many designs at once (`Objectives.jacobian`).
 
-    J = jacobian_batch(objectives, X, keys)        # (n, len(keys), 3): d metric / d(rho_a, rho_f, gamma [rad])
+    grads = BatchGradients(batch, model).metrics()   # {(metric, profile): (nd, 3) d metric / dp}
 
-The batched evaluate (`batch._Batch`, run with record=True) leaves every solved quantity of every design:
-the ends of the contact pieces (and what ends each), the primary contacts of the flank points (and where
-each flank point comes from), the fitted circles, the active flank point of every gap. Their derivatives
+A batch run with record=True (`engine.batch.Batch`) leaves every solved quantity of every design: the ends
+of the contact pieces (and what ends each), the primary contacts of the flank points (and where each
+flank point comes from), the fitted circles, the active flank point of every gap. Their derivatives
 follow as in `sensitivity` - the implicit function theorem at each root, the active element of each
 minimum or maximum, the circle fit's optimality condition - with the model's partial derivatives from
 the CasADi graphs of `symbolic` evaluated on all elements of all designs at once (`SymbolicModel.call`,
-one mapped call per graph and segment). Designs the batch does not handle go design by design
-(`Objectives._jacobian_each`), as they do in the evaluation.
+one mapped call per graph and segment).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .batch import CHUNK, FITTED_KEYS, KNOT_TURN, ZONE_KEYS, _Batch, _supported, drive
-from .metrics import SUMMARY_METRICS
-from .sensitivity import active_gap_grads, blocks, edge_pose_grads, measure_grad, point_partials
+from ..engine.batch import KNOT_TURN, ZONE_KEYS, Batch
+from ..metrics import SUMMARY_METRICS
+from .sensitivity import (
+    active_gap_grads,
+    blocks,
+    edge_pose_grads,
+    measure_grad,
+    point_partials,
+)
 from .symbolic import circle_fit_functions, dense, fitted_flank_functions, mapped
 
-last_stats: dict = {}
 
+class BatchGradients:
+    """The derivatives of one recorded batch (`Batch(..., record=True).run()`)."""
 
-def jacobian_batch(obj, X, keys, chunk: int = CHUNK) -> np.ndarray:
-    """(n, len(keys), 3): d(metric of key)/dp, p = (rho_a [mm], rho_f [mm], gamma [rad]), in the metrics'
-    reported units; NaN rows for invalid designs. keys: `Objectives` keys (name, profile, sense)."""
-    X = np.atleast_2d(np.asarray(X, dtype=float))
-    n = len(X)
-    J = np.full((n, len(keys), 3), np.nan)
-    supported = _supported(obj) and all(
-        (prof is None and name in ZONE_KEYS) or (prof == "fitted" and name in FITTED_KEYS) for name, prof, _ in keys)
-
-    def put(i, j, grads):
-        for q, (name, prof, _) in enumerate(keys):
-            J[i, q] = grads[(name, prof)][j]
-
-    fallback = drive(obj, X, chunk, supported, [None] * n, lambda b, res: _Grad(b, obj.model).metrics(), put,
-                     record=True)
-    if fallback:
-        fb = sorted(fallback)
-        J[fb] = obj._jacobian_each(X[fb], keys)
-    last_stats.clear()
-    last_stats.update(fallback=fallback)
-    return J
-
-
-class _Grad:
-    """The derivatives of one recorded batch (`_Batch(..., record=True).run()`)."""
-
-    def __init__(self, b: _Batch, model):
+    def __init__(self, b: Batch, model):
         self.b, self.m = b, model
         T = b.T
         self.p = np.c_[T["rho_a"], T["rho_f"], T["gamma"]]                       # (nd, 3)

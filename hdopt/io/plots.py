@@ -10,9 +10,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .analysis import Analysis  # noqa: E402
-from .results import atomic_write  # noqa: E402
-from .wave import to_s2  # noqa: E402
+from ..engine.analysis import Analysis
+from ..model.wave import to_s2
+from .results import atomic_write
 
 STYLE = {
     "figure.dpi": 110, "savefig.dpi": 130, "font.size": 9.5, "axes.grid": True, "grid.alpha": 0.3,

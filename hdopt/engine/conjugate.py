@@ -8,25 +8,31 @@ form on every segment. The relative velocity of an S1 point r per radian of phi1
   arc's side (the normal through the instantaneous centre);
 - on the line r = B + s (sin gamma, -cos gamma): f = beta' (cos gamma B_y - sin gamma B_x - s) + n . V,
   linear in s.
-So every segment gives its contact as a function u_s(phi1) of the pose. Its runs inside the segment and
+So every segment gives its contact as a function u_s(phi1) of the pose (`model.contact.segment_contact`).
+Its runs inside the segment and
 the radial band are the contact curves; turning points of u_s(phi1) split them into monotone pieces,
 each of which meets a flank point u at most once. The contacts of a point u are then exact roots on
 those pieces, and the zone lengths are measures of unions of the pieces' u-intervals.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from .profile import FlexsplineTooth
-from .roots import CONTACT_XTOL, bracketed_roots
-from .wave import NeutralCurve, to_s2, velocity_s1
-
-HALF_PI = 0.5 * math.pi
-END_KINDS = ("seg_lo", "seg_hi", "band_lo", "band_hi")
+from ..model.contact import (
+    END_KINDS,
+    HALF_PI,
+    Contacts,
+    centre_velocity,
+    hidden_intervals,
+    segment_contact,
+)
+from ..model.profile import FlexsplineTooth
+from ..model.wave import NeutralCurve, to_s2, velocity_s1
+from ..numerics.intervals import measure_covered, union_intervals
+from ..numerics.roots import CONTACT_XTOL, bracketed_roots
 
 
 @dataclass(frozen=True)
@@ -42,20 +48,6 @@ class Piece:
     @property
     def u_range(self) -> tuple[float, float]:
         return float(min(self.u[0], self.u[-1])), float(max(self.u[0], self.u[-1]))
-
-
-@dataclass(frozen=True)
-class Contacts:
-    """Every contact on a set of flank points, ordered by (u, phi); branch 1 is the primary."""
-
-    u: np.ndarray
-    segment: np.ndarray
-    branch: np.ndarray
-    phi: np.ndarray
-    phi1: np.ndarray
-    x2: np.ndarray
-    y2: np.ndarray
-    curve: np.ndarray | None = None     # the contact curve of each contact (Piece.curve)
 
 
 @dataclass(frozen=True)
@@ -291,59 +283,6 @@ class ConjugateSolver:
         )
 
 
-TURN_STEP = 0.2      # rad: an arc's centre velocity turning more than this between two poses is looked into
-
-
-def hidden_intervals(terms, H, grid, jump, turn=None):
-    """The pose intervals that may hide a whole run of contacts: both ends outside (H < 0, H the least of
-    the four `margin_terms`), one of them in the band, and in between the contact crosses an end of the
-    segment, moves more than the segment's length `jump` (it may cross the whole segment), or the arc's
-    centre velocity turns by more than TURN_STEP (`centre_velocity`: its angle `turn` on the grid; None
-    for the line).
-    terms: (4, n) on the poses grid (n,); jump: a scalar, or per interval (n - 1,)."""
-    sgn = np.sign(np.nan_to_num(terms[:2], nan=0.0))
-    crosses = np.any(sgn[:, :-1] * sgn[:, 1:] < 0, axis=0)
-    jumps = np.abs(np.diff(terms[0])) > jump
-    if turn is not None:
-        jumps |= np.abs((np.diff(turn) + math.pi) % (2.0 * math.pi) - math.pi) > TURN_STEP
-    in_band = np.nan_to_num(terms[2:].min(axis=0), nan=-1.0) >= 0.0
-    return ((crosses | jumps) & ~(H[:-1] >= 0.0) & ~(H[1:] >= 0.0) & (in_band[:-1] | in_band[1:])
-            & (np.diff(grid) > 1e-12))
-
-
-def centre_velocity(seg: int, t, kin, xp=np, v=None):
-    """(A, B): the relative velocity in S1, per radian of phi1, of the centre of arc seg (0 or 2) of tooth t.
-    The arc's contact normal is along it: where it passes near zero (the instantaneous centre near the
-    arc's centre) its direction turns by about pi within a small change of pose, and the contact may sweep
-    the whole arc and come back between two poses of a grid."""
-    vx, vy = velocity_s1(kin, xp) if v is None else v
-    centre = t.O_a if seg == 0 else t.O_f
-    return kin.dbeta * centre[1] + vx, vy - kin.dbeta * centre[0]
-
-
-def segment_contact(seg: int, t, kin, mid, xp=np):
-    """(u, x1, y1): the contact of segment seg of tooth t at the pose of `kin`, in closed form.
-
-    Arcs: the root psi of A cos psi + B sin psi = 0 within pi/2 of the arc's middle angle `mid` (a
-    constant that only selects the root); the line: linear in its parameter. u may lie outside the
-    segment, and x1, y1 continue the segment's circle or line there. Any namespace `xp`.
-    """
-    vx, vy = velocity_s1(kin, xp)
-    if seg == 1:
-        sg, cg = xp.sin(t.gamma), xp.cos(t.gamma)
-        s = cg * t.B[1] - sg * t.B[0] + (cg * vx + sg * vy) / kin.dbeta
-        return t.l1 + s, t.B[0] + s * sg, t.B[1] - s * cg
-    centre = t.O_a if seg == 0 else t.O_f
-    A, B = centre_velocity(seg, t, kin, xp, (vx, vy))
-    cm, sm = xp.cos(mid), xp.sin(mid)
-    P = A * cm + B * sm
-    Q = B * cm - A * sm
-    psi = mid + xp.arctan2(-P * xp.sign(Q), xp.abs(Q))
-    if seg == 0:
-        return t.rho_a * (t.psi_a - psi), centre[0] + t.rho_a * xp.cos(psi), centre[1] + t.rho_a * xp.sin(psi)
-    return t.l2 + t.rho_f * (psi - t.gamma), centre[0] - t.rho_f * xp.cos(psi), centre[1] - t.rho_f * xp.sin(psi)
-
-
 def _join_at_junctions(pieces: list[Piece]) -> list[Piece]:
     """One curve id for runs of neighbouring segments that meet at a junction (the same u and pose)."""
     parent = {p.curve: p.curve for p in pieces}
@@ -367,25 +306,3 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     d = np.diff(m)
     starts, ends = np.nonzero(d == 1)[0], np.nonzero(d == -1)[0] - 1
     return list(zip(starts.tolist(), ends.tolist()))
-
-
-def union_intervals(intervals) -> list[tuple[float, float]]:
-    out: list[list[float]] = []
-    for a, b in sorted((min(i), max(i)) for i in intervals):
-        if out and a <= out[-1][1]:
-            out[-1][1] = max(out[-1][1], b)
-        else:
-            out.append([a, b])
-    return [(float(a), float(b)) for a, b in out]
-
-
-def measure_covered(intervals, k: int) -> float:
-    """Measure of the points covered by at least k of the closed intervals."""
-    events = sorted([(a, 1) for a, _ in intervals] + [(b, -1) for _, b in intervals])
-    total, depth, last = 0.0, 0, None
-    for x, step in events:
-        if depth >= k and last is not None:
-            total += x - last
-        depth += step
-        last = x
-    return float(total)

@@ -7,18 +7,17 @@ are inputs: they come from the numeric solution and only pick which root a formu
 """
 from __future__ import annotations
 
-from collections import OrderedDict
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
+from ..model.contact import segment_contact
+from ..model.design import Design
+from ..model.profile import segment_point, tooth_formulas
+from ..model.spline import fitted_theta_piece
+from ..model.wave import Kinematics, build_wave, to_s2
 from .backend import casadi_ns
-from .conjugate import segment_contact
-from .design import Design
-from .profile import segment_point, tooth_formulas
-from .spline import fitted_theta_piece
-from .wave import Kinematics, build_wave, to_s2
 
 
 def _jac_function(name, inputs, names_in, outputs, names_out, wrt):
@@ -117,22 +116,11 @@ def dense(x) -> np.ndarray:
     return x.full() if hasattr(x, "full") else np.asarray(x, dtype=float)
 
 
-_MAPS: OrderedDict = OrderedDict()
-_MAPS_SIZE = 512
-
-
+@lru_cache(maxsize=512)
 def mapped(f: ca.Function, n: int) -> ca.Function:
-    """f.map(n), cached (least recently used first out). The cache holds f itself, so that the key (its
-    id) cannot be taken by another Function while the entry lives."""
-    key = (id(f), n)
-    hit = _MAPS.get(key)
-    if hit is not None and hit[0] is f:
-        _MAPS.move_to_end(key)
-        return hit[1]
-    _MAPS[key] = (f, f.map(n))
-    while len(_MAPS) > _MAPS_SIZE:
-        _MAPS.popitem(last=False)
-    return _MAPS[key][1]
+    """f.map(n), memoised (least recently used first out; a Function hashes by identity, and the cache
+    holds it, so its key cannot be taken by another Function while the entry lives)."""
+    return f.map(n)
 
 
 @lru_cache(maxsize=1)

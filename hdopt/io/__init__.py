@@ -1,0 +1,1 @@
+"""Files and figures: the results of OUTPUTS.md, matplotlib figures, DXF export."""

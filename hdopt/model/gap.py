@@ -1,0 +1,331 @@
+"""The gap of MODEL.md §7 at given poses, in closed form against the fitted CS (`fitted_gap`) and from
+flank samples against a tabulated CS (`gap_candidates`)."""
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+
+def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
+    """The values the gap is the least of, for the FS flank samples x2, y2 (n_pose, n_u) in S2 against a CS
+    flank spanning [lo_cs, hi_cs] (scalars, or one per pose), as (kind, values (n_pose, m), index):
+
+    - "sample": theta_CS(R) - theta_FS at each FS sample inside the common span (index: the sample);
+    - "vertex": the parabola through the least sample and its neighbours (index: the middle sample);
+    - "edge_lo", "edge_hi": the ends of the common span, the FS flank interpolated between the
+      samples k-1 and k (index: k).
+    Values are +inf where a candidate does not apply; the gap is r_c times the least of them. Only
+    the poses where the flanks share radii are worked out (the others have no gap). theta_at(R, rows):
+    theta_CS at radii R (an array whose first axis is the poses `rows`). Returns (candidates, engaged).
+    """
+    n, n_u = x2.shape
+    R_all = np.hypot(x2, y2)
+    lo_all = np.maximum(R_all.min(axis=1), lo_cs)
+    hi_all = np.minimum(R_all.max(axis=1), hi_cs)
+    engaged = hi_all >= lo_all
+    e = np.nonzero(engaged)[0]
+    R, th = R_all[e], np.arctan2(x2[e], y2[e])
+    lo, hi = lo_all[e], hi_all[e]
+    d = theta_at(R, e) - th
+    inside = (R >= lo[:, None]) & (R <= hi[:, None])
+    dm = np.where(inside, d, np.inf)
+    k = np.argmin(dm, axis=1) if len(e) else np.zeros(0, int)
+    rows = np.arange(len(e))
+    kk = np.clip(k, 1, n_u - 2)
+    y0, y1, y2 = dm[rows, kk - 1], dm[rows, kk], dm[rows, kk + 1]
+    with np.errstate(invalid="ignore"):
+        curv = y0 - 2.0 * y1 + y2
+        vertex = y1 - (y2 - y0) ** 2 / (8.0 * curv)
+    ok = (k == kk) & np.isfinite(y0) & np.isfinite(y2) & (curv > 0.0)
+
+    def full(values, fill=np.inf):
+        out = np.full((n, *values.shape[1:]), fill, dtype=values.dtype)
+        out[e] = values
+        return out
+
+    out = [("sample", full(dm), None), ("vertex", full(np.where(ok, vertex, np.inf))[:, None], full(kk, 1))]
+    for name, edge in (("edge_lo", lo), ("edge_hi", hi)):
+        val, ke = _edge_value(R, th, edge, theta_at(edge, e))
+        out.append((name, full(val)[:, None], full(ke, 1)))
+    return out, engaged
+
+
+def _edge_value(R, th, edge, theta_cs_edge):
+    n = R.shape[1]
+    k = np.clip((R > edge[:, None]).sum(axis=1), 1, n - 1)   # R[k-1] > edge >= R[k] where monotone
+    rows = np.arange(R.shape[0])
+    Ra, Rb = R[rows, k - 1], R[rows, k]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.clip((Ra - edge) / (Ra - Rb), 0.0, 1.0)
+    th_fs = th[rows, k - 1] + w * (th[rows, k] - th[rows, k - 1])
+    val = theta_cs_edge - th_fs
+    valid = (Ra >= edge) & (Rb <= edge) & np.isfinite(val)
+    return np.where(valid, val, np.inf), k
+
+
+# -- the exact gap against the fitted CS ----------------------------------------------------------------------
+# The fitted CS is two circles and a line, and so is the FS flank in S2 at any pose (a rigid motion of
+# it): the least of theta_CS(R) - theta_FS over the FS points whose radius lies in the CS span is at an
+# end of a flank segment, where the flank crosses an end of the span, or where the FS flank, turned about
+# O2, touches a CS piece (d/du = 0 there: the curves are tangent) - or, on the line against the CS line,
+# where the flank crosses a CS tangent radius. Each of those points has a closed form; they are found per
+# FS segment in S1 relative to O2 (a rotation about O2 changes none of the distances they follow from),
+# kept where they lie on their segment, and the least theta_CS(R) - theta of them is the gap.
+SPAN_TOL = 1e-9          # mm: a candidate this far outside the CS span (rounding) still counts
+EXACT_KINDS = ("stationary", "span_lo", "span_hi")
+SIGNS = np.array([1.0, -1.0]).reshape(2, 1, 1, 1)          # the two solutions of a cos a = c
+# the segments and kinds of the candidates, in their order in _fitted_candidates: the convex, then the
+# concave arc (each: 8 tangencies to the CS arcs, then 2 x (2 to the CS line, crossings of lo and hi,
+# nearest and farthest)); the line (8 tangencies, the crossings of lo, hi and the two CS tangent radii,
+# two roots each, nearest); the ends A, B, C, D
+ARC_KINDS = np.r_[np.zeros(8, int), np.tile([0, 0, 1, 2, 0, 0], 2)]
+LINE_KINDS = np.r_[np.zeros(8, int), [1, 2, 0, 0, 1, 2, 0, 0], [0]]
+CAND_SEG = np.r_[np.zeros(20, int), np.full(20, 2), np.full(17, 1), [0, 0, 2, 2]]
+CAND_KIND = np.r_[ARC_KINDS, ARC_KINDS, LINE_KINDS, np.zeros(4, int)]
+EXTREME_ROWS = np.array([12, 13, 32, 33, 56, 57, 58, 59, 60])   # nearest, farthest of each arc; the line's foot; A-D
+
+
+def _rows(t, n):
+    """The tooth fields the exact gap reads, one row per pose (n,)."""
+    def b(v):
+        v = np.asarray(v, dtype=float)
+        return v if v.shape == (n,) else np.broadcast_to(v, (n,))
+    ns = {f: b(getattr(t, f)) for f in ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")}
+    ns.update({f: tuple(b(c) for c in getattr(t, f)) for f in ("O_a", "O_f", "B")})
+    return SimpleNamespace(**ns)
+
+
+def _o2_in_s1(kin):
+    """cos beta, sin beta and O2 in S1 at the poses of kin: M21^-1 (0, 0)."""
+    beta = np.asarray(kin.beta, dtype=float)
+    cb, sb = np.cos(beta), np.sin(beta)
+    tx, ty = kin.rho * np.sin(kin.g), kin.rho * np.cos(kin.g)
+    return cb, sb, -(cb * tx - sb * ty), -(sb * tx + cb * ty)
+
+
+def _on_arc(dx, dy, sg, cg, psi_end):
+    """Whether the direction (dx, dy) ~ (cos psi, sin psi) lies within the arc's range psi in [gamma, psi_end]
+    (shorter than pi)."""
+    return (cg * dy - sg * dx >= 0.0) & (dx * np.sin(psi_end) - dy * np.cos(psi_end) >= 0.0)
+
+
+def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
+    """Candidate points of the exact gap, relative to O2 in S1: (px, py, valid, seg, kind), each (m, n)
+    but seg and kind (m,); kind indexes EXACT_KINDS (1, 2: where the flank crosses an end of the span).
+    The candidates of a kind are worked out together, a row of the (m, n) arrays each."""
+    sg, cg = np.sin(t.gamma), np.cos(t.gamma)
+    kc = np.stack([c[0] for c in circles])                 # (2, n): the CS arcs' centre distances, radii
+    rc = np.stack([c[1] for c in circles])
+    blocks = []
+    for seg in (0, 2):
+        blocks.append(_arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi))
+    # the line: B + s (sin g, -cos g), 0 <= s <= l2 - l1; outward normal n = (cos g, sin g) = e(theta_n)
+    wx, wy = t.B[0] - o2x, t.B[1] - o2y
+    b = wx * sg - wy * cg
+    df = wx * cg + wy * sg
+    with np.errstate(invalid="ignore"):
+        # tangent to a CS arc: the arc's centre at distance r from the turned line, on either side
+        tr = SIGNS[:, 0] * rc                              # (2, 2, n): either side; CS arc
+        c = (df + tr) / kc
+        s_ = SIGNS * np.sqrt(1.0 - c * c)                  # (2, 2, 2, n): and the turn
+        px_t = kc * (cg * c + sg * s_) - tr * cg
+        py_t = kc * (sg * c - cg * s_) - tr * sg
+        s_t = ((px_t - wx) * sg - (py_t - wy) * cg).reshape(8, -1)
+        # at a radius (the span's ends, the CS tangent radii), and nearest to O2
+        Rb = np.stack([lo, hi, rt[:, 0], rt[:, 1]])
+        q = np.sqrt(b * b - wx * wx - wy * wy + Rb * Rb)
+    s_all = np.concatenate([s_t, -b + q, -b - q, -b[None]])
+    blocks.append((wx + s_all * sg, wy - s_all * cg, (s_all >= 0.0) & (s_all <= t.l2 - t.l1)))
+    # the ends of the segments: A, B, C, D
+    ends_r = np.stack([t.rho_a, t.rho_a, -t.rho_f, -t.rho_f])
+    ends_psi = np.stack([t.psi_a, t.gamma, t.gamma, t.psi_d])
+    ends_cx = np.stack([t.O_a[0], t.O_a[0], t.O_f[0], t.O_f[0]])
+    ends_cy = np.stack([t.O_a[1], t.O_a[1], t.O_f[1], t.O_f[1]])
+    blocks.append((ends_cx + ends_r * np.cos(ends_psi) - o2x, ends_cy + ends_r * np.sin(ends_psi) - o2y,
+                   np.ones(ends_r.shape, dtype=bool)))
+    px = np.concatenate([bk[0] for bk in blocks])
+    py = np.concatenate([bk[1] for bk in blocks])
+    valid = np.concatenate([bk[2] for bk in blocks])
+    return px, py, valid, CAND_SEG, CAND_KIND
+
+
+def _arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi):
+    """The candidates of `_fitted_candidates` on the FS arc seg (0 convex, 2 concave), the arc being
+    centre + sgn rho (cos psi, sin psi) with psi from gamma to its end's angle: (px, py, on the arc), each
+    (m, n), in the order of ARC_KINDS. Each is K + lam e(theta_K -+ a) (K: the centre, from O2; e(theta): the unit vector
+    at theta, clockwise from +y), or, for a tangency to a CS arc, on the line of the two centres."""
+    cx, cy = (t.O_a if seg == 0 else t.O_f)
+    rho, sgn, psi_end = (t.rho_a, 1.0, t.psi_a) if seg == 0 else (t.rho_f, -1.0, t.psi_d)
+    kx, ky = cx - o2x, cy - o2y
+    kn = np.hypot(kx, ky)
+    ux, uy = kx / kn, ky / kn                              # e(theta_K)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # tangent to a CS arc: the turned centres |rho + r| or |rho - r| apart; the point on their line
+        D = np.stack([rho + rc, np.abs(rho - rc)])         # (2, 2, n): external, internal; CS arc
+        sig = np.stack([np.ones_like(rc), np.where(rho >= rc, 1.0, -1.0)])
+        c = (kn * kn + kc * kc - D * D) / (2.0 * kn * kc)
+        s = SIGNS * np.sqrt(1.0 - c * c)                   # (2, 2, 2, n): and the side
+        vx = (kc * (ux * c - uy * s) - kx).reshape(8, -1)
+        vy = (kc * (uy * c + ux * s) - ky).reshape(8, -1)
+        f = np.broadcast_to(sig * rho, (2, 2, 2, len(kn))).reshape(8, -1) / np.hypot(vx, vy)
+        px_a, py_a = kx + f * vx, ky + f * vy
+        # K + lam e(theta_K -+ a): tangent to the CS line (the centre at d +- rho from O2 along its
+        # normal), crossing an end of the span (|p| = lo, hi), nearest to and farthest from O2 (a = 0)
+        lam = np.stack([-rho, rho, sgn * rho, sgn * rho, rho, -rho])
+        c = np.stack([(d_line + rho) / kn, (d_line - rho) / kn,
+                      sgn * (lo * lo - kn * kn - rho * rho) / (2.0 * rho * kn),
+                      sgn * (hi * hi - kn * kn - rho * rho) / (2.0 * rho * kn), np.ones_like(kn), np.ones_like(kn)])
+        s = SIGNS[:, 0] * np.sqrt(1.0 - c * c)             # (2, 6, n)
+        px_b = (kx + lam * (ux * c - uy * s)).reshape(12, -1)
+        py_b = (ky + lam * (uy * c + ux * s)).reshape(12, -1)
+    px, py = np.concatenate([px_a, px_b]), np.concatenate([py_a, py_b])
+    return px, py, _on_arc(sgn * (px - kx), sgn * (py - ky), sg, cg, psi_end)
+
+
+def _u_of(t, seg, px, py):
+    """Arc length u of the flank point (px, py) (in S1) of segment seg (arrays of one shape)."""
+    psi_a = np.arctan2(py - t.O_a[1], px - t.O_a[0])
+    psi_f = np.arctan2(t.O_f[1] - py, t.O_f[0] - px)
+    two_pi = 2.0 * math.pi
+    u0 = t.rho_a * (t.psi_a - (t.gamma + (psi_a - t.gamma) % two_pi))
+    u2 = t.l2 + t.rho_f * ((psi_f - t.gamma + math.pi) % two_pi - math.pi)
+    u1 = t.l1 + (px - t.B[0]) * np.sin(t.gamma) - (py - t.B[1]) * np.cos(t.gamma)
+    u = np.where(seg == 0, u0, np.where(seg == 1, u1, u2))
+    return np.clip(u, 0.0, t.l3)
+
+
+def fitted_gap(t, kin, K, rt, lo, hi):
+    """The exact gap_R (rad of theta; times r_c: mm) of the right flank of tooth t at the poses of kin (n,)
+    against the fitted CS: K (n, 3, 5) or (3, 5), its pieces' constants (`spline.FittedTable.constants`),
+    rt its tangent radii, [lo, hi] its span (scalars or per pose). NaN where the flanks share no radius.
+    Returns dict(gap, u, seg, kind (index of EXACT_KINDS): the active flank point; engaged; overlap (the
+    common radial span's length, negative: none); u_rmin, seg_rmin, u_rmax, seg_rmax: the FS flank's
+    points nearest to and farthest from O2; at the poses clearly not engaged, NaN, and the overlap of
+    `fitted_overlap`)."""
+    n = np.asarray(kin.beta).shape[0]
+    t = _rows(t, n)
+    K = np.broadcast_to(np.asarray(K, dtype=float), (n, 3, 5))
+    rt = np.broadcast_to(np.asarray(rt, dtype=float), (n, 2))
+    lo, hi = np.broadcast_to(np.asarray(lo, float), (n,)), np.broadcast_to(np.asarray(hi, float), (n,))
+    # the poses where the flank clearly shares no radius with the CS (fitted_overlap, the cheap span,
+    # below -1e-9 mm: far beyond its difference from the span worked out here) are not engaged
+    ov = fitted_overlap(t, kin, lo, hi)
+    work = np.nonzero(ov >= -1e-9)[0]
+    if len(work) == n:
+        return _fitted_gap(t, kin, K, rt, lo, hi)
+    out = {"gap": np.full(n, np.nan), "slope": np.full(n, np.nan), "u": np.full(n, np.nan),
+           "seg": np.zeros(n, dtype=int), "kind": np.zeros(n, dtype=int), "engaged": np.zeros(n, dtype=bool),
+           "overlap": ov.copy(), "u_rmin": np.full(n, np.nan), "seg_rmin": np.zeros(n, dtype=int),
+           "u_rmax": np.full(n, np.nan), "seg_rmax": np.zeros(n, dtype=int)}
+    if len(work):
+        sub = _fitted_gap(SimpleNamespace(**{f: (tuple(c[work] for c in v) if isinstance(v, tuple) else v[work])
+                                             for f, v in vars(t).items()}),
+                          type(kin)(*(None if f is None else np.asarray(f)[work] for f in kin)),
+                          K[work], rt[work], lo[work], hi[work])
+        for k, v in sub.items():
+            out[k][work] = v
+    return out
+
+
+def _fitted_gap(t, kin, K, rt, lo, hi):
+    """`fitted_gap` at poses of which none is clearly not engaged (every argument one row a pose)."""
+    n = len(lo)
+    beta = np.asarray(kin.beta, dtype=float)
+    cb, sb, o2x, o2y = _o2_in_s1(kin)
+    # a CS arc centred at distance W/2 from O2: Q = |K|^2 - r^2 (`fitted_piece_constants`); the line at Q
+    circles = [(K[:, k, 4] * 0.5, np.sqrt(np.maximum(K[:, k, 4] ** 2 * 0.25 - K[:, k, 3], 0.0))) for k in (0, 2)]
+    px, py, valid, seg, kind = _fitted_candidates(t, o2x, o2y, circles, K[:, 1, 3], lo, hi, rt)   # (m, n)
+    R2 = px * px + py * py
+    cols = np.arange(n)
+    # the flank's extreme radii: among its ends and the points nearest to and farthest from O2
+    ext_valid, ext_R2 = valid[EXTREME_ROWS], R2[EXTREME_ROWS]
+    kmin = EXTREME_ROWS[np.argmin(np.where(ext_valid, ext_R2, np.inf), axis=0)]
+    kmax = EXTREME_ROWS[np.argmax(np.where(ext_valid, ext_R2, -np.inf), axis=0)]
+    overlap = np.minimum(np.sqrt(R2[kmax, cols]), hi) - np.maximum(np.sqrt(R2[kmin, cols]), lo)
+    engaged = overlap >= 0.0
+    with np.errstate(invalid="ignore"):
+        inside = valid & (R2 >= ((lo - SPAN_TOL) ** 2)[None]) & (R2 <= ((hi + SPAN_TOL) ** 2)[None])
+    c_i, r_i = np.nonzero(inside)
+    Ri = np.sqrt(R2[c_i, r_i])
+    piece = (Ri < rt[r_i, 0]).astype(int) + (Ri < rt[r_i, 1])
+    Kf = K.reshape(n, 15)
+    A, S, Pc, Q, W = (Kf[r_i, 5 * piece + j] for j in range(5))
+    with np.errstate(invalid="ignore"):
+        h_i = A + S * np.arccos((Pc * Ri * Ri + Q) / (W * Ri)) - (np.arctan2(px[c_i, r_i], py[c_i, r_i]) + beta[r_i])
+    h = np.full(R2.shape, np.inf)
+    h[c_i, r_i] = np.where(np.isfinite(h_i), h_i, np.inf)
+    k = np.argmin(h, axis=0)
+    Ra = np.sqrt(R2[k, cols])
+    ka = kind[k]
+    ka = np.where((ka == 1) & (np.abs(Ra - lo) <= SPAN_TOL), 1, np.where((ka == 2) & (np.abs(Ra - hi) <= SPAN_TOL), 2, 0))
+    pick = np.stack([k, kmin, kmax])
+    u = _u_of(t, seg[pick], px[pick, cols] + o2x, py[pick, cols] + o2y)
+    slope = _gap_slope(t, kin, cb, sb, px[k, cols], py[k, cols], o2x, o2y, seg[k], ka, Kf, rt)
+    return {"gap": np.where(engaged, h[k, cols], np.nan), "slope": np.where(engaged, slope, np.nan),
+            "u": u[0], "seg": seg[k], "kind": ka, "engaged": engaged, "overlap": overlap,
+            "u_rmin": u[1], "seg_rmin": seg[kmin], "u_rmax": u[2], "seg_rmax": seg[kmax]}
+
+
+def fitted_overlap(t, kin, lo, hi):
+    """The length of the common radial span of the right flank of tooth t at the poses of kin (n,) and the
+    span [lo, hi] (negative: none): `fitted_gap`'s overlap, from the flank's points nearest to and
+    farthest from O2 only (its ends, the arcs' points on the line through O2 and their centres, the
+    line's foot), for the end-of-engagement roots."""
+    t = _rows(t, np.asarray(kin.beta).shape[0])
+    _, _, o2x, o2y = _o2_in_s1(kin)
+    sg, cg = np.sin(t.gamma), np.cos(t.gamma)
+    r2 = []
+    for cx, cy, rho, sgn, psi_end in ((t.O_a[0], t.O_a[1], t.rho_a, 1.0, t.psi_a),
+                                      (t.O_f[0], t.O_f[1], t.rho_f, -1.0, t.psi_d)):
+        kx, ky = cx - o2x, cy - o2y
+        kn = np.hypot(kx, ky)
+        for s in (1.0, -1.0):                          # along the line through O2 and the centre
+            on = _on_arc(sgn * s * kx / kn, sgn * s * ky / kn, sg, cg, psi_end)
+            r2.append(np.where(on, (kn + sgn * s * rho) ** 2, np.nan))
+        for psi in (psi_end, t.gamma):                 # the arc's ends
+            px, py = kx + sgn * rho * np.cos(psi), ky + sgn * rho * np.sin(psi)
+            r2.append(px * px + py * py)
+    wx, wy = t.B[0] - o2x, t.B[1] - o2y
+    s_foot = -(wx * sg - wy * cg)
+    fx, fy = wx + s_foot * sg, wy - s_foot * cg
+    r2.append(np.where((s_foot >= 0.0) & (s_foot <= t.l2 - t.l1), fx * fx + fy * fy, np.nan))
+    R2 = np.stack(r2)
+    return (np.minimum(np.sqrt(np.nanmax(R2, axis=0)), hi) - np.maximum(np.sqrt(np.nanmin(R2, axis=0)), lo))
+
+
+def _gap_slope(t, kin, cb, sb, px, py, o2x, o2y, seg, kind, Kf, rt):
+    """d gap / d phi1 at the active flank point (px, py) (relative to O2 in S1): at a stationary point or an
+    end of the flank the point is held (envelope), at a crossing of the span's end it slides along the
+    flank so that its radius stays there. theta clockwise from +y; w_perp = (w_y, -w_x) = d/dtheta of w."""
+    x2, y2 = cb * px + sb * py, -sb * px + cb * py            # the point in S2
+    sgn_, cgn = np.sin(kin.g), np.cos(kin.g)
+    # r2 = Rot_beta r1 + T(phi1): d r2 = beta' (r2 - T)_perp + T'
+    tx, ty = kin.rho * sgn_, kin.rho * cgn
+    dx2 = kin.dbeta * (y2 - ty) + kin.drho * sgn_ + kin.rho * kin.dg * cgn
+    dy2 = -kin.dbeta * (x2 - tx) + kin.drho * cgn - kin.rho * kin.dg * sgn_
+    R2 = x2 * x2 + y2 * y2
+    R = np.sqrt(R2)
+    dR = (x2 * dx2 + y2 * dy2) / R
+    dth = (y2 * dx2 - x2 * dy2) / R2
+    # the flank's direction of increasing u, in S1, then S2
+    ax, ay = px + o2x, py + o2y                                # the point in S1
+    cx = np.where(seg == 0, t.O_a[0], t.O_f[0])
+    cy = np.where(seg == 0, t.O_a[1], t.O_f[1])
+    rho = np.where(seg == 0, t.rho_a, -t.rho_f)
+    ux = np.where(seg == 1, np.sin(t.gamma), (ay - cy) / rho)
+    uy = np.where(seg == 1, -np.cos(t.gamma), -(ax - cx) / rho)
+    tx2, ty2 = cb * ux + sb * uy, -sb * ux + cb * uy
+    R_u = (x2 * tx2 + y2 * ty2) / R
+    th_u = (y2 * tx2 - x2 * ty2) / R2
+    # theta_CS'(R) of the piece at R: theta = A + S arccos(z), z = (P R^2 + Q) / (W R)
+    rows = np.arange(len(R))
+    piece = (R < rt[:, 0]).astype(int) + (R < rt[:, 1])
+    S, P, Q, W = (Kf[rows, 5 * piece + j] for j in (1, 2, 3, 4))
+    z = (P * R2 + Q) / (W * R)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dcs = -S * (P * R2 - Q) / (W * R2) / np.sqrt(1.0 - z * z)
+        held = dcs * dR - dth
+        sliding = -(dth - th_u * dR / R_u)
+    return np.where(kind > 0, sliding, held)

@@ -1,0 +1,2 @@
+"""Pareto optimisation on pymoo: the run and its store, evaluators (serial, processes, Dask),
+gradient refinement, front tools."""

@@ -1,0 +1,2 @@
+"""The optimisation problem: the metric registry turned into objective vectors, constraints and
+their Jacobians (`objectives.Objectives`)."""
