@@ -1,7 +1,8 @@
 """One full analysis of a design: contacts, zones, CS profiles and backlash (MODEL.md §3-§7).
 
-`analyse` computes; `Analysis.metrics` is the single place where its numbers become the reported units
-(µm for backlash and deviations, degrees for poses).
+`analyse` runs the engine (`batch`) on a batch of one; `Analysis` holds one design's results, and
+`Analysis.metrics` is the single place where its numbers become the reported units (µm for backlash and
+deviations, degrees for poses).
 """
 from __future__ import annotations
 
@@ -14,10 +15,11 @@ from ..errors import InvalidDesign
 from ..model.contact import Contacts
 from ..model.design import Design, Numerics
 from ..model.profile import SEGMENTS, FlexsplineTooth
-from ..model.spline import ConjugateCS, FittedCS, fit_cs
-from ..model.wave import NeutralCurve, build_wave
-from .backlash import BacklashResult, GapModel, analyse_backlash
-from .conjugate import ConjugateSolver, Piece, Zones
+from ..model.spline import ConjugateCS, FittedCS
+from ..model.wave import NeutralCurve
+from .backlash import BacklashResult
+from .batch import Batch, Shared
+from .conjugate import Piece, Zones
 
 CS_PROFILES = ("conjugate", "fitted")
 
@@ -90,58 +92,15 @@ def _deg_or_none(v: float) -> float | None:
     return math.degrees(v) if math.isfinite(v) else None
 
 
-def flank_points(tooth: FlexsplineTooth, pieces, n: int) -> np.ndarray:
-    """A uniform grid on the flank plus every junction and every end of a contact piece."""
-    extra = [tooth.l1, tooth.l2] + [v for p in pieces for v in p.u_range]
-    u = np.unique(np.r_[np.linspace(0.0, tooth.l3, n), extra])
-    return u[np.r_[True, np.diff(u) > 1e-9 * tooth.l3]]
-
-
 def analyse(design: Design, numerics: Numerics = Numerics(), profiles=CS_PROFILES) -> Analysis:
-    """The full analysis; raises InvalidDesign where the flexspline tooth does not exist.
+    """The full analysis of one design: the engine (`batch.Batch`) run on a batch of one; raises
+    InvalidDesign where the flexspline tooth, the wave generator or the conjugate profile does not exist.
 
     `profiles`: the CS profiles whose backlash is computed (the others are None in `backlash`); the
     objectives ask only for the one they use."""
     tooth = FlexsplineTooth.from_design(design)
-    wave = build_wave(design)
-    solver = ConjugateSolver(tooth, wave, design.band)
-    pieces = solver.pieces(numerics.n_pose)
-    u = flank_points(tooth, pieces, numerics.n_flank)
-    contacts = solver.contacts(pieces, u)
-    zones = solver.zones(pieces)
-    conj = ConjugateCS.from_contacts(contacts, u)
-    if len(conj.u) < 2:
+    shared = Shared(design, numerics)
+    res = Batch(shared, [tooth], profiles=tuple(p for p in CS_PROFILES if p in profiles), full=True).run()
+    if 0 in res["invalid"]:
         raise InvalidDesign("no_conjugate_profile", "the flank has no primary contact inside the band")
-    double, sec_dist = _double_contact(contacts, conj, numerics.contact_tolerance)
-    fitted, fit_err = None, None
-    try:
-        fitted = fit_cs(conj, design.band)
-    except InvalidDesign as exc:
-        fit_err = exc
-    backlash: dict[str, BacklashResult | None] = {}
-    prim = contacts.phi1[contacts.branch == 1]
-    basin = (float(prim.min()), float(prim.max()))
-    for name, table in (("conjugate", conj.table), ("fitted", fitted.table if fitted else None)):
-        if table is None or name not in profiles:
-            backlash[name] = None
-            continue
-        model = GapModel(tooth, wave, table, design.r_c, numerics.n_gap_flank)
-        backlash[name] = analyse_backlash(model, design.z_f, numerics.n_gap_pose, basin, numerics.contact_tolerance)
-    return Analysis(design, numerics, tooth, wave, tuple(pieces), contacts, zones, double, sec_dist,
-                    conj, fitted, fit_err, backlash)
-
-
-def _double_contact(c: Contacts, conj: ConjugateCS, tol: float):
-    """Arc length of flank whose secondary contact lies within tol of the conjugate CS (trapezoid in u)."""
-    sec = c.branch == 2
-    dist = conj.distance(c.x2[sec], c.y2[sec]) if sec.any() else np.zeros(0)
-    us = c.u[sec]
-    close = (dist <= tol).astype(float)
-    if len(us) < 2:
-        return 0.0, dist
-    # neighbouring secondary points are one stretch when no flank point without one lies between them
-    all_u = np.unique(c.u)
-    pos = np.searchsorted(all_u, us)
-    adjacent = np.diff(pos) == 1
-    length = float(np.sum(np.diff(us) * 0.5 * (close[:-1] + close[1:]) * adjacent))
-    return length, dist
+    return Analysis(design, numerics, wave=shared.wave, **res["parts"][0])

@@ -14,7 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.gap import fitted_gap, fitted_overlap, gap_candidates
+from ..model.gap import (
+    fitted_gap,
+    fitted_overlap,
+    gap_candidates,
+    sampled_gap,
+    sampled_overlap,
+)
 from ..model.profile import FlexsplineTooth
 from ..model.spline import FlankTable
 from ..model.wave import NeutralCurve, to_s2
@@ -100,9 +106,7 @@ class GapModel:
         if self.exact:
             kin = self.wave.kinematics(np.atleast_1d(np.asarray(phi1, dtype=float)))
             return fitted_overlap(self.tooth, kin, *self.cs.span)
-        R, _ = self._flank_s2(np.atleast_1d(phi1), angles=False)
-        lo_cs, hi_cs = self.cs.span
-        return np.minimum(R.max(axis=1), hi_cs) - np.maximum(R.min(axis=1), lo_cs)
+        return sampled_overlap(*self._flank_xy(np.atleast_1d(phi1)), *self.cs.span)
 
     def candidates(self, phi1):
         """The values the gap is the least of, at poses phi1 (rad): see `gap_candidates`."""
@@ -115,9 +119,8 @@ class GapModel:
         """gap_R at poses phi1 (mm), NaN where the flanks share no radius."""
         if self.exact:
             return self.r_c * self.fitted(phi1)["gap"]
-        cands, engaged = self.candidates(phi1)
-        best = np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
-        return np.where(engaged, self.r_c * best, np.nan)
+        x2, y2 = self._flank_xy(np.atleast_1d(np.asarray(phi1, dtype=float)))
+        return sampled_gap(x2, y2, *self.cs.span, lambda R, rows: self.cs.theta_at(R), self.r_c)
 
     def active(self, phi1):
         """For each pose: (kind, index) of the candidate that is the gap (see `candidates`; the sampled
@@ -136,38 +139,25 @@ class GapModel:
         return out
 
 
-def analyse_backlash(model: GapModel, z_f: int, n_pose: int, basin, tol: float) -> BacklashResult:
-    """Backlash of the tooth pairs j = 0 .. Zf/4, and the least gap and the margin over the path (poses
-    over [-90, 90] deg, n_pose of them, refined: `least_gaps`) for the primary contacts' poses basin
-    (phi1 of the first and the last) and the wall height tol (mm)."""
-    wave = model.wave
-    j = np.arange(z_f // 4 + 1)
-    phi_j = j * 2.0 * math.pi / z_f
-    phi1_j = wave.phi1_of_phi(phi_j)
-    g_r = model.gap(phi1_j)
-    g_l = model.gap(-phi1_j)
+def backlash_result(phi_j, g_r, g_l, stats, lg: "LeastGaps", row: int, grid, curve, wave) -> BacklashResult:
+    """The BacklashResult of one design: its pairs' gaps g_r, g_l at the pair poses phi_j, (max, mean,
+    std) of the engaged pairs' backlash, and row `row` of the least gaps lg over the pose grid."""
     engaged = np.isfinite(g_r) & np.isfinite(g_l)
-    blash = np.where(engaged, g_r + g_l, np.nan)
-    pairs = PairBacklash(phi_j, g_l, g_r, blash, engaged)
-    e = blash[engaged]
-    grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, n_pose)
-    curve = model.gap(grid)
-    lg = least_gaps(grid, curve[None, :], np.reshape(basin, (1, 2)), tol, lambda r, x: model.gap(x),
-                    lambda r, x: model.overlap(x), lambda r, x: (model.gap_slope if model.exact else model.gap)(x))
+    pairs = PairBacklash(phi_j, g_l, g_r, np.where(engaged, g_r + g_l, np.nan), engaged)
     cd = lg.cand
+    own = cd["rows"] == row
     minima = tuple((float(v), float(x), GAP_KINDS[k], bool(c)) for v, x, k, c in
-                   zip(cd["value"], cd["phi1"], cd["kind"], cd["counted"]) if k != 0)
+                   zip(cd["value"][own], cd["phi1"][own], cd["kind"][own], cd["counted"][own]) if k != 0)
 
     def phi(x):
         return float(wave.phi_of_phi1(x)) if math.isfinite(x) else math.nan
 
     def local(v, x, k):
-        return LocalGap(float(v[0]), float(x[0]), phi(float(x[0])), GAP_KINDS[k[0]] if k[0] >= 0 else "none")
+        return LocalGap(float(v[row]), float(x[row]), phi(float(x[row])), GAP_KINDS[k[row]] if k[row] >= 0 else "none")
 
-    return BacklashResult(pairs, float(e.max()) if e.size else math.nan,
-                          float(e.mean()) if e.size else math.nan, float(e.std()) if e.size else math.nan,
+    return BacklashResult(pairs, float(stats[0]), float(stats[1]), float(stats[2]),
                           local(lg.least, lg.least_phi1, lg.least_kind), local(lg.margin, lg.margin_phi1, lg.margin_kind),
-                          float(lg.g0[0]), tuple(phi(v) for v in lg.basin[0]), tuple(phi(v) for v in lg.walls[0]),
+                          float(lg.g0[row]), tuple(phi(v) for v in lg.basin[row]), tuple(phi(v) for v in lg.walls[row]),
                           int(engaged.sum()), wave.phi_of_phi1(grid), curve, minima)
 
 
@@ -253,8 +243,7 @@ def least_gaps(grid, curve, basin, tol, gap, overlap, zoom_gap, n_local: int = 3
     basin (nd, 2): phi1 of each design's first and last primary contact; tol (mm): how far above the
     basin's least gap a wall stands. gap(rows, x): gap_R (mm) of the designs rows at the poses x (NaN:
     not engaged); overlap(rows, x): the common radial span's length (negative: none); zoom_gap(rows, x):
-    gap(rows, x) or (gaps, slopes d gap/d phi1), as `zoom_minima` takes it. One driver for one design
-    (`analyse_backlash`) and for many (`batch`)."""
+    gap(rows, x) or (gaps, slopes d gap/d phi1), as `zoom_minima` takes it (`batch.Batch.backlash`)."""
     nd, ng = curve.shape
     basin = np.asarray(basin, dtype=float).reshape(nd, 2)
     finite = np.isfinite(curve)
@@ -434,6 +423,32 @@ def smooth_elements(result: BacklashResult) -> list[tuple[float, float, str]]:
     if m.kind == "grid" or not els:
         els.append((m.value, m.phi1, m.kind))
     return els
+
+
+def smooth_margin_elements(lg: "LeastGaps"):
+    """(rows, values) of the elements of every design's smooth margin (`smooth_elements` on arrays): its
+    refined local minima and ends of engagement beyond the walls, and the margin itself where it is a
+    grid value or there are none."""
+    cd = lg.cand
+    use = cd["counted"] & (cd["kind"] != 0)
+    rows, vals = cd["rows"][use], cd["value"][use]
+    nd = len(lg.margin)
+    has = np.bincount(rows, minlength=nd) > 0
+    add = np.nonzero(np.isfinite(lg.margin) & ((lg.margin_kind == 0) | ~has))[0]
+    return np.r_[rows, add], np.r_[vals, lg.margin[add]]
+
+
+def soft_extremes(rows, values, n: int, tau: float, sense: str) -> np.ndarray:
+    """`soft_extreme` of the values of each of n groups (rows: the group of each value), all at once;
+    NaN for a group without values."""
+    s = -1.0 if sense == "min" else 1.0
+    z = s * np.asarray(values, dtype=float) / tau
+    top = np.full(n, -np.inf)
+    np.maximum.at(top, rows, z)
+    total = np.bincount(rows, np.exp(z - top[rows]), minlength=n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = s * tau * (top + np.log(total))
+    return np.where(np.isfinite(top), out, np.nan)
 
 
 def smooth_metrics(result: BacklashResult, tau: float) -> dict[str, float]:

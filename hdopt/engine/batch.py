@@ -10,11 +10,12 @@ all designs is one vectorised call (`roots.bracketed_roots`, `roots.bounded_mini
 elementwise, so each design's numbers are those of its own `analyse` (the same brackets, the same
 formula functions of the model, the same circle fit `numerics.circles.fit_circles`).
 
-It computes the zone lengths (ZONE_KEYS) and the fitted profile's backlash metrics (FITTED_KEYS). The
-designs it does not handle go back to the caller with the reason: no conjugate profile, an undercut
-conjugate CS, or any failure of the fitted profile (too few points, overlapping circles, not monotonic);
-a whole chunk where the batched path raises (an error it does not expect: "batch_error"), and every
-design where the wave generator does not exist.
+It computes every metric of summary.json for every design, against the CS profiles asked for: the
+zones, the conjugate CS (its undercut removed) and the fitted one, backlash per pair, the least gap and
+the margin; with full, also the fit's deviations, the double contact and each design's parts of an
+`analysis.Analysis` (`analysis.analyse` is this engine on a batch of one). The only designs without a
+result are invalid ones, with their rule: no tooth, no wave generator, no conjugate profile (and no
+fitted CS, where the caller needs it).
 """
 from __future__ import annotations
 
@@ -25,15 +26,23 @@ import numpy as np
 
 from ..errors import InvalidDesign
 from ..metrics import SUMMARY_METRICS
-from ..model.contact import HALF_PI, centre_velocity, hidden_intervals, segment_contact
-from ..model.gap import fitted_gap, fitted_overlap
+from ..model.contact import (
+    END_KINDS,
+    HALF_PI,
+    Contacts,
+    centre_velocity,
+    hidden_intervals,
+    segment_contact,
+)
+from ..model.gap import fitted_gap, fitted_overlap, sampled_gap, sampled_overlap
 from ..model.profile import FlexsplineTooth, segment_point
-from ..model.spline import fitted_from_circles
+from ..model.spline import ConjugateCS, check_fit_points, fitted_from_circles
 from ..model.wave import Kinematics, build_wave, to_s2
 from ..numerics.circles import fit_circles
-from ..numerics.intervals import measure_covered
+from ..numerics.intervals import measure_covered, union_intervals
 from ..numerics.roots import CONTACT_XTOL, bounded_minima, bracketed_roots
-from .backlash import least_gaps
+from .backlash import backlash_result, least_gaps, smooth_margin_elements, soft_extremes
+from .conjugate import Piece, Zones
 
 ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
              "conjugate_length_concave_mm": 2, "secondary_length_mm": "sec"}
@@ -41,9 +50,11 @@ FITTED_KEYS = {name: short for short, name in SUMMARY_METRICS.items()}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
 CONTACT_FIELDS = {0: ("O_a", "rho_a", "psi_a"), 1: ("gamma", "B", "l1"), 2: ("O_f", "rho_f", "l2", "gamma")}
 GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
+SAMPLED_BLOCK = 1024       # rows of the sampled gap per block: 1024 x n_gap_flank samples
 CHUNK = 1000               # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
 
 KNOT_TURN = 5              # knot kinds: 0 a grid pose (a run's end: the pose range's), 1-4 END_KINDS + 1, 5 a turn
+KIND_NAMES = ("range", *END_KINDS, "turn")   # the knot kinds as `conjugate.Piece.kinds` names them
 
 
 def _take(kin: Kinematics, idx) -> Kinematics:
@@ -55,24 +66,27 @@ def _col(kin: Kinematics) -> Kinematics:
 
 
 def handles(keys) -> bool:
-    """Whether the batch computes every metric key (name, CS profile or None) of keys."""
+    """Whether `derivatives.batch_grad` differentiates every metric key (name, CS profile or None) of keys:
+    the zone lengths and the fitted profile's backlash metrics."""
     return all((prof is None and name in ZONE_KEYS) or (prof == "fitted" and name in FITTED_KEYS)
                for name, prof in keys)
 
 
-def drive(base, numerics, designs, chunk: int, rule: list, prepare, put, record: bool = False) -> dict:
-    """Run the batch over designs (Design, or None: not finite) in chunks of `chunk`: each design that does
-    not exist gets its rule (rule[i]); each chunk's `Batch` runs, prepare(batch, result) works out what
-    the caller needs of it, and put(i, j, prepared) takes design i (the chunk's j-th). base and numerics:
-    what every design shares (the wave generator and the resolutions). Returns the designs the batch
-    leaves to the per-design path, with why: all of them where the wave generator does not exist, a
-    chunk's where it raises (an error it does not expect: "batch_error"), and each design the batch
-    hands back (`Batch.fallback`)."""
+def drive(base, numerics, designs, chunk: int, rule: list, prepare, put, require_fitted: bool = False,
+          **options) -> dict:
+    """Run the engine over designs (Design, or None: not finite) in chunks of `chunk` (`Batch(...,
+    **options)`): each design without a result gets its rule (rule[i]: the tooth does not exist, no
+    conjugate profile, with require_fitted no fitted CS, the wave generator does not exist); each chunk's
+    batch runs, prepare(batch, result) works out what the caller needs of it, and put(i, j, prepared)
+    takes design i (the chunk's j-th). base and numerics: what every design shares (the wave generator
+    and the resolutions). Returns the designs of the chunks that raised an error the engine does not
+    expect ({i: why}; their rule says so too)."""
     n = len(designs)
     try:
         shared = Shared(base, numerics)
-    except InvalidDesign as exc:              # the wave generator itself does not exist: per design
-        return {i: exc.rule for i in range(n)}
+    except InvalidDesign as exc:              # the wave generator itself does not exist
+        rule[:] = [exc.rule] * n
+        return {}
     teeth, idx = [], []
     for i, d in enumerate(designs):
         if d is None:
@@ -83,23 +97,27 @@ def drive(base, numerics, designs, chunk: int, rule: list, prepare, put, record:
             idx.append(i)
         except InvalidDesign as exc:
             rule[i] = exc.rule
-    fallback: dict[int, str] = {}
+    errors: dict[int, str] = {}
     for s in range(0, len(idx), chunk):
         ids = idx[s:s + chunk]
         try:
-            b = Batch(shared, teeth[s:s + chunk], record=record)
+            b = Batch(shared, teeth[s:s + chunk], **options)
             res = b.run()
             prepared = prepare(b, res)
-        except Exception as exc:  # noqa: BLE001 - a case the batched path does not handle: per design
-            fallback.update({i: f"batch_error: {type(exc).__name__}: {exc}" for i in ids})
+        except Exception as exc:  # noqa: BLE001 - an error the engine does not expect: those designs fail
+            why = f"engine_error: {type(exc).__name__}: {exc}"
+            for i in ids:
+                errors[i] = rule[i] = why
             continue
         for j, i in enumerate(ids):
-            why = res["fallback"].get(j)
+            why = res["invalid"].get(j)
+            if why is None and require_fitted and j in res["fitted_error"]:
+                why = res["fitted_error"][j].rule
             if why is not None:
-                fallback[i] = why
+                rule[i] = why
                 continue
             put(i, j, prepared)
-    return fallback
+    return errors
 
 
 class Shared:
@@ -119,7 +137,13 @@ class Shared:
 
 
 class Batch:
-    def __init__(self, shared: Shared, teeth: list[FlexsplineTooth], record: bool = False):
+    """The analysis of many designs (teeth) that share `shared`: profiles, the CS profiles whose backlash
+    it computes; full, also the deviations of the fitted CS, the double contact and each design's parts
+    of an `analysis.Analysis`; smoothing (mm), the smooth backlash maximum and margin instead of the exact
+    ones; record, what the derivatives need (`derivatives.batch_grad`)."""
+
+    def __init__(self, shared: Shared, teeth: list[FlexsplineTooth], record: bool = False,
+                 profiles=("fitted",), full: bool = False, smoothing: float = 0.0):
         self.sh, self.nd, self.teeth = shared, len(teeth), teeth
         arr = {f: np.array([getattr(t, f) for t in teeth]) for f in TOOTH_FIELDS}
         for f in ("O_a", "O_f", "B"):
@@ -127,8 +151,10 @@ class Batch:
         self.T = arr
         self.mid = {0: 0.5 * (arr["gamma"] + arr["psi_a"]), 2: 0.5 * (arr["gamma"] + arr["psi_d"])}
         self.bounds = {0: (np.zeros(self.nd), arr["l1"]), 1: (arr["l1"], arr["l2"]), 2: (arr["l2"], arr["l3"])}
-        self.fallback: dict[int, str] = {}
+        self.invalid: dict[int, str] = {}                  # designs without a result, and why
+        self.fitted_error: dict[int, InvalidDesign] = {}   # designs without a fitted CS, and why
         self.record, self.rec = record, {}
+        self.profiles, self.full, self.tau = tuple(profiles), full, float(smoothing)
 
     # -- per-element tooth and formulas --------------------------------------------------------------------
     def tooth(self, gid, fields=None):
@@ -146,8 +172,9 @@ class Batch:
             return segment_contact(seg, self.tooth(gid, CONTACT_FIELDS[seg]), kin, mid)
 
     def terms(self, seg, gid, kin, turn: bool = False):
-        """u and the four margin terms of `ConjugateSolver.margin_terms` (with turn: and the angle of the
-        arc's centre velocity, None for the line)."""
+        """u and the four conditions of a contact at the poses of kin (>= 0 each): on the segment (u - lo,
+        hi - u) and in the band; with turn, also the angle of the arc's `centre_velocity` (None for the
+        line), for the scan."""
         u, x, y = self.contact_u(seg, gid, kin)
         x2, y2 = to_s2(kin, x, y)
         r = np.hypot(x2, y2)
@@ -165,28 +192,97 @@ class Batch:
 
     # -- the pipeline ------------------------------------------------------------------------------------------
     def run(self) -> dict:
+        """{(metric, profile or None): (nd,) values in reported units, "invalid": {design: rule} (no
+        conjugate profile), "fitted_error": {design: InvalidDesign} (no fitted profile); with full, also
+        "parts": per design the parts of an `analysis.Analysis`}."""
+        P, KPH, KU, KK = self.pieces()
+        out: dict = {"invalid": self.invalid, "fitted_error": self.fitted_error}
+        zones = self.zones(P, KPH)
+        out.update(zones["metrics"])
+        C = self.contacts(P, KPH, KU)
+        prim = {k: v[C["branch"] == 1] for k, v in C.items()}
+        cs, cs_pts = self.conjugate_profiles(C, prim)
+        fitted = self.fit(cs, cs_pts)
+        basin = self.basin(prim)
+        results = {}
+        for prof in self.profiles:
+            metrics, results[prof] = self.backlash(prof, cs, fitted, basin)
+            out.update(metrics)
+        out[("cs_undercut", None)] = np.array([float(c.undercut) if c is not None else np.nan for c in cs])
+        for k, arc in enumerate(("concave", "convex")):
+            out[(f"fitted_cs_{arc}_radius", None)] = np.array(
+                [(f.concave_radius, f.convex_radius)[k] if f is not None else np.nan for f in fitted])
+        if self.full:
+            out[("fitted_cs_max_dev_um", None)] = np.array([f.max_dev * 1e3 if f is not None else np.nan
+                                                           for f in fitted])
+            out["parts"] = self.parts(P, KPH, KU, KK, zones, C, cs, fitted, results)
+            out[("double_contact_length_mm", None)] = np.array(
+                [p["double_contact_length"] if p is not None else np.nan for p in out["parts"]])
+        if self.record:
+            self.rec.update(P=P, KPH=KPH, KU=KU, KK=KK, prim=cs_pts,
+                            tables=[f.table if f is not None else None for f in fitted])
+        return out
+
+    def pieces(self):
+        """The monotone contact pieces of every segment of every design (`seg_pieces`), one flat table:
+        P (per piece: gid, seg, start and end knot, lo and hi u, curve), and the knots' poses, u and kinds."""
         pieces = [self.seg_pieces(seg) for seg in range(3)]
-        P = {k: np.concatenate([p[k] for p in pieces]) for k in ("gid", "seg", "start", "end")}
+        P = {k: np.concatenate([p[k] for p in pieces]) for k in ("gid", "seg", "start", "end", "run")}
         offs = np.cumsum([0] + [len(p["ph"]) for p in pieces])
-        P["start"] = P["start"] + np.repeat(offs[:-1], [len(p["gid"]) for p in pieces])
-        P["end"] = P["end"] + np.repeat(offs[:-1], [len(p["gid"]) for p in pieces])
+        counts = [len(p["gid"]) for p in pieces]
+        P["start"] = P["start"] + np.repeat(offs[:-1], counts)
+        P["end"] = P["end"] + np.repeat(offs[:-1], counts)
+        runs = np.cumsum([0] + [int(p["run"].max()) + 1 if len(p["run"]) else 0 for p in pieces])
+        P["run"] = P["run"] + np.repeat(runs[:-1], counts)
         KPH = np.concatenate([p["ph"] for p in pieces])
         KU = np.concatenate([p["u"] for p in pieces])
         KK = np.concatenate([p["kind"] for p in pieces])
         P["lo"] = np.minimum(KU[P["start"]], KU[P["end"]])
         P["hi"] = np.maximum(KU[P["start"]], KU[P["end"]])
-        out = {"fallback": self.fallback}
-        out.update(self.zones(P))
-        prim = self.primary_contacts(P, KPH, KU)
-        circles = self.fit(prim)
-        out.update(self.backlash(circles, self.basin(prim)))
-        if self.record:
-            self.rec.update(P=P, KPH=KPH, KU=KU, KK=KK, prim=prim, tables=circles)
-        return out
+        P["curve"] = self.curves(P, KPH, KU)
+        return P, KPH, KU, KK
+
+    @staticmethod
+    def curves(P, KPH, KU):
+        """The contact curve of each piece: the pieces of one run, joined with the runs of a neighbouring
+        segment that meet them at a junction (the same u, poses within 1e-9 rad), labelled by connected
+        components."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        n_run = int(P["run"].max()) + 1 if len(P["run"]) else 0
+        if n_run == 0:
+            return np.zeros(0, dtype=int)
+        # the ends of every piece: (design, segment, u, pose, run)
+        k = np.r_[P["start"], P["end"]]
+        g, s, r = np.tile(P["gid"], 2), np.tile(P["seg"], 2), np.tile(P["run"], 2)
+        u, f = KU[k], KPH[k]
+        order = np.lexsort((u, g))
+        g, s, r, u, f = g[order], s[order], r[order], u[order], f[order]
+        a, b = [], []
+        for lag in range(1, 7):                  # ends of one design at one u: a handful at most
+            i = np.arange(len(g) - lag)
+            j = i + lag
+            m = (g[i] == g[j]) & (u[i] == u[j]) & (np.abs(s[i] - s[j]) == 1) & (np.abs(f[i] - f[j]) < 1e-9)
+            a.append(r[i[m]])
+            b.append(r[j[m]])
+        a, b = np.concatenate(a), np.concatenate(b)
+        adj = coo_matrix((np.ones(len(a)), (a, b)), shape=(n_run, n_run))
+        _, label = connected_components(adj, directed=False)
+        return label[P["run"]]
 
     def seg_pieces(self, seg, levels: int = 5, split: int = 24, max_intervals: int = 64):
-        """The monotone pieces of segment seg of all designs (`ConjugateSolver.pieces` with `_seg_grid`):
-        flat knots (ph, u) and per piece its design, first and last knot."""
+        """The monotone pieces of segment seg of all designs: flat knots (ph, u, kind) and per piece its
+        design, first and last knot and run.
+
+        The contact's runs on the pose grid, the grid subdivided (`levels` times, `split` parts, at most
+        `max_intervals` intervals a design, the nearest to a contact first) wherever the contact crosses an
+        end of the segment between two poses that are both outside: a whole run of contacts can be shorter
+        than a grid step (near the major axis the contact may sweep a whole arc within a few hundredths of
+        a degree, and the arc's root may wrap beyond it within the same step, or turn back where the arc's
+        centre velocity turns fast). Each run's ends inside the pose range are refined to roots (their
+        kind: the condition that is zero there) and split at the turning points of u(phi1), each moved to
+        the exact extremum."""
         nd, sh = self.nd, self.sh
         npose = len(sh.grid)
         g2 = np.arange(nd)[:, None]
@@ -260,7 +356,7 @@ class Batch:
         if start.size == 0:                            # no design has a contact on this segment
             none = np.zeros(0, dtype=int)
             return {"gid": none, "seg": none, "start": none, "end": none, "ph": np.zeros(0), "u": np.zeros(0),
-                    "kind": none}
+                    "kind": none, "run": none}
         # the ends of the runs that are not the ends of the pose range, refined
         has_lo, has_hi = ~first[start], ~last[end]
         s_in, e_in = start[has_lo], end[has_hi]
@@ -273,7 +369,7 @@ class Batch:
 
         roots = bracketed_roots(margin, a, b, xtol=CONTACT_XTOL, subset=True)
         u_roots = self.contact_u(seg, gr, sh.wave.kinematics(roots, pose=False))[0]
-        # what ends each refined run end: the margin term that is zero there (ConjugateSolver._end_kind)
+        # what ends each refined run end: the condition that is zero there
         root_kind = 1 + np.argmin(np.abs(self.terms(seg, gr, sh.wave.kinematics(roots))[1]), axis=0)
         nrun = len(start)
         run_of_root = np.r_[np.nonzero(has_lo)[0], np.nonzero(has_hi)[0]]
@@ -294,10 +390,10 @@ class Batch:
         rgid = G[start]
         kg = rgid[kr]
         ku = self.on_segment(seg, kg, ku)
-        # a run that ends where its contact reaches an end of the segment ends there exactly
-        # (ConjugateSolver._end_u)
+        # a run that ends where its contact reaches an end of the segment ends there exactly (its pose is a
+        # root to CONTACT_XTOL)
         ku = np.where(kind == 1, self.bounds[seg][0][kg], np.where(kind == 2, self.bounds[seg][1][kg], ku))
-        # turning points of u(phi1), each moved to the exact extremum (ConjugateSolver._monotone)
+        # turning points of u(phi1), each moved to the exact extremum
         du = np.sign(np.diff(ku))
         same = kr[1:] == kr[:-1]
         du = np.where(same, du, np.nan)
@@ -332,25 +428,43 @@ class Batch:
         pair = kr[c[1:]] == kr[c[:-1]]
         p_start, p_end = c[:-1][pair], c[1:][pair]
         return {"gid": kg[p_start], "seg": np.full(len(p_start), seg), "start": p_start, "end": p_end,
-                "ph": kph, "u": ku, "kind": kind}
+                "ph": kph, "u": ku, "kind": kind, "run": kr[p_start]}
 
-    def zones(self, P) -> dict:
-        """Zone lengths from the pieces' u-ranges (`ConjugateSolver.zones`, the same measure)."""
-        out = {k: np.zeros(self.nd) for k in ZONE_KEYS}
+    def zones(self, P, KPH) -> dict:
+        """Zone metrics of every design (MODEL.md §5): the lengths from the pieces' u-ranges (covered once,
+        twice); the blank zone and the poses with contact from their pose spans.
+        Returns {"metrics": {(name, None): (nd,)}, "zones": [Zones] a design}."""
+        nd = self.nd
+        names = ("conjugate_length_convex_mm", "conjugate_length_tangent_mm", "conjugate_length_concave_mm")
+        out = {k: np.zeros(nd) for k in (*ZONE_KEYS, "blank_zone_deg", "contact_poses_deg")}
         order = np.argsort(P["gid"], kind="stable")
-        bounds = np.searchsorted(P["gid"][order], np.arange(self.nd + 1))
+        bounds = np.searchsorted(P["gid"][order], np.arange(nd + 1))
         lo, hi, seg = P["lo"].tolist(), P["hi"].tolist(), P["seg"].tolist()
-        for d in range(self.nd):
+        span = self.sh.wave.phi_of_phi1(np.c_[KPH[P["start"]], KPH[P["end"]]]).tolist()
+        zones = []
+        for d in range(nd):
             ps = order[bounds[d]:bounds[d + 1]].tolist()
-            by = [measure_covered([(lo[p], hi[p]) for p in ps if seg[p] == s], 1) for s in range(3)]
-            out["conjugate_length_mm"][d] = float(sum(by))
+            by = tuple(measure_covered([(lo[p], hi[p]) for p in ps if seg[p] == s], 1) for s in range(3))
+            secondary = measure_covered([(lo[p], hi[p]) for p in ps], 2)
+            union = union_intervals([tuple(span[p]) for p in ps])
+            gaps = [(union[i][1], union[i + 1][0]) for i in range(len(union) - 1)]
+            widest = max(gaps, key=lambda g: g[1] - g[0]) if gaps else None
+            z = Zones(conjugate_length=float(sum(by)), by_segment=by, secondary_length=secondary,
+                      blank_zone=float(widest[1] - widest[0]) if widest else 0.0, blank_between=widest,
+                      contact_poses=float(sum(b - a for a, b in union)), pose_intervals=tuple(union))
+            zones.append(z)
+            out["conjugate_length_mm"][d] = z.conjugate_length
             for s in range(3):
-                out[("conjugate_length_convex_mm", "conjugate_length_tangent_mm", "conjugate_length_concave_mm")[s]][d] = by[s]
-            out["secondary_length_mm"][d] = measure_covered([(lo[p], hi[p]) for p in ps], 2)
-        return {(k, None): v for k, v in out.items()}
+                out[names[s]][d] = by[s]
+            out["secondary_length_mm"][d] = secondary
+            out["blank_zone_deg"][d] = math.degrees(z.blank_zone)
+            out["contact_poses_deg"][d] = math.degrees(z.contact_poses)
+        return {"metrics": {(k, None): v for k, v in out.items()}, "zones": zones}
 
     def flank_points(self, P):
-        """`analysis.flank_points` of every design: a padded (nd, L) array (inf beyond each row's end)."""
+        """The flank points of every design at which contacts are reported: a uniform grid on the flank
+        plus every junction and every end of a contact piece, as a padded (nd, L) array (inf beyond each
+        row's end)."""
         nd, n = self.nd, self.sh.numerics.n_flank
         l3 = self.T["l3"]
         cnt = np.bincount(P["gid"], minlength=nd)
@@ -379,11 +493,14 @@ class Batch:
         self.FSRC[inside] = src[keep]
         return FP, L
 
-    def primary_contacts(self, P, KPH, KU):
-        """The primary contact (branch 1) of every flank point of every design (`ConjugateSolver.contacts`),
-        as flat arrays in (design, u) order: gid, u, seg, x2, y2."""
+    def contacts(self, P, KPH, KU):
+        """Every contact of every flank point of every design (the roots on each piece that covers it), as
+        flat arrays
+        in (design, u, pose) order: gid, u, seg, branch (1: primary), phi1, x2, y2, curve (of its piece),
+        src (where its flank point comes from, for the derivatives)."""
         sh = self.sh
         FP, L = self.flank_points(P)
+        self.FP, self.L = FP, L
         rows = FP[P["gid"]]
         ilo = (rows < P["lo"][:, None]).sum(axis=1)
         ihi = (rows <= P["hi"][:, None]).sum(axis=1)
@@ -431,17 +548,20 @@ class Batch:
 
             root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
         order = np.lexsort((root, qu, qg))
-        g, u, phi1, src = qg[order], qu[order], root[order], qsrc[order]
+        g, u, phi1, src, curve = qg[order], qu[order], root[order], qsrc[order], P["curve"][qp][order]
         if g.size == 0:                                # no flank point of any design in a piece
-            return {"gid": g, "u": u, "seg": g, "x2": u, "y2": u, "phi1": u, "src": g}
+            return {"gid": g, "u": u, "seg": g, "branch": g, "x2": u, "y2": u, "phi1": u, "src": g, "curve": g}
         newg = np.r_[True, g[1:] != g[:-1]]
+        # the same contact reached from two pieces (a junction or a turning point): keep one
         dup = np.r_[False, (np.diff(u) == 0.0) & (np.abs(np.diff(phi1)) < 1e-9)] & ~newg
-        g, u, phi1, src = g[~dup], u[~dup], phi1[~dup], src[~dup]
+        g, u, phi1, src, curve = g[~dup], u[~dup], phi1[~dup], src[~dup], curve[~dup]
         first = np.r_[True, (np.diff(u) != 0.0) | (g[1:] != g[:-1])]
-        g, u, phi1, src = g[first], u[first], phi1[first], src[first]
+        idx = np.arange(len(u))
+        branch = idx - np.maximum.accumulate(np.where(first, idx, 0)) + 1
         seg, x1, y1 = self.flank_point(g, u)
         x2, y2 = to_s2(sh.wave.kinematics(phi1), x1, y1)
-        return {"gid": g, "u": u, "seg": seg, "x2": x2, "y2": y2, "phi1": phi1, "src": src}
+        return {"gid": g, "u": u, "seg": seg, "branch": branch, "x2": x2, "y2": y2, "phi1": phi1, "src": src,
+                "curve": curve}
 
     def flank_point(self, g, u):
         """(segment, x1, y1) of the flank points u of designs g (`FlexsplineTooth.point`; any shape)."""
@@ -450,41 +570,51 @@ class Batch:
         parts = [segment_point(s, t, u) for s in range(3)]
         return seg, np.choose(seg, [p[0] for p in parts]), np.choose(seg, [p[1] for p in parts])
 
-    def fit(self, c) -> dict:
-        """The fitted CS of every design (`spline.fit_cs`), the circles by a batched Gauss-Newton."""
+    def design_contacts(self, C, d) -> Contacts:
+        """The contacts of design d as `Contacts`."""
+        lo, hi = np.searchsorted(C["gid"], [d, d + 1])
+        sl = slice(lo, hi)
+        return Contacts(C["u"][sl], C["seg"][sl], C["branch"][sl], self.sh.wave.phi_of_phi1(C["phi1"][sl]),
+                        C["phi1"][sl], C["x2"][sl], C["y2"][sl], C["curve"][sl])
+
+    def conjugate_profiles(self, C, prim):
+        """The conjugate CS of every design (`spline.ConjugateCS.from_contacts`: undercut parts removed),
+        None where it has fewer than two points (the design is invalid: rule no_conjugate_profile); and
+        the primary contacts that make the profiles, flat (those the fit and its derivatives read)."""
+        cs, keep = [None] * self.nd, np.zeros(len(prim["gid"]), dtype=bool)
+        for d in range(self.nd):
+            conj = ConjugateCS.from_contacts(self.design_contacts(C, d), self.FP[d, :self.L[d]])
+            lo, hi = np.searchsorted(prim["gid"], [d, d + 1])
+            keep[lo:hi] = np.isin(prim["u"][lo:hi], conj.u)
+            if len(conj.u) < 2:
+                self.invalid[d] = "no_conjugate_profile"
+                continue
+            cs[d] = conj
+        return cs, {k: v[keep] for k, v in prim.items()}
+
+    def fit(self, cs, c) -> list:
+        """The fitted CS of every design (`spline.fit_cs`; None where it does not exist, the reason in
+        fitted_error), the circles of all designs by one batched Gauss-Newton (`circles.fit_circles`,
+        each design's numbers its own); the deviations from the conjugate CS with full only."""
         nd = self.nd
-        g = c["gid"]
-        n_pts = np.bincount(g, minlength=nd)
-        R = np.hypot(c["x2"], c["y2"])
-        same = g[1:] == g[:-1]
-        firstR = np.zeros(nd)
-        firstR[g[::-1]] = R[::-1]
-        up = same & (np.diff(R) > 1e-12 * firstR[g[1:]])
-        undercut = np.bincount(g[1:][up], minlength=nd) > 0
-        for d in np.nonzero(n_pts < 2)[0]:
-            self.fallback[int(d)] = "no_conjugate_profile"
-        for d in np.nonzero(undercut & (n_pts >= 2))[0]:
-            self.fallback[int(d)] = "cs_undercut"
-        seg = c["seg"]
+        g, seg = c["gid"], c["seg"]
         n1 = np.bincount(g[seg == 0], minlength=nd)
         n2 = np.bincount(g[seg == 2], minlength=nd)
-        for d in np.nonzero((n1 < 5) | (n2 < 5))[0]:
-            self.fallback.setdefault(int(d), "fitted_too_few_points")
         m = seg != 1
-        grp = 2 * g[m] + (seg[m] == 2)
-        K, rad = fit_circles(c["x2"][m], c["y2"][m], grp, 2 * nd)
-        tables = [None] * nd
+        K, rad = fit_circles(c["x2"][m], c["y2"][m], 2 * g[m] + (seg[m] == 2), 2 * nd)
+        fitted = [None] * nd
         for d in range(nd):
-            if d in self.fallback:
+            if cs[d] is None:
                 continue
             try:
-                f = fitted_from_circles(None, self.sh.band, (K[0][2 * d], K[1][2 * d]), rad[2 * d],
-                                        (K[0][2 * d + 1], K[1][2 * d + 1]), rad[2 * d + 1], (n1[d], n2[d]))
+                check_fit_points(int(n1[d]), int(n2[d]))
+                fitted[d] = fitted_from_circles(cs[d] if self.full else None, self.sh.band,
+                                                (K[0][2 * d], K[1][2 * d]), rad[2 * d],
+                                                (K[0][2 * d + 1], K[1][2 * d + 1]), rad[2 * d + 1],
+                                                (int(n1[d]), int(n2[d])))
             except InvalidDesign as exc:
-                self.fallback[d] = exc.rule
-                continue
-            tables[d] = f.table
-        return tables
+                self.fitted_error[d] = exc
+        return fitted
 
     def basin(self, c):
         """(nd, 2): phi1 of each design's first and last primary contact (NaN: none)."""
@@ -494,53 +624,81 @@ class Batch:
         out = np.c_[lo, hi]
         return np.where(np.isfinite(out), out, np.nan)
 
-    # -- backlash on the fitted CS ---------------------------------------------------------------------------
-    def backlash(self, tables, basin) -> dict:
+    # -- backlash, least gap, margin ---------------------------------------------------------------------------
+    def backlash(self, prof, cs, fitted, basin):
+        """The backlash metrics of every design against CS profile prof ("fitted": the exact gap;
+        "conjugate": the sampled one): (metrics {(name, prof): (nd,)}, what `parts` needs of them)."""
         nd, sh = self.nd, self.sh
-        ok = np.array([t is not None for t in tables])
-        dummy = next((t for t in tables if t is not None), None)
-        out = {(name, "fitted"): np.full(nd, np.nan) for name in FITTED_KEYS}
-        if dummy is None:
-            return out
+        names = (*FITTED_KEYS, "interference_at_phi_deg", "least_gap_at_phi_deg", "engaged_pairs")
+        out = {(name, prof): np.full(nd, np.nan) for name in names}
+        flanks = [f.table if f is not None else None for f in (fitted if prof == "fitted" else cs)]
+        dd = np.nonzero([f is not None for f in flanks])[0]
+        if dd.size == 0:
+            return out, None
+        if prof == "fitted":
+            self.set_fitted(flanks)
+            gap_at, overlap, zoom = self.gap_at, self.overlap, self.gap_slope
+        else:
+            self.set_sampled(flanks)
+            gap_at, overlap, zoom = self.sampled_gap, self.sampled_overlap, self.sampled_gap
+        nj = len(sh.phi1_j)
+        rd = np.repeat(dd, 2 * nj)
+        pose = np.tile(np.arange(2 * nj), len(dd))
+        if prof == "fitted":
+            ex = self.fitted_gap(rd, _take(sh.kin_pairs, pose), ("gap", "u", "seg", "kind"))
+            gp = sh.design.r_c * ex["gap"]
+            if self.record:
+                self.rec["pairs"] = {"dd": dd, "rows": rd, "pose": pose, **ex}
+        else:
+            gp = self.sampled_gap(rd, np.r_[sh.phi1_j, -sh.phi1_j][pose])
+        gp = gp.reshape(len(dd), 2 * nj)
+        g_r, g_l = gp[:, :nj], gp[:, nj:]
+        engaged = np.isfinite(g_r) & np.isfinite(g_l)
+        blash = np.where(engaged, g_r + g_l, np.nan)
+        stats = np.full((len(dd), 3), np.nan)
+        for row in range(len(dd)):
+            e = blash[row][engaged[row]]
+            if e.size:
+                stats[row] = e.max(), e.mean(), e.std()
+        for k, name in enumerate(("backlash_max_um", "backlash_mean_um", "backlash_std_um")):
+            out[(name, prof)][dd] = stats[:, k] * 1e3
+        out[("engaged_pairs", prof)][dd] = engaged.sum(axis=1)
+        # over the path: the grid, the ends of engagement and the zoomed local minima
+        ng = len(sh.gap_grid)
+        rd = np.repeat(dd, ng)
+        if prof == "fitted":
+            curve = self.gap(rd, _take(sh.kin_gap, np.tile(np.arange(ng), len(dd))))
+        else:
+            curve = self.sampled_gap(rd, np.tile(sh.gap_grid, len(dd)))
+        curve = curve.reshape(len(dd), ng)
+        lg = least_gaps(sh.gap_grid, curve, basin[dd], sh.numerics.contact_tolerance,
+                        lambda r, x: gap_at(dd[r], x), lambda r, x: overlap(dd[r], x), lambda r, x: zoom(dd[r], x))
+        phi = sh.wave.phi_of_phi1
+        out[("interference_margin_um", prof)][dd] = lg.margin * 1e3
+        out[("least_gap_um", prof)][dd] = lg.least * 1e3
+        out[("interference_at_phi_deg", prof)][dd] = np.degrees(phi(lg.margin_phi1))
+        out[("least_gap_at_phi_deg", prof)][dd] = np.degrees(phi(lg.least_phi1))
+        if self.tau > 0.0:
+            out[("backlash_max_um", prof)][dd] = soft_extremes(np.nonzero(engaged)[0], blash[engaged], len(dd),
+                                                              self.tau, "max") * 1e3
+            out[("interference_margin_um", prof)][dd] = soft_extremes(*smooth_margin_elements(lg), len(dd),
+                                                                     self.tau, "min") * 1e3
+        if self.record and prof == "fitted":
+            self.rec["least_gaps"] = {"dd": dd, "margin": (lg.margin_phi1, lg.margin_kind),
+                                      "least_gap": (lg.least_phi1, lg.least_kind)}
+        return out, {"dd": dd, "g_r": g_r, "g_l": g_l, "curve": curve, "lg": lg, "stats": stats}
+
+    def set_fitted(self, tables):
+        """The fitted CS flanks the exact gap reads (a design without one takes another's, unused)."""
+        dummy = next(t for t in tables if t is not None)
         tabs = [t if t is not None else dummy for t in tables]
         self.cs_K = np.array([t.constants for t in tabs])                  # (nd, 3, 5)
         self.cs_rt = np.array([t.r_tangent for t in tabs])                 # (nd, 2)
         self.cs_lo = np.array([t.span[0] for t in tabs])
         self.cs_hi = np.array([t.span[1] for t in tabs])
-        dd = np.nonzero(ok)[0]
-        nj = len(sh.phi1_j)
-        # tooth pairs
-        rd = np.repeat(dd, 2 * nj)
-        pose = np.tile(np.arange(2 * nj), len(dd))
-        ex = self.fitted_gap(rd, _take(sh.kin_pairs, pose), ("gap", "u", "seg", "kind"))
-        gp = (self.sh.design.r_c * ex["gap"]).reshape(len(dd), 2 * nj)
-        if self.record:
-            self.rec["pairs"] = {"dd": dd, "rows": rd, "pose": pose, **ex}
-        g_r, g_l = gp[:, :nj], gp[:, nj:]
-        engaged = np.isfinite(g_r) & np.isfinite(g_l)
-        blash = np.where(engaged, g_r + g_l, np.nan)
-        for row, d in enumerate(dd):
-            e = blash[row][engaged[row]]
-            if e.size:
-                for k, v in (("max", e.max()), ("mean", e.mean()), ("std", e.std())):
-                    out[("backlash_" + k + "_um", "fitted")][d] = float(v) * 1e3
-        # the least gap: the grid, the ends of engagement and the zoomed local minima
-        ng = len(sh.gap_grid)
-        rd = np.repeat(dd, ng)
-        pose = np.tile(np.arange(ng), len(dd))
-        curve = self.gap(rd, _take(sh.kin_gap, pose)).reshape(len(dd), ng)
-        lg = least_gaps(sh.gap_grid, curve, basin[dd], sh.numerics.contact_tolerance,
-                        lambda r, x: self.gap_at(dd[r], x), lambda r, x: self.overlap(dd[r], x),
-                        lambda r, x: self.gap_slope(dd[r], x))
-        out[("interference_margin_um", "fitted")][dd] = lg.margin * 1e3
-        out[("least_gap_um", "fitted")][dd] = lg.least * 1e3
-        if self.record:
-            self.rec["least_gaps"] = {"dd": dd, "margin": (lg.margin_phi1, lg.margin_kind),
-                                      "least_gap": (lg.least_phi1, lg.least_kind)}
-        return out
 
     def fitted_gap(self, rd, kin, keys=("gap", "overlap")) -> dict:
-        """`backlash.fitted_gap` of design rd[i] at the pose of kin[i], in blocks of GAP_BLOCK rows."""
+        """`gap.fitted_gap` of design rd[i] at the pose of kin[i], in blocks of GAP_BLOCK rows."""
         out = []
         for b0 in range(0, len(rd), GAP_BLOCK):
             sl = slice(b0, b0 + GAP_BLOCK)
@@ -550,17 +708,105 @@ class Batch:
         return {k: np.concatenate([o[k] for o in out]) for k in keys}
 
     def gap(self, rd, kin):
-        """gap_R (mm) of design rd[i] at the pose of kin[i] (NaN where not engaged): `GapModel.gap`."""
+        """gap_R (mm) of design rd[i] at the pose of kin[i] against the fitted CS (NaN: not engaged)."""
         return self.sh.design.r_c * self.fitted_gap(rd, kin)["gap"]
 
     def overlap(self, rd, phi1):
-        """`backlash.fitted_overlap` of designs rd at poses phi1."""
+        """`gap.fitted_overlap` of designs rd at poses phi1."""
         return fitted_overlap(self.tooth(rd), self.sh.wave.kinematics(phi1), self.cs_lo[rd], self.cs_hi[rd])
 
     def gap_slope(self, rd, phi1):
-        """(gap_R (mm), d gap_R / d phi1) of designs rd at poses phi1 (`GapModel.gap_slope`)."""
+        """(gap_R (mm), d gap_R / d phi1) of designs rd at poses phi1 against the fitted CS."""
         out = self.fitted_gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)), ("gap", "slope"))
         return self.sh.design.r_c * out["gap"], self.sh.design.r_c * out["slope"]
 
     def gap_at(self, rd, phi1):
         return self.gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)))
+
+    def set_sampled(self, tables):
+        """The conjugate CS tables and the FS flank samples the sampled gap reads (n_gap_flank points
+        uniform in u, as `backlash.GapModel`)."""
+        n_u = self.sh.numerics.n_gap_flank
+        u = np.linspace(0.0, self.T["l3"], n_u, axis=-1)
+        _, self.sx1, self.sy1 = self.flank_point(np.repeat(np.arange(self.nd)[:, None], n_u, axis=1), u)
+        self.s_tab = tables
+        self.s_lo = np.array([t.span[0] if t is not None else np.nan for t in tables])
+        self.s_hi = np.array([t.span[1] if t is not None else np.nan for t in tables])
+
+    def sampled_xy(self, rd, phi1):
+        kin = self.sh.wave.kinematics(np.asarray(phi1, dtype=float)[:, None])
+        return to_s2(kin, self.sx1[rd], self.sy1[rd])
+
+    def sampled_gap(self, rd, phi1):
+        """gap_R (mm) of design rd[i] at pose phi1[i] against its conjugate CS, from the flank samples
+        (`gap.gap_candidates`; NaN: not engaged), in blocks of rows."""
+        phi1 = np.asarray(phi1, dtype=float)
+        out = np.full(len(rd), np.nan)
+        for b0 in range(0, len(rd), SAMPLED_BLOCK):
+            sl = slice(b0, b0 + SAMPLED_BLOCK)
+            r = rd[sl]
+            x2, y2 = self.sampled_xy(r, phi1[sl])
+
+            def theta_at(R, rows, r=r):
+                th = np.empty_like(R)
+                for d in np.unique(r[rows]):
+                    m = r[rows] == d
+                    th[m] = self.s_tab[d].theta_at(R[m])
+                return th
+
+            out[sl] = sampled_gap(x2, y2, self.s_lo[r], self.s_hi[r], theta_at, self.sh.design.r_c)
+        return out
+
+    def sampled_overlap(self, rd, phi1):
+        """The common radial span of the flank samples and the conjugate CS of designs rd at poses phi1."""
+        return sampled_overlap(*self.sampled_xy(rd, phi1), self.s_lo[rd], self.s_hi[rd])
+
+    # -- the parts of an Analysis -------------------------------------------------------------------------
+    def parts(self, P, KPH, KU, KK, zones, C, cs, fitted, results) -> list:
+        """Per design: the parts of `analysis.Analysis` (None for an invalid design)."""
+        wave, tol = self.sh.wave, self.sh.numerics.contact_tolerance
+        out = [None] * self.nd
+        order = np.argsort(P["gid"], kind="stable")
+        bounds = np.searchsorted(P["gid"][order], np.arange(self.nd + 1))
+        phi_j = np.arange(self.sh.design.z_f // 4 + 1) * 2.0 * math.pi / self.sh.design.z_f
+        rows = {prof: {int(d): i for i, d in enumerate(r["dd"])} if r is not None else {}
+                for prof, r in results.items()}
+        for d in range(self.nd):
+            if cs[d] is None:
+                continue
+            pieces = tuple(Piece(int(P["seg"][p]), KPH[P["start"][p]:P["end"][p] + 1].copy(),
+                                 KU[P["start"][p]:P["end"][p] + 1].copy(),
+                                 (KIND_NAMES[KK[P["start"][p]]], KIND_NAMES[KK[P["end"][p]]]), int(P["curve"][p]))
+                           for p in order[bounds[d]:bounds[d + 1]])
+            contacts = self.design_contacts(C, d)
+            double, dist = double_contact(contacts, cs[d], tol)
+            backlash = {}
+            for prof in ("conjugate", "fitted"):
+                i = rows.get(prof, {}).get(d)
+                if i is None:
+                    backlash[prof] = None
+                    continue
+                r = results[prof]
+                backlash[prof] = backlash_result(phi_j, r["g_r"][i], r["g_l"][i], r["stats"][i], r["lg"], i,
+                                                 self.sh.gap_grid, r["curve"][i], wave)
+            out[d] = {"tooth": self.teeth[d], "pieces": pieces, "contacts": contacts, "zones": zones["zones"][d],
+                      "double_contact_length": double, "secondary_distance": dist, "conjugate_cs": cs[d],
+                      "fitted_cs": fitted[d], "fitted_error": self.fitted_error.get(d), "backlash": backlash}
+        return out
+
+
+def double_contact(c: Contacts, conj: ConjugateCS, tol: float):
+    """Arc length of flank whose secondary contact lies within tol of the conjugate CS (trapezoid in u),
+    and each secondary contact's distance (mm) to it."""
+    sec = c.branch == 2
+    dist = conj.distance(c.x2[sec], c.y2[sec]) if sec.any() else np.zeros(0)
+    us = c.u[sec]
+    close = (dist <= tol).astype(float)
+    if len(us) < 2:
+        return 0.0, dist
+    # neighbouring secondary points are one stretch when no flank point without one lies between them
+    all_u = np.unique(c.u)
+    pos = np.searchsorted(all_u, us)
+    adjacent = np.diff(pos) == 1
+    length = float(np.sum(np.diff(us) * 0.5 * (close[:-1] + close[1:]) * adjacent))
+    return length, dist

@@ -84,3 +84,20 @@ def segment_contact(seg: int, t, kin, mid, xp=np):
     if seg == 0:
         return t.rho_a * (t.psi_a - psi), centre[0] + t.rho_a * xp.cos(psi), centre[1] + t.rho_a * xp.sin(psi)
     return t.l2 + t.rho_f * (psi - t.gamma), centre[0] - t.rho_f * xp.cos(psi), centre[1] - t.rho_f * xp.sin(psi)
+
+
+def conjugate_residual(tooth, wave, u, phi1):
+    """The conjugate condition f(u, phi1) = n1 . (W21^T dM21/dphi1 r1) evaluated from r1(u), n1(u) and the
+    motion of the wave generator (mm per rad): zero at a contact (MODEL.md §5)."""
+    x, y, nx, ny = tooth.point_normal(u)
+    kin = wave.kinematics(np.asarray(phi1, dtype=float))
+    vx, vy = velocity_s1(kin)
+    return nx * (kin.dbeta * y + vx) + ny * (vy - kin.dbeta * x)
+
+
+def contact_on_segment(tooth, wave, seg: int, phi1):
+    """(u, x1, y1) of the contact of segment seg of tooth at poses phi1 (`segment_contact`)."""
+    mid = (0.5 * (tooth.gamma + tooth.psi_a), None, 0.5 * (tooth.gamma + tooth.psi_d))[seg]
+    kin = wave.kinematics(np.asarray(phi1, dtype=float), pose=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return segment_contact(seg, tooth, kin, mid)

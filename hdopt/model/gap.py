@@ -52,6 +52,22 @@ def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
     return out, engaged
 
 
+def sampled_gap(x2, y2, lo_cs, hi_cs, theta_at, r_c: float):
+    """gap_R (mm) from the FS flank samples x2, y2 (n_pose, n_u) in S2 against a tabulated CS flank
+    spanning [lo_cs, hi_cs] (`gap_candidates`: the least of its candidates times r_c), NaN where the
+    flanks share no radius."""
+    cands, engaged = gap_candidates(x2, y2, lo_cs, hi_cs, theta_at)
+    best = np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
+    return np.where(engaged, r_c * best, np.nan)
+
+
+def sampled_overlap(x2, y2, lo_cs, hi_cs):
+    """The length of the common radial span of the FS flank samples x2, y2 (n_pose, n_u) and a CS flank
+    spanning [lo_cs, hi_cs] (negative: none)."""
+    R = np.hypot(x2, y2)
+    return np.minimum(R.max(axis=1), hi_cs) - np.maximum(R.min(axis=1), lo_cs)
+
+
 def _edge_value(R, th, edge, theta_cs_edge):
     n = R.shape[1]
     k = np.clip((R > edge[:, None]).sum(axis=1), 1, n - 1)   # R[k-1] > edge >= R[k] where monotone

@@ -269,12 +269,17 @@ def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> F
     g1 = cs.segment == 0          # FS convex arc -> CS concave arc
     g2 = cs.segment == 2          # FS concave arc -> CS convex arc
     n1, n2 = int(g1.sum()), int(g2.sum())
-    if n1 < min_points or n2 < min_points:
-        raise InvalidDesign("fitted_too_few_points",
-                            f"{n1} and {n2} conjugate points on the two arcs; the fit needs {min_points} each")
+    check_fit_points(n1, n2, min_points)
     K1, R1 = fit_circle(cs.x2[g1], cs.y2[g1])
     K2, R2 = fit_circle(cs.x2[g2], cs.y2[g2])
     return fitted_from_circles(cs, band, K1, R1, K2, R2, (n1, n2))
+
+
+def check_fit_points(n1: int, n2: int, min_points: int = 5) -> None:
+    """InvalidDesign (fitted_too_few_points) unless both arcs have min_points conjugate points to fit."""
+    if n1 < min_points or n2 < min_points:
+        raise InvalidDesign("fitted_too_few_points",
+                            f"{n1} and {n2} conjugate points on the two arcs; the fit needs {min_points} each")
 
 
 def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R1, K2, R2, n_fit) -> FittedCS:

@@ -33,6 +33,7 @@ from ..errors import ConfigError, InvalidDesign
 from ..metrics import SUMMARY_METRICS, flat_metrics, resolve
 
 DEG = math.pi / 180.0
+FULL_ONLY = {"double_contact_length_mm", "fitted_cs_max_dev_um"}   # metrics of the engine's full mode only
 CACHE_SIZE = 512                # ~100 kB an analysis
 # metrics with an exact derivative; the others may be evaluated but not differentiated
 DIFFERENTIABLE = {"conjugate_length_mm", "conjugate_length_convex_mm", "conjugate_length_tangent_mm",
@@ -75,7 +76,7 @@ class Objectives:
         self._profiles = tuple(sorted({p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}))
         self._model = None
         self._cache: OrderedDict = OrderedDict()   # the latest analyses (jacobian, the per-design evaluate)
-        self.last_fallback: dict = {}              # the designs the last batched call ran per design, and why
+        self.last_errors: dict = {}                # designs of the last batched call the engine failed on, why
 
     def __getstate__(self):
         # what a worker needs is the config; the CasADi graphs and the cache are rebuilt there
@@ -121,46 +122,36 @@ class Objectives:
         return flat[f"{prof}_{name}" if prof else name]
 
     def evaluate(self, X, backend: str = "numpy") -> Evaluation:
-        """F, G, valid, rule of the designs X (n, 3). backend "numpy": design-batched (`engine.batch`,
-        the numbers of `analyse`, many designs at once) where the objectives allow it, else per design;
-        "analyse": `analyse` design by design; "casadi": the values recomputed from the CasADi graphs."""
+        """F, G, valid, rule of the designs X (n, 3). backend "numpy": the engine on all designs at once
+        (`engine.batch`); "analyse": `analyse` design by design (the same engine, a batch of one each);
+        "casadi": the values recomputed from the CasADi graphs."""
         if backend not in ("numpy", "analyse", "casadi"):
             raise ConfigError("backend", backend, "must be numpy, analyse or casadi")
         if backend == "numpy":
             return self._evaluate_batched(X)
         return self._evaluate_each(X, backend)
 
-    def _batched(self, keys) -> bool:
-        """Whether `engine.batch` computes every metric of keys (no smoothing: its soft extremes are
-        per design)."""
-        from ..engine.batch import handles
-
-        return self.smoothing_um == 0.0 and handles([(name, prof) for name, prof, _ in keys])
-
     def _designs(self, X) -> list:
         return [self._design(x) if np.all(np.isfinite(x)) else None for x in X]
 
+    def _engine(self, record: bool = False) -> dict:
+        """The options of `engine.batch.drive` these objectives need."""
+        names = {name for name, _, _ in self._keys} | {name for (name, _, _), _ in self._bounds}
+        return {"profiles": self._profiles, "full": bool(names & FULL_ONLY), "record": record,
+                "smoothing": self.smoothing_um * 1e-3, "require_fitted": "fitted" in self._profiles}
+
     def _evaluate_batched(self, X, chunk: int | None = None) -> Evaluation:
-        """evaluate through `engine.batch` (many designs at once), the designs it leaves per design."""
+        """evaluate through the engine (`engine.batch`), many designs at once."""
         from ..engine.batch import CHUNK, drive
 
         X = np.atleast_2d(np.asarray(X, dtype=float))
         n, k, c = len(X), len(self.names), len(self._bounds)
         F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
         valid, rule = np.zeros(n, dtype=bool), [None] * n
-        if self._batched(self._keys + [key for key, _ in self._bounds]):
-            fallback = drive(self.base, self.numerics, self._designs(X), chunk or CHUNK, rule,
-                             lambda b, res: res,
-                             lambda i, j, res: self._put_row(i, lambda key: res[key[:2]][j], F, G, valid, rule))
-        else:
-            fallback = {i: "unsupported_objectives" for i in range(n)}
-        if fallback:
-            fb = sorted(fallback)
-            ev = self._evaluate_each(X[fb])
-            F[fb], G[fb], valid[fb] = ev.F, ev.G, ev.valid
-            for j, i in enumerate(fb):
-                rule[i] = ev.rule[j]
-        self.last_fallback = fallback
+        self.last_errors = drive(self.base, self.numerics, self._designs(X), chunk or CHUNK, rule,
+                                 lambda b, res: res,
+                                 lambda i, j, res: self._put_row(i, lambda key: res[key[:2]][j], F, G, valid, rule),
+                                 **self._engine())
         return Evaluation(F, G, valid, rule)
 
     def _evaluate_each(self, X, backend: str = "analyse") -> Evaluation:
@@ -235,27 +226,24 @@ class Objectives:
         return J * np.asarray(signs, dtype=float)[None, :, None] * per_variable[None, None, :]
 
     def _jacobian_batched(self, X, keys) -> np.ndarray:
-        """(n, len(keys), 3) d metric/dp (p = rho_a, rho_f, gamma [rad]) through `engine.batch` and
-        `derivatives.batch_grad` (many designs at once), the designs the batch leaves per design."""
+        """(n, len(keys), 3) d metric/dp (p = rho_a, rho_f, gamma [rad]) through the engine and
+        `derivatives.batch_grad` (many designs at once) where it differentiates every key (the zone
+        lengths and the fitted profile's backlash metrics, exact), else design by design (`Sensitivity`)."""
         from ..derivatives.batch_grad import BatchGradients
-        from ..engine.batch import CHUNK, drive
+        from ..engine.batch import CHUNK, drive, handles
 
         n = len(X)
         J = np.full((n, len(keys), 3), np.nan)
+        if self.smoothing_um > 0.0 or not handles([(name, prof) for name, prof, _ in keys]):
+            return self._jacobian_each(X, keys)
 
         def put(i, j, grads):
             for q, (name, prof, _) in enumerate(keys):
                 J[i, q] = grads[(name, prof)][j]
 
-        if self._batched(keys) and self._batched(self._keys + [key for key, _ in self._bounds]):
-            fallback = drive(self.base, self.numerics, self._designs(X), CHUNK, [None] * n,
-                             lambda b, res: BatchGradients(b, self.model).metrics(), put, record=True)
-        else:
-            fallback = {i: "unsupported_objectives" for i in range(n)}
-        if fallback:
-            fb = sorted(fallback)
-            J[fb] = self._jacobian_each(X[fb], keys)
-        self.last_fallback = fallback
+        self.last_errors = drive(self.base, self.numerics, self._designs(X), CHUNK, [None] * n,
+                                 lambda b, res: BatchGradients(b, self.model).metrics(), put,
+                                 **self._engine(record=True))
         return J
 
     def _jacobian_each(self, X, keys) -> np.ndarray:

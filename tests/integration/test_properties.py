@@ -6,7 +6,6 @@ import pytest
 
 from conftest import DESIGNS, cached_analysis
 from hdopt.engine.analysis import analyse
-from hdopt.engine.conjugate import ConjugateSolver
 
 LENGTHS = ("conjugate_length_mm", "secondary_length_mm", "double_contact_length_mm")
 PER_PROFILE_LENGTHS = ("backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um")
@@ -43,7 +42,6 @@ def test_scaling_all_lengths_scales_every_length_result(name, k):
 def test_left_flank_contacts_mirror_the_right_flank(name):
     """The mirrored flank (x1 -> -x1, nx -> -nx) satisfies the conjugate condition at -phi1."""
     a = cached_analysis(name)
-    solver = ConjugateSolver(a.tooth, a.wave, a.design.band)
     c = a.contacts
     x, y, nx, ny = a.tooth.point_normal(c.u)
     k = a.wave.kinematics(-c.phi1)
@@ -53,4 +51,3 @@ def test_left_flank_contacts_mirror_the_right_flank(name):
     assert np.max(np.abs(f_left)) < 1e-10
     X, Y = to_s2(k, -x, y)
     assert np.allclose(X, -c.x2, atol=1e-12) and np.allclose(Y, c.y2, atol=1e-12)
-    del solver

@@ -10,7 +10,7 @@ import hdopt
 from brute import BruteMesh
 from conftest import REPO
 from hdopt.engine.analysis import analyse
-from hdopt.engine.conjugate import ConjugateSolver
+from hdopt.model.contact import conjugate_residual
 from hdopt.model.design import seed_base
 from hdopt.errors import ConfigError, InvalidDesign
 from hdopt.problem.objectives import Objectives
@@ -81,9 +81,8 @@ def test_every_contact_satisfies_the_condition_on_every_wave(liu):
     for d in (liu[1].design, replace(seed_base(), wave_generator="cosine"),
               replace(seed_base(), wave_generator="cosine", kinematics="small_deformation")):
         a = analyse(d)
-        s = ConjugateSolver(a.tooth, a.wave, d.band)
         assert len(a.contacts.u) > 50
-        assert np.max(np.abs(s.residual(a.contacts.u, a.contacts.phi1))) < 1e-10
+        assert np.max(np.abs(conjugate_residual(a.tooth, a.wave, a.contacts.u, a.contacts.phi1))) < 1e-10
 
 
 def test_cosine_wave_is_inextensible():

@@ -80,8 +80,8 @@ def test_objectives_never_raise_and_never_pass_nan_as_valid(ra, rf, g):
 
 
 def _batch_errors(obj) -> dict:
-    """The designs of the latest batched evaluate that went per design because the batch path raised."""
-    return {i: why for i, why in obj.last_fallback.items() if why.startswith("batch_error")}
+    """The designs of the latest batched call the engine raised an unexpected error on."""
+    return dict(obj.last_errors)
 
 
 @st.composite
@@ -119,7 +119,7 @@ def test_objectives_over_wide_basic_dimensions_flag_every_invalid_design_with_it
     assert np.allclose(ev.F, each.F, rtol=1e-9, atol=0.0, equal_nan=True), (ev.F, each.F)
     # and the batched Jacobian the derivatives of Sensitivity design by design
     J, J_each = obj.jacobian(X), obj.jacobian(X, backend="analyse")
-    assert not [w for w in obj.last_fallback.values() if w.startswith("batch_error")]
+    assert not obj.last_errors
     assert np.array_equal(np.isnan(J), np.isnan(J_each))
     fin = np.isfinite(J_each)
     # floor: 1e-3 of the objective's largest derivative, and 1e-4 (um or mm per mm or deg): a design whose

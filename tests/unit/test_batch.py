@@ -1,5 +1,6 @@
-"""The batched engine (engine.batch, Objectives.evaluate's default path) gives the F, G, valid, rule of
-`analyse` design by design (backend="analyse").
+"""The engine run on many designs at once (Objectives.evaluate's default path) gives each design the F, G,
+valid, rule of its own batch of one (`analyse`, backend="analyse"): no design's numbers depend on the
+others in its batch.
 
 Strict: 1e-9 relative per element (no absolute floor), on 240 random designs across the optimisation bounds
 plus designs outside them (invalid ones included), for the default objectives and the least gap and the
@@ -42,14 +43,14 @@ def reference(obj):
 
 def rel_diff(a, b):
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(np.isnan(a) & np.isnan(b), 0.0, np.abs(a - b) / np.abs(b))
+        return np.where((np.isnan(a) & np.isnan(b)) | (a == b), 0.0, np.abs(a - b) / np.abs(b))
 
 
 def test_batch_equals_per_design_evaluate(obj, reference):
     X, ev = reference
     e = obj.evaluate(X)                                 # the default path: batched
     F, G, valid, rule = e.F, e.G, e.valid, e.rule
-    assert np.array_equal(F, obj._evaluate_batched(X).F, equal_nan=True) and obj.last_fallback == {}
+    assert np.array_equal(F, obj._evaluate_batched(X).F, equal_nan=True) and obj.last_errors == {}
     assert list(valid) == list(ev.valid) and rule == ev.rule
     assert ev.valid.sum() >= 200
     assert np.all(rel_diff(F, ev.F) <= RTOL), np.nanmax(rel_diff(F, ev.F), axis=0)
@@ -64,14 +65,20 @@ def test_small_chunks_give_the_same_numbers(obj, reference):
     assert np.all(rel_diff(F1, ev.F[:30]) <= RTOL)
 
 
-def test_unsupported_objectives_fall_back_to_the_per_design_path():
-    cfg = hdopt.load_config(REPO / "configs" / "seed_base.yaml")
-    obj = hdopt.Objectives(cfg, smoothing_um=0.01)
-    X = designs()[:3]
-    F = obj.evaluate(X).F
-    assert obj.last_fallback == {i: "unsupported_objectives" for i in range(3)}
-    ev = obj.evaluate(X, backend="analyse")
-    assert np.array_equal(F, ev.F, equal_nan=True)
+def test_every_metric_and_the_smooth_variant_in_the_batch_equal_the_per_design_ones():
+    """The metrics of the engine's full mode (double contact, the fit's deviation), the conjugate profile's
+    and the smooth maximum and margin: from the batch as from each design's own analysis."""
+    cfg = hdopt.load_config(REPO / "configs" / "seed_base.yaml", [
+        "optimise.objectives=[double_contact_length_mm, fitted_cs_max_dev_um, conjugate_backlash_max_um, "
+        "conjugate_interference_margin_um, fitted_interference_margin_um, blank_zone_deg]"])
+    X = designs()[:40]
+    for tau in (0.0, 0.05):
+        obj = hdopt.Objectives(cfg, smoothing_um=tau)
+        F = obj.evaluate(X).F
+        assert obj.last_errors == {}
+        ev = obj.evaluate(X, backend="analyse")
+        assert np.all(rel_diff(F, ev.F) <= 1e-12), np.nanmax(rel_diff(F, ev.F), axis=0)
+        assert np.isfinite(F[ev.valid]).all() and ev.valid.sum() >= 30
 
 
 def test_batched_jacobian_equals_the_per_design_derivatives(obj):
@@ -81,7 +88,7 @@ def test_batched_jacobian_equals_the_per_design_derivatives(obj):
 
     X = designs()[::4]
     J, J_each = obj.jacobian(X), obj.jacobian(X, backend="analyse")
-    assert obj.last_fallback == {}
+    assert obj.last_errors == {}
     assert np.array_equal(np.isnan(J), np.isnan(J_each))
     ok = np.isfinite(J_each).all(axis=(1, 2))
     assert ok.sum() >= 50

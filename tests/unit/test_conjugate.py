@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import DESIGNS, cached_analysis
-from hdopt.engine.conjugate import ConjugateSolver
+from hdopt.model.contact import contact_on_segment, conjugate_residual
 from hdopt.model.wave import to_s2
 
 
@@ -13,9 +13,8 @@ from hdopt.model.wave import to_s2
 def test_every_contact_satisfies_the_condition_and_lies_in_the_band(name):
     a = cached_analysis(name)
     c = a.contacts
-    solver = ConjugateSolver(a.tooth, a.wave, a.design.band)
     assert len(c.u) > 50
-    assert np.max(np.abs(solver.residual(c.u, c.phi1))) < 1e-10
+    assert np.max(np.abs(conjugate_residual(a.tooth, a.wave, c.u, c.phi1))) < 1e-10
     R = np.hypot(c.x2, c.y2)
     lo, hi = a.design.band
     assert np.all((R >= lo - 1e-10) & (R <= hi + 1e-10))
@@ -24,7 +23,6 @@ def test_every_contact_satisfies_the_condition_and_lies_in_the_band(name):
 
 def test_closed_form_condition_equals_finite_difference_of_the_motion(seed_analysis):
     a = seed_analysis
-    solver = ConjugateSolver(a.tooth, a.wave, a.design.band)
     rng = np.random.default_rng(3)
     u = rng.uniform(0, a.tooth.l3, 200)
     phi1 = rng.uniform(-1.5, 1.5, 200)
@@ -36,18 +34,17 @@ def test_closed_form_condition_equals_finite_difference_of_the_motion(seed_analy
     # the normal turned into S2, then back: f = n1 . W21^T dr2/dphi1
     cb, sb = np.cos(k.beta), np.sin(k.beta)
     n2x, n2y = cb * nx + sb * ny, -sb * nx + cb * ny
-    assert np.allclose(solver.residual(u, phi1), n2x * vx + n2y * vy, atol=1e-8)
+    assert np.allclose(conjugate_residual(a.tooth, a.wave, u, phi1), n2x * vx + n2y * vy, atol=1e-8)
 
 
 def test_closed_form_root_per_segment(seed_analysis):
     a = seed_analysis
-    solver = ConjugateSolver(a.tooth, a.wave, a.design.band)
     phi1 = np.linspace(-0.05, 0.8, 300)
     for seg, (lo, hi) in enumerate(((0, a.tooth.l1), (a.tooth.l1, a.tooth.l2), (a.tooth.l2, a.tooth.l3))):
-        u, _, _, _ = solver.contact_on_segment(seg, phi1)
+        u, _, _ = contact_on_segment(a.tooth, a.wave, seg, phi1)
         on = (u > lo) & (u < hi)
         assert on.any()
-        assert np.max(np.abs(solver.residual(u[on], phi1[on]))) < 1e-12
+        assert np.max(np.abs(conjugate_residual(a.tooth, a.wave, u[on], phi1[on]))) < 1e-12
 
 
 def test_branches_are_ordered_by_pose(seed_analysis):
