@@ -1,43 +1,102 @@
-"""The scalar metrics hdopt reports, by flat name (as study.csv names them), and their directions.
+"""The metric registry: every scalar metric hdopt reports, its unit, scale, sense and nature, in one place.
 
-`flat_metrics(analysis)` is the one place that flattens `Analysis.metrics()`; objectives, studies and
-optimisation runs read metrics through it. Unprefixed backlash names refer to `analysis.cs_profile`.
+Every path reads it: the engine reports its numbers in the metrics' units (`Metric.scale` turns the
+model's mm and rad into them), `flat_metrics(analysis)` flattens an `Analysis` under the flat names
+study.csv uses, the config checks objective names against it, the objectives take their senses, the
+metrics they can differentiate and the ones that need the engine's full mode from it. A per-profile
+metric is named `<profile>_<name>` flat (e.g. `fitted_backlash_std_um`); unprefixed, an objective or a
+constraint reads it against `analysis.cs_profile`.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
-ZONE = {
-    "conjugate_length_mm": "max", "conjugate_length_convex_mm": "max", "conjugate_length_tangent_mm": "max",
-    "conjugate_length_concave_mm": "max", "secondary_length_mm": "max", "double_contact_length_mm": "max",
-    "blank_zone_deg": "min", "contact_poses_deg": "max",
-}
-PER_PROFILE = {"backlash_max_um": "min", "backlash_mean_um": "min", "backlash_std_um": "min",
-               "interference_margin_um": "max", "least_gap_um": "max"}
-# the per-profile metrics by the short names the backlash summaries (and their derivatives) use
-SUMMARY_METRICS = {"max": "backlash_max_um", "mean": "backlash_mean_um", "std": "backlash_std_um",
-                   "margin": "interference_margin_um", "least_gap": "least_gap_um"}
-POSES = {"interference_margin_um": "interference_at_phi_deg", "least_gap_um": "least_gap_at_phi_deg"}
+UM_PER_MM = 1e3
+DEG_PER_RAD = 180.0 / math.pi
 PROFILES = ("conjugate", "fitted")
 
-SENSES: dict[str, str] = dict(ZONE)
-SENSES.update(PER_PROFILE)
-SENSES.update({f"{p}_{k}": v for p in PROFILES for k, v in PER_PROFILE.items()})
-SENSES["fitted_cs_max_dev_um"] = "min"
+
+@dataclass(frozen=True)
+class Metric:
+    name: str                  # flat name (without the profile prefix for a per-profile metric)
+    unit: str                  # the reported unit: mm, um, deg, or "" (a count, a flag)
+    scale: float               # reported = model value (mm, rad) * scale
+    sense: str | None          # "min" or "max" as an objective; None: not an objective
+    per_profile: bool = False  # one value per CS profile (conjugate, fitted)
+    differentiable: bool = False   # hdopt.Objectives has its exact Jacobian
+    full: bool = False         # only the engine's full mode computes it (the fit's deviations, double contact)
+    summary: str | None = None     # its short name in the backlash summaries and their derivatives
+    description: str = ""
+
+    def reported(self, value):
+        """A model value (mm, rad; or a count, a flag) in the reported unit."""
+        return value * self.scale if self.scale != 1.0 else value
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric("conjugate_length_mm", "mm", 1.0, "max", differentiable=True,
+           description="arc length of the flank with at least one contact"),
+    Metric("conjugate_length_convex_mm", "mm", 1.0, "max", differentiable=True, description="... on the convex arc"),
+    Metric("conjugate_length_tangent_mm", "mm", 1.0, "max", differentiable=True, description="... on the tangent"),
+    Metric("conjugate_length_concave_mm", "mm", 1.0, "max", differentiable=True, description="... on the concave arc"),
+    Metric("secondary_length_mm", "mm", 1.0, "max", differentiable=True,
+           description="arc length of the flank with at least two contacts (double conjugation)"),
+    Metric("double_contact_length_mm", "mm", 1.0, "max", full=True,
+           description="arc length whose secondary contact really touches the conjugate CS"),
+    Metric("blank_zone_deg", "deg", DEG_PER_RAD, "min", differentiable=True,
+           description="the widest interval of poses without contact between the first and the last"),
+    Metric("contact_poses_deg", "deg", DEG_PER_RAD, "max", differentiable=True,
+           description="the measure of the poses with a contact"),
+    Metric("backlash_max_um", "um", UM_PER_MM, "min", True, True, summary="max",
+           description="the largest backlash of the engaged tooth pairs"),
+    Metric("backlash_mean_um", "um", UM_PER_MM, "min", True, True, summary="mean",
+           description="the mean backlash of the engaged tooth pairs"),
+    Metric("backlash_std_um", "um", UM_PER_MM, "min", True, True, summary="std",
+           description="the population standard deviation of the engaged pairs' backlash (uniformity)"),
+    Metric("interference_margin_um", "um", UM_PER_MM, "max", True, True, summary="margin",
+           description="the least gap beyond the walls of the contact basin (< 0: interference)"),
+    Metric("least_gap_um", "um", UM_PER_MM, "max", True, True, summary="least_gap",
+           description="the least gap over every engaged pose"),
+    Metric("interference_at_phi_deg", "deg", DEG_PER_RAD, None, True, description="the margin's pose"),
+    Metric("least_gap_at_phi_deg", "deg", DEG_PER_RAD, None, True, description="the least gap's pose"),
+    Metric("engaged_pairs", "", 1.0, None, True, description="tooth pairs with both flanks engaged"),
+    Metric("fitted_cs_concave_radius", "mm", 1.0, None, description="the fitted CS's concave arc"),
+    Metric("fitted_cs_convex_radius", "mm", 1.0, None, description="the fitted CS's convex arc"),
+    Metric("fitted_cs_max_dev_um", "um", UM_PER_MM, "min", full=True,
+           description="the largest distance of the conjugate points from the fitted flank"),
+    Metric("cs_undercut", "", 1.0, None, description="1 where the conjugate CS undercuts itself"),
+)
+METRIC = {m.name: m for m in METRICS}
+
+
+def flat_names() -> list[str]:
+    """Every flat metric name, the per-profile ones once for each profile."""
+    return [f"{p}_{m.name}" if m.per_profile else m.name for m in METRICS for p in (PROFILES if m.per_profile else ("",))]
+
+
+# the names an objective or a constraint may use, with their senses (per-profile: also unprefixed)
+SENSES: dict[str, str] = {n: m.sense for m in METRICS if m.sense is not None
+                          for n in (m.name, *((f"{p}_{m.name}" for p in PROFILES) if m.per_profile else ()))}
+DIFFERENTIABLE = frozenset(m.name for m in METRICS if m.differentiable and m.sense is not None)
+FULL_ONLY = frozenset(m.name for m in METRICS if m.full)
+SUMMARY_METRICS = {m.summary: m.name for m in METRICS if m.summary}
+POSES = {"interference_margin_um": "interference_at_phi_deg", "least_gap_um": "least_gap_at_phi_deg"}
 
 DEFAULT_OBJECTIVES = ("backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm")
 DEFAULT_CONSTRAINTS = {"interference_margin_um": 0.0}      # MODEL.md §8: no interference outside the contact
 
 
 def resolve(name: str, cs_profile: str) -> tuple[str, str | None, str]:
-    """(profile-free key, profile or None, sense) of a metric name; KeyError if unknown."""
+    """(registry name, profile or None, sense) of a metric name an objective uses; KeyError if unknown."""
     sense = SENSES[name]
-    if name in PER_PROFILE:
-        return name, cs_profile, sense
+    if name in METRIC:
+        return name, (cs_profile if METRIC[name].per_profile else None), sense
     for p in PROFILES:
-        if name.startswith(p + "_") and name[len(p) + 1:] in PER_PROFILE:
-            return name[len(p) + 1:], p, sense
-    return name, None, sense
+        base = name[len(p) + 1:]
+        if name.startswith(p + "_") and base in METRIC and METRIC[base].per_profile:
+            return base, p, sense
+    raise KeyError(name)
 
 
 def flat_metrics(a) -> dict[str, float]:
@@ -48,7 +107,7 @@ def flat_metrics(a) -> dict[str, float]:
     for seg, v in m["conjugate_length_by_segment_mm"].items():
         out[f"conjugate_length_{seg}_mm"] = float(v)
     for p in PROFILES:
-        for k in (*PER_PROFILE, *POSES.values(), "engaged_pairs"):
+        for k in (x.name for x in METRICS if x.per_profile):
             out[f"{p}_{k}"] = float(m[p][k]) if m[p] is not None else math.nan
     f = a.fitted_summary()
     out["fitted_cs_concave_radius"] = f["concave"]["radius"] if f else math.nan

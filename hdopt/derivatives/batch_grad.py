@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine.batch import KNOT_TURN, ZONE_KEYS, Batch
-from ..metrics import SUMMARY_METRICS
+from ..metrics import METRIC, SUMMARY_METRICS
 from .sensitivity import (
     active_gap_grads,
     blocks,
@@ -271,5 +271,5 @@ class BatchGradients:
         out = {(k, None): v for k, v in self.zone_grads(ends).items()}
         dc = self.circle_grads(self.cs_point_grads(ends))
         for k, v in self.backlash_grads(dc).items():
-            out[(SUMMARY_METRICS[k], "fitted")] = v * 1e3
+            out[(SUMMARY_METRICS[k], "fitted")] = v * METRIC[SUMMARY_METRICS[k]].scale
         return out

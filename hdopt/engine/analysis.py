@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidDesign
+from ..metrics import METRIC, UM_PER_MM
 from ..model.contact import Contacts
 from ..model.design import Design, Numerics
 from ..model.profile import SEGMENTS, FlexsplineTooth
@@ -54,18 +55,16 @@ class Analysis:
         }
         for name in CS_PROFILES:
             b = self.backlash.get(name)
-            out[name] = None if b is None else {
-                "backlash_max_um": b.max * 1e3,
-                "backlash_mean_um": b.mean * 1e3,
-                "backlash_std_um": b.std * 1e3,
-                "interference_margin_um": b.margin.value * 1e3,
-                "interference_at_phi_deg": math.degrees(b.margin.phi),
-                "least_gap_um": b.least_gap.value * 1e3,
-                "least_gap_at_phi_deg": math.degrees(b.least_gap.phi),
-                "engaged_pairs": b.engaged_pairs,
-                "contact_basin_deg": [math.degrees(v) for v in b.basin],
-                "walls_deg": [_deg_or_none(v) for v in b.walls],
-            }
+            if b is None:
+                out[name] = None
+                continue
+            model = {"backlash_max_um": b.max, "backlash_mean_um": b.mean, "backlash_std_um": b.std,
+                     "interference_margin_um": b.margin.value, "interference_at_phi_deg": b.margin.phi,
+                     "least_gap_um": b.least_gap.value, "least_gap_at_phi_deg": b.least_gap.phi,
+                     "engaged_pairs": b.engaged_pairs}
+            out[name] = {k: METRIC[k].reported(v) for k, v in model.items()}
+            out[name].update(contact_basin_deg=[math.degrees(v) for v in b.basin],
+                             walls_deg=[_deg_or_none(v) for v in b.walls])
         return out
 
     def fitted_summary(self) -> dict | None:
@@ -75,9 +74,9 @@ class Analysis:
         return {
             "concave": {"radius": f.concave_radius, "centre": list(f.concave_centre)},
             "convex": {"radius": f.convex_radius, "centre": list(f.convex_centre)},
-            "max_dev_um": f.max_dev * 1e3,
-            "rms_dev_um": f.rms_dev * 1e3,
-            "max_dev_signed_um": [v * 1e3 for v in f.max_dev_signed],
+            "max_dev_um": f.max_dev * UM_PER_MM,
+            "rms_dev_um": f.rms_dev * UM_PER_MM,
+            "max_dev_signed_um": [v * UM_PER_MM for v in f.max_dev_signed],
             "tangent_points": [list(p) for p in f.tangent_points],
             "n_fit_points": list(f.n_fit),
         }

@@ -25,7 +25,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..errors import InvalidDesign
-from ..metrics import SUMMARY_METRICS
+from ..metrics import METRIC, SUMMARY_METRICS
 from ..model.contact import (
     END_KINDS,
     HALF_PI,
@@ -213,8 +213,8 @@ class Batch:
             out[(f"fitted_cs_{arc}_radius", None)] = np.array(
                 [(f.concave_radius, f.convex_radius)[k] if f is not None else np.nan for f in fitted])
         if self.full:
-            out[("fitted_cs_max_dev_um", None)] = np.array([f.max_dev * 1e3 if f is not None else np.nan
-                                                           for f in fitted])
+            out[("fitted_cs_max_dev_um", None)] = np.array(
+                [f.max_dev * METRIC["fitted_cs_max_dev_um"].scale if f is not None else np.nan for f in fitted])
             out["parts"] = self.parts(P, KPH, KU, KK, zones, C, cs, fitted, results)
             out[("double_contact_length_mm", None)] = np.array(
                 [p["double_contact_length"] if p is not None else np.nan for p in out["parts"]])
@@ -661,7 +661,7 @@ class Batch:
             if e.size:
                 stats[row] = e.max(), e.mean(), e.std()
         for k, name in enumerate(("backlash_max_um", "backlash_mean_um", "backlash_std_um")):
-            out[(name, prof)][dd] = stats[:, k] * 1e3
+            out[(name, prof)][dd] = stats[:, k] * METRIC[name].scale
         out[("engaged_pairs", prof)][dd] = engaged.sum(axis=1)
         # over the path: the grid, the ends of engagement and the zoomed local minima
         ng = len(sh.gap_grid)
@@ -674,15 +674,14 @@ class Batch:
         lg = least_gaps(sh.gap_grid, curve, basin[dd], sh.numerics.contact_tolerance,
                         lambda r, x: gap_at(dd[r], x), lambda r, x: overlap(dd[r], x), lambda r, x: zoom(dd[r], x))
         phi = sh.wave.phi_of_phi1
-        out[("interference_margin_um", prof)][dd] = lg.margin * 1e3
-        out[("least_gap_um", prof)][dd] = lg.least * 1e3
-        out[("interference_at_phi_deg", prof)][dd] = np.degrees(phi(lg.margin_phi1))
-        out[("least_gap_at_phi_deg", prof)][dd] = np.degrees(phi(lg.least_phi1))
+        for name, v in (("interference_margin_um", lg.margin), ("least_gap_um", lg.least),
+                        ("interference_at_phi_deg", phi(lg.margin_phi1)), ("least_gap_at_phi_deg", phi(lg.least_phi1))):
+            out[(name, prof)][dd] = v * METRIC[name].scale
         if self.tau > 0.0:
-            out[("backlash_max_um", prof)][dd] = soft_extremes(np.nonzero(engaged)[0], blash[engaged], len(dd),
-                                                              self.tau, "max") * 1e3
-            out[("interference_margin_um", prof)][dd] = soft_extremes(*smooth_margin_elements(lg), len(dd),
-                                                                     self.tau, "min") * 1e3
+            soft = {"backlash_max_um": soft_extremes(np.nonzero(engaged)[0], blash[engaged], len(dd), self.tau, "max"),
+                    "interference_margin_um": soft_extremes(*smooth_margin_elements(lg), len(dd), self.tau, "min")}
+            for name, v in soft.items():
+                out[(name, prof)][dd] = v * METRIC[name].scale
         if self.record and prof == "fitted":
             self.rec["least_gaps"] = {"dd": dd, "margin": (lg.margin_phi1, lg.margin_kind),
                                       "least_gap": (lg.least_phi1, lg.least_kind)}

@@ -13,6 +13,7 @@ import pandas as pd
 
 from .. import __version__
 from ..engine.analysis import CS_PROFILES, Analysis
+from ..metrics import UM_PER_MM
 from ..model.profile import SEGMENTS
 
 _UMASK = os.umask(0)
@@ -69,8 +70,8 @@ def summary(a: Analysis, config: dict | None = None) -> dict:
                   "A": list(t.A), "B": list(t.B), "C": list(t.C), "D": list(t.D)},
         "metrics": {**a.metrics(),
                     "blank_zone_between_deg": [math.degrees(v) for v in z.blank_between] if z.blank_between else None,
-                    "double_contact_distance_um": ([float(a.secondary_distance.min() * 1e3),
-                                                    float(a.secondary_distance.max() * 1e3)]
+                    "double_contact_distance_um": ([float(a.secondary_distance.min() * UM_PER_MM),
+                                                    float(a.secondary_distance.max() * UM_PER_MM)]
                                                    if a.secondary_distance.size else None)},
         "fitted_cs": a.fitted_summary(),
         "fitted_cs_error": None if a.fitted_error is None else {"rule": a.fitted_error.rule,
@@ -102,11 +103,11 @@ def frames(a: Analysis) -> dict[str, pd.DataFrame]:
                 rows.append((name, j, phi_deg, np.nan, np.nan, np.nan, False))
                 continue
             p = b.pairs
-            rows.append((name, j, phi_deg, p.gap_left[j] * 1e3, p.gap_right[j] * 1e3,
-                         p.backlash[j] * 1e3, bool(p.engaged[j])))
+            rows.append((name, j, phi_deg, p.gap_left[j] * UM_PER_MM, p.gap_right[j] * UM_PER_MM,
+                         p.backlash[j] * UM_PER_MM, bool(p.engaged[j])))
     bl = pd.DataFrame(rows, columns=["cs_profile", "j", "phi_deg", "gap_left_um", "gap_right_um",
                                      "backlash_um", "engaged"])
-    curves = [pd.DataFrame({"cs_profile": name, "phi_deg": np.degrees(b.curve_phi), "gap_right_um": b.curve_gap * 1e3})
+    curves = [pd.DataFrame({"cs_profile": name, "phi_deg": np.degrees(b.curve_phi), "gap_right_um": b.curve_gap * UM_PER_MM})
               for name in CS_PROFILES if (b := a.backlash.get(name)) is not None]
     gc = pd.concat(curves, ignore_index=True) if curves else pd.DataFrame(columns=["cs_profile", "phi_deg", "gap_right_um"])
     return {"fs_profile.csv": fs, "conjugate.csv": conj, "cs_conjugate.csv": csc, "backlash.csv": bl,

@@ -30,15 +30,18 @@ import numpy as np
 
 from ..engine.analysis import analyse
 from ..errors import ConfigError, InvalidDesign
-from ..metrics import SUMMARY_METRICS, flat_metrics, resolve
+from ..metrics import (
+    DIFFERENTIABLE,
+    FULL_ONLY,
+    METRIC,
+    SUMMARY_METRICS,
+    UM_PER_MM,
+    flat_metrics,
+    resolve,
+)
 
 DEG = math.pi / 180.0
-FULL_ONLY = {"double_contact_length_mm", "fitted_cs_max_dev_um"}   # metrics of the engine's full mode only
 CACHE_SIZE = 512                # ~100 kB an analysis
-# metrics with an exact derivative; the others may be evaluated but not differentiated
-DIFFERENTIABLE = {"conjugate_length_mm", "conjugate_length_convex_mm", "conjugate_length_tangent_mm",
-                  "conjugate_length_concave_mm", "secondary_length_mm", "blank_zone_deg", "contact_poses_deg",
-                  "backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um", "least_gap_um"}
 
 
 @dataclass(frozen=True)
@@ -138,7 +141,7 @@ class Objectives:
         """The options of `engine.batch.drive` these objectives need."""
         names = {name for name, _, _ in self._keys} | {name for (name, _, _), _ in self._bounds}
         return {"profiles": self._profiles, "full": bool(names & FULL_ONLY), "record": record,
-                "smoothing": self.smoothing_um * 1e-3, "require_fitted": "fitted" in self._profiles}
+                "smoothing": self.smoothing_um / UM_PER_MM, "require_fitted": "fitted" in self._profiles}
 
     def _evaluate_batched(self, X, chunk: int | None = None) -> Evaluation:
         """evaluate through the engine (`engine.batch`), many designs at once."""
@@ -185,9 +188,10 @@ class Objectives:
             from ..engine.backlash import smooth_metrics
 
             for prof in self._profiles:
-                sm = smooth_metrics(a.backlash[prof], self.smoothing_um * 1e-3)
-                flat[f"{prof}_backlash_max_um"] = sm["max"] * 1e3
-                flat[f"{prof}_interference_margin_um"] = sm["margin"] * 1e3
+                sm = smooth_metrics(a.backlash[prof], self.smoothing_um / UM_PER_MM)
+                for short, v in sm.items():
+                    name = SUMMARY_METRICS[short]
+                    flat[f"{prof}_{name}"] = v * METRIC[name].scale
         return flat
 
     @staticmethod
@@ -281,8 +285,9 @@ class Objectives:
             bs = BacklashSensitivity(s, prof)
             summ = bs.summary()
             if self.smoothing_um > 0.0:
-                summ.update(bs.smooth_summary(self.smoothing_um * 1e-3))
-            out[prof] = {SUMMARY_METRICS[k]: (v * 1e3, g * 1e3) for k, (v, g) in summ.items()}
+                summ.update(bs.smooth_summary(self.smoothing_um / UM_PER_MM))
+            out[prof] = {(n := SUMMARY_METRICS[k]): (v * METRIC[n].scale, g * METRIC[n].scale)
+                         for k, (v, g) in summ.items()}
         return out
 
     def _casadi_values(self, a) -> dict:
