@@ -50,15 +50,15 @@ class Synthetic:
     """Four conflicting objectives of the unit-scaled variables, one constraint (the configured margin bound)."""
 
     def __init__(self, real):
-        self.names, self.senses = list(real.names), list(real.senses)
+        self.names, self.senses, self.variables = list(real.names), list(real.senses), list(real.variables)
         self.constraint_names = list(real.constraint_names)
         self.bounds = real.cfg.optimise.variables
         self.bound = [real.cfg.optimise.constraints[n] for n in self.constraint_names]
 
     def evaluate(self, X):
         X = np.atleast_2d(X)
-        lo = np.array([self.bounds.rho_a[0], self.bounds.rho_f[0], self.bounds.gamma_deg[0]])
-        hi = np.array([self.bounds.rho_a[1], self.bounds.rho_f[1], self.bounds.gamma_deg[1]])
+        lo = np.array([self.bounds["rho_a"][0], self.bounds["rho_f"][0], self.bounds["gamma_deg"][0]])
+        hi = np.array([self.bounds["rho_a"][1], self.bounds["rho_f"][1], self.bounds["gamma_deg"][1]])
         u = (X - lo) / (hi - lo)
         g = 4 * (u[:, 2] - 0.3) ** 2 + (u[:, 1] - 0.5) ** 2          # distance from the front (as DTLZ's g)
         values = {"backlash_mean_um": (50 + 40 * u[:, 0]) * (1 + g),

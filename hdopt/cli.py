@@ -202,7 +202,8 @@ def optimise(config: Path = ConfigArg,
              out: Path = typer.Option(..., "--out", help="folder for the run's files (and its checkpoint)"),
              resume: bool = typer.Option(False, "--resume", help="continue the interrupted run in OUT"),
              set_: Optional[List[str]] = SetOpt) -> None:
-    """Pareto optimisation of rho_a, rho_f, gamma_deg (pymoo); checkpointed every generation, --resume continues."""
+    """Pareto optimisation of the design variables (default rho_a, rho_f, gamma_deg; pymoo); checkpointed every
+    generation, --resume continues."""
     import json
 
     from rich.progress import (
@@ -249,8 +250,9 @@ def optimise(config: Path = ConfigArg,
         t.add_column("")
         for key, _ in chosen:
             t.add_column(key, justify="right")
-        for v, label in (("rho_a", "rho_a [mm]"), ("rho_f", "rho_f [mm]"), ("gamma_deg", "gamma [deg]")):
-            t.add_row(escape(label), *(_fmt(e["design"][v]) for _, e in chosen))
+        units = {"rho_a": "rho_a [mm]", "rho_f": "rho_f [mm]", "gamma_deg": "gamma [deg]"}
+        for v in run["variables"]:
+            t.add_row(escape(units.get(v, v)), *(_fmt(e["design"][v]) for _, e in chosen))
         for n in names:
             t.add_row(escape(n), *(_fmt(e["objectives"][n]) for _, e in chosen))
         out_console.print(t)
@@ -304,7 +306,8 @@ def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt anal
             selected = json.loads(sel_path.read_text(encoding="utf-8")) if sel_path.exists() else None
         except (ValueError, KeyError, TypeError) as exc:
             raise ConfigError("run.json", str(folder / "run.json"), f"unreadable ({exc})") from None
-        drawn += write_optimise_figures(pd.read_csv(folder / "pareto.csv"), names, senses, selected, folder)
+        drawn += write_optimise_figures(pd.read_csv(folder / "pareto.csv"), names, senses, selected, folder,
+                                        list(run.get("variables") or ("rho_a", "rho_f", "gamma_deg")))
     if not drawn:
         raise ConfigError("FOLDER", str(folder), "holds no summary.json, study.csv or pareto.csv to draw from")
     out_console.print(f"redrew {len(drawn)} figures in {folder}: " + ", ".join(p.name for p in drawn))

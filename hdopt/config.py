@@ -11,7 +11,7 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, get_args
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Optional, get_args
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
@@ -80,25 +80,10 @@ class AnalysisConfig(_Section):
     plot_pose_deg: float = Field(0.0, ge=-90.0, le=90.0, description="pose of the tooth-pair figure, deg")
 
 
-def _bounds(lo: float, hi: float, low_limit: float, high_limit: float, unit: str) -> list[float]:
-    return Field(default_factory=lambda: [lo, hi], min_length=2, max_length=2,
-                 description=f"[lower, upper] bound, {unit} (inside ({low_limit:g}, {high_limit:g}))")
-
-
-class VariablesConfig(_Section):
-    rho_a: list[float] = _bounds(0.45, 0.85, 0.0, 100.0, "mm")
-    rho_f: list[float] = _bounds(0.45, 0.85, 0.0, 100.0, "mm")
-    gamma_deg: list[float] = _bounds(7.0, 16.0, -90.0, 90.0, "deg")
-
-    @field_validator("rho_a", "rho_f", "gamma_deg")
-    @classmethod
-    def _ordered_inside(cls, b: list[float], info) -> list[float]:
-        low, high = (-90.0, 90.0) if info.field_name == "gamma_deg" else (0.0, 100.0)
-        if not b[0] < b[1]:
-            raise ValueError(f"needs lower < upper, got [{b[0]:g}, {b[1]:g}]")
-        if not (low < b[0] and b[1] < high):
-            raise ValueError(f"must lie inside ({low:g}, {high:g})")
-        return b
+Bounds = Annotated[list[float], Field(min_length=2, max_length=2, description="[lower, upper] bound")]
+# the design variables an optimisation runs over by default (MODEL.md §1), under their short names
+DEFAULT_VARIABLES = {"rho_a": [0.45, 0.85], "rho_f": [0.45, 0.85], "gamma_deg": [7.0, 16.0]}
+SHORT_VARIABLES = {"rho_a": "flexspline.rho_a", "rho_f": "flexspline.rho_f", "gamma_deg": "flexspline.gamma_deg"}
 
 
 class ParallelConfig(_Section):
@@ -137,7 +122,10 @@ class OptimiseConfig(_Section):
     smoothing_um: float = Field(0.0, ge=0.0, le=1000.0,
                                 description="> 0: backlash_max and the margin as log-sum-exp over pairs and poses "
                                             "with this temperature (um), for gradient refinement; 0: exact")
-    variables: VariablesConfig = VariablesConfig()
+    variables: dict[str, Optional[Bounds]] = Field(
+        default_factory=lambda: copy.deepcopy(DEFAULT_VARIABLES),
+        description="{key: [lower, upper]}: rho_a, rho_f, gamma_deg (mm, mm, deg) and any continuous key of "
+                    "gear, flexspline, circular (e.g. gear.w0_coefficient); a default one set to null is fixed")
     algorithm: Literal["nsga2", "nsga3", "agemoea"] = Field("nsga2", description="pymoo algorithm")
     pop_size: int = Field(100, ge=4, le=100_000, description="population size")
     generations: int = Field(100, ge=1, le=1_000_000, description="generations, the initial population included")
@@ -148,6 +136,25 @@ class OptimiseConfig(_Section):
     parallel: ParallelConfig = ParallelConfig()
     refine: RefineConfig = RefineConfig()
     select: SelectConfig = SelectConfig()
+
+    @field_validator("variables", mode="before")
+    @classmethod
+    def _flat_variables(cls, v):
+        """Nested keys (`--set optimise.variables.gear.w0_coefficient=...`) dotted, over the defaults."""
+        if not isinstance(v, dict):
+            return v
+        flat: dict = {}
+
+        def walk(d, prefix):
+            for k, x in d.items():
+                key = f"{prefix}.{k}" if prefix else k
+                if isinstance(x, dict):
+                    walk(x, key)
+                else:
+                    flat[key] = x
+
+        walk(v, "")
+        return {**copy.deepcopy(DEFAULT_VARIABLES), **flat}
 
     @field_validator("objectives")
     @classmethod
@@ -200,15 +207,17 @@ class Config(_Section):
         return {"rho_a": f.rho_a, "rho_f": f.rho_f, "gamma_deg": f.gamma_deg}
 
     def design(self) -> Design:
-        g, f, c = self.gear, self.flexspline, self.circular
-        w0 = g.w0 if g.w0 is not None else g.w0_coefficient * g.module * (g.z_circular - g.z_flexspline) / 2.0
-        centres = tuple(getattr(f, k) for k in CENTRES_KEYS) if f.construction == "centres" else None
-        rho_a, rho_f = (f.r1, f.r2) if centres else (f.rho_a, f.rho_f)
-        return Design(m=g.module, z_f=g.z_flexspline, z_c=g.z_circular, w0=w0,
-                      ha=f.addendum, hf=f.dedendum, ks=f.thickness_ratio, tb=f.tangent_above,
-                      tc=f.tangent_below, rim=f.rim, ha_c=c.addendum, hf_c=c.dedendum,
-                      rho_a=rho_a, rho_f=rho_f, gamma=math.radians(f.gamma_deg),
-                      wave_generator=g.wave_generator, kinematics=g.kinematics, centres=centres)
+        return design_from(self.sections())
+
+    def sections(self) -> dict[str, dict]:
+        """The values of the sections a design is made of (gear, flexspline, circular), as plain dicts."""
+        return {name: getattr(self, name).model_dump() for name in DESIGN_SECTIONS}
+
+    def variables(self) -> dict[str, tuple[str, list[float]]]:
+        """{name: (config key, bounds)} of the optimisation's variables, in order (the short names of
+        DEFAULT_VARIABLES stand for their flexspline keys)."""
+        return {name: (SHORT_VARIABLES.get(name, name), b) for name, b in self.optimise.variables.items()
+                if b is not None}
 
     def numerics(self) -> Numerics:
         from .model.design import Numerics
@@ -222,6 +231,80 @@ class Config(_Section):
 
 
 CENTRES_KEYS = ("r1", "c1", "e1", "r2", "c2", "e2", "ha", "hf", "mu_s", "mu_t")
+DESIGN_SECTIONS = ("gear", "flexspline", "circular")
+
+
+def design_from(sections: dict[str, dict], values: dict[str, float] | None = None) -> Design:
+    """The Design of the sections' values (`Config.sections`) with `values` ({config key: value}, e.g.
+    "gear.w0_coefficient") in place of theirs: the one place where degrees and coefficients become the
+    core's millimetres and radians."""
+    if values:
+        sections = {k: dict(v) for k, v in sections.items()}
+        for key, v in values.items():
+            sec, name = key.split(".", 1)
+            sections[sec][name] = v
+    g, f, c = sections["gear"], sections["flexspline"], sections["circular"]
+    w0 = g["w0"] if g["w0"] is not None else g["w0_coefficient"] * g["module"] * (g["z_circular"] - g["z_flexspline"]) / 2.0
+    centres = tuple(f[k] for k in CENTRES_KEYS) if f["construction"] == "centres" else None
+    rho_a, rho_f = (f["r1"], f["r2"]) if centres else (f["rho_a"], f["rho_f"])
+    return Design(m=g["module"], z_f=g["z_flexspline"], z_c=g["z_circular"], w0=w0,
+                  ha=f["addendum"], hf=f["dedendum"], ks=f["thickness_ratio"], tb=f["tangent_above"],
+                  tc=f["tangent_below"], rim=f["rim"], ha_c=c["addendum"], hf_c=c["dedendum"],
+                  rho_a=rho_a, rho_f=rho_f, gamma=math.radians(f["gamma_deg"]),
+                  wave_generator=g["wave_generator"], kinematics=g["kinematics"], centres=centres)
+
+
+def continuous_keys() -> dict[str, tuple[type[BaseModel], str]]:
+    """{config key: (its section model, its field)} of every continuous design input an optimisation
+    may vary (floats of gear, flexspline, circular; not the centre-based construction's)."""
+    out = {}
+    for sec, model in (("gear", GearConfig), ("flexspline", FlexsplineConfig), ("circular", CircularConfig)):
+        for name, field in model.model_fields.items():
+            if field.annotation in (float, Optional[float]) and name not in CENTRES_KEYS:
+                out[f"{sec}.{name}"] = (model, name)
+    return out
+
+
+def _field_range(model: type[BaseModel], name: str) -> tuple[str, float, float, str]:
+    """(opening bracket, lower, upper, closing bracket) of a field's allowed values."""
+    lo, hi, left, right = -math.inf, math.inf, "(", ")"
+    for c in model.model_fields[name].metadata:
+        for attr, side in (("gt", "("), ("ge", "["), ("lt", ")"), ("le", "]")):
+            v = getattr(c, attr, None)
+            if v is not None and attr in ("gt", "ge"):
+                lo, left = float(v), side
+            elif v is not None:
+                hi, right = float(v), side
+    return left, lo, hi, right
+
+
+def _variables_checks(cfg: "Config") -> None:
+    """Each variable a continuous design key with [lower < upper] inside the key's range."""
+    keys = continuous_keys()
+    seen = {}
+    for name, b in cfg.optimise.variables.items():
+        if b is None:
+            continue
+        where = f"optimise.variables.{name}"
+        key = SHORT_VARIABLES.get(name, name)
+        if key not in keys:
+            allowed = ", ".join([*SHORT_VARIABLES, *(k for k in keys if k not in SHORT_VARIABLES.values())])
+            raise ConfigError(where, b, f"is not a continuous design key (allowed: {allowed})")
+        if key in seen:
+            raise ConfigError(where, b, f"names the same key as optimise.variables.{seen[key]}")
+        seen[key] = name
+        if not b[0] < b[1]:
+            raise ConfigError(where, b, f"needs lower < upper, got [{b[0]:g}, {b[1]:g}]")
+        left, lo, hi, right = _field_range(*keys[key])
+        if not ((b[0] > lo if left == "(" else b[0] >= lo) and (b[1] < hi if right == ")" else b[1] <= hi)):
+            raise ConfigError(where, b, f"must lie inside {left}{lo:g}, {hi:g}{right}")
+    g = cfg.gear
+    if "gear.w0_coefficient" in seen and g.w0 is not None:
+        raise ConfigError(f"optimise.variables.{seen['gear.w0_coefficient']}", cfg.optimise.variables[seen["gear.w0_coefficient"]],
+                          "the config gives gear.w0 (mm), which w0_coefficient does not change: vary gear.w0")
+    if "gear.w0" in seen and g.w0 is None:
+        raise ConfigError(f"optimise.variables.{seen['gear.w0']}", cfg.optimise.variables[seen["gear.w0"]],
+                          "the config gives gear.w0_coefficient: vary gear.w0_coefficient, or give gear.w0")
 
 
 def _study_checks(s: StudyConfig) -> None:
@@ -269,6 +352,7 @@ def _cross_checks(cfg: Config) -> None:
         raise ConfigError(key, g.w0 if g.w0 is not None else g.w0_coefficient,
                           f"w0 must be smaller than the neutral radius (w0 = {w0:.4g} mm, r_m = {r_m:.4g} mm)")
     _optimise_checks(cfg.optimise)
+    _variables_checks(cfg)
 
 
 def _optimise_checks(o: OptimiseConfig) -> None:

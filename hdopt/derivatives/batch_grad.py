@@ -202,7 +202,7 @@ class BatchGradients:
         of `backlash.fitted_gap` (`BacklashSensitivity._exact_gap_grads`)."""
         u = ex["u"]
         return active_gap_grads(self.point_partials(d, u, phi1), ex["kind"] > 0, self._end_motion(d, u),
-                                lambda R: self.cs_theta(d, R, dc), self.b.sh.design.r_c)
+                                lambda R: self.cs_theta(d, R, dc), self.b.r_c[d])
 
     def backlash_grads(self, dc):
         """d(backlash max, mean, std, interference margin, least gap)/dp (mm) of every design
@@ -214,8 +214,8 @@ class BatchGradients:
         if pr is None:
             return out
         dd, rows, pose = pr["dd"], pr["rows"], pr["pose"]
-        nj = len(b.sh.phi1_j)
-        phi1 = np.r_[b.sh.phi1_j, -b.sh.phi1_j][pose]
+        nj = len(b.sh.phi_j)
+        phi1 = b.pair_phi1(rows, pose)
         fin = np.isfinite(pr["gap"])
         v, g = np.full(len(rows), np.nan), np.full((len(rows), 3), np.nan)
         f = np.nonzero(fin)[0]
@@ -246,7 +246,7 @@ class BatchGradients:
         an end of engagement (1) moves with the design, the others are stationary
         (`BacklashSensitivity.local_gap`)."""
         b = self.b
-        ex = b.fitted_gap(d, b.sh.wave.kinematics(x), ("u", "kind", "u_rmin", "u_rmax"))
+        ex = b.fitted_gap(d, b.kin(x, d), ("u", "kind", "u_rmin", "u_rmax"))
         _, gm, gf = self.gap_grads(d, x, ex, dc)
         edge = np.nonzero(kind == 1)[0]
         if edge.size:

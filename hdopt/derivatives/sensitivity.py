@@ -162,7 +162,8 @@ def active_gap_grads(partials, span, du_held, cs_theta, r_c):
     dR, dth = Rp + Ru[:, None] * du, thp + thu[:, None] * du
     dRf, dthf = Rf + Ru * duf, thf + thu * duf
     t, tp, tR = cs_theta(R)
-    return r_c * (t - th), r_c * (tp + tR[:, None] * dR - dth), r_c * (tR * dRf - dthf)
+    r_c = np.asarray(r_c, dtype=float)                       # one, or one a point
+    return r_c * (t - th), (r_c[..., None] if r_c.ndim else r_c) * (tp + tR[:, None] * dR - dth), r_c * (tR * dRf - dthf)
 
 
 def edge_pose_grads(R_min, R_max, dR_min, dR_max, f_min, f_max, lo, hi, d_lo, d_hi):

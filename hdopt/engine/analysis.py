@@ -98,8 +98,9 @@ def analyse(design: Design, numerics: Numerics = Numerics(), profiles=CS_PROFILE
     `profiles`: the CS profiles whose backlash is computed (the others are None in `backlash`); the
     objectives ask only for the one they use."""
     tooth = FlexsplineTooth.from_design(design)
-    shared = Shared(design, numerics)
-    res = Batch(shared, [tooth], profiles=tuple(p for p in CS_PROFILES if p in profiles), full=True).run()
+    shared = Shared(numerics, design.z_f)
+    wave = shared.waves[shared.wave_index(design)]
+    res = Batch(shared, [tooth], [design], profiles=tuple(p for p in CS_PROFILES if p in profiles), full=True).run()
     if 0 in res["invalid"]:
         raise InvalidDesign("no_conjugate_profile", "the flank has no primary contact inside the band")
-    return Analysis(design, numerics, wave=shared.wave, **res["parts"][0])
+    return Analysis(design, numerics, wave=wave, **res["parts"][0])

@@ -19,6 +19,7 @@ fitted CS, where the caller needs it).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from types import SimpleNamespace
 
@@ -72,27 +73,22 @@ def handles(keys) -> bool:
                for name, prof in keys)
 
 
-def drive(base, numerics, designs, chunk: int, rule: list, prepare, put, require_fitted: bool = False,
+def drive(numerics, designs, chunk: int, rule: list, prepare, put, require_fitted: bool = False,
           **options) -> dict:
-    """Run the engine over designs (Design, or None: not finite) in chunks of `chunk` (`Batch(...,
-    **options)`): each design without a result gets its rule (rule[i]: the tooth does not exist, no
-    conjugate profile, with require_fitted no fitted CS, the wave generator does not exist); each chunk's
-    batch runs, prepare(batch, result) works out what the caller needs of it, and put(i, j, prepared)
-    takes design i (the chunk's j-th). base and numerics: what every design shares (the wave generator
-    and the resolutions). Returns the designs of the chunks that raised an error the engine does not
-    expect ({i: why}; their rule says so too)."""
-    n = len(designs)
-    try:
-        shared = Shared(base, numerics)
-    except InvalidDesign as exc:              # the wave generator itself does not exist
-        rule[:] = [exc.rule] * n
-        return {}
-    teeth, idx = [], []
+    """Run the engine over designs (Design, or None: not finite; any gear set, one number of flexspline
+    teeth) in chunks of `chunk` (`Batch(..., **options)`): each design without a result gets its rule
+    (rule[i]: the tooth or the wave generator does not exist, no conjugate profile, with require_fitted no
+    fitted CS); each chunk's batch runs, prepare(batch, result) works out what the caller needs of it, and
+    put(i, j, prepared) takes design i (the chunk's j-th). Returns the designs of the chunks that raised
+    an error the engine does not expect ({i: why}; their rule says so too)."""
+    shared, teeth, idx = None, [], []
     for i, d in enumerate(designs):
         if d is None:
             rule[i] = "not_finite"
             continue
         try:
+            shared = shared or Shared(numerics, d.z_f)
+            shared.wave_index(d)
             teeth.append(FlexsplineTooth.from_design(d))
             idx.append(i)
         except InvalidDesign as exc:
@@ -101,7 +97,7 @@ def drive(base, numerics, designs, chunk: int, rule: list, prepare, put, require
     for s in range(0, len(idx), chunk):
         ids = idx[s:s + chunk]
         try:
-            b = Batch(shared, teeth[s:s + chunk], **options)
+            b = Batch(shared, teeth[s:s + chunk], [designs[i] for i in ids], **options)
             res = b.run()
             prepared = prepare(b, res)
         except Exception as exc:  # noqa: BLE001 - an error the engine does not expect: those designs fail
@@ -121,19 +117,40 @@ def drive(base, numerics, designs, chunk: int, rule: list, prepare, put, require
 
 
 class Shared:
-    """What every design of the batch shares: the wave, the pose grids and their kinematics."""
+    """What the designs of a batch share: the resolutions, the pose grids, the number of flexspline teeth
+    (the tooth pairs); and the distinct wave generators of their designs, each with the kinematics of the
+    fixed pose grids and the tooth pairs' poses on it."""
 
-    def __init__(self, d, nm):
-        self.design, self.numerics = d, nm
-        self.wave = build_wave(d)
-        self.band = d.band
+    def __init__(self, nm, z_f: int):
+        self.numerics, self.z_f = nm, z_f
         self.grid = np.linspace(-HALF_PI, HALF_PI, nm.n_pose)
-        self.kin_grid = self.wave.kinematics(self.grid)
-        j = np.arange(d.z_f // 4 + 1)
-        self.phi1_j = self.wave.phi1_of_phi(j * 2.0 * math.pi / d.z_f)
-        self.kin_pairs = self.wave.kinematics(np.r_[self.phi1_j, -self.phi1_j])
         self.gap_grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, nm.n_gap_pose)
-        self.kin_gap = self.wave.kinematics(self.gap_grid)
+        self.phi_j = np.arange(z_f // 4 + 1) * 2.0 * math.pi / z_f
+        self.waves, self.kin_grid, self.phi1_j, self.kin_pairs, self.kin_gap = [], [], [], [], []
+        self._index: dict[tuple, int] = {}
+
+    def wave_index(self, d) -> int:
+        """The index of design d's wave generator among the batch's (built on first use; InvalidDesign
+        where it does not exist)."""
+        if d.z_f != self.z_f:
+            raise ValueError(f"a batch has one number of flexspline teeth ({self.z_f}), not {d.z_f}")
+        key = (d.r_m, d.w0, d.z_f, d.z_c, d.wave_generator, d.kinematics)
+        if key not in self._index:
+            wave = build_wave(d)
+            phi1_j = wave.phi1_of_phi(self.phi_j)
+            self.waves.append(wave)
+            self.kin_grid.append(wave.kinematics(self.grid))
+            self.phi1_j.append(phi1_j)
+            self.kin_pairs.append(wave.kinematics(np.r_[phi1_j, -phi1_j]))
+            self.kin_gap.append(wave.kinematics(self.gap_grid))
+            self._index[key] = len(self.waves) - 1
+        return self._index[key]
+
+
+def _stack(kins, rows) -> Kinematics:
+    """Kinematics of rows (n,) of the per-wave kinematics kins, one row a design: (n, poses)."""
+    return Kinematics(*(None if kins[0][f] is None else np.stack([k[f] for k in kins])[rows]
+                        for f in range(len(Kinematics._fields))))
 
 
 class Batch:
@@ -142,9 +159,15 @@ class Batch:
     of an `analysis.Analysis`; smoothing (mm), the smooth backlash maximum and margin instead of the exact
     ones; record, what the derivatives need (`derivatives.batch_grad`)."""
 
-    def __init__(self, shared: Shared, teeth: list[FlexsplineTooth], record: bool = False,
+    def __init__(self, shared: Shared, teeth: list[FlexsplineTooth], designs, record: bool = False,
                  profiles=("fitted",), full: bool = False, smoothing: float = 0.0):
-        self.sh, self.nd, self.teeth = shared, len(teeth), teeth
+        self.sh, self.nd, self.teeth, self.designs = shared, len(teeth), teeth, designs
+        self.widx = np.array([shared.wave_index(d) for d in designs], dtype=int)
+        self.one_wave = len(set(self.widx.tolist())) <= 1
+        self.wave = shared.waves[self.widx[0]] if self.nd else None
+        self.r_c = np.array([d.r_c for d in designs])
+        self.band_lo = np.array([d.band[0] for d in designs])
+        self.band_hi = np.array([d.band[1] for d in designs])
         arr = {f: np.array([getattr(t, f) for t in teeth]) for f in TOOTH_FIELDS}
         for f in ("O_a", "O_f", "B"):
             arr[f] = tuple(np.array([getattr(t, f)[i] for t in teeth]) for i in (0, 1))
@@ -156,7 +179,40 @@ class Batch:
         self.record, self.rec = record, {}
         self.profiles, self.full, self.tau = tuple(profiles), full, float(smoothing)
 
-    # -- per-element tooth and formulas --------------------------------------------------------------------
+    # -- per-element wave, tooth and formulas ------------------------------------------------------------
+    def kin(self, x, gid, pose: bool = True) -> Kinematics:
+        """The kinematics at poses x of the designs gid (broadcast together): each its own wave generator."""
+        x = np.asarray(x, dtype=float)
+        if self.one_wave:
+            return self.wave.kinematics(x, pose=pose)
+        return self.waves_of(gid, x.shape).kinematics(x, pose=pose)
+
+    def phi(self, x, gid):
+        """phi(phi1) at x of the designs gid (broadcast together)."""
+        x = np.asarray(x, dtype=float)
+        if self.one_wave:
+            return self.wave.phi_of_phi1(x)
+        return self.waves_of(gid, x.shape).phi_of_phi1(x)
+
+    def waves_of(self, gid, shape):
+        """One wave generator whose parameters are arrays of `shape`, each element that of design gid's."""
+        w = np.broadcast_to(self.widx[gid], shape)
+        waves = self.sh.waves
+        return dataclasses.replace(waves[0], **{f.name: np.array([getattr(v, f.name) for v in waves])[w]
+                                                for f in dataclasses.fields(waves[0])})
+
+    def kin_rows(self, kins, rows, pose) -> Kinematics:
+        """The shared kinematics kins (per wave) of designs rows at pose indices pose."""
+        if self.one_wave:
+            return _take(kins[self.widx[0]] if self.nd else kins[0], pose)
+        w = self.widx[rows]
+        return Kinematics(*(None if kins[0][f] is None else np.stack([k[f] for k in kins])[w, pose]
+                            for f in range(len(Kinematics._fields))))
+
+    def pair_phi1(self, rows, pose):
+        """phi1 of the tooth pairs' poses (j, then -j) of designs rows at pair indices pose."""
+        both = np.array([np.r_[p, -p] for p in self.sh.phi1_j])
+        return both[self.widx[rows], pose]
     def tooth(self, gid, fields=None):
         """The tooth fields of the designs gid (any shape), as the model's formula functions read them
         (fields: only those)."""
@@ -179,7 +235,7 @@ class Batch:
         x2, y2 = to_s2(kin, x, y)
         r = np.hypot(x2, y2)
         lo, hi = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
-        terms = np.stack([u - lo, hi - u, r - self.sh.band[0], self.sh.band[1] - r])
+        terms = np.stack([u - lo, hi - u, r - self.band_lo[gid], self.band_hi[gid] - r])
         if not turn:
             return u, terms
         return u, terms, (None if seg == 1 else np.arctan2(*centre_velocity(seg, self.tooth(gid), kin)[::-1]))
@@ -286,8 +342,9 @@ class Batch:
         nd, sh = self.nd, self.sh
         npose = len(sh.grid)
         g2 = np.arange(nd)[:, None]
-        u2, T2, A2 = self.terms(seg, g2, Kinematics(*(None if f is None else f[None, :] for f in sh.kin_grid)),
-                                turn=True)
+        kin_grid = (Kinematics(*(None if f is None else f[None, :] for f in sh.kin_grid[self.widx[0]]))
+                    if self.one_wave else _stack(sh.kin_grid, self.widx))
+        u2, T2, A2 = self.terms(seg, g2, kin_grid, turn=True)
         G = np.repeat(np.arange(nd), npose)
         ph = np.tile(sh.grid, nd)
         U = u2.ravel()
@@ -329,7 +386,7 @@ class Batch:
             a0, a1 = phl[ri, ci], phl[ri, ci + 1]
             new = a0[:, None] + (a1 - a0)[:, None] * w[None, :]
             gnew = np.repeat(gi, len(w))
-            unew, Tnew, Anew = self.terms(seg, gnew, sh.wave.kinematics(new.ravel()), turn=True)
+            unew, Tnew, Anew = self.terms(seg, gnew, self.kin(new.ravel(), gnew), turn=True)
             new_G.append(gnew)
             new_ph.append(new.ravel())
             new_U.append(unew)
@@ -365,12 +422,12 @@ class Batch:
         gr = np.r_[G[s_in], G[e_in]]
 
         def margin(x, idx):
-            return self.terms(seg, gr[idx], sh.wave.kinematics(x))[1].min(axis=0)
+            return self.terms(seg, gr[idx], self.kin(x, gr[idx]))[1].min(axis=0)
 
         roots = bracketed_roots(margin, a, b, xtol=CONTACT_XTOL, subset=True)
-        u_roots = self.contact_u(seg, gr, sh.wave.kinematics(roots, pose=False))[0]
+        u_roots = self.contact_u(seg, gr, self.kin(roots, gr, pose=False))[0]
         # what ends each refined run end: the condition that is zero there
-        root_kind = 1 + np.argmin(np.abs(self.terms(seg, gr, sh.wave.kinematics(roots))[1]), axis=0)
+        root_kind = 1 + np.argmin(np.abs(self.terms(seg, gr, self.kin(roots, gr))[1]), axis=0)
         nrun = len(start)
         run_of_root = np.r_[np.nonzero(has_lo)[0], np.nonzero(has_hi)[0]]
         # knots: the run's grid poses and its refined ends, sorted, duplicates removed (np.unique)
@@ -414,7 +471,7 @@ class Batch:
                 tj, sg, gt = turn[sel], sgn_t[sel], kg[turn[sel]]
 
                 def neg_u(x, idx, sg=sg, gt=gt):
-                    return -sg[idx] * self.contact_u(seg, gt[idx], sh.wave.kinematics(x, pose=False))[0]
+                    return -sg[idx] * self.contact_u(seg, gt[idx], self.kin(x, gt[idx], pose=False))[0]
 
                 xf, fx = bounded_minima(neg_u, kph[tj - 1], kph[tj + 1], xatol=1e-13, subset=True)
                 kph[tj] = xf
@@ -440,7 +497,7 @@ class Batch:
         order = np.argsort(P["gid"], kind="stable")
         bounds = np.searchsorted(P["gid"][order], np.arange(nd + 1))
         lo, hi, seg = P["lo"].tolist(), P["hi"].tolist(), P["seg"].tolist()
-        span = self.sh.wave.phi_of_phi1(np.c_[KPH[P["start"]], KPH[P["end"]]]).tolist()
+        span = self.phi(np.c_[KPH[P["start"]], KPH[P["end"]]], P["gid"][:, None]).tolist()
         zones = []
         for d in range(nd):
             ps = order[bounds[d]:bounds[d + 1]].tolist()
@@ -495,10 +552,8 @@ class Batch:
 
     def contacts(self, P, KPH, KU):
         """Every contact of every flank point of every design (the roots on each piece that covers it), as
-        flat arrays
-        in (design, u, pose) order: gid, u, seg, branch (1: primary), phi1, x2, y2, curve (of its piece),
+        flat arrays in (design, u, pose) order: gid, u, seg, branch (1: primary), phi1, x2, y2, curve (of its piece),
         src (where its flank point comes from, for the derivatives)."""
-        sh = self.sh
         FP, L = self.flank_points(P)
         self.FP, self.L = FP, L
         rows = FP[P["gid"]]
@@ -543,7 +598,7 @@ class Batch:
             gm, target = qg[m], qu[m]
 
             def fun(x, idx, seg=seg, gm=gm, target=target):
-                u = self.contact_u(seg, gm[idx], sh.wave.kinematics(x, pose=False))[0]
+                u = self.contact_u(seg, gm[idx], self.kin(x, gm[idx], pose=False))[0]
                 return self.on_segment(seg, gm[idx], u) - target[idx]
 
             root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
@@ -559,7 +614,7 @@ class Batch:
         idx = np.arange(len(u))
         branch = idx - np.maximum.accumulate(np.where(first, idx, 0)) + 1
         seg, x1, y1 = self.flank_point(g, u)
-        x2, y2 = to_s2(sh.wave.kinematics(phi1), x1, y1)
+        x2, y2 = to_s2(self.kin(phi1, g), x1, y1)
         return {"gid": g, "u": u, "seg": seg, "branch": branch, "x2": x2, "y2": y2, "phi1": phi1, "src": src,
                 "curve": curve}
 
@@ -574,7 +629,7 @@ class Batch:
         """The contacts of design d as `Contacts`."""
         lo, hi = np.searchsorted(C["gid"], [d, d + 1])
         sl = slice(lo, hi)
-        return Contacts(C["u"][sl], C["seg"][sl], C["branch"][sl], self.sh.wave.phi_of_phi1(C["phi1"][sl]),
+        return Contacts(C["u"][sl], C["seg"][sl], C["branch"][sl], self.phi(C["phi1"][sl], d),
                         C["phi1"][sl], C["x2"][sl], C["y2"][sl], C["curve"][sl])
 
     def conjugate_profiles(self, C, prim):
@@ -608,7 +663,7 @@ class Batch:
                 continue
             try:
                 check_fit_points(int(n1[d]), int(n2[d]))
-                fitted[d] = fitted_from_circles(cs[d] if self.full else None, self.sh.band,
+                fitted[d] = fitted_from_circles(cs[d] if self.full else None, self.designs[d].band,
                                                 (K[0][2 * d], K[1][2 * d]), rad[2 * d],
                                                 (K[0][2 * d + 1], K[1][2 * d + 1]), rad[2 * d + 1],
                                                 (int(n1[d]), int(n2[d])))
@@ -641,16 +696,16 @@ class Batch:
         else:
             self.set_sampled(flanks)
             gap_at, overlap, zoom = self.sampled_gap, self.sampled_overlap, self.sampled_gap
-        nj = len(sh.phi1_j)
+        nj = len(sh.phi_j)
         rd = np.repeat(dd, 2 * nj)
         pose = np.tile(np.arange(2 * nj), len(dd))
         if prof == "fitted":
-            ex = self.fitted_gap(rd, _take(sh.kin_pairs, pose), ("gap", "u", "seg", "kind"))
-            gp = sh.design.r_c * ex["gap"]
+            ex = self.fitted_gap(rd, self.kin_rows(sh.kin_pairs, rd, pose), ("gap", "u", "seg", "kind"))
+            gp = self.r_c[rd] * ex["gap"]
             if self.record:
                 self.rec["pairs"] = {"dd": dd, "rows": rd, "pose": pose, **ex}
         else:
-            gp = self.sampled_gap(rd, np.r_[sh.phi1_j, -sh.phi1_j][pose])
+            gp = self.sampled_gap(rd, self.pair_phi1(rd, pose))
         gp = gp.reshape(len(dd), 2 * nj)
         g_r, g_l = gp[:, :nj], gp[:, nj:]
         engaged = np.isfinite(g_r) & np.isfinite(g_l)
@@ -667,15 +722,15 @@ class Batch:
         ng = len(sh.gap_grid)
         rd = np.repeat(dd, ng)
         if prof == "fitted":
-            curve = self.gap(rd, _take(sh.kin_gap, np.tile(np.arange(ng), len(dd))))
+            curve = self.gap(rd, self.kin_rows(sh.kin_gap, rd, np.tile(np.arange(ng), len(dd))))
         else:
             curve = self.sampled_gap(rd, np.tile(sh.gap_grid, len(dd)))
         curve = curve.reshape(len(dd), ng)
         lg = least_gaps(sh.gap_grid, curve, basin[dd], sh.numerics.contact_tolerance,
                         lambda r, x: gap_at(dd[r], x), lambda r, x: overlap(dd[r], x), lambda r, x: zoom(dd[r], x))
-        phi = sh.wave.phi_of_phi1
         for name, v in (("interference_margin_um", lg.margin), ("least_gap_um", lg.least),
-                        ("interference_at_phi_deg", phi(lg.margin_phi1)), ("least_gap_at_phi_deg", phi(lg.least_phi1))):
+                        ("interference_at_phi_deg", self.phi(lg.margin_phi1, dd)),
+                        ("least_gap_at_phi_deg", self.phi(lg.least_phi1, dd))):
             out[(name, prof)][dd] = v * METRIC[name].scale
         if self.tau > 0.0:
             soft = {"backlash_max_um": soft_extremes(np.nonzero(engaged)[0], blash[engaged], len(dd), self.tau, "max"),
@@ -708,19 +763,19 @@ class Batch:
 
     def gap(self, rd, kin):
         """gap_R (mm) of design rd[i] at the pose of kin[i] against the fitted CS (NaN: not engaged)."""
-        return self.sh.design.r_c * self.fitted_gap(rd, kin)["gap"]
+        return self.r_c[rd] * self.fitted_gap(rd, kin)["gap"]
 
     def overlap(self, rd, phi1):
         """`gap.fitted_overlap` of designs rd at poses phi1."""
-        return fitted_overlap(self.tooth(rd), self.sh.wave.kinematics(phi1), self.cs_lo[rd], self.cs_hi[rd])
+        return fitted_overlap(self.tooth(rd), self.kin(phi1, rd), self.cs_lo[rd], self.cs_hi[rd])
 
     def gap_slope(self, rd, phi1):
         """(gap_R (mm), d gap_R / d phi1) of designs rd at poses phi1 against the fitted CS."""
-        out = self.fitted_gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)), ("gap", "slope"))
-        return self.sh.design.r_c * out["gap"], self.sh.design.r_c * out["slope"]
+        out = self.fitted_gap(rd, self.kin(phi1, rd), ("gap", "slope"))
+        return self.r_c[rd] * out["gap"], self.r_c[rd] * out["slope"]
 
     def gap_at(self, rd, phi1):
-        return self.gap(rd, self.sh.wave.kinematics(np.asarray(phi1, dtype=float)))
+        return self.gap(rd, self.kin(phi1, rd))
 
     def set_sampled(self, tables):
         """The conjugate CS tables and the FS flank samples the sampled gap reads (n_gap_flank points
@@ -733,7 +788,7 @@ class Batch:
         self.s_hi = np.array([t.span[1] if t is not None else np.nan for t in tables])
 
     def sampled_xy(self, rd, phi1):
-        kin = self.sh.wave.kinematics(np.asarray(phi1, dtype=float)[:, None])
+        kin = self.kin(np.asarray(phi1, dtype=float)[:, None], np.asarray(rd)[:, None])
         return to_s2(kin, self.sx1[rd], self.sy1[rd])
 
     def sampled_gap(self, rd, phi1):
@@ -753,7 +808,7 @@ class Batch:
                     th[m] = self.s_tab[d].theta_at(R[m])
                 return th
 
-            out[sl] = sampled_gap(x2, y2, self.s_lo[r], self.s_hi[r], theta_at, self.sh.design.r_c)
+            out[sl] = sampled_gap(x2, y2, self.s_lo[r], self.s_hi[r], theta_at, self.r_c[r])
         return out
 
     def sampled_overlap(self, rd, phi1):
@@ -763,11 +818,11 @@ class Batch:
     # -- the parts of an Analysis -------------------------------------------------------------------------
     def parts(self, P, KPH, KU, KK, zones, C, cs, fitted, results) -> list:
         """Per design: the parts of `analysis.Analysis` (None for an invalid design)."""
-        wave, tol = self.sh.wave, self.sh.numerics.contact_tolerance
+        tol = self.sh.numerics.contact_tolerance
         out = [None] * self.nd
         order = np.argsort(P["gid"], kind="stable")
         bounds = np.searchsorted(P["gid"][order], np.arange(self.nd + 1))
-        phi_j = np.arange(self.sh.design.z_f // 4 + 1) * 2.0 * math.pi / self.sh.design.z_f
+        phi_j = self.sh.phi_j
         rows = {prof: {int(d): i for i, d in enumerate(r["dd"])} if r is not None else {}
                 for prof, r in results.items()}
         for d in range(self.nd):
@@ -787,7 +842,7 @@ class Batch:
                     continue
                 r = results[prof]
                 backlash[prof] = backlash_result(phi_j, r["g_r"][i], r["g_l"][i], r["stats"][i], r["lg"], i,
-                                                 self.sh.gap_grid, r["curve"][i], wave)
+                                                 self.sh.gap_grid, r["curve"][i], self.sh.waves[self.widx[d]])
             out[d] = {"tooth": self.teeth[d], "pieces": pieces, "contacts": contacts, "zones": zones["zones"][d],
                       "double_contact_length": double, "secondary_distance": dist, "conjugate_cs": cs[d],
                       "fitted_cs": fitted[d], "fitted_error": self.fitted_error.get(d), "backlash": backlash}

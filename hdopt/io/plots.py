@@ -232,6 +232,7 @@ def write_study_figures(df, out) -> list[Path]:
 # ------------------------------------------------------------------------------ optimisation fronts
 OPTIMISE_FIGURES = ("pareto_scatter.png", "pareto_parallel.png")
 VARIABLE_LABELS = {"rho_a": "ρa [mm]", "rho_f": "ρf [mm]", "gamma_deg": "γ [deg]"}
+DEFAULT_VARIABLES = ("rho_a", "rho_f", "gamma_deg")
 MARKS = {"knee": ("*", "#c0392b", "knee (high trade-off)"), "asf": ("D", "#27ae60", "ASF choice (weights)")}
 REPRESENTATIVE = ("o", "#e67e22", "representative designs (representatives.csv)")
 
@@ -306,11 +307,11 @@ def pareto_scatter(front, names: list, senses: list, selected: dict | None = Non
         return fig
 
 
-def pareto_parallel(front, names: list, senses: list, selected: dict | None = None):
+def pareto_parallel(front, names: list, senses: list, selected: dict | None = None, variables=DEFAULT_VARIABLES):
     """Parallel coordinates of the front: the design variables, then the objectives, each axis scaled to
     the front's range (its least and greatest values written at its ends)."""
-    cols = ["rho_a", "rho_f", "gamma_deg", *names]
-    labels = [VARIABLE_LABELS[c] for c in cols[:3]] + [metric_label(n, s) for n, s in zip(names, senses)]
+    cols = [*variables, *names]
+    labels = [VARIABLE_LABELS.get(c, c) for c in variables] + [metric_label(n, s) for n, s in zip(names, senses)]
     marks = _selected_rows(selected)
     reps = _representative_rows(selected, len(front))
     with plt.rc_context({**STYLE, "axes.grid": False}):
@@ -347,11 +348,12 @@ def pareto_parallel(front, names: list, senses: list, selected: dict | None = No
         return fig
 
 
-def write_optimise_figures(front, names: list, senses: list, selected: dict | None, out) -> list[Path]:
+def write_optimise_figures(front, names: list, senses: list, selected: dict | None, out,
+                           variables=DEFAULT_VARIABLES) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     return [_save(pareto_scatter(front, names, senses, selected), out / OPTIMISE_FIGURES[0]),
-            _save(pareto_parallel(front, names, senses, selected), out / OPTIMISE_FIGURES[1])]
+            _save(pareto_parallel(front, names, senses, selected, variables), out / OPTIMISE_FIGURES[1])]
 
 
 def show(fig, path) -> Path:

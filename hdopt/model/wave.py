@@ -112,8 +112,8 @@ class EllipticWave(NeutralCurve):
 
     @property
     def eps(self) -> float:
-        """Second eccentricity: eps^2 = a^2 / b^2 - 1."""
-        return math.sqrt(self.a ** 2 / self.b ** 2 - 1.0)
+        """Second eccentricity: eps^2 = a^2 / b^2 - 1 (an array where the axes are: one wave an element)."""
+        return math.sqrt(self.a ** 2 / self.b ** 2 - 1.0) if np.ndim(self.a) == 0 else np.sqrt(self.a ** 2 / self.b ** 2 - 1.0)
 
     def axes(self) -> dict:
         return {"a": self.a, "b": self.b, "eps": self.eps}
@@ -147,7 +147,7 @@ class EllipticWave(NeutralCurve):
     @functools.cached_property
     def _quarter(self) -> float:
         """E(m): a quarter of the perimeter / a."""
-        return float(ellipe(self._m))
+        return float(ellipe(self._m)) if np.ndim(self._m) == 0 else ellipe(self._m)
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """Evaluate designs in batches, the same way on every backend: serial, a local process pool, or Dask.
 
     with make_evaluator(cfg) as ev:
-        r = ev.evaluate(X, first_id)      # X (n, 3) = rho_a [mm], rho_f [mm], gamma_deg [deg]
+        r = ev.evaluate(X, first_id)      # X (n, v): the design variables (default rho_a, rho_f, gamma_deg)
         r.F, r.G, r.status, r.rule, r.error
 
 A backend cuts the designs into batches (`optimise.parallel.batch_size` each; by default a generation
@@ -164,11 +164,11 @@ def _error_text(exc: BaseException) -> str:
 def evaluate_batch(config: dict, X, first_id: int) -> BatchResult:
     """Evaluate designs first_id, first_id + 1, ... (rows of X) with the model of config; never raises
     for a design. The one function every backend runs."""
-    X = np.asarray(X, dtype=float).reshape(-1, 3)
+    obj = objectives_for(config)
+    X = np.asarray(X, dtype=float).reshape(-1, len(obj.variables))
     ids = first_id + np.arange(len(X), dtype=np.int64)
     faults = _faults()
     _maybe_kill(ids, faults)
-    obj = objectives_for(config)
     k, c = len(obj.names), len(obj.constraint_names)
     if not (faults["raise"] & set(ids.tolist())):
         try:
@@ -210,7 +210,7 @@ class Evaluator:
         return {"backend": self.backend, "batch_size": self.batch_size, "retries": self.retries}
 
     def evaluate(self, X, first_id: int) -> BatchResult:
-        X = np.asarray(X, dtype=float).reshape(-1, 3)
+        X = np.atleast_2d(np.asarray(X, dtype=float))
         jobs = [(X[s], first_id + s.start) for s in partition(len(X), self.batch_size, self.slots)]
         return BatchResult.concat(self._run(jobs), self.k, self.c)
 

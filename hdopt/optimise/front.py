@@ -55,8 +55,8 @@ def archive_update(arc: dict, ids, X, F, G, gen, s) -> dict:
             for key, new in (("ids", ids), ("X", X), ("F", F), ("G", G), ("generation", gens))}
 
 
-def empty_archive(k: int, c: int) -> dict:
-    return {"ids": np.zeros(0, dtype=np.int64), "X": np.zeros((0, 3)), "F": np.zeros((0, k)),
+def empty_archive(k: int, c: int, v: int = 3) -> dict:
+    return {"ids": np.zeros(0, dtype=np.int64), "X": np.zeros((0, v)), "F": np.zeros((0, k)),
             "G": np.zeros((0, c)), "generation": np.zeros(0, dtype=np.int64)}
 
 

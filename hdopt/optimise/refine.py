@@ -90,8 +90,8 @@ class RefineResult:
 class _Model:
     """y(x) = [F; G] and dy/dx, cached on x; NaN where the design is invalid."""
 
-    def __init__(self, objectives):
-        self.obj = objectives
+    def __init__(self, objectives, v: int):
+        self.obj, self.v = objectives, v
         self.k, self.c = len(objectives.names), len(objectives.constraint_names)
         # a constraint on a metric that is also an objective: its derivative is that objective's row
         self._g_from_f = []
@@ -133,7 +133,7 @@ class _Model:
             self.n_jac += 1
             jf = self.obj.jacobian(x[None, :])[0]
             if self.c == 0:
-                jg = np.zeros((0, 3))
+                jg = np.zeros((0, len(x)))
             elif self._g_from_f is not None:
                 jg = np.array([sign * jf[i] for i, sign in self._g_from_f])
             else:
@@ -143,10 +143,10 @@ class _Model:
 
 
 def _callback(model: _Model, name: str):
-    """casadi Function x (3) -> [F; G] with an exact Jacobian (itself a Callback); keep it referenced."""
+    """casadi Function x (v) -> [F; G] with an exact Jacobian (itself a Callback); keep it referenced."""
     import casadi
 
-    n = model.k + model.c
+    n, v = model.k + model.c, model.v
 
     class Jacobian(casadi.Callback):
         def __init__(self, name, opts):
@@ -160,10 +160,10 @@ def _callback(model: _Model, name: str):
             return 1
 
         def get_sparsity_in(self, i):
-            return casadi.Sparsity.dense(3, 1) if i == 0 else casadi.Sparsity(n, 1)
+            return casadi.Sparsity.dense(v, 1) if i == 0 else casadi.Sparsity(n, 1)
 
         def get_sparsity_out(self, i):
-            return casadi.Sparsity.dense(n, 3)
+            return casadi.Sparsity.dense(n, v)
 
         def eval(self, arg):
             return [casadi.DM(model.jacobian(np.array(arg[0]).ravel()))]
@@ -260,7 +260,7 @@ def _solve(model, x0, i, senses, scale, bounds, max_iter, max_evaluations, tol):
     b_g = A_g @ np.concatenate([y0[:k], np.zeros(c)])       # ε rows at f_j(x0); G rows at 0
 
     cb = _callback(model, f"hdopt_refine_model_{i}")
-    u = casadi.MX.sym("u", 3)
+    u = casadi.MX.sym("u", len(lo))
     y = cb(casadi.DM(lo) + casadi.DM(span) * u)
     nlp = {"x": u, "f": casadi.mtimes(casadi.DM(a_f).T, y), "g": casadi.mtimes(casadi.DM(A_g), y)}
     opts = {"print_time": False, "show_eval_warnings": False,
@@ -323,10 +323,11 @@ def refine_front(objectives, X_front, F_front, bounds, points: int, seed: int = 
     F_front = np.atleast_2d(np.asarray(F_front, dtype=float))
     senses = list(objectives.senses)
     k, c = len(senses), len(objectives.constraint_names)
-    if X_front.shape[1] != 3 or F_front.shape != (len(X_front), k):
-        raise ValueError(f"X_front must be (m, 3) and F_front (m, {k}); got {X_front.shape}, {F_front.shape}")
-    if len(bounds) != 3 or any(not lo < hi for lo, hi in bounds):
-        raise ValueError(f"bounds must be three (lo, hi) with lo < hi; got {bounds}")
+    nv = len(bounds)
+    if X_front.shape[1] != nv or F_front.shape != (len(X_front), k):
+        raise ValueError(f"X_front must be (m, {nv}) and F_front (m, {k}); got {X_front.shape}, {F_front.shape}")
+    if any(not lo < hi for lo, hi in bounds):
+        raise ValueError(f"bounds must be (lo, hi) with lo < hi; got {bounds}")
 
     Fm = _to_min(F_front, senses)
     finite = np.all(np.isfinite(Fm), axis=1)
@@ -356,9 +357,9 @@ def refine_front(objectives, X_front, F_front, bounds, points: int, seed: int = 
 
     if max_evaluations is None:
         max_evaluations = 4 * max_iter + 10
-    model = _Model(objectives)
+    model = _Model(objectives, nv)
     p = len(start)
-    X, F, G = np.full((p, 3), np.nan), np.full((p, k), np.nan), np.full((p, c), np.nan)
+    X, F, G = np.full((p, nv), np.nan), np.full((p, k), np.nan), np.full((p, c), np.nan)
     kkt, added, seconds = np.full(p, np.nan), np.zeros(p, dtype=bool), np.zeros(p)
     which, status, counts = np.zeros(p, dtype=int), [], np.zeros((p, 2), dtype=int)
     front_m = Fm[finite]

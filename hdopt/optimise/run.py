@@ -35,7 +35,6 @@ import platform
 import random
 import sys
 import time
-from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
 from typing import Callable
@@ -58,7 +57,6 @@ from .front import (
 )
 from .refine import refine_front
 
-VARIABLES = ("rho_a", "rho_f", "gamma_deg")
 CHECKPOINT_VERSION = 1
 INVALID_CV = 1e9
 DEPENDENCIES = ("numpy", "scipy", "pymoo", "moocore", "casadi", "pandas", "pyarrow", "dask", "distributed",
@@ -67,11 +65,11 @@ DEPENDENCIES = ("numpy", "scipy", "pymoo", "moocore", "casadi", "pandas", "pyarr
 
 # --------------------------------------------------------------------------------------- the problem
 class DesignProblem(Problem):
-    """rho_a, rho_f, gamma_deg within the configured bounds -> the objectives (minimised) and constraints."""
+    """The design variables within their bounds -> the objectives (minimised) and constraints."""
 
     def __init__(self, bounds, senses, n_constraints: int, evaluator=None):
         xl, xu = np.asarray(bounds, dtype=float).T
-        super().__init__(n_var=len(VARIABLES), n_obj=len(senses), n_ieq_constr=n_constraints + 1, xl=xl, xu=xu,
+        super().__init__(n_var=len(xl), n_obj=len(senses), n_ieq_constr=n_constraints + 1, xl=xl, xu=xu,
                          exclude_from_serialization=["evaluator", "last"])
         self.signs = signs(senses)
         self.evaluator = evaluator
@@ -156,6 +154,14 @@ def versions() -> dict:
 # ----------------------------------------------------------------------------------- refinement
 def check_run_config(cfg) -> None:
     """Rules that need more than the config file (fail before any work)."""
+    from ..problem.objectives import TOOTH_VARIABLES
+
+    if cfg.optimise.refine.points > 0:
+        beyond = [name for name, (key, _) in cfg.variables().items() if key not in TOOTH_VARIABLES]
+        if beyond:
+            raise ConfigError("optimise.refine.points", cfg.optimise.refine.points,
+                              f"gradient refinement needs exact derivatives, which {', '.join(beyond)} has not yet "
+                              "(rho_a, rho_f, gamma_deg have): set 0, or leave it out of optimise.variables")
     if cfg.flexspline.construction != "standard":
         raise ConfigError("flexspline.construction", cfg.flexspline.construction,
                           "optimising over rho_a, rho_f, gamma_deg needs the standard construction")
@@ -174,13 +180,13 @@ def _refine(cfg, obj, front: dict, bounds, m: dict | None) -> dict:
             "hv_after": float(res.hv_after), "ref_point": np.asarray(res.ref_point, dtype=float)}
 
 
-def _analysed(cfg, x) -> dict:
+def _analysed(cfg, obj, x) -> dict:
     """The full analyse metrics of one design (as summary.json has them)."""
     from ..engine.analysis import analyse
     from ..io.results import summary
     from ..metrics import flat_metrics
 
-    d = replace(cfg.design(), rho_a=float(x[0]), rho_f=float(x[1]), gamma=math.radians(float(x[2])))
+    d = obj.design(x)
     try:
         a = analyse(d, cfg.numerics())
     except HdoptError as exc:
@@ -235,7 +241,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
     names, senses, cnames = list(obj.names), list(obj.senses), list(obj.constraint_names)
     k, c = len(names), len(cnames)
     s = signs(senses)
-    bounds = [list(getattr(o.variables, v)) for v in VARIABLES]
+    bounds = obj.bounds
     from ..metrics import resolve
 
     metric_senses = {n: resolve(n, cfg.analysis.cs_profile)[2] for n in cnames}
@@ -243,7 +249,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
 
     state = open_run(cfg, out, resume)
     t_session = time.perf_counter()
-    table_schema = store.schema(names, cnames)
+    table_schema = store.schema(names, cnames, obj.variables)
     with make_evaluator(cfg, k, c) as ev, store.Writer(out) as writer:
         problem = DesignProblem(bounds, senses, c, ev)
         if state is None:
@@ -254,7 +260,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
             algorithm.setup(problem, seed=o.seed, termination=("n_gen", o.generations), verbose=False)
             state = {"version": CHECKPOINT_VERSION, "config": config, "config_hash": chash, "algorithm": algorithm,
                      "generation": 0, "generations": o.generations, "n_evals": 0, "hv_map": None,
-                     "archive": empty_archive(k, c), "history": [], "feasible_seen": np.zeros((0, k)),
+                     "archive": empty_archive(k, c, len(bounds)), "history": [], "feasible_seen": np.zeros((0, k)),
                      "counts": {"ok": 0, "invalid": 0, "failed": 0, "feasible": 0},
                      "wall_s": 0.0, "eval_s": 0.0, "sessions": 0}
         else:
@@ -279,8 +285,8 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
                 algorithm.evaluator.eval(problem, pop)
             t_eval = time.perf_counter() - t0
             r = problem.last if problem.last is not None else BatchResult.concat([], k, c)
-            X = pop.get("X") if len(pop) else np.zeros((0, 3))
-            table = store.evaluation_table(r, X, gen, names, o.constraints, metric_senses)
+            X = pop.get("X") if len(pop) else np.zeros((0, len(bounds)))
+            table = store.evaluation_table(r, X, gen, names, o.constraints, metric_senses, obj.variables)
             algorithm.tell(infills=pop)
 
             feas = table.column("feasible").to_numpy(zero_copy_only=False).astype(bool)
@@ -291,7 +297,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
                                           if state["hv_map"] is None else np.zeros((0, k)))
                 if state["hv_map"] is not None:
                     state["hv_map"]["generation"] = gen
-            state["closest"] = _closest_update(state.get("closest"), r, X, cnames)
+            state["closest"] = _closest_update(state.get("closest"), r, X, cnames, obj.variables)
             before = state["archive"]["ids"]
             state["archive"] = archive_update(state["archive"], r.ids[feas], X[feas], r.F[feas], r.G[feas], gen, s)
             changed = not np.array_equal(before, state["archive"]["ids"])
@@ -322,7 +328,7 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
     return _finalise(cfg, obj, out, state, table_schema, bounds, metric_senses, time.perf_counter() - t_session)
 
 
-def _closest_update(closest: dict | None, r: BatchResult, X: np.ndarray, cnames) -> dict:
+def _closest_update(closest: dict | None, r: BatchResult, X: np.ndarray, cnames, variables) -> dict:
     """Per constraint, the valid design evaluated so far that comes closest to meeting it (least G):
     {name: {"g", "eval_id", "design"}}, for a run whose every design is infeasible to say how far off
     it stayed."""
@@ -334,7 +340,7 @@ def _closest_update(closest: dict | None, r: BatchResult, X: np.ndarray, cnames)
         i = ok[int(np.argmin(r.G[ok, j]))]
         if name not in closest or r.G[i, j] < closest[name]["g"]:
             closest[name] = {"g": float(r.G[i, j]), "eval_id": int(r.ids[i]),
-                             "design": dict(zip(VARIABLES, (float(v) for v in X[i])))}
+                             "design": dict(zip(variables, (float(v) for v in X[i])))}
     return closest
 
 
@@ -362,11 +368,12 @@ def infeasible_summary(state: dict, constraints: dict, metric_senses: dict) -> d
     return {"message": "no design met the constraints: " + "; ".join(parts), "constraints": per}
 
 
-def _front_frame(arc: dict, names, constraints: dict, metric_senses, source: str) -> pd.DataFrame:
+def _front_frame(arc: dict, names, constraints: dict, metric_senses, source: str, variables) -> pd.DataFrame:
     n = len(arc["X"])
+    X = np.asarray(arc["X"], dtype=float).reshape(n, len(variables))
     df = pd.DataFrame({"eval_id": pd.array(arc["ids"], dtype="Int64"),
                        "generation": pd.array(arc["generation"], dtype="Int64"),
-                       "rho_a": arc["X"][:, 0], "rho_f": arc["X"][:, 1], "gamma_deg": arc["X"][:, 2],
+                       **{v: X[:, j] for j, v in enumerate(variables)},
                        "valid": np.ones(n, dtype=bool), "feasible": np.ones(n, dtype=bool),
                        "status": [OK] * n, "rule": [None] * n, "error": [None] * n})
     for j, name in enumerate(names):
@@ -391,7 +398,7 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
     arc = state["archive"]
     rows = store.assemble(out, table_schema)
 
-    front = _front_frame(arc, names, o.constraints, metric_senses, "optimiser")
+    front = _front_frame(arc, names, o.constraints, metric_senses, "optimiser", obj.variables)
     refine_info = None
     if o.refine.points > 0 and len(arc["X"]):
         r = _refine(cfg, obj, arc, bounds, state["hv_map"])
@@ -399,7 +406,7 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
         extra = {"ids": np.full(int(added.sum()), -1, dtype=np.int64), "X": r["X"][added], "F": r["F"][added],
                  "G": r["G"][added].reshape(-1, len(o.constraints)),
                  "generation": np.full(int(added.sum()), state["generation"], dtype=np.int64)}
-        union = pd.concat([front, _front_frame(extra, names, o.constraints, metric_senses, "refine")],
+        union = pd.concat([front, _front_frame(extra, names, o.constraints, metric_senses, "refine", obj.variables)],
                           ignore_index=True)
         union.loc[union["source"] == "refine", "eval_id"] = pd.NA
         keep = nondominated(union[names].to_numpy(dtype=float) * s)
@@ -411,7 +418,7 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
                        "hv_before_run_map": None if state["hv_map"] is None else hypervolume(arc["F"], s, state["hv_map"]),
                        "hv_after_run_map": None if state["hv_map"] is None else hv_mine_after,
                        "added": int(added.sum()), "kept_on_front": int((front["source"] == "refine").sum()),
-                       "per_point": [{"rho_a": x[0], "rho_f": x[1], "gamma_deg": x[2], "kkt": kk, "added": bool(a),
+                       "per_point": [{**dict(zip(obj.variables, x)), "kkt": kk, "added": bool(a),
                                       "status": st, **{n: f for n, f in zip(names, fv)}}
                                      for x, fv, kk, a, st in zip(r["X"], r["F"], r["kkt"], r["added"], r["status"])]}
     elif o.refine.points > 0:
@@ -431,11 +438,11 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
         if i is None:
             return None
         row = front.iloc[i]
-        x = [float(row[v]) for v in VARIABLES]
+        x = [float(row[v]) for v in obj.variables]
         eid = row["eval_id"]
         return {"method": method, "pareto_row": int(i), "eval_id": None if pd.isna(eid) else int(eid),
-                "source": row["source"], "design": dict(zip(VARIABLES, x)),
-                "objectives": {n: float(row[n]) for n in names}, "analysis": _analysed(cfg, x)}
+                "source": row["source"], "design": dict(zip(obj.variables, x)),
+                "objectives": {n: float(row[n]) for n in names}, "analysis": _analysed(cfg, obj, x)}
 
     selected = {"objectives": names, "senses": senses, "weights": list(weights),
                 "knee": entry(choice["knee"], "pymoo HighTradeoffPoints on the front normalised to [0, 1]"),
@@ -450,7 +457,7 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
 
     from ..io.plots import write_optimise_figures
 
-    figures = write_optimise_figures(front, names, senses, selected, out)
+    figures = write_optimise_figures(front, names, senses, selected, out, obj.variables)
 
     m = state["hv_map"]
     n = max(1, state["n_evals"])
@@ -463,7 +470,7 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
         "counts": state["counts"], "evaluator": state.get("evaluator"),
         "resubmitted_batches": state.get("resubmitted", 0),
         "objectives": names, "senses": senses, "constraints": dict(o.constraints),
-        "variables": dict(zip(VARIABLES, bounds)),
+        "variables": dict(zip(obj.variables, bounds)),
         "wall_time_s": state["wall_s"], "evaluation_time_s": state["eval_s"],
         "ms_per_evaluation": 1e3 * state["eval_s"] / n, "sessions": state["sessions"],
         "last_session_s": session_s,

@@ -32,10 +32,10 @@ def constraint_column(name: str) -> str:
     return f"g_{name}"
 
 
-def schema(objectives: list[str], constraints: list[str]) -> pa.Schema:
+def schema(objectives: list[str], constraints: list[str], variables=("rho_a", "rho_f", "gamma_deg")) -> pa.Schema:
     """Columns of evaluations.parquet: ids, variables, status, every objective, constraint and its value."""
-    fields = [("eval_id", pa.int64()), ("generation", pa.int32()), ("rho_a", pa.float64()), ("rho_f", pa.float64()),
-              ("gamma_deg", pa.float64()), ("valid", pa.bool_()), ("feasible", pa.bool_()), ("status", pa.string()),
+    fields = [("eval_id", pa.int64()), ("generation", pa.int32()), *((v, pa.float64()) for v in variables),
+              ("valid", pa.bool_()), ("feasible", pa.bool_()), ("status", pa.string()),
               ("rule", pa.string()), ("error", pa.string())]
     fields += [(n, pa.float64()) for n in objectives]
     fields += [(n, pa.float64()) for n in constraints if n not in objectives]
@@ -53,7 +53,8 @@ def constraint_values(G: np.ndarray, constraints: dict[str, float], senses: dict
 
 
 def evaluation_table(r: BatchResult, X: np.ndarray, generation: int, objectives: list[str],
-                     constraints: dict[str, float], senses: dict[str, str]) -> pa.Table:
+                     constraints: dict[str, float], senses: dict[str, str],
+                     variables=("rho_a", "rho_f", "gamma_deg")) -> pa.Table:
     """One row per design of a BatchResult, in the columns of `schema`."""
     n = len(r)
     ok = np.array([s == OK for s in r.status], dtype=bool)
@@ -61,7 +62,7 @@ def evaluation_table(r: BatchResult, X: np.ndarray, generation: int, objectives:
     cv = np.where(ok, np.clip(G, 0.0, None).sum(axis=1), np.nan)
     feasible = ok & (cv <= 0.0)
     cols: dict = {"eval_id": r.ids.astype(np.int64), "generation": np.full(n, generation, dtype=np.int32),
-                  "rho_a": X[:, 0], "rho_f": X[:, 1], "gamma_deg": X[:, 2], "valid": ok, "feasible": feasible,
+                  **{v: X[:, j] for j, v in enumerate(variables)}, "valid": ok, "feasible": feasible,
                   "status": list(r.status), "rule": list(r.rule), "error": list(r.error)}
     for j, name in enumerate(objectives):
         cols[name] = r.F[:, j]
@@ -72,7 +73,7 @@ def evaluation_table(r: BatchResult, X: np.ndarray, generation: int, objectives:
     for j, name in enumerate(constraints):
         cols[constraint_column(name)] = G[:, j]
     cols["cv"] = cv
-    return pa.table(cols, schema=schema(objectives, list(constraints)))
+    return pa.table(cols, schema=schema(objectives, list(constraints), variables))
 
 
 def _write_parquet(path: Path, table: pa.Table) -> None:

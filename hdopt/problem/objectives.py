@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -42,6 +42,7 @@ from ..metrics import (
 
 DEG = math.pi / 180.0
 CACHE_SIZE = 512                # ~100 kB an analysis
+TOOTH_VARIABLES = ("flexspline.rho_a", "flexspline.rho_f", "flexspline.gamma_deg")   # p of the derivatives
 
 
 @dataclass(frozen=True)
@@ -53,9 +54,8 @@ class Evaluation:
 
 
 class Objectives:
-    """The objectives named in cfg.optimise (default MODEL.md §8) over the design variables."""
-
-    variables = ("rho_a", "rho_f", "gamma_deg")
+    """The objectives named in cfg.optimise (default MODEL.md §8) over the design variables of
+    cfg.optimise.variables (default rho_a [mm], rho_f [mm], gamma_deg [deg]; any continuous config key)."""
 
     def __init__(self, cfg, smoothing_um: float | None = None):
         from ..config import Config, load_config
@@ -69,6 +69,11 @@ class Objectives:
                               "optimising over rho_a, rho_f, gamma_deg needs the standard construction")
         self.base = self.cfg.design()
         self.numerics = self.cfg.numerics()
+        self._sections = self.cfg.sections()
+        var = self.cfg.variables()
+        self.variables = list(var)                     # their names: X's columns
+        self._var_keys = [key for key, _ in var.values()]
+        self.bounds = [list(b) for _, b in var.values()]
         prof = self.cfg.analysis.cs_profile
         self.names = list(self.cfg.optimise.objectives)
         self._keys = [resolve(n, prof) for n in self.names]
@@ -89,9 +94,13 @@ class Objectives:
         self.__init__(state["cfg"], state["smoothing_um"])
 
     # -- values ---------------------------------------------------------------------------------------
-    def _design(self, x):
-        rho_a, rho_f, gamma_deg = (float(v) for v in x)
-        return replace(self.base, rho_a=rho_a, rho_f=rho_f, gamma=gamma_deg * DEG)
+    def design(self, x):
+        """The Design of the variables' values x (in their config units: mm, deg, coefficients)."""
+        from ..config import design_from
+
+        return design_from(self._sections, dict(zip(self._var_keys, (float(v) for v in x))))
+
+    _design = design
 
     def _analyse(self, x):
         """(analysis, None) or (None, rule); never raises for a bad design. The latest CACHE_SIZE results
@@ -151,7 +160,7 @@ class Objectives:
         n, k, c = len(X), len(self.names), len(self._bounds)
         F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
         valid, rule = np.zeros(n, dtype=bool), [None] * n
-        self.last_errors = drive(self.base, self.numerics, self._designs(X), chunk or CHUNK, rule,
+        self.last_errors = drive(self.numerics, self._designs(X), chunk or CHUNK, rule,
                                  lambda b, res: res,
                                  lambda i, j, res: self._put_row(i, lambda key: res[key[:2]][j], F, G, valid, rule),
                                  **self._engine())
@@ -208,7 +217,9 @@ class Objectives:
         return self._model
 
     def jacobian(self, X, backend: str = "batch") -> np.ndarray:
-        """(n, k, 3): dF/d(rho_a [mm], rho_f [mm], gamma_deg [deg]); NaN rows for invalid designs.
+        """(n, k, v): dF/d(variables) in their units (rho_a [mm], rho_f [mm], gamma_deg [deg]); NaN rows for
+        invalid designs. Exact derivatives exist for the flexspline tooth's rho_a, rho_f, gamma_deg: other
+        variables are a ConfigError here (not yet differentiated).
         backend "batch": all designs at once (`derivatives.batch_grad`); "analyse": design by design
         from each design's `analyse` (the same derivatives)."""
         return self._jacobian(X, self._keys, [1.0] * len(self._keys), backend)
@@ -224,10 +235,21 @@ class Objectives:
                 raise ConfigError("optimise.objectives", name, "has no exact derivative in hdopt (yet)")
         if backend not in ("batch", "analyse"):
             raise ConfigError("backend", backend, "must be batch or analyse")
+        cols = []
+        for name, key in zip(self.variables, self._var_keys):
+            if key not in TOOTH_VARIABLES:
+                raise ConfigError(f"optimise.variables.{name}", self.bounds[self.variables.index(name)],
+                                  "has no exact derivative in hdopt yet (only flexspline.rho_a, rho_f, gamma_deg "
+                                  "have): the Jacobian, refinement and robust objectives need one")
+            cols.append(TOOTH_VARIABLES.index(key))
         X = np.atleast_2d(np.asarray(X, dtype=float))
         J = self._jacobian_batched(X, keys) if backend == "batch" else self._jacobian_each(X, keys)
         per_variable = np.array([1.0, 1.0, DEG])            # gamma in degrees at the API
-        return J * np.asarray(signs, dtype=float)[None, :, None] * per_variable[None, None, :]
+        return (J * np.asarray(signs, dtype=float)[None, :, None] * per_variable[None, None, :])[:, :, cols]
+
+    def differentiable_variables(self) -> bool:
+        """Whether every variable has exact derivatives (the Jacobian's columns)."""
+        return all(key in TOOTH_VARIABLES for key in self._var_keys)
 
     def _jacobian_batched(self, X, keys) -> np.ndarray:
         """(n, len(keys), 3) d metric/dp (p = rho_a, rho_f, gamma [rad]) through the engine and
@@ -245,7 +267,7 @@ class Objectives:
             for q, (name, prof, _) in enumerate(keys):
                 J[i, q] = grads[(name, prof)][j]
 
-        self.last_errors = drive(self.base, self.numerics, self._designs(X), CHUNK, [None] * n,
+        self.last_errors = drive(self.numerics, self._designs(X), CHUNK, [None] * n,
                                  lambda b, res: BatchGradients(b, self.model).metrics(), put,
                                  **self._engine(record=True))
         return J

@@ -95,3 +95,40 @@ def test_batched_jacobian_equals_the_per_design_derivatives(obj):
     scale = np.abs(J_each[ok]).max(axis=(0, 2))[None, :, None]
     err = np.abs(J[ok] - J_each[ok]) / np.maximum(np.abs(J_each[ok]), 1e-3 * scale)
     assert err.max() <= 1e-6, err.max(axis=(0, 2))
+
+
+def test_any_design_parameter_may_vary_within_a_batch():
+    """Designs of one batch that differ in module, w0, the heights, the tangent, the thickness and the CS
+    band (each its own wave generator) get each its own analysis' numbers, bit for bit."""
+    import math
+    from dataclasses import replace
+
+    from hdopt.engine.analysis import analyse
+    from hdopt.engine.batch import Batch, Shared
+    from hdopt.metrics import PROFILES, flat_metrics
+    from hdopt.model.profile import FlexsplineTooth
+
+    base = hdopt.load_config(REPO / "configs" / "seed_base.yaml").design()
+    rng = np.random.default_rng(2)
+    designs = []
+    for _ in range(12):
+        m = base.m * rng.uniform(0.9, 1.1)
+        designs.append(replace(base, m=m, w0=rng.uniform(0.8, 1.2) * m, ha=rng.uniform(0.5, 0.7),
+                               hf=rng.uniform(0.7, 0.9), tb=rng.uniform(0.1, 0.2), ks=rng.uniform(0.45, 0.55),
+                               ha_c=rng.uniform(0.5, 0.7), hf_c=rng.uniform(0.7, 0.9),
+                               rho_a=rng.uniform(0.45, 0.85) * m / 0.32, rho_f=rng.uniform(0.45, 0.85) * m / 0.32,
+                               gamma=math.radians(rng.uniform(7, 16))))
+    sh = Shared(hdopt.Numerics(), base.z_f)
+    res = Batch(sh, [FlexsplineTooth.from_design(d) for d in designs], designs, profiles=PROFILES, full=True).run()
+    assert len(sh.waves) == len(designs)
+    checked = 0
+    for j, d in enumerate(designs):
+        try:
+            want = flat_metrics(analyse(d))
+        except hdopt.InvalidDesign as exc:
+            assert res["invalid"][j] == exc.rule
+            continue
+        got = flat_metrics(hdopt.Analysis(d, hdopt.Numerics(), wave=sh.waves[sh.wave_index(d)], **res["parts"][j]))
+        assert all(got[k] == want[k] or (np.isnan(got[k]) and np.isnan(want[k])) for k in want), d
+        checked += 1
+    assert checked >= 8

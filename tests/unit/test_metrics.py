@@ -12,7 +12,7 @@ def test_flat_metrics_are_the_registry():
 
 def test_the_engine_reports_every_registered_metric():
     a = cached_analysis("seed_base")
-    res = Batch(Shared(a.design, a.numerics), [a.tooth], profiles=PROFILES, full=True).run()
+    res = Batch(Shared(a.numerics, a.design.z_f), [a.tooth], [a.design], profiles=PROFILES, full=True).run()
     flat = flat_metrics(a)
     for m in METRICS:
         for prof in (PROFILES if m.per_profile else (None,)):

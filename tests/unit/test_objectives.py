@@ -160,3 +160,38 @@ def test_objectives_and_casadi_functions_serialise(obj):
     g = ca.Function.deserialize(f.serialize())
     args = [np.array([0.55, 0.7, 0.2]), np.array([0.0, 0.0]), 0.05, np.array([25.9, 0.1, 0.12])]   # p, turns, u, pose
     assert all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(f(*args), g(*args)))
+
+
+def test_objectives_over_any_continuous_key():
+    """optimise.variables with gear.w0_coefficient: X's fourth column is w0*, each design analysed with its
+    own w0 (the numbers of `analyse` of that design); the Jacobian says it has no derivative for it yet."""
+    from hdopt.config import design_from
+
+    cfg = hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", ["optimise.variables.gear.w0_coefficient=[0.8, 1.2]"])
+    o = Objectives(cfg)
+    assert o.variables == ["rho_a", "rho_f", "gamma_deg", "gear.w0_coefficient"]
+    X = np.array([[0.62, 0.62, 11.8, 0.9], [0.62, 0.62, 11.8, 1.1], [0.55, 0.7, 13.0, 1.0]])
+    ev = o.evaluate(X)
+    assert ev.valid.all() and not np.allclose(ev.F[0], ev.F[1])
+    for x, f in zip(X, ev.F):
+        d = design_from(cfg.sections(), {"flexspline.rho_a": x[0], "flexspline.rho_f": x[1],
+                                         "flexspline.gamma_deg": x[2], "gear.w0_coefficient": x[3]})
+        assert d.w0 == pytest.approx(x[3] * 0.32)
+        m = flat_metrics(analyse(d, o.numerics))
+        assert np.array_equal(f, [m["fitted_backlash_mean_um"], m["fitted_backlash_std_um"],
+                                  m["fitted_interference_margin_um"], m["conjugate_length_mm"]])
+    assert np.array_equal(ev.F[2], Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml")).evaluate(X[2, :3]).F[0])
+    with pytest.raises(hdopt.ConfigError, match="gear.w0_coefficient"):
+        o.jacobian(X)
+    with pytest.raises(hdopt.ConfigError, match="refine"):
+        from hdopt.optimise.run import check_run_config
+
+        check_run_config(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", [
+            "optimise.variables.gear.w0_coefficient=[0.8, 1.2]", "optimise.refine.points=2"]))
+
+
+def test_a_fixed_default_variable_leaves_the_jacobian_its_other_columns():
+    o = Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", ["optimise.variables.rho_a=null"]))
+    full = Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml"))
+    x = np.array([0.62, 0.62, 11.8])
+    assert np.array_equal(o.jacobian(x[1:])[0], full.jacobian(x)[0][:, 1:])
