@@ -129,6 +129,13 @@ class Shared:
         self.waves, self.kin_grid, self.phi1_j, self.kin_pairs, self.kin_gap = [], [], [], [], []
         self._index: dict[tuple, int] = {}
 
+    def wave_parameters(self) -> dict[str, np.ndarray]:
+        """Each parameter of the wave generators as an array over them (their dataclass fields)."""
+        if getattr(self, "_params", (None, -1))[1] != len(self.waves):
+            self._params = ({f.name: np.array([getattr(v, f.name) for v in self.waves])
+                             for f in dataclasses.fields(self.waves[0])}, len(self.waves))
+        return self._params[0]
+
     def wave_index(self, d) -> int:
         """The index of design d's wave generator among the batch's (built on first use; InvalidDesign
         where it does not exist)."""
@@ -197,9 +204,7 @@ class Batch:
     def waves_of(self, gid, shape):
         """One wave generator whose parameters are arrays of `shape`, each element that of design gid's."""
         w = np.broadcast_to(self.widx[gid], shape)
-        waves = self.sh.waves
-        return dataclasses.replace(waves[0], **{f.name: np.array([getattr(v, f.name) for v in waves])[w]
-                                                for f in dataclasses.fields(waves[0])})
+        return dataclasses.replace(self.sh.waves[0], **{name: v[w] for name, v in self.sh.wave_parameters().items()})
 
     def kin_rows(self, kins, rows, pose) -> Kinematics:
         """The shared kinematics kins (per wave) of designs rows at pose indices pose."""
