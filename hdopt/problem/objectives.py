@@ -1,11 +1,12 @@
 """The objective vector of MODEL.md §8 and its exact Jacobian, for many designs at once.
 
     obj = hdopt.Objectives(cfg)
-    ev = obj.evaluate(X)          # X: (n, 3) = rho_a [mm], rho_f [mm], gamma_deg [deg]
+    ev = obj.evaluate(X)          # X: (n, v) = obj.variables (default rho_a [mm], rho_f [mm], gamma_deg [deg])
     ev.F, ev.G, ev.valid, ev.rule
-    J = obj.jacobian(X)           # (n, k, 3): dF / d(rho_a, rho_f, gamma_deg)
+    J = obj.jacobian(X)           # (n, k, v): dF / d(variables)
 
-Values are those of `hdopt analyse` (the numpy backend). Derivatives come from hdopt.sensitivity: the
+Values are those of `hdopt analyse` (the one engine, `engine.batch`). Derivatives come from
+`derivatives.batch_grad` and `derivatives.sensitivity`: the
 implicit function theorem at the numeric solution with the model's partial derivatives from CasADi;
 a minimum or maximum (over radii, poses, pairs) takes the derivative of its active element, so the
 Jacobian is exact where the metric is smooth and one-sided at a switch of the active element.
