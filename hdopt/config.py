@@ -254,6 +254,33 @@ def design_from(sections: dict[str, dict], values: dict[str, float] | None = Non
                   wave_generator=g["wave_generator"], kinematics=g["kinematics"], centres=centres)
 
 
+# the Design field each continuous key sets, and d field / d value (the module also moves w0 when w0 is a
+# coefficient of it: `design_partials`)
+DESIGN_FIELDS = {"gear.module": ("m", 1.0), "gear.w0_coefficient": ("w0", None), "gear.w0": ("w0", 1.0),
+                 "flexspline.addendum": ("ha", 1.0), "flexspline.dedendum": ("hf", 1.0),
+                 "flexspline.thickness_ratio": ("ks", 1.0), "flexspline.tangent_above": ("tb", 1.0),
+                 "flexspline.tangent_below": ("tc", 1.0), "flexspline.rim": ("rim", 1.0),
+                 "flexspline.rho_a": ("rho_a", 1.0), "flexspline.rho_f": ("rho_f", 1.0),
+                 "flexspline.gamma_deg": ("gamma", math.pi / 180.0),
+                 "circular.addendum": ("ha_c", 1.0), "circular.dedendum": ("hf_c", 1.0)}
+
+
+def design_partials(sections: dict[str, dict], keys) -> dict[str, list[float]]:
+    """{Design field: [d field / d key for each key]} of the fields that the config keys move, at the
+    sections' values (`design_from` is linear in each key but for w0 = w0* m (Zc - Zf) / 2)."""
+    g = sections["gear"]
+    half_dz = (g["z_circular"] - g["z_flexspline"]) / 2.0
+    out: dict[str, list[float]] = {}
+    for j, key in enumerate(keys):
+        field, rate = DESIGN_FIELDS[key]
+        if key == "gear.w0_coefficient":
+            rate = g["module"] * half_dz
+        out.setdefault(field, [0.0] * len(keys))[j] += rate
+        if key == "gear.module" and g["w0"] is None:
+            out.setdefault("w0", [0.0] * len(keys))[j] += g["w0_coefficient"] * half_dz
+    return out
+
+
 def continuous_keys() -> dict[str, tuple[type[BaseModel], str]]:
     """{config key: (its section model, its field)} of every continuous design input an optimisation
     may vary (floats of gear, flexspline, circular; not the centre-based construction's)."""

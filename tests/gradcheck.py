@@ -4,18 +4,17 @@ from __future__ import annotations
 import numpy as np
 
 
-def central_differences(f, x, steps):
-    """D[s, j, i] = (f(x + h_s e_i) - f(x - h_s e_i)) / 2 h_s for each step h_s (vectors per variable)."""
+def central_differences(f, x, steps, batched: bool = False):
+    """D[s, j, i] = (f(x + h_s e_i) - f(x - h_s e_i)) / 2 h_s for each step h_s (vectors per variable).
+    batched: f takes every point at once, (m, n) -> (m, k) (one call, e.g. a batch of the engine)."""
     x = np.asarray(x, float)
-    out = []
-    for h in steps:
-        cols = []
-        for i in range(len(x)):
-            e = np.zeros_like(x)
-            e[i] = h[i]
-            cols.append((np.asarray(f(x + e), float) - np.asarray(f(x - e), float)) / (2 * h[i]))
-        out.append(np.stack(cols, axis=-1))
-    return np.array(out)
+    n = len(x)
+    H = np.array([np.diag(h) for h in steps])                               # (n_steps, n, n)
+    pts = np.concatenate([(x + H).reshape(-1, n), (x - H).reshape(-1, n)])  # + then -, step by step, e_i by e_i
+    vals = (np.asarray(f(pts), float) if batched else np.array([np.asarray(f(p), float) for p in pts]))
+    plus, minus = vals[:len(pts) // 2], vals[len(pts) // 2:]
+    D = (plus - minus).reshape(len(steps), n, -1) / (2 * np.asarray(steps, float))[:, :, None]
+    return D.transpose(0, 2, 1)
 
 
 ROUNDOFF_MM = 1e-14     # an objective's own roundoff, one evaluation to the next (mm)
@@ -27,7 +26,7 @@ def roundoff(names):
 
 
 def assert_gradient(f, jac, x, rtol=1e-5, scale=None, steps=(1e-4, 1e-5, 1e-6), floor=1e-3, min_checked=0.5,
-                    noise=0.0):
+                    noise=0.0, batched: bool = False):
     """Assert that jac (k, n) is the derivative of f: R^n -> R^k at x.
 
     Step control: central differences at relative steps `steps` (times `scale`, default max(|x|, 1));
@@ -39,12 +38,13 @@ def assert_gradient(f, jac, x, rtol=1e-5, scale=None, steps=(1e-4, 1e-5, 1e-6), 
     row of f) of each value of f makes of a central difference of step h; `roundoff`: a gap is a
     difference of angles times r_c, ~1e-14 mm from one evaluation to the next, and where a derivative
     is itself ~1e-5 um per unit (a touching design's least gap) two steps can agree by chance and still be
-    that far off). Returns (worst relative error judged, share of entries judged).
+    that far off). batched: f takes all the points at once (`central_differences`). Returns (worst
+    relative error judged, share of entries judged).
     """
     x = np.asarray(x, float)
     jac = np.atleast_2d(np.asarray(jac, float))
     scale = np.maximum(np.abs(x), 1.0) if scale is None else np.asarray(scale, float)
-    D = central_differences(f, x, [s * scale for s in steps])          # (n_steps, k, n)
+    D = central_differences(f, x, [s * scale for s in steps], batched)   # (n_steps, k, n)
     h = np.array([s * scale for s in steps])                              # (n_steps, n)
     # each pair's uncertainty: its disagreement and the noise of its smaller step
     noise = np.broadcast_to(np.asarray(noise, float), (D.shape[1],))

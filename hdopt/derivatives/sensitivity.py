@@ -13,7 +13,7 @@ import numpy as np
 from ..engine.analysis import Analysis
 from ..engine.conjugate import Piece
 from ..model.spline import FlankTable
-from .symbolic import SymbolicModel, dense, mapped
+from .symbolic import SymbolicModel, blocks, dense, mapped
 
 
 class Sensitivity:
@@ -41,16 +41,13 @@ class Sensitivity:
 
     def _piece_ends(self, pc: Piece):
         """[(du/dp, dphi1/dp)] for the start and the end knot of a piece."""
-        f = self.m.contact[pc.segment]
         phi1 = np.array([pc.phi1[0], pc.phi1[-1]])
-        r = self.m.call(f, self.p, self.turns, phi1[None, :], self.mids[pc.segment])
+        r = self.m.contact_at(pc.segment, self.p, self.turns, phi1, self.mids[pc.segment])
         out = []
-        self._end_u_casadi.append(np.ravel(r["u"]))
-        du_dp_all, dR_dp_all = blocks(r["du_dp"], 3), blocks(r["dR_dp"], 3)
+        self._end_u_casadi.append(r["u"])
         for i, kind in enumerate(pc.kinds):
-            du_dp, dR_dp = du_dp_all[i, 0], dR_dp_all[i, 0]
-            du_dphi1 = float(np.ravel(r["du_dphi1"])[i])
-            dR_dphi1 = float(np.ravel(r["dR_dphi1"])[i])
+            du_dp, dR_dp = r["du_dp"][i], r["dR_dp"][i]
+            du_dphi1, dR_dphi1 = float(r["du_dphi1"][i]), float(r["dR_dphi1"][i])
             if kind in ("range", "turn"):
                 out.append((du_dp, np.zeros(3)))
             elif kind.startswith("seg"):
@@ -130,63 +127,62 @@ class Sensitivity:
 
 def point_partials(model, seg, u, phi1, design):
     """R, theta of flank points u[i] (on segments seg[i]) at poses phi1[i] and their partial derivatives
-    from the CasADi point graphs: (R, th, dR/dp (n, 3), dth/dp (n, 3) at fixed u, dR/du, dth/du, dR/dphi1,
-    dth/dphi1). design(m) gives (p, turns) of the points m: one design's, or one column each."""
+    from the CasADi point graphs: (R, th, dR/dp (n, np), dth/dp (n, np) at fixed u, dR/du, dth/du,
+    dR/dphi1, dth/dphi1). design(m) gives (p, turns, kin, dpose) of the points m (`SymbolicModel.point_at`:
+    one design's, or one column each; kin and dpose may be None)."""
     phi1, u = np.asarray(phi1, float), np.asarray(u, float)
-    n = len(u)
-    out = [np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))] + [np.zeros(n) for _ in range(4)]
+    n, w = len(u), model.n
+    out = [np.zeros(n), np.zeros(n), np.zeros((n, w)), np.zeros((n, w))] + [np.zeros(n) for _ in range(4)]
     for k in range(3):
         m = np.nonzero(seg == k)[0]
         if m.size == 0:
             continue
-        pt = model.point_at(k, *design(m), u[m][None, :], phi1[m])
+        p, turns, kin, dpose = design(m)
+        pt = model.point_at(k, p, turns, u[m][None, :], phi1[m], kin, dpose)
         out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
-        out[2][m], out[3][m] = blocks(pt["dR_dp"], 3)[:, 0], blocks(pt["dtheta_dp"], 3)[:, 0]
+        out[2][m], out[3][m] = blocks(pt["dR_dp"], w)[:, 0], blocks(pt["dtheta_dp"], w)[:, 0]
         for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):
             out[4 + i][m] = np.ravel(pt[key])
     return tuple(out)
 
 
-def active_gap_grads(partials, span, du_held, cs_theta, r_c):
-    """gap_R (mm) at the active points of `backlash.fitted_gap`, with its d/dp (n, 3) and d/dphi1.
+def active_gap_grads(partials, span, du_held, cs_theta, r_c, d_span=None, d_rc=None):
+    """gap_R (mm) at the active points of `backlash.fitted_gap`, with its d/dp (n, np) and d/dphi1.
 
     partials: `point_partials` of the points; span: where the point is a crossing of an end of the CS
-    span (u moves so that R stays there, with the design and the pose); elsewhere the point moves by
-    du_held (n, 3) - it is held (a stationary point: envelope) or moves with its flank end.
-    cs_theta(R): theta_CS, d theta/dp at fixed R, d theta/dR."""
+    span (u moves so that R stays there - at the end, which moves by d_span (n, np) if given - with the
+    design and the pose); elsewhere the point moves by du_held (n, np) - it is held (a stationary point:
+    envelope) or moves with its flank end. cs_theta(R): theta_CS, d theta/dp at fixed R, d theta/dR.
+    r_c: one, or one a point; d_rc (n, np): its motion, if it moves."""
     R, th, Rp, thp, Ru, thu, Rf, thf = partials
     du, duf = du_held.copy(), np.zeros(len(R))
     with np.errstate(divide="ignore", invalid="ignore"):     # a flank tangent to the span's end: inf
-        du[span] = -Rp[span] / Ru[span, None]
+        du[span] = ((0.0 if d_span is None else d_span[span]) - Rp[span]) / Ru[span, None]
         duf[span] = -Rf[span] / Ru[span]
     dR, dth = Rp + Ru[:, None] * du, thp + thu[:, None] * du
     dRf, dthf = Rf + Ru * duf, thf + thu * duf
     t, tp, tR = cs_theta(R)
-    r_c = np.asarray(r_c, dtype=float)                       # one, or one a point
-    return r_c * (t - th), (r_c[..., None] if r_c.ndim else r_c) * (tp + tR[:, None] * dR - dth), r_c * (tR * dRf - dthf)
+    r_c = np.asarray(r_c, dtype=float)
+    grad = (r_c[..., None] if r_c.ndim else r_c) * (tp + tR[:, None] * dR - dth)
+    if d_rc is not None:
+        grad = grad + (t - th)[:, None] * d_rc
+    return r_c * (t - th), grad, r_c * (tR * dRf - dthf)
 
 
 def edge_pose_grads(R_min, R_max, dR_min, dR_max, f_min, f_max, lo, hi, d_lo, d_hi):
     """d(pose where the common span closes)/dp (n, 3): overlap = min(R_max, hi) - max(R_min, lo) = 0, with
     the FS flank's extreme radii R (n,), their d/dp (n, 3) and d/dphi1 f (n,), and the CS span [lo, hi]
-    with its d/dp d_lo, d_hi (3,)."""
+    with its d/dp d_lo, d_hi (np,), or one a point (n, np)."""
     top_in, bot_in = R_max <= hi, R_min >= lo
-    d_ov_dp = (np.where(top_in[:, None], dR_max, np.asarray(d_hi)[None, :])
-               - np.where(bot_in[:, None], dR_min, np.asarray(d_lo)[None, :]))
+    d_ov_dp = (np.where(top_in[:, None], dR_max, np.broadcast_to(d_hi, dR_max.shape))
+               - np.where(bot_in[:, None], dR_min, np.broadcast_to(d_lo, dR_min.shape)))
     d_ov_f = np.where(top_in, f_max, 0.0) - np.where(bot_in, f_min, 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):     # a span that does not move with the pose
         return -d_ov_dp / d_ov_f[:, None]
 
 
-def blocks(arr, width: int) -> np.ndarray:
-    """Split a mapped Jacobian (rows, width * n), blocks side by side, into (n, rows, width)."""
-    arr = np.asarray(arr)
-    n = arr.shape[1] // width
-    return arr.reshape(arr.shape[0], n, width).transpose(1, 0, 2)
-
-
-def measure_grad(intervals, grads, k: int, tol: float) -> np.ndarray:
-    """d/dp of the measure covered at least k times by closed intervals whose ends move by grads.
+def measure_grad(intervals, grads, k: int, tol: float, width: int = 3) -> np.ndarray:
+    """d/dp (width,) of the measure covered at least k times by closed intervals whose ends move by grads.
 
     Ends that coincide and are of one kind (starts, or ends) move together: a group of m of them at x,
     with c other intervals strictly covering x, changes the measure by its motion when c < k <= c + m.
@@ -195,7 +191,7 @@ def measure_grad(intervals, grads, k: int, tol: float) -> np.ndarray:
     for (a, b), (ga, gb) in zip(intervals, grads):
         pts.append((a, -1, np.asarray(ga, float)))
         pts.append((b, +1, np.asarray(gb, float)))
-    total = np.zeros(3)
+    total = np.zeros(width)
     used = [False] * len(pts)
     for i, (x, kind, g) in enumerate(pts):
         if used[i]:
@@ -269,9 +265,9 @@ class BacklashSensitivity:
             m = np.nonzero(cs.segment == seg)[0]
             if m.size == 0:
                 continue
-            c = s.m.call(s.m.contact[seg], s.p, s.turns, phi1[m][None, :], s.mids[seg])
+            c = s.m.contact_at(seg, s.p, s.turns, phi1[m], s.mids[seg])
             pt = s.m.point_at(seg, s.p, s.turns, cs.u[m][None, :], phi1[m])
-            du_dp, du_dphi1 = blocks(c["du_dp"], 3)[:, 0], np.ravel(c["du_dphi1"])
+            du_dp, du_dphi1 = c["du_dp"], c["du_dphi1"]
             with np.errstate(divide="ignore", invalid="ignore"):
                 dphi1 = (du[m] - du_dp) / du_dphi1[:, None]
             dphi1 = np.where(np.isfinite(dphi1), dphi1, 0.0)       # a turning point: the pose is stationary
@@ -359,7 +355,7 @@ class BacklashSensitivity:
         CasADi graphs: (R, th, dR/dp (n, 3), dth/dp (n, 3) at fixed u, dR/du, dth/du, dR/dphi1, dth/dphi1)."""
         u = np.asarray(u, float)
         return point_partials(self.s.m, self.s.a.tooth.segment_index(u), u, phi1,
-                              lambda m: (self.s.p, self.s.turns))
+                              lambda m: (self.s.p, self.s.turns, None, None))
 
     def _end_motion(self, u):
         """du/dp of flank points held at their place: the root end D moves with l3, every other point is

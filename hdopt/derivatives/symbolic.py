@@ -1,12 +1,18 @@
 """CasADi graphs of the model's closed forms, built from the same functions the numpy path runs.
 
-For one gear set (every input but rho_a, rho_f, gamma), `SymbolicModel` holds CasADi Functions of the
-design variables p = (rho_a [mm], rho_f [mm], gamma [rad]) and of the pose or flank position, with
-their exact Jacobians. Branch selectors (whole turns of the crossing angles, the arcs' middle angles)
-are inputs: they come from the numeric solution and only pick which root a formula stands for.
+For one gear set, `SymbolicModel` holds CasADi Functions of the design parameters
+p = (rho_a [mm], rho_f [mm], gamma [rad], *extra) - extra: any other continuous fields of the Design
+(`TOOTH_FIELDS` + `EXTRA_FIELDS`: the module, w0, the heights, ...), each then a symbol of the graphs -
+and of the pose or flank position, with their exact Jacobians. Branch selectors (whole turns of the
+crossing angles, the arcs' middle angles) are inputs: they come from the numeric solution and only pick
+which root a formula stands for. So is the wave generator's free constant w (the ellipse's minor axis,
+the cosine's e: `NeutralCurve.free`, what the numeric model solves for), with its derivative dw/dp by
+the implicit function theorem on the curve's inextensibility (`free_grads`); `contact_at` and
+`point_at` give derivatives in p with w's motion included.
 """
 from __future__ import annotations
 
+import dataclasses
 from functools import lru_cache
 
 import casadi as ca
@@ -16,8 +22,12 @@ from ..model.contact import segment_contact
 from ..model.design import Design
 from ..model.profile import segment_point, tooth_formulas
 from ..model.spline import fitted_theta_piece
-from ..model.wave import Kinematics, build_wave, to_s2
+from ..model.wave import Kinematics, build_wave, to_s2, wave_formulas
 from .backend import casadi_ns
+
+TOOTH_FIELDS = ("rho_a", "rho_f", "gamma")
+# the Design's other continuous fields, any of which may be a parameter of the derivatives
+EXTRA_FIELDS = ("m", "w0", "ha", "hf", "ks", "tb", "tc", "rim", "ha_c", "hf_c")
 
 
 def _jac_function(name, inputs, names_in, outputs, names_out, wrt):
@@ -33,18 +43,27 @@ def _jac_function(name, inputs, names_in, outputs, names_out, wrt):
 
 
 class SymbolicModel:
-    """CasADi Functions of one gear set; evaluate them on many points at once with `call`."""
+    """CasADi Functions of one gear set (its fields in `extra` symbols too); evaluate them on many points
+    at once with `call`."""
 
-    def __init__(self, design: Design):
-        self.design = design
+    def __init__(self, design: Design, extra: tuple[str, ...] = ()):
+        unknown = [f for f in extra if f not in EXTRA_FIELDS]
+        if unknown:
+            raise ValueError(f"no derivatives in {unknown}: the parameters are {TOOTH_FIELDS + EXTRA_FIELDS}")
+        self.design, self.extra = design, tuple(extra)
+        self.fields = TOOTH_FIELDS + self.extra
+        self.n = len(self.fields)
         xp = casadi_ns()
         wave = build_wave(design)
-        p = ca.SX.sym("p", 3)
+        p = ca.SX.sym("p", self.n)
+        w = ca.SX.sym("w")
         turns = ca.SX.sym("turns", 2)
         phi1, u, mid = ca.SX.sym("phi1"), ca.SX.sym("u"), ca.SX.sym("mid")
         pose = ca.SX.sym("pose", 3)                  # rho, g, beta of the pose
-        t = tooth_formulas(design, p[0], p[1], p[2], (turns[0], turns[1]), xp)
-        kin = wave.kinematics(phi1, xp)
+        ds = dataclasses.replace(design, **{f: p[3 + i] for i, f in enumerate(self.extra)})
+        swave = wave_formulas(ds, w, xp)
+        t = tooth_formulas(ds, p[0], p[1], p[2], (turns[0], turns[1]), xp)
+        kin = swave.kinematics(phi1, xp)
         self.lengths = _jac_function("lengths", [p, turns], ["p", "turns"],
                                      [ca.vertcat(t.l1, t.l2, t.l3)], ["l"], ["p"])
         self.contact, self.point = [], []
@@ -52,8 +71,8 @@ class SymbolicModel:
             cu, cx, cy = segment_contact(seg, t, kin, mid, xp)
             X, Y = to_s2(kin, cx, cy, xp)
             self.contact.append(_jac_function(
-                f"contact{seg}", [p, turns, phi1, mid], ["p", "turns", "phi1", "mid"],
-                [cu, ca.sqrt(X * X + Y * Y)], ["u", "R"], ["p", "phi1"]))
+                f"contact{seg}", [p, w, turns, phi1, mid], ["p", "w", "turns", "phi1", "mid"],
+                [cu, ca.sqrt(X * X + Y * Y)], ["u", "R"], ["p", "w", "phi1"]))
             # a flank point in S2 depends on the pose through rho, g and beta only: those are inputs (from
             # the numeric wave, `point_at`), so that the graph does without the arc-length quadrature
             x1, y1, _, _ = segment_point(seg, t, u, xp)
@@ -61,17 +80,72 @@ class SymbolicModel:
             self.point.append(_jac_function(
                 f"point{seg}", [p, turns, u, pose], ["p", "turns", "u", "pose"],
                 [ca.sqrt(X * X + Y * Y), ca.atan2(X, Y), X, Y], ["R", "theta", "x", "y"], ["p", "u", "pose"]))
+        # the pose (rho, g, beta) and phi at a fixed phi1 as the gear set moves; the band and r_c; the
+        # inextensibility whose root is w
+        self.pose = _jac_function("pose", [p, w, phi1], ["p", "w", "phi1"],
+                                  [ca.vertcat(kin.rho, kin.g, kin.beta), swave.phi_of_phi1_xp(phi1, xp)],
+                                  ["pose", "phi"], ["p", "w"])
+        lo, hi = ds.band
+        self.gear = _jac_function("gear", [p], ["p"], [ca.vertcat(ds.r_c, lo, hi)], ["gear"], ["p"])
+        self.inextensible = (_jac_function("inextensible", [p, w], ["p", "w"], [swave.perimeter_excess(xp)],
+                                           ["excess"], ["p", "w"]) if swave.free else None)
         self.wave = wave
+        self.w = float(getattr(wave, wave.free)) if wave.free else 0.0
 
-    def point_at(self, seg: int, p, turns, u, phi1) -> dict:
-        """`point[seg]` at flank positions u and poses phi1 (any of them one per column), with the pose
-        derivatives d*_dphi1 by the chain rule through (rho, g, beta)' = (rho', g', beta')."""
+    def params(self, designs) -> np.ndarray:
+        """(n, len(fields)): the parameters p of designs."""
+        return np.array([[getattr(d, f) for f in self.fields] for d in designs], dtype=float).reshape(-1, self.n)
+
+    def free_grads(self, p, w) -> np.ndarray:
+        """dw/dp (N, n) at parameters p (N, n) and free constants w (N,): the implicit function theorem on
+        the curve's inextensibility, perimeter_excess(p, w) = 0. Zero where nothing but the tooth moves."""
+        p = np.atleast_2d(p)
+        if self.inextensible is None or not self.extra:
+            return np.zeros(p.shape)
+        out = self.call(self.inextensible, p.T, np.atleast_1d(w)[None, :])
+        return -blocks(out["dexcess_dp"], self.n)[:, 0] / np.ravel(out["dexcess_dw"])[:, None]
+
+    def contact_at(self, seg: int, p, turns, phi1, mid, w=None, dw=None) -> dict:
+        """u, R of segment seg's contact at poses phi1 (N,) of parameters p, turns (one column, or one per
+        pose: (n, N), (2, N)) with du_dp, dR_dp (N, n) (w moving by dw (N, n), if given) and du_dphi1,
+        dR_dphi1 (N,)."""
         phi1 = np.ravel(np.asarray(phi1, dtype=float))
-        k = self.wave.kinematics(phi1)
-        out = self.call(self.point[seg], p, turns, u, np.vstack([k.rho, k.g, k.beta]))
-        rates = np.vstack([k.drho, k.dg, k.dbeta])                        # (3, n)
+        w = self.w if w is None else w
+        r = self.call(self.contact[seg], p, np.atleast_2d(w), turns, phi1[None, :], np.atleast_2d(mid))
+        out = {"u": np.ravel(r["u"]), "R": np.ravel(r["R"]),
+               "du_dphi1": np.ravel(r["du_dphi1"]), "dR_dphi1": np.ravel(r["dR_dphi1"])}
+        for k in ("u", "R"):
+            d = blocks(r[f"d{k}_dp"], self.n)[:, 0]
+            out[f"d{k}_dp"] = d if dw is None else d + np.ravel(r[f"d{k}_dw"])[:, None] * dw
+        return out
+
+    def pose_grads(self, p, phi1, w=None, dw=None) -> tuple[np.ndarray, np.ndarray]:
+        """d(rho, g, beta)/dp (N, 3, n) and dphi/dp (N, n) at fixed poses phi1 (N,), w moving by dw (N, n)."""
+        phi1 = np.ravel(np.asarray(phi1, dtype=float))
+        w = self.w if w is None else w
+        r = self.call(self.pose, p, np.atleast_2d(w), phi1[None, :])
+        dpose = blocks(r["dpose_dp"], self.n)
+        dphi = blocks(r["dphi_dp"], self.n)[:, 0]
+        if dw is not None:
+            dpose = dpose + blocks(r["dpose_dw"], 1)[:, :, 0][:, :, None] * dw[:, None, :]
+            dphi = dphi + np.ravel(r["dphi_dw"])[:, None] * dw
+        return dpose, dphi
+
+    def point_at(self, seg: int, p, turns, u, phi1, kin=None, dpose=None) -> dict:
+        """`point[seg]` at flank positions u and poses phi1 (any of them one per column), with the pose
+        derivatives d*_dphi1 by the chain rule through (rho, g, beta)' = (rho', g', beta'). kin: the
+        kinematics at phi1 (default: this gear set's wave); dpose (N, 3, n): the pose's motion with p at
+        fixed phi1 (`pose_grads`), added to d*_dp (N, n)."""
+        phi1 = np.ravel(np.asarray(phi1, dtype=float))
+        k = self.wave.kinematics(phi1) if kin is None else kin
+        out = self.call(self.point[seg], p, turns, u, np.vstack([np.ravel(k.rho), np.ravel(k.g), np.ravel(k.beta)]))
+        rates = np.vstack([np.ravel(k.drho), np.ravel(k.dg), np.ravel(k.dbeta)])     # (3, N)
         for name in ("R", "theta", "x", "y"):
-            out[f"d{name}_dphi1"] = np.sum(blocks3(out[f"d{name}_dpose"]) * rates.T, axis=1)[None, :]
+            dpo = blocks3(out[f"d{name}_dpose"])                                       # (N, 3)
+            out[f"d{name}_dphi1"] = np.sum(dpo * rates.T, axis=1)[None, :]
+            if dpose is not None:
+                out[f"d{name}_dp"] = (blocks(out[f"d{name}_dp"], self.n)[:, 0]
+                                      + np.einsum("ni,nij->nj", dpo, dpose)).reshape(1, -1)
         return out
 
     @staticmethod
@@ -109,6 +183,13 @@ CALL_BLOCK = 1024
 def blocks3(arr) -> np.ndarray:
     """A mapped (1, 3 n) Jacobian row as (n, 3)."""
     return np.asarray(arr).reshape(-1, 3)
+
+
+def blocks(arr, width: int) -> np.ndarray:
+    """Split a mapped Jacobian (rows, width * N), blocks side by side, into (N, rows, width)."""
+    arr = np.asarray(arr)
+    n = arr.shape[1] // width
+    return arr.reshape(arr.shape[0], n, width).transpose(1, 0, 2)
 
 
 def dense(x) -> np.ndarray:

@@ -63,7 +63,8 @@ def tooth_formulas(d: Design, rho_a, rho_f, gamma, turns: tuple[int, int] | None
     """
     r_m = d.r_m
     tau = d.ks * math.pi * d.m / (2.0 * d.r_f)
-    P = (d.r_f * math.sin(tau), d.r_f * math.cos(tau) - r_m)
+    sin, cos = (math.sin, math.cos) if isinstance(tau, float) else (xp.sin, xp.cos)   # the gear set's symbols too
+    P = (d.r_f * sin(tau), d.r_f * cos(tau) - r_m)
     sg, cg = xp.sin(gamma), xp.cos(gamma)
     B = (P[0] - d.tb * d.m * sg, P[1] + d.tb * d.m * cg)
     C = (P[0] + d.tc * d.m * sg, P[1] - d.tc * d.m * cg)

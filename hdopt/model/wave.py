@@ -94,6 +94,17 @@ class NeutralCurve:
         """Radii of the curve on the major and the minor axis (summary.json's derived a, b)."""
         return {"a": float(self.radius(0.0)[0]), "b": float(self.radius(math.pi / 2)[0]), "eps": None}
 
+    free: str | None = None     # the constant that makes the curve inextensible (solved for), if any
+
+    def perimeter_excess(self, xp=np, nodes: int = 256):
+        """perimeter / (2 pi) - r_m, zero on an inextensible curve: the trapezoid rule, exact to rounding
+        for this periodic, analytic integrand; in any namespace (the derivatives of the free constant)."""
+        total = 0.0
+        for k in range(nodes):
+            rho, drho, _ = self.radius(2.0 * math.pi * k / nodes, xp)
+            total = total + xp.sqrt(rho * rho + drho * drho)
+        return total / nodes - self.r_m
+
 
 @dataclass(frozen=True)
 class EllipticWave(NeutralCurve):
@@ -103,6 +114,7 @@ class EllipticWave(NeutralCurve):
     a: float
     b: float
     ratio: float
+    free = "b"
 
     @classmethod
     def from_design(cls, d: Design) -> "EllipticWave":
@@ -112,8 +124,12 @@ class EllipticWave(NeutralCurve):
 
     @property
     def eps(self) -> float:
-        """Second eccentricity: eps^2 = a^2 / b^2 - 1 (an array where the axes are: one wave an element)."""
-        return math.sqrt(self.a ** 2 / self.b ** 2 - 1.0) if np.ndim(self.a) == 0 else np.sqrt(self.a ** 2 / self.b ** 2 - 1.0)
+        """Second eccentricity: eps^2 = a^2 / b^2 - 1 (an array where the axes are: one wave an element; a
+        symbol where they are)."""
+        e2 = self.a ** 2 / self.b ** 2 - 1.0
+        if isinstance(e2, float):
+            return math.sqrt(e2)
+        return np.sqrt(e2) if isinstance(e2, np.ndarray) else e2 ** 0.5
 
     def axes(self) -> dict:
         return {"a": self.a, "b": self.b, "eps": self.eps}
@@ -158,6 +174,7 @@ class CosineWave(NeutralCurve):
     r0: float
     e: float
     ratio: float
+    free = "e"
 
     @classmethod
     def from_design(cls, d: Design) -> "CosineWave":
@@ -238,6 +255,18 @@ def build_wave(d: Design) -> NeutralCurve:
     if d.wave_generator == "cosine":
         return SmallDeformationWave.from_design(d) if d.kinematics == "small_deformation" else CosineWave.from_design(d)
     return EllipticWave.from_design(d)
+
+
+def wave_formulas(d, free, xp=np) -> NeutralCurve:
+    """The neutral curve of d (whose lengths may be symbols of the namespace xp) with its free constant
+    (`NeutralCurve.free`: the ellipse's b, the cosine's e; unused by the small-deformation curve) given:
+    `build_wave` with the constant that it solves for as an input (`derivatives.symbolic`)."""
+    ratio = d.z_f / d.z_c
+    if d.wave_generator == "cosine":
+        if d.kinematics == "small_deformation":
+            return SmallDeformationWave(r_m=d.r_m, w0=d.w0, ratio=ratio)
+        return CosineWave(r_m=d.r_m, r0=d.r_m + d.w0 - free, e=free, ratio=ratio)
+    return EllipticWave(r_m=d.r_m, a=d.r_m + d.w0, b=free, ratio=ratio)
 
 
 def ellipse_minor_axis(a: float, r_m: float) -> float:

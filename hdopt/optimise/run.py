@@ -154,14 +154,14 @@ def versions() -> dict:
 # ----------------------------------------------------------------------------------- refinement
 def check_run_config(cfg) -> None:
     """Rules that need more than the config file (fail before any work)."""
-    from ..problem.objectives import TOOTH_VARIABLES
+    from ..problem.objectives import TOOTH_VARIABLES, Objectives
 
-    if cfg.optimise.refine.points > 0:
+    if cfg.optimise.refine.points > 0 and not Objectives(cfg).differentiable_variables():
         beyond = [name for name, (key, _) in cfg.variables().items() if key not in TOOTH_VARIABLES]
-        if beyond:
-            raise ConfigError("optimise.refine.points", cfg.optimise.refine.points,
-                              f"gradient refinement needs exact derivatives, which {', '.join(beyond)} has not yet "
-                              "(rho_a, rho_f, gamma_deg have): set 0, or leave it out of optimise.variables")
+        raise ConfigError("optimise.refine.points", cfg.optimise.refine.points,
+                          f"gradient refinement needs exact derivatives of every objective and constraint in "
+                          f"{', '.join(beyond)}, which hdopt has of the zone lengths and the fitted CS's backlash "
+                          "metrics only (the others in rho_a, rho_f, gamma_deg): set 0, or change the objectives")
     if cfg.flexspline.construction != "standard":
         raise ConfigError("flexspline.construction", cfg.flexspline.construction,
                           "optimising over rho_a, rho_f, gamma_deg needs the standard construction")

@@ -41,9 +41,8 @@ from ..metrics import (
     resolve,
 )
 
-DEG = math.pi / 180.0
 CACHE_SIZE = 512                # ~100 kB an analysis
-TOOTH_VARIABLES = ("flexspline.rho_a", "flexspline.rho_f", "flexspline.gamma_deg")   # p of the derivatives
+TOOTH_VARIABLES = ("flexspline.rho_a", "flexspline.rho_f", "flexspline.gamma_deg")
 
 
 @dataclass(frozen=True)
@@ -211,58 +210,85 @@ class Objectives:
     # -- derivatives ------------------------------------------------------------------------------------
     @property
     def model(self):
+        """The CasADi graphs of the derivatives, with p = rho_a, rho_f, gamma and the other Design fields
+        that the variables move (`SymbolicModel.fields`)."""
         if self._model is None:
-            from ..derivatives.symbolic import SymbolicModel
+            from ..config import design_partials
+            from ..derivatives.symbolic import EXTRA_FIELDS, SymbolicModel
 
-            self._model = SymbolicModel(self.base)
+            moved = design_partials(self._sections, self._var_keys)
+            self._model = SymbolicModel(self.base, tuple(f for f in EXTRA_FIELDS if f in moved))
         return self._model
 
     def jacobian(self, X, backend: str = "batch") -> np.ndarray:
-        """(n, k, v): dF/d(variables) in their units (rho_a [mm], rho_f [mm], gamma_deg [deg]); NaN rows for
-        invalid designs. Exact derivatives exist for the flexspline tooth's rho_a, rho_f, gamma_deg: other
-        variables are a ConfigError here (not yet differentiated).
+        """(n, k, v): dF/d(variables) in their config units (rho_a [mm], rho_f [mm], gamma_deg [deg], and any
+        other continuous key's: a coefficient, mm); NaN rows for invalid designs.
         backend "batch": all designs at once (`derivatives.batch_grad`); "analyse": design by design
-        from each design's `analyse` (the same derivatives)."""
+        from each design's `analyse` (the same derivatives; the flexspline tooth's variables only)."""
         return self._jacobian(X, self._keys, [1.0] * len(self._keys), backend)
 
     def constraint_jacobian(self, X, backend: str = "batch") -> np.ndarray:
-        """(n, c, 3): dG/d(variables) (G = bound - metric for 'max' metrics, metric - bound for 'min')."""
+        """(n, c, v): dG/d(variables) (G = bound - metric for 'max' metrics, metric - bound for 'min')."""
         keys = [key for key, _ in self._bounds]
         return self._jacobian(X, keys, [-1.0 if key[2] == "max" else 1.0 for key in keys], backend)
 
     def _jacobian(self, X, keys, signs, backend: str = "batch") -> np.ndarray:
+        from ..config import design_partials
+
         for (name, _, _) in keys:
             if name not in DIFFERENTIABLE:
                 raise ConfigError("optimise.objectives", name, "has no exact derivative in hdopt (yet)")
         if backend not in ("batch", "analyse"):
             raise ConfigError("backend", backend, "must be batch or analyse")
-        cols = []
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        batched = backend == "batch" and self.smoothing_um == 0.0 and self._batched(keys)
+        if not batched:
+            self._tooth_only(keys)
+        J = self._jacobian_batched(X, keys) if batched else self._jacobian_each(X, keys)   # (n, k, len(fields))
+        # d field / d variable of each design (w0 = w0* m (Zc - Zf) / 2 moves with both where both vary)
+        fields = self.model.fields
+        D = np.zeros((len(X), len(fields), len(self.variables)))
+        for i, x in enumerate(X):
+            if np.all(np.isfinite(x)):
+                here = {k: {**v} for k, v in self._sections.items()}
+                for key, v in zip(self._var_keys, x):
+                    sec, name = key.split(".", 1)
+                    here[sec][name] = float(v)
+                for f, rates in design_partials(here, self._var_keys).items():
+                    D[i, fields.index(f)] = rates
+        return np.einsum("nkf,nfv->nkv", J, D) * np.asarray(signs, dtype=float)[None, :, None]
+
+    def _batched(self, keys) -> bool:
+        from ..engine.batch import handles
+
+        return handles([(name, prof) for name, prof, _ in keys])
+
+    def _tooth_only(self, keys) -> None:
+        """The design-by-design derivatives (`Sensitivity`: the blank zone, the contact poses, the conjugate
+        profile's backlash, the smooth variants) are the flexspline tooth's only: a ConfigError otherwise."""
         for name, key in zip(self.variables, self._var_keys):
             if key not in TOOTH_VARIABLES:
+                which = ", ".join(n for (n, p, _) in keys if not self._batched([(n, p, None)])) or "smooth variants"
                 raise ConfigError(f"optimise.variables.{name}", self.bounds[self.variables.index(name)],
-                                  "has no exact derivative in hdopt yet (only flexspline.rho_a, rho_f, gamma_deg "
-                                  "have): the Jacobian, refinement and robust objectives need one")
-            cols.append(TOOTH_VARIABLES.index(key))
-        X = np.atleast_2d(np.asarray(X, dtype=float))
-        J = self._jacobian_batched(X, keys) if backend == "batch" else self._jacobian_each(X, keys)
-        per_variable = np.array([1.0, 1.0, DEG])            # gamma in degrees at the API
-        return (J * np.asarray(signs, dtype=float)[None, :, None] * per_variable[None, None, :])[:, :, cols]
+                                  f"has no exact derivative of {which} yet (of the zone lengths and the fitted "
+                                  "CS's backlash metrics it has; the others, in rho_a, rho_f, gamma_deg only)")
 
     def differentiable_variables(self) -> bool:
-        """Whether every variable has exact derivatives (the Jacobian's columns)."""
-        return all(key in TOOTH_VARIABLES for key in self._var_keys)
+        """Whether every variable has exact derivatives of every objective and constraint."""
+        keys = self._keys + [key for key, _ in self._bounds]
+        return (all(name in DIFFERENTIABLE for name, _, _ in keys)
+                and (all(key in TOOTH_VARIABLES for key in self._var_keys)
+                     or (self.smoothing_um == 0.0 and self._batched(keys))))
 
     def _jacobian_batched(self, X, keys) -> np.ndarray:
-        """(n, len(keys), 3) d metric/dp (p = rho_a, rho_f, gamma [rad]) through the engine and
-        `derivatives.batch_grad` (many designs at once) where it differentiates every key (the zone
-        lengths and the fitted profile's backlash metrics, exact), else design by design (`Sensitivity`)."""
+        """(n, len(keys), np) d metric/dp (p: `SymbolicModel.fields`, mm and rad) through the engine and
+        `derivatives.batch_grad` (many designs at once: the zone lengths and the fitted profile's backlash
+        metrics, exact)."""
         from ..derivatives.batch_grad import BatchGradients
-        from ..engine.batch import CHUNK, drive, handles
+        from ..engine.batch import CHUNK, drive
 
         n = len(X)
-        J = np.full((n, len(keys), 3), np.nan)
-        if self.smoothing_um > 0.0 or not handles([(name, prof) for name, prof, _ in keys]):
-            return self._jacobian_each(X, keys)
+        J = np.full((n, len(keys), self.model.n), np.nan)
 
         def put(i, j, grads):
             for q, (name, prof, _) in enumerate(keys):
@@ -274,7 +300,8 @@ class Objectives:
         return J
 
     def _jacobian_each(self, X, keys) -> np.ndarray:
-        """(n, len(keys), 3): d metric/dp (p = rho_a, rho_f, gamma [rad]) design by design (`Sensitivity`)."""
+        """(n, len(keys), 3): d metric/dp (p = rho_a, rho_f, gamma [rad]) design by design (`Sensitivity`).
+        Its model is the tooth's (`SymbolicModel` of the base design): the other fields do not move."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         J = np.full((len(X), len(keys), 3), np.nan)
         for i, x in enumerate(X):

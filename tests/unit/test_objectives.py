@@ -164,7 +164,7 @@ def test_objectives_and_casadi_functions_serialise(obj):
 
 def test_objectives_over_any_continuous_key():
     """optimise.variables with gear.w0_coefficient: X's fourth column is w0*, each design analysed with its
-    own w0 (the numbers of `analyse` of that design); the Jacobian says it has no derivative for it yet."""
+    own w0 (the numbers of `analyse` of that design)."""
     from hdopt.config import design_from
 
     cfg = hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", ["optimise.variables.gear.w0_coefficient=[0.8, 1.2]"])
@@ -181,13 +181,52 @@ def test_objectives_over_any_continuous_key():
         assert np.array_equal(f, [m["fitted_backlash_mean_um"], m["fitted_backlash_std_um"],
                                   m["fitted_interference_margin_um"], m["conjugate_length_mm"]])
     assert np.array_equal(ev.F[2], Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml")).evaluate(X[2, :3]).F[0])
-    with pytest.raises(hdopt.ConfigError, match="gear.w0_coefficient"):
-        o.jacobian(X)
-    with pytest.raises(hdopt.ConfigError, match="refine"):
-        from hdopt.optimise.run import check_run_config
 
-        check_run_config(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", [
-            "optimise.variables.gear.w0_coefficient=[0.8, 1.2]", "optimise.refine.points=2"]))
+
+EVERY_KEY = {"gear.module": [0.2, 0.5], "gear.w0_coefficient": [0.8, 1.2], "flexspline.addendum": [0.5, 0.7],
+             "flexspline.dedendum": [0.6, 1.0], "flexspline.thickness_ratio": [0.4, 0.6],
+             "flexspline.tangent_above": [0.0, 0.3], "flexspline.tangent_below": [0.0, 0.3],
+             "flexspline.rim": [1.0, 2.0], "circular.addendum": [0.5, 0.7], "circular.dedendum": [0.6, 1.0]}
+
+
+@pytest.mark.parametrize("wave", ["ellipse", "cosine", "small_deformation"])
+def test_jacobian_columns_of_every_continuous_key(wave):
+    """optimise.variables over every continuous key: the Jacobian's columns (the module, w0*, every height,
+    the thickness, the tangent heights, the rim, the CS heights; the wave generator, the tooth pairs' poses,
+    r_c and the band move with them) against central differences, for each wave generator."""
+    over = [f"optimise.variables.{k}={v}" for k, v in EVERY_KEY.items()]
+    if wave != "ellipse":
+        over.append("gear.wave_generator=cosine")
+    if wave == "small_deformation":
+        over.append("gear.kinematics=small_deformation")
+    o = Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", over))
+    assert o.variables == ["rho_a", "rho_f", "gamma_deg", *EVERY_KEY]
+    X = np.array([[0.62, 0.62, 11.8, 0.32, 1.0, 0.6, 0.8, 0.5, 0.15, 0.15, 1.6, 0.6, 0.8],
+                  [0.5, 0.55, 13.0, 0.3, 1.1, 0.65, 0.85, 0.48, 0.12, 0.18, 1.5, 0.62, 0.82]])
+    J = o.jacobian(X)
+    assert J.shape == (2, 4, 13) and np.isfinite(J).all()
+    for x, j in zip(X, J):
+        worst, judged = assert_gradient(lambda P: o.evaluate(P).F, j, x, noise=roundoff(o.names), batched=True)
+        assert judged >= 0.85
+
+
+def test_module_and_w0_coefficient_both_move_w0():
+    """w0 = w0* m (Zc - Zf) / 2: with both varying, the Jacobian's columns are those of the chain rule at
+    each design (`config.design_partials` there), not at the config's values."""
+    o = Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", [
+        "optimise.variables.gear.module=[0.2, 0.5]", "optimise.variables.gear.w0_coefficient=[0.8, 1.2]"]))
+    x = np.array([0.6, 0.64, 12.0, 0.4, 1.15])
+    assert_gradient(lambda P: o.evaluate(P).F, o.jacobian(x)[0], x, noise=roundoff(o.names), batched=True)
+
+
+def test_refinement_takes_any_continuous_key_and_refuses_what_has_no_derivative():
+    from hdopt.optimise.run import check_run_config
+
+    base = REPO / "configs" / "seed_pareto.yaml"
+    check_run_config(hdopt.load_config(base, ["optimise.variables.gear.w0_coefficient=[0.8, 1.2]",
+                                              "optimise.refine.points=2"]))
+    o = Objectives(hdopt.load_config(base, ["optimise.variables.gear.w0_coefficient=[0.8, 1.2]"]))
+    assert o.differentiable_variables() and o.model.fields == ("rho_a", "rho_f", "gamma", "w0")
 
 
 def test_a_fixed_default_variable_leaves_the_jacobian_its_other_columns():
