@@ -1,25 +1,34 @@
-"""Exact derivatives of the design-batched metrics, for many designs at once (`Objectives.jacobian`).
+"""Exact first derivatives of every differentiable metric, for many designs at once (`Objectives.jacobian`).
 
-    grads = BatchGradients(batch, model).metrics()   # {(metric, profile): (nd, np) d metric / dp}
+    grads = BatchGradients(batch, model).metrics()   # {(metric, profile): (values (nd,), d/dp (nd, np))}
 
-A batch run with record=True (`engine.batch.Batch`) leaves every solved quantity of every design: the ends
-of the contact pieces (and what ends each), the primary contacts of the flank points (and where each
-flank point comes from), the fitted circles, the active flank point of every gap. Their derivatives
-follow as in `sensitivity` - the implicit function theorem at each root, the active element of each
-minimum or maximum, the circle fit's optimality condition - with the model's partial derivatives from
-the CasADi graphs of `symbolic` evaluated on all elements of all designs at once (`SymbolicModel.call`,
-one mapped call per graph and segment). p is the model's parameters (`SymbolicModel.fields`): the tooth's
-rho_a, rho_f, gamma, and any other field of the gear set; as those move, so do the wave generator (the
-poses at a fixed phi1, the tooth pairs' phi1 at their fixed phi), r_c and the CS band.
+Every reported number is, at a given design, an explicit function of a few solved quantities: roots
+(contact poses, ends of contact runs, ends of engagement), extrema (turning points of the contact
+curves) and optima (the fitted circles). A batch run with record=True (`engine.batch.Batch`) leaves
+every one of them for every design: the ends of the contact pieces (and what ends each), the primary
+contacts that make the conjugate CS (and where each flank point comes from), the fitted circles, the
+tooth pairs and the local least gaps of each CS profile. Their derivatives follow from the implicit
+function theorem at the numeric solution - a minimum or maximum takes the derivative of its active
+element, a fit the optimality condition - with the model's partial derivatives from the CasADi graphs of
+`symbolic`, evaluated on all elements of all designs at once (`SymbolicModel.call`, one mapped call per
+graph and segment). The values come out of the same graphs: `Objectives.evaluate(backend="casadi")`.
+
+p is the model's parameters (`SymbolicModel.fields`): the tooth's rho_a, rho_f, gamma, and any other field
+of the gear set; as those move, so do the wave generator (the poses at a fixed phi1, the tooth pairs'
+phi1 at their fixed phi), r_c and the CS band.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from ..engine.backlash import soft_extreme
 from ..engine.batch import KNOT_TURN, ZONE_KEYS, Batch
 from ..metrics import METRIC, SUMMARY_METRICS
-from .sensitivity import active_gap_grads, edge_pose_grads, measure_grad, point_partials
+from ..numerics.intervals import measure_covered
+from ..model.spline import FlankTable
 from .symbolic import blocks, circle_fit_functions, dense, fitted_flank_functions, mapped
+
+POSE_TOL = 1e-13         # rad: the ends of pose intervals that are one end (`measure_grad`)
 
 
 class BatchGradients:
@@ -31,6 +40,7 @@ class BatchGradients:
         self.p = model.params(b.designs)                                          # (nd, n)
         self.turns = np.array([t.turns for t in b.teeth], dtype=float)          # (nd, 2)
         L = self.m.call(self.m.lengths, self.p.T, self.turns.T)
+        self.l = L["l"].T                                                        # (nd, 3): l1, l2, l3 (CasADi)
         self.dl = blocks(L["dl_dp"], n)                                          # (nd, 3 (l1, l2, l3), n)
         # the wave generators' free constants with their motion, and d(r_c, band lo, band hi)/dp
         waves = [b.sh.waves[i] for i in b.widx]
@@ -40,6 +50,7 @@ class BatchGradients:
         self.dgear = (blocks(self.m.call(self.m.gear, self.p.T)["dgear_dp"], n) if self.moves
                       else np.zeros((b.nd, 3, n)))                                # (nd, 3, n)
 
+    # -- the graphs at elements of designs g ---------------------------------------------------------------
     def mid(self, seg, g):
         return self.b.mid[seg][g] if seg != 1 else np.zeros(len(g))
 
@@ -58,13 +69,29 @@ class BatchGradients:
         return self.m.point_at(seg, self.p[g].T, self.turns[g].T, u[None, :], phi1, self.b.kin(phi1, g),
                                self.pose_motion(g, phi1)[0])
 
-    # -- the contact pieces' ends ---------------------------------------------------------------------------
-    def piece_end_grads(self):
-        """du/dp (npieces, 2, n) of every piece's start and end knot (`Sensitivity._piece_ends`)."""
+    def phi_grads(self, g, phi1, dphi1):
+        """d phi/dp (N, n) of poses phi1 of designs g that move by dphi1 (N, n): phi(phi1) moves with the
+        pose and, at a fixed phi1, with the wave generator."""
+        out = self.b.dphi(phi1, g)[:, None] * dphi1
+        return out if not self.moves else out + self.pose_motion(g, phi1)[1]
+
+    def point_partials(self, d, u, phi1):
+        """(R, th, dR/dp, dth/dp, dR/du, dth/du, dR/dphi1, dth/dphi1) of flank points u of designs d at poses
+        phi1 (`point_partials`)."""
+        seg = np.where(u <= self.b.T["l1"][d], 0, np.where(u <= self.b.T["l2"][d], 1, 2))
+        return point_partials(self.m, seg, u, phi1, lambda m: (self.p[d[m]].T, self.turns[d[m]].T,
+                                                               self.b.kin(phi1[m], d[m]),
+                                                               self.pose_motion(d[m], phi1[m])[0]))
+
+    # -- the contact pieces' ends, the zones ---------------------------------------------------------------------
+    def piece_ends(self):
+        """u (npieces, 2) from the graphs, du/dp and dphi1/dp (npieces, 2, n) of every piece's start and end
+        knot: a grid pose or a turning point holds its pose, an end on a segment's bound holds u there, an
+        end on the band holds the contact's radius on the band's edge."""
         rec, n = self.b.rec, self.n
         P = rec["P"]
         npc = len(P["gid"])
-        out = np.zeros((npc, 2, n))
+        u, du, dphi1 = np.zeros((npc, 2)), np.zeros((npc, 2, n)), np.zeros((npc, 2, n))
         for e, key in enumerate(("start", "end")):
             kn = P[key]
             for seg in range(3):
@@ -74,47 +101,77 @@ class BatchGradients:
                 g = P["gid"][m]
                 r = self.contact(seg, g, rec["KPH"][kn[m]])
                 du_dp, dR_dp, du_f, dR_f = r["du_dp"], r["dR_dp"], r["du_dphi1"], r["dR_dphi1"]
-                kind = rec["KK"][kn[m]]
-                lo_b = (np.zeros((len(m), n)) if seg == 0 else self.dl[g, seg - 1])
-                hi_b = self.dl[g, seg]
-                # an end on the band: the contact's radius stays on the band's edge (kind 3: lo, 4: hi)
-                edge = np.where((kind == 3)[:, None], self.dgear[g, 1], self.dgear[g, 2])
+                kind = rec["KK"][kn[m]][:, None]
+                lo = self.dl[g, seg - 1] if seg > 0 else np.zeros((len(m), n))
+                hi = self.dl[g, seg]
+                bound = np.where(kind == 1, lo, hi)
+                edge = np.where(kind == 3, self.dgear[g, 1], self.dgear[g, 2])     # kind 3: the band's lo, 4: hi
+                held = (kind == 0) | (kind == KNOT_TURN)
+                on_bound = (kind == 1) | (kind == 2)
                 with np.errstate(divide="ignore", invalid="ignore"):
-                    band = du_dp + du_f[:, None] * ((edge - dR_dp) / dR_f[:, None])
-                out[m, e] = np.where((kind == 1)[:, None], lo_b, np.where((kind == 2)[:, None], hi_b,
-                                     np.where(((kind == 0) | (kind == KNOT_TURN))[:, None], du_dp, band)))
-        return out
+                    f = np.where(held, 0.0, np.where(on_bound, (bound - du_dp) / du_f[:, None],
+                                                      (edge - dR_dp) / dR_f[:, None]))
+                dphi1[m, e] = f
+                du[m, e] = np.where(on_bound, bound, du_dp + du_f[:, None] * f)
+                l_lo = self.l[g, seg - 1] if seg > 0 else np.zeros(len(m))
+                u[m, e] = np.where(kind[:, 0] == 1, l_lo, np.where(kind[:, 0] == 2, self.l[g, seg], r["u"]))
+        return u, du, dphi1
 
-    def zone_grads(self, ends):
-        """d(zone lengths)/dp of every design (`Sensitivity.conjugate_length_by_segment`, `secondary_length`)."""
-        rec, nd = self.b.rec, self.b.nd
-        P = rec["P"]
-        u0, u1 = rec["KU"][P["start"]], rec["KU"][P["end"]]
-        out = {k: np.zeros((nd, self.n)) for k in ZONE_KEYS}
-        order = np.argsort(P["gid"], kind="stable")
-        bounds = np.searchsorted(P["gid"][order], np.arange(nd + 1))
+    def by_design(self):
+        """The pieces of each design: a list of index arrays."""
+        gid = self.b.rec["P"]["gid"]
+        order = np.argsort(gid, kind="stable")
+        bounds = np.searchsorted(gid[order], np.arange(self.b.nd + 1))
+        return [order[bounds[d]:bounds[d + 1]] for d in range(self.b.nd)]
+
+    def zone_grads(self, u, du, dphi1) -> dict:
+        """{zone metric: (values from the graphs (nd,), d/dp (nd, n))} in mm and rad: the lengths covered once
+        by each segment's pieces and twice by all (their u-intervals), the poses with contact and the blank
+        zone (their pose intervals)."""
+        b, rec, nd, n = self.b, self.b.rec, self.b.nd, self.n
+        P, KPH = rec["P"], rec["KPH"]
         names = ("conjugate_length_convex_mm", "conjugate_length_tangent_mm", "conjugate_length_concave_mm")
-        for d in range(nd):
-            ps = order[bounds[d]:bounds[d + 1]]
+        out = {k: (np.zeros(nd), np.zeros((nd, n))) for k in (*ZONE_KEYS, "blank_zone_deg", "contact_poses_deg")}
+        ph = np.c_[KPH[P["start"]], KPH[P["end"]]]
+        g2 = np.repeat(P["gid"], 2)
+        dphi = self.phi_grads(g2, ph.ravel(), dphi1.reshape(-1, n)).reshape(-1, 2, n)
+        phi = b.phi(ph, P["gid"][:, None])
+        for d, ps in enumerate(self.by_design()):
             ivs, grads = [], []
             for q in ps:
-                (a, ga), (c, gc) = (u0[q], ends[q, 0]), (u1[q], ends[q, 1])
+                (a, ga), (c, gc) = (u[q, 0], du[q, 0]), (u[q, 1], du[q, 1])
                 if a > c:
                     (a, ga), (c, gc) = (c, gc), (a, ga)
                 ivs.append((a, c))
                 grads.append((ga, gc))
-            tol = 1e-12 * self.b.T["l3"][d]
+            tol = 1e-12 * b.T["l3"][d]
             segs = P["seg"][ps]
             for s in range(3):
                 sel = [i for i in range(len(ps)) if segs[i] == s]
-                out[names[s]][d] = measure_grad([ivs[i] for i in sel], [grads[i] for i in sel], 1, tol, self.n)
-            out["conjugate_length_mm"][d] = sum(out[nm][d] for nm in names)
-            out["secondary_length_mm"][d] = measure_grad(ivs, grads, 2, tol, self.n)
+                out[names[s]][0][d] = measure_covered([ivs[i] for i in sel], 1)
+                out[names[s]][1][d] = measure_grad([ivs[i] for i in sel], [grads[i] for i in sel], 1, tol, n)
+            for k in (0, 1):
+                out["conjugate_length_mm"][k][d] = sum(out[nm][k][d] for nm in names)
+            out["secondary_length_mm"][0][d] = measure_covered(ivs, 2)
+            out["secondary_length_mm"][1][d] = measure_grad(ivs, grads, 2, tol, n)
+            # the pose intervals: phi ascending along a piece
+            pivs = [(phi[q, 0], phi[q, 1]) for q in ps]
+            pgrads = [(dphi[q, 0], dphi[q, 1]) for q in ps]
+            z = rec["zones"][d]
+            out["contact_poses_deg"][0][d] = z.contact_poses
+            out["contact_poses_deg"][1][d] = measure_grad(pivs, pgrads, 1, POSE_TOL, n)
+            out["blank_zone_deg"][0][d] = z.blank_zone
+            if z.blank_between is not None:
+                lo, hi = z.blank_between
+                g_lo = next((g[1] for iv, g in zip(pivs, pgrads) if abs(iv[1] - lo) < POSE_TOL), np.nan)
+                g_hi = next((g[0] for iv, g in zip(pivs, pgrads) if abs(iv[0] - hi) < POSE_TOL), np.nan)
+                out["blank_zone_deg"][1][d] = g_hi - g_lo
         return out
 
     # -- the conjugate CS points and the fitted circles --------------------------------------------------------
-    def cs_point_grads(self, ends):
-        """d(x2, y2)/dp (N, 2, n) of the primary contacts (`BacklashSensitivity._cs_points`)."""
+    def cs_points(self, du_ends) -> dict:
+        """The primary contacts that make the conjugate CS of every design, from the graphs: gid, seg, x, y,
+        R, th (N,) and their d/dp dP (N, 2, n) (x, y), dR, dth (N, n), through their contact poses."""
         b, rec = self.b, self.b.rec
         c = rec["prim"]
         g, u, seg, phi1, src = c["gid"], c["u"], c["seg"], c["phi1"], c["src"]
@@ -131,40 +188,44 @@ class BatchGradients:
             P, KU = rec["P"], rec["KU"]
             lo_is_start = KU[P["start"][piece]] <= KU[P["end"][piece]]
             is_lo = col % 2 == 0
-            du[pe] = ends[piece, np.where(is_lo == lo_is_start, 0, 1)]
+            du[pe] = du_ends[piece, np.where(is_lo == lo_is_start, 0, 1)]
+        x, y = np.zeros(len(g)), np.zeros(len(g))
         dP = np.zeros((len(g), 2, self.n))
         for s in range(3):
             m = np.nonzero(seg == s)[0]
             if m.size == 0:
                 continue
             r = self.contact(s, g[m], phi1[m])
-            du_dp, du_f = r["du_dp"], r["du_dphi1"]
             with np.errstate(divide="ignore", invalid="ignore"):
-                dphi1 = (du[m] - du_dp) / du_f[:, None]
+                dphi1 = (du[m] - r["du_dp"]) / r["du_dphi1"][:, None]
             dphi1 = np.where(np.isfinite(dphi1), dphi1, 0.0)        # a turning point: the pose is stationary
             pt = self.point(s, g[m], u[m], phi1[m])
+            x[m], y[m] = np.ravel(pt["x"]), np.ravel(pt["y"])
             for i, name in enumerate(("x", "y")):
                 dP[m, i] = (blocks(pt[f"d{name}_dp"], self.n)[:, 0] + np.ravel(pt[f"d{name}_du"])[:, None] * du[m]
                             + np.ravel(pt[f"d{name}_dphi1"])[:, None] * dphi1)
-        return dP
+        R = np.hypot(x, y)
+        dR = (x[:, None] * dP[:, 0] + y[:, None] * dP[:, 1]) / R[:, None]
+        dth = (y[:, None] * dP[:, 0] - x[:, None] * dP[:, 1]) / (R * R)[:, None]
+        return {"gid": g, "seg": seg, "x": c["x2"], "y": c["y2"], "R": R, "th": np.arctan2(x, y), "dP": dP,
+                "dR": dR, "dth": dth}
 
-    def circle_grads(self, dP):
+    def circle_grads(self, pts):
         """dc/dp (nd, 6, n), c = (K1x, K1y, R1, K2x, K2y, R2): the implicit function theorem on each circle
-        fit's optimum (`BacklashSensitivity._fit`)."""
+        fit's optimum."""
         b, rec = self.b, self.b.rec
-        c = rec["prim"]
         nd, n = b.nd, self.n
         C = np.array([t.c if t is not None else (np.nan,) * 6 for t in rec["tables"]])      # (nd, 6)
-        m = np.nonzero(c["seg"] != 1)[0]
+        m = np.nonzero(pts["seg"] != 1)[0]
         if m.size == 0:                                   # no design of the batch has a fitted CS
             return np.full((nd, 6, n), np.nan)
-        g = c["gid"][m]
-        hi_grp = (c["seg"][m] == 2).astype(int)
+        g = pts["gid"][m]
+        hi_grp = (pts["seg"][m] == 2).astype(int)
         cc = np.where(hi_grp[:, None] == 1, C[g][:, 3:], C[g][:, :3])                          # (N, 3)
-        out = mapped(circle_fit_functions(), len(m))(cc.T, np.vstack([c["x2"][m], c["y2"][m]]))
+        out = mapped(circle_fit_functions(), len(m))(cc.T, np.vstack([pts["x"][m], pts["y"][m]]))
         Hcc = blocks(dense(out[0]), 3)                                                           # (N, 3, 3)
         HcP = blocks(dense(out[1]), 2)                                                           # (N, 3, 2)
-        rhs_p = np.einsum("nij,njk->nik", HcP, dP[m])                                            # (N, 3, n)
+        rhs_p = np.einsum("nij,njk->nik", HcP, pts["dP"][m])                                     # (N, 3, n)
         grp = 2 * g + hi_grp
         H = np.zeros((2 * nd, 3, 3))
         R = np.zeros((2 * nd, 3, n))
@@ -176,10 +237,10 @@ class BatchGradients:
             dc[ok] = -np.linalg.solve(H[ok], R[ok])
         return dc.reshape(nd, 6, n)
 
-    # -- gaps -------------------------------------------------------------------------------------------------
-    def cs_theta(self, d, R, dc):
-        """theta_CS(R) of designs d at radii R, d theta/dp at fixed R (N, n) and d theta/dR
-        (`BacklashSensitivity.cs_theta`, the fitted profile)."""
+    # -- theta_CS(R) with its derivatives ---------------------------------------------------------------------
+    def fitted_theta(self, d, R, dc):
+        """theta_CS(R) of designs d at radii R against the fitted CS, d theta/dp at fixed R (N, n) and
+        d theta/dR."""
         tabs = self.b.rec["tables"]
         rt = np.array([tabs[i].r_tangent for i in d]).reshape(-1, 2)
         piece = np.where(R >= rt[:, 0], 0, np.where(R >= rt[:, 1], 1, 2))
@@ -199,47 +260,173 @@ class BatchGradients:
             dR[m] = np.ravel(out[2])
         return th, dth, dR
 
-    def _end_motion(self, d, u):
+    def conjugate_tables(self, pts) -> list:
+        """Each design's conjugate CS as `FlankTable.from_points` makes it, from the graphs' values of its
+        points: (R, theta, dR, dtheta) ascending in R, with the span's ends' motion (d_lo, d_hi)."""
+        out = []
+        order = np.argsort(pts["gid"], kind="stable")
+        bounds = np.searchsorted(pts["gid"][order], np.arange(self.b.nd + 1))
+        for d in range(self.b.nd):
+            own = order[bounds[d]:bounds[d + 1]]
+            idx = own[FlankTable.order(pts["R"][own])] if own.size else own
+            out.append((pts["R"][idx], pts["th"][idx], pts["dR"][idx], pts["dth"][idx]))
+        return out
+
+    def conjugate_theta(self, d, R, tabs):
+        """theta_CS(R) of designs d at radii R against the conjugate CS (linear between its points), d theta/dp
+        at fixed R (N, n) and d theta/dR."""
+        th, dth, dR = np.zeros(len(R)), np.zeros((len(R), self.n)), np.zeros(len(R))
+        for k in np.unique(d):
+            m = np.nonzero(d == k)[0]
+            Rt, tht, dRt, dtht = tabs[k]
+            j = np.clip(np.searchsorted(Rt, R[m]) - 1, 0, len(Rt) - 2)
+            Ra, Rb, ta, tb = Rt[j], Rt[j + 1], tht[j], tht[j + 1]
+            w = (R[m] - Ra) / (Rb - Ra)
+            th[m] = ta + w * (tb - ta)
+            dw = (-dRt[j] * (Rb - Ra)[:, None] - (R[m] - Ra)[:, None] * (dRt[j + 1] - dRt[j])) / ((Rb - Ra) ** 2)[:, None]
+            dth[m] = dtht[j] + w[:, None] * (dtht[j + 1] - dtht[j]) + (tb - ta)[:, None] * dw
+            dR[m] = (tb - ta) / (Rb - Ra)
+        return th, dth, dR
+
+    # -- the gap at poses ---------------------------------------------------------------------------------------
+    def end_motion(self, d, u):
+        """du/dp of flank points held at their place: the root end D moves with l3, every other point is held
+        at fixed u (the tip end A is u = 0; elsewhere the point is stationary in what it serves)."""
         return np.where((u == self.b.T["l3"][d])[:, None], self.dl[d, 2], 0.0)
 
-    def point_partials(self, d, u, phi1):
-        """(R, th, dR/dp, dth/dp, dR/du, dth/du, dR/dphi1, dth/dphi1) of flank points u of designs d
-        (`sensitivity.point_partials`)."""
-        seg = np.where(u <= self.b.T["l1"][d], 0, np.where(u <= self.b.T["l2"][d], 1, 2))
-        return point_partials(self.m, seg, u, phi1, lambda m: (self.p[d[m]].T, self.turns[d[m]].T,
-                                                               self.b.kin(phi1[m], d[m]),
-                                                               self.pose_motion(d[m], phi1[m])[0]))
-
-    def gap_grads(self, d, phi1, ex, dc):
-        """gap_R (mm) of designs d at poses phi1 with its d/dp (N, n) and d/dphi1, from the active points ex
-        of `backlash.fitted_gap` (`BacklashSensitivity._exact_gap_grads`): a crossing of the span's end
-        (kind 1: the band's lo, 2: hi) stays on it as it moves; the gap is an angle times r_c, which moves."""
+    def exact_gap(self, d, phi1, dc, ex=None):
+        """gap_R (mm) of designs d at poses phi1 against the fitted CS with its d/dp (N, n) and d/dphi1, from
+        the active point of `gap.fitted_gap` (ex: as the engine found it; else worked out again): a
+        stationary point of the gap along the flank (envelope: held at fixed u), an end of the flank, or a
+        crossing of the span's end (kind 1: the band's lo, 2: hi), which stays on it as it moves. The gap
+        is an angle times r_c, which moves too."""
+        b = self.b
+        if ex is None:
+            ex = b.fitted_gap(d, b.kin(phi1, d), ("u", "kind"))
         u = ex["u"]
         span_end = np.where((ex["kind"] == 1)[:, None], self.dgear[d, 1], self.dgear[d, 2])
-        return active_gap_grads(self.point_partials(d, u, phi1), ex["kind"] > 0, self._end_motion(d, u),
-                                lambda R: self.cs_theta(d, R, dc), self.b.r_c[d], span_end, self.dgear[d, 0])
+        return active_gap_grads(self.point_partials(d, u, phi1), ex["kind"] > 0, self.end_motion(d, u),
+                                lambda R: self.fitted_theta(d, R, dc), b.r_c[d], span_end, self.dgear[d, 0])
 
-    def backlash_grads(self, dc):
-        """d(backlash max, mean, std, interference margin, least gap)/dp (mm) of every design
-        (`BacklashSensitivity.summary`)."""
-        b, rec = self.b, self.b.rec
-        nd, n = b.nd, self.n
-        out = {k: np.full((nd, n), np.nan) for k in ("max", "mean", "std", "margin", "least_gap")}
-        pr = rec.get("pairs")
-        if pr is None:
+    def samples_at(self, d, phi1, idx):
+        """R, theta of the FS flank samples idx of designs d at poses phi1 (they move with l3), with d/dp and
+        d/dphi1: (R, th, dR (N, n), dth (N, n), dRf, dthf)."""
+        n_u = self.b.su.shape[1]
+        R, th, Rp, thp, Ru, thu, dRf, dthf = self.point_partials(d, self.b.su[d, idx], phi1)
+        du = (idx / (n_u - 1))[:, None] * self.dl[d, 2]
+        return R, th, Rp + Ru[:, None] * du, thp + thu[:, None] * du, dRf, dthf
+
+    def span_motion(self, d, tabs):
+        """d(lowest, highest radius)/dp (N, n) of the conjugate CS of designs d: its end points'."""
+        return (np.array([tabs[k][2][0] for k in d]).reshape(-1, self.n),
+                np.array([tabs[k][2][-1] for k in d]).reshape(-1, self.n))
+
+    def sampled_gap(self, d, phi1, tabs):
+        """gap_R (mm) of designs d at poses phi1 against the conjugate CS, from the FS flank samples, with its
+        d/dp (N, n) and d/dphi1: the derivative of the candidate that is active in the numeric solution
+        (`Batch.sampled_active`) - a sample, the vertex of the parabola through the least sample and its
+        neighbours, or an end of the common span (the FS flank interpolated between two samples there)."""
+        b = self.b
+        n = len(d)
+        kind, k, R_num = b.sampled_active(d, phi1)
+        rows = np.arange(n)
+        i_min, i_max = np.argmin(R_num, axis=1), np.argmax(R_num, axis=1)
+        lo_cs, hi_cs = b.s_lo[d], b.s_hi[d]
+        is_v, is_lo, is_hi = kind == 1, kind == 2, kind == 3
+        own_lo, own_hi = R_num[rows, i_min] >= lo_cs, R_num[rows, i_max] <= hi_cs
+        ext = np.where(is_lo, i_min, i_max)
+        edge = is_lo | is_hi
+        cols = np.stack([np.where(is_v | edge, k - 1, k), k, np.where(is_v, k + 1, np.where(edge, ext, k))], axis=1)
+        R, th, dR, dth, dRf, dthf = (x.reshape(n, 3, *x.shape[1:]) for x in
+                                     self.samples_at(np.repeat(d, 3), np.repeat(phi1, 3), cols.ravel()))
+        t, tp, tR = self.conjugate_theta(np.repeat(d, 3), R.ravel(), tabs)
+        t, tp, tR = t.reshape(n, 3), tp.reshape(n, 3, self.n), tR.reshape(n, 3)
+        y = t - th
+        gy = tp + tR[..., None] * dR - dth
+        fy = tR * dRf - dthf
+        v, g, gf = y[:, 1].copy(), gy[:, 1].copy(), fy[:, 1].copy()
+        if is_v.any():
+            y0, y1, y2 = y[is_v, 0], y[is_v, 1], y[is_v, 2]
+            D, C = y2 - y0, y0 - 2 * y1 + y2
+            w = np.stack([D / (4 * C) + D * D / (8 * C * C), 1 - D * D / (4 * C * C),
+                          -D / (4 * C) + D * D / (8 * C * C)], axis=1)
+            v[is_v] = y1 - D * D / (8 * C)
+            g[is_v] = np.einsum("nj,njk->nk", w, gy[is_v])
+            gf[is_v] = np.einsum("nj,nj->n", w, fy[is_v])
+        if edge.any():
+            d_lo, d_hi = self.span_motion(d[edge], tabs)
+            e_lo = is_lo[edge]
+            own = np.where(is_lo, own_lo, own_hi)[edge]
+            Re = np.where(own, R[edge, 2], np.where(e_lo, lo_cs[edge], hi_cs[edge]))
+            dRe = np.where(own[:, None], dR[edge, 2], np.where(e_lo[:, None], d_lo, d_hi))
+            dRef = np.where(own, dRf[edge, 2], 0.0)
+            Ra, Rb, dRa, dRb, fa, fb = R[edge, 0], R[edge, 1], dR[edge, 0], dR[edge, 1], dRf[edge, 0], dRf[edge, 1]
+            tha, thb, dtha, dthb = th[edge, 0], th[edge, 1], dth[edge, 0], dth[edge, 1]
+            den = Ra - Rb
+            w = (Ra - Re) / den
+            dw = ((dRa - dRe) * den[:, None] - (Ra - Re)[:, None] * (dRa - dRb)) / (den ** 2)[:, None]
+            dwf = ((fa - dRef) * den - (Ra - Re) * (fa - fb)) / den ** 2
+            te, tpe, tRe = self.conjugate_theta(d[edge], Re, tabs)
+            v[edge] = te - (tha + w * (thb - tha))
+            g[edge] = (tpe + tRe[:, None] * dRe - (dtha + w[:, None] * (dthb - dtha) + (thb - tha)[:, None] * dw))
+            gf[edge] = tRe * dRef - (dthf[edge, 0] + w * (dthf[edge, 1] - dthf[edge, 0]) + (thb - tha) * dwf)
+        r_c = b.r_c[d]
+        return r_c * v, r_c[:, None] * g + v[:, None] * self.dgear[d, 0], r_c * gf
+
+    def gap(self, prof, d, phi1, ctx, ex=None):
+        """gap_R (mm), d/dp (N, n), d/dphi1 of designs d at poses phi1 against CS profile prof."""
+        if prof == "fitted":
+            return self.exact_gap(d, phi1, ctx, ex)
+        return self.sampled_gap(d, phi1, ctx)
+
+    def edge_pose(self, prof, d, phi1, ctx):
+        """d(pose where the common span closes)/dp (N, n): overlap = min(R_fs_max, hi) - max(R_fs_min, lo) = 0;
+        the fitted CS spans the band (which moves with the gear set only), the conjugate CS its end points."""
+        b, n = self.b, len(d)
+        if prof == "fitted":
+            ex = b.fitted_gap(d, b.kin(phi1, d), ("u_rmin", "u_rmax"))
+            u = np.r_[ex["u_rmin"], ex["u_rmax"]]
+            dd, ph = np.r_[d, d], np.r_[phi1, phi1]
+            R, _, Rp, _, Ru, _, Rf, _ = self.point_partials(dd, u, ph)
+            dR = Rp + Ru[:, None] * self.end_motion(dd, u)
+            lo, hi, d_lo, d_hi = b.cs_lo[d], b.cs_hi[d], self.dgear[d, 1], self.dgear[d, 2]
+        else:
+            _, _, R_num = b.sampled_active(d, phi1)
+            idx = np.r_[np.argmin(R_num, axis=1), np.argmax(R_num, axis=1)]
+            R, _, dR, _, Rf, _ = self.samples_at(np.r_[d, d], np.r_[phi1, phi1], idx)
+            lo, hi = b.s_lo[d], b.s_hi[d]
+            d_lo, d_hi = self.span_motion(d, ctx)
+        return edge_pose_grads(R[:n], R[n:], dR[:n], dR[n:], Rf[:n], Rf[n:], lo, hi, d_lo, d_hi)
+
+    def local_gaps(self, prof, d, x, kind, ctx):
+        """(value, d/dp (N, n)) of the local least gaps of designs d at poses x, of kinds kind (index of
+        backlash.GAP_KINDS): an end of engagement (1) moves with the design, the others are stationary."""
+        v, gm, gf = self.gap(prof, d, x, ctx)
+        edge = np.nonzero(kind == 1)[0]
+        if edge.size:
+            gm[edge] += gf[edge, None] * self.edge_pose(prof, d[edge], x[edge], ctx)
+        return v, gm
+
+    # -- the backlash metrics ----------------------------------------------------------------------------------
+    def backlash(self, prof, ctx) -> dict:
+        """{short name: (values (nd,), d/dp (nd, n))} (mm) of backlash max, mean, std, the margin and the least
+        gap against CS profile prof (with the engine's smoothing: the smooth max and margin)."""
+        b, n, nd = self.b, self.n, self.b.nd
+        out = {k: (np.full(nd, np.nan), np.full((nd, n), np.nan)) for k in ("max", "mean", "std", "margin", "least_gap")}
+        r = b.rec.get("backlash", {}).get(prof)
+        if r is None:
             return out
-        dd, rows, pose = pr["dd"], pr["rows"], pr["pose"]
+        dd, rows, pose = r["dd"], r["rows"], r["pose"]
         nj = len(b.sh.phi_j)
         phi1 = b.pair_phi1(rows, pose)
-        fin = np.isfinite(pr["gap"])
         v, g = np.full(len(rows), np.nan), np.full((len(rows), n), np.nan)
-        f = np.nonzero(fin)[0]
+        f = np.nonzero(np.isfinite(r["gap"]))[0]
         if f.size:
-            v[f], g[f], gf = self.gap_grads(rows[f], phi1[f], {k: pr[k][f] for k in ("u", "kind")}, dc)
+            ex = {k: r[k][f] for k in ("u", "kind")} if prof == "fitted" else None
+            v[f], g[f], gf = self.gap(prof, rows[f], phi1[f], ctx, ex)
             if self.moves:                      # a pair sits at a fixed phi: its phi1 moves with the wave
                 _, dphi = self.pose_motion(rows[f], phi1[f])
-                dphi_dphi1 = (1.0 - self.b.kin(phi1[f], rows[f]).dg) * b.designs[0].z_c / b.designs[0].z_f
-                g[f] += gf[:, None] * (-dphi / dphi_dphi1[:, None])
+                g[f] -= gf[:, None] * dphi / b.dphi(phi1[f], rows[f])[:, None]
         v, g = v.reshape(len(dd), 2 * nj), g.reshape(len(dd), 2 * nj, n)
         B, dB = v[:, :nj] + v[:, nj:], g[:, :nj] + g[:, nj:]
         for row, d in enumerate(dd):
@@ -249,46 +436,124 @@ class BatchGradients:
             Bv, dBv = B[row][e], dB[row][e]
             mean, std = Bv.mean(), Bv.std()
             d_mean = dBv.mean(axis=0)
-            out["mean"][d] = d_mean
-            out["std"][d] = ((Bv - mean)[:, None] * (dBv - d_mean)).mean(axis=0) / std if std > 0 else np.zeros(n)
-            out["max"][d] = dBv[int(np.argmax(Bv))]
-        lg = rec["least_gaps"]
+            out["mean"][0][d], out["mean"][1][d] = mean, d_mean
+            out["std"][0][d] = std
+            out["std"][1][d] = ((Bv - mean)[:, None] * (dBv - d_mean)).mean(axis=0) / std if std > 0 else np.zeros(n)
+            if b.tau > 0.0:
+                out["max"][0][d], w = soft_extreme(Bv, b.tau, "max")
+                out["max"][1][d] = w @ dBv
+            else:
+                i = int(np.argmax(Bv))
+                out["max"][0][d], out["max"][1][d] = Bv[i], dBv[i]
         for key in ("margin", "least_gap"):
-            phi1, kind = lg[key]
-            ok = np.nonzero(np.isfinite(phi1))[0]
+            x, kind = r[key]
+            ok = np.nonzero(np.isfinite(x))[0]
             if ok.size:
-                out[key][lg["dd"][ok]] = self.local_gap_grads(lg["dd"][ok], phi1[ok], kind[ok], dc)
+                out[key][0][dd[ok]], out[key][1][dd[ok]] = self.local_gaps(prof, dd[ok], x[ok], kind[ok], ctx)
+        if b.tau > 0.0:                          # the smooth margin: log-sum-exp of its elements
+            el_rows, x, kind = r["elements"]
+            val, grad = self.local_gaps(prof, dd[el_rows], x, kind, ctx)
+            for row in np.unique(el_rows):
+                m = el_rows == row
+                out["margin"][0][dd[row]], w = soft_extreme(val[m], b.tau, "min")
+                out["margin"][1][dd[row]] = w @ grad[m]
         return out
 
-    def local_gap_grads(self, d, x, kind, dc):
-        """d/dp of the local least gaps of designs d at poses x, of kinds kind (index of backlash.GAP_KINDS):
-        an end of engagement (1) moves with the design, the others are stationary
-        (`BacklashSensitivity.local_gap`)."""
-        b = self.b
-        ex = b.fitted_gap(d, b.kin(x, d), ("u", "kind", "u_rmin", "u_rmax"))
-        _, gm, gf = self.gap_grads(d, x, ex, dc)
-        edge = np.nonzero(kind == 1)[0]
-        if edge.size:
-            gm[edge] += gf[edge, None] * self._edge_pose_grads(d[edge], x[edge], ex["u_rmin"][edge], ex["u_rmax"][edge])
-        return gm
-
-    def _edge_pose_grads(self, d, phi1, u_min, u_max):
-        """d(pose where the common span closes)/dp (`BacklashSensitivity._edge_pose_grad`, the fitted CS:
-        its span is the band, which moves with the gear set only)."""
-        u = np.r_[u_min, u_max]
-        dd, ph = np.r_[d, d], np.r_[phi1, phi1]
-        R, _, Rp, _, Ru, _, Rf, _ = self.point_partials(dd, u, ph)
-        dR = Rp + Ru[:, None] * self._end_motion(dd, u)
-        n = len(d)
-        return edge_pose_grads(R[:n], R[n:], dR[:n], dR[n:], Rf[:n], Rf[n:], self.b.cs_lo[d], self.b.cs_hi[d],
-                               self.dgear[d, 1], self.dgear[d, 2])
-
-    # -- all -------------------------------------------------------------------------------------------------------
+    # -- all ------------------------------------------------------------------------------------------------------
     def metrics(self) -> dict:
-        """{(name, profile): d metric/dp (nd, n)} in the metrics' units (mm; um for the backlash metrics)."""
-        ends = self.piece_end_grads()
-        out = {(k, None): v for k, v in self.zone_grads(ends).items()}
-        dc = self.circle_grads(self.cs_point_grads(ends))
-        for k, v in self.backlash_grads(dc).items():
-            out[(SUMMARY_METRICS[k], "fitted")] = v * METRIC[SUMMARY_METRICS[k]].scale
+        """{(name, profile or None): (values from the graphs (nd,), d/dp (nd, n))} of every differentiable
+        metric, in the metrics' units (mm, deg; um for the backlash metrics)."""
+        u, du, dphi1 = self.piece_ends()
+        out = {}
+        for k, (v, g) in self.zone_grads(u, du, dphi1).items():
+            s = METRIC[k].scale
+            out[(k, None)] = (v * s, g * s)
+        pts = self.cs_points(du)
+        ctx = {}
+        if "fitted" in self.b.profiles:
+            ctx["fitted"] = self.circle_grads(pts)
+        if "conjugate" in self.b.profiles:
+            ctx["conjugate"] = self.conjugate_tables(pts)
+        for prof, c in ctx.items():
+            for short, (v, g) in self.backlash(prof, c).items():
+                name = SUMMARY_METRICS[short]
+                s = METRIC[name].scale
+                out[(name, prof)] = (v * s, g * s)
         return out
+
+
+# -- the pieces the derivatives are made of ------------------------------------------------------------------------
+def point_partials(model, seg, u, phi1, design):
+    """R, theta of flank points u[i] (on segments seg[i]) at poses phi1[i] and their partial derivatives
+    from the CasADi point graphs: (R, th, dR/dp (n, np), dth/dp (n, np) at fixed u, dR/du, dth/du,
+    dR/dphi1, dth/dphi1). design(m) gives (p, turns, kin, dpose) of the points m (`SymbolicModel.point_at`;
+    kin and dpose may be None)."""
+    phi1, u = np.asarray(phi1, float), np.asarray(u, float)
+    n, w = len(u), model.n
+    out = [np.zeros(n), np.zeros(n), np.zeros((n, w)), np.zeros((n, w))] + [np.zeros(n) for _ in range(4)]
+    for k in range(3):
+        m = np.nonzero(seg == k)[0]
+        if m.size == 0:
+            continue
+        p, turns, kin, dpose = design(m)
+        pt = model.point_at(k, p, turns, u[m][None, :], phi1[m], kin, dpose)
+        out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
+        out[2][m], out[3][m] = blocks(pt["dR_dp"], w)[:, 0], blocks(pt["dtheta_dp"], w)[:, 0]
+        for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):
+            out[4 + i][m] = np.ravel(pt[key])
+    return tuple(out)
+
+
+def active_gap_grads(partials, span, du_held, cs_theta, r_c, d_span, d_rc):
+    """gap_R (mm) at the active points of `gap.fitted_gap`, with its d/dp (n, np) and d/dphi1.
+
+    partials: `point_partials` of the points; span: where the point is a crossing of an end of the CS
+    span (u moves so that R stays there - at the end, which moves by d_span (n, np) - with the design and
+    the pose); elsewhere the point moves by du_held (n, np): it is held (a stationary point: envelope) or
+    moves with its flank end. cs_theta(R): theta_CS, d theta/dp at fixed R, d theta/dR. r_c (n,) moves by
+    d_rc (n, np)."""
+    R, th, Rp, thp, Ru, thu, Rf, thf = partials
+    du, duf = du_held.copy(), np.zeros(len(R))
+    with np.errstate(divide="ignore", invalid="ignore"):     # a flank tangent to the span's end: inf
+        du[span] = (d_span[span] - Rp[span]) / Ru[span, None]
+        duf[span] = -Rf[span] / Ru[span]
+    dR, dth = Rp + Ru[:, None] * du, thp + thu[:, None] * du
+    dRf, dthf = Rf + Ru * duf, thf + thu * duf
+    t, tp, tR = cs_theta(R)
+    return r_c * (t - th), r_c[:, None] * (tp + tR[:, None] * dR - dth) + (t - th)[:, None] * d_rc, r_c * (tR * dRf - dthf)
+
+
+def edge_pose_grads(R_min, R_max, dR_min, dR_max, f_min, f_max, lo, hi, d_lo, d_hi):
+    """d(pose where the common span closes)/dp (n, np): overlap = min(R_max, hi) - max(R_min, lo) = 0, with
+    the FS flank's extreme radii R (n,), their d/dp (n, np) and d/dphi1 f (n,), and the CS span [lo, hi]
+    with its d/dp d_lo, d_hi (n, np)."""
+    top_in, bot_in = R_max <= hi, R_min >= lo
+    d_ov_dp = np.where(top_in[:, None], dR_max, d_hi) - np.where(bot_in[:, None], dR_min, d_lo)
+    d_ov_f = np.where(top_in, f_max, 0.0) - np.where(bot_in, f_min, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):     # a span that does not move with the pose
+        return -d_ov_dp / d_ov_f[:, None]
+
+
+def measure_grad(intervals, grads, k: int, tol: float, width: int) -> np.ndarray:
+    """d/dp (width,) of the measure covered at least k times by closed intervals whose ends move by grads.
+
+    Ends that coincide and are of one kind (starts, or ends) move together: a group of m of them at x,
+    with c other intervals strictly covering x, changes the measure by its motion when c < k <= c + m.
+    """
+    pts = []
+    for (a, b), (ga, gb) in zip(intervals, grads):
+        pts.append((a, -1, np.asarray(ga, float)))
+        pts.append((b, +1, np.asarray(gb, float)))
+    total = np.zeros(width)
+    used = [False] * len(pts)
+    for i, (x, kind, g) in enumerate(pts):
+        if used[i]:
+            continue
+        group = [j for j, (y, kd, _) in enumerate(pts) if kd == kind and abs(y - x) <= tol]
+        for j in group:
+            used[j] = True
+        owners = {j // 2 for j in group}
+        c = sum(1 for n, (a, b) in enumerate(intervals) if n not in owners and a + tol < x < b - tol)
+        if c < k <= c + len(group):
+            total += kind * g
+    return total

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.gap import (
+    active_candidate,
     fitted_gap,
     fitted_overlap,
     gap_candidates,
@@ -126,17 +127,8 @@ class GapModel:
         """For each pose: (kind, index) of the candidate that is the gap (see `candidates`; the sampled
         gap only)."""
         cands, _ = self.candidates(phi1)
-        vals = np.concatenate([v for _, v, _ in cands], axis=1)
-        j = np.argmin(vals, axis=1)
-        n_s = cands[0][1].shape[1]
-        out = []
-        for i, jj in enumerate(j):
-            if jj < n_s:
-                out.append(("sample", int(jj)))
-            else:
-                name, _, idx = cands[1 + jj - n_s]
-                out.append((name, int(idx[i])))
-        return out
+        kind, idx = active_candidate(cands)
+        return [(cands[k][0], int(i)) for k, i in zip(kind, idx)]
 
 
 def backlash_result(phi_j, g_r, g_l, stats, lg: "LeastGaps", row: int, grid, curve, wave) -> BacklashResult:
@@ -426,16 +418,17 @@ def smooth_elements(result: BacklashResult) -> list[tuple[float, float, str]]:
 
 
 def smooth_margin_elements(lg: "LeastGaps"):
-    """(rows, values) of the elements of every design's smooth margin (`smooth_elements` on arrays): its
-    refined local minima and ends of engagement beyond the walls, and the margin itself where it is a
-    grid value or there are none."""
+    """(rows, values, phi1, kinds) of the elements of every design's smooth margin (`smooth_elements` on
+    arrays): its refined local minima and ends of engagement beyond the walls, and the margin itself
+    where it is a grid value or there are none."""
     cd = lg.cand
     use = cd["counted"] & (cd["kind"] != 0)
-    rows, vals = cd["rows"][use], cd["value"][use]
+    rows = cd["rows"][use]
     nd = len(lg.margin)
     has = np.bincount(rows, minlength=nd) > 0
     add = np.nonzero(np.isfinite(lg.margin) & ((lg.margin_kind == 0) | ~has))[0]
-    return np.r_[rows, add], np.r_[vals, lg.margin[add]]
+    return (np.r_[rows, add], np.r_[cd["value"][use], lg.margin[add]], np.r_[cd["phi1"][use], lg.margin_phi1[add]],
+            np.r_[cd["kind"][use], lg.margin_kind[add]])
 
 
 def soft_extremes(rows, values, n: int, tau: float, sense: str) -> np.ndarray:
@@ -454,7 +447,7 @@ def soft_extremes(rows, values, n: int, tau: float, sense: str) -> np.ndarray:
 def smooth_metrics(result: BacklashResult, tau: float) -> dict[str, float]:
     """The smooth variants (mm; tau in mm) of the backlash maximum (log-sum-exp over the engaged pairs)
     and of the interference margin (log-sum-exp minimum over `smooth_elements`).
-    `BacklashSensitivity.smooth_summary` differentiates the same."""
+    `derivatives.batch_grad` differentiates the same."""
     p = result.pairs
     return {"max": soft_extreme(p.backlash[p.engaged], tau, "max")[0],
             "margin": soft_extreme([v for v, _, _ in smooth_elements(result)], tau, "min")[0]}

@@ -35,7 +35,14 @@ from ..model.contact import (
     hidden_intervals,
     segment_contact,
 )
-from ..model.gap import fitted_gap, fitted_overlap, sampled_gap, sampled_overlap
+from ..model.gap import (
+    active_candidate,
+    fitted_gap,
+    fitted_overlap,
+    gap_candidates,
+    sampled_gap,
+    sampled_overlap,
+)
 from ..model.profile import FlexsplineTooth, segment_point
 from ..model.spline import ConjugateCS, check_fit_points, fitted_from_circles
 from ..model.wave import Kinematics, build_wave, to_s2
@@ -64,13 +71,6 @@ def _take(kin: Kinematics, idx) -> Kinematics:
 
 def _col(kin: Kinematics) -> Kinematics:
     return Kinematics(*(None if f is None else f[:, None] for f in kin))
-
-
-def handles(keys) -> bool:
-    """Whether `derivatives.batch_grad` differentiates every metric key (name, CS profile or None) of keys:
-    the zone lengths and the fitted profile's backlash metrics."""
-    return all((prof is None and name in ZONE_KEYS) or (prof == "fitted" and name in FITTED_KEYS)
-               for name, prof in keys)
 
 
 def drive(numerics, designs, chunk: int, rule: list, prepare, put, require_fitted: bool = False,
@@ -201,6 +201,11 @@ class Batch:
             return self.wave.phi_of_phi1(x)
         return self.waves_of(gid, x.shape).phi_of_phi1(x)
 
+    def dphi(self, x, gid):
+        """d phi / d phi1 at x of the designs gid (broadcast together)."""
+        x = np.asarray(x, dtype=float)
+        return (self.wave if self.one_wave else self.waves_of(gid, x.shape)).dphi_dphi1(x)
+
     def waves_of(self, gid, shape):
         """One wave generator whose parameters are arrays of `shape`, each element that of design gid's."""
         w = np.broadcast_to(self.widx[gid], shape)
@@ -280,7 +285,7 @@ class Batch:
             out[("double_contact_length_mm", None)] = np.array(
                 [p["double_contact_length"] if p is not None else np.nan for p in out["parts"]])
         if self.record:
-            self.rec.update(P=P, KPH=KPH, KU=KU, KK=KK, prim=cs_pts,
+            self.rec.update(P=P, KPH=KPH, KU=KU, KK=KK, prim=cs_pts, zones=zones["zones"],
                             tables=[f.table if f is not None else None for f in fitted])
         return out
 
@@ -707,8 +712,6 @@ class Batch:
         if prof == "fitted":
             ex = self.fitted_gap(rd, self.kin_rows(sh.kin_pairs, rd, pose), ("gap", "u", "seg", "kind"))
             gp = self.r_c[rd] * ex["gap"]
-            if self.record:
-                self.rec["pairs"] = {"dd": dd, "rows": rd, "pose": pose, **ex}
         else:
             gp = self.sampled_gap(rd, self.pair_phi1(rd, pose))
         gp = gp.reshape(len(dd), 2 * nj)
@@ -723,6 +726,9 @@ class Batch:
         for k, name in enumerate(("backlash_max_um", "backlash_mean_um", "backlash_std_um")):
             out[(name, prof)][dd] = stats[:, k] * METRIC[name].scale
         out[("engaged_pairs", prof)][dd] = engaged.sum(axis=1)
+        if self.record:
+            self.rec.setdefault("backlash", {})[prof] = rec = {"dd": dd, "rows": rd, "pose": pose, "gap": gp.ravel(),
+                                                               **({k: ex[k] for k in ("u", "kind")} if prof == "fitted" else {})}
         # over the path: the grid, the ends of engagement and the zoomed local minima
         ng = len(sh.gap_grid)
         rd = np.repeat(dd, ng)
@@ -738,13 +744,15 @@ class Batch:
                         ("least_gap_at_phi_deg", self.phi(lg.least_phi1, dd))):
             out[(name, prof)][dd] = v * METRIC[name].scale
         if self.tau > 0.0:
+            els = smooth_margin_elements(lg)
             soft = {"backlash_max_um": soft_extremes(np.nonzero(engaged)[0], blash[engaged], len(dd), self.tau, "max"),
-                    "interference_margin_um": soft_extremes(*smooth_margin_elements(lg), len(dd), self.tau, "min")}
+                    "interference_margin_um": soft_extremes(els[0], els[1], len(dd), self.tau, "min")}
             for name, v in soft.items():
                 out[(name, prof)][dd] = v * METRIC[name].scale
-        if self.record and prof == "fitted":
-            self.rec["least_gaps"] = {"dd": dd, "margin": (lg.margin_phi1, lg.margin_kind),
-                                      "least_gap": (lg.least_phi1, lg.least_kind)}
+            if self.record:
+                rec["elements"] = (els[0], els[2], els[3])      # rows of dd, phi1, kind
+        if self.record:
+            rec.update(margin=(lg.margin_phi1, lg.margin_kind), least_gap=(lg.least_phi1, lg.least_kind))
         return out, {"dd": dd, "g_r": g_r, "g_l": g_l, "curve": curve, "lg": lg, "stats": stats}
 
     def set_fitted(self, tables):
@@ -784,10 +792,10 @@ class Batch:
 
     def set_sampled(self, tables):
         """The conjugate CS tables and the FS flank samples the sampled gap reads (n_gap_flank points
-        uniform in u, as `backlash.GapModel`)."""
+        uniform in u: su)."""
         n_u = self.sh.numerics.n_gap_flank
-        u = np.linspace(0.0, self.T["l3"], n_u, axis=-1)
-        _, self.sx1, self.sy1 = self.flank_point(np.repeat(np.arange(self.nd)[:, None], n_u, axis=1), u)
+        self.su = np.linspace(0.0, self.T["l3"], n_u, axis=-1)
+        _, self.sx1, self.sy1 = self.flank_point(np.repeat(np.arange(self.nd)[:, None], n_u, axis=1), self.su)
         self.s_tab = tables
         self.s_lo = np.array([t.span[0] if t is not None else np.nan for t in tables])
         self.s_hi = np.array([t.span[1] if t is not None else np.nan for t in tables])
@@ -795,6 +803,16 @@ class Batch:
     def sampled_xy(self, rd, phi1):
         kin = self.kin(np.asarray(phi1, dtype=float)[:, None], np.asarray(rd)[:, None])
         return to_s2(kin, self.sx1[rd], self.sy1[rd])
+
+    def sampled_theta(self, r):
+        """theta_at(R, rows) of `gap.gap_candidates`: the conjugate CS of design r[rows[i]] at radii R[i]."""
+        def theta_at(R, rows):
+            th = np.empty_like(R)
+            for d in np.unique(r[rows]):
+                m = r[rows] == d
+                th[m] = self.s_tab[d].theta_at(R[m])
+            return th
+        return theta_at
 
     def sampled_gap(self, rd, phi1):
         """gap_R (mm) of design rd[i] at pose phi1[i] against its conjugate CS, from the flank samples
@@ -805,16 +823,21 @@ class Batch:
             sl = slice(b0, b0 + SAMPLED_BLOCK)
             r = rd[sl]
             x2, y2 = self.sampled_xy(r, phi1[sl])
-
-            def theta_at(R, rows, r=r):
-                th = np.empty_like(R)
-                for d in np.unique(r[rows]):
-                    m = r[rows] == d
-                    th[m] = self.s_tab[d].theta_at(R[m])
-                return th
-
-            out[sl] = sampled_gap(x2, y2, self.s_lo[r], self.s_hi[r], theta_at, self.r_c[r])
+            out[sl] = sampled_gap(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r), self.r_c[r])
         return out
+
+    def sampled_active(self, rd, phi1):
+        """(kind, index) of the candidate that is the sampled gap of design rd[i] at pose phi1[i]
+        (`gap.active_candidate`), and the samples' radii R (n, n_gap_flank) there."""
+        phi1 = np.asarray(phi1, dtype=float)
+        kind, idx, R = np.zeros(len(rd), int), np.zeros(len(rd), int), np.zeros((len(rd), self.sx1.shape[1]))
+        for b0 in range(0, len(rd), SAMPLED_BLOCK):
+            sl = slice(b0, b0 + SAMPLED_BLOCK)
+            r = rd[sl]
+            x2, y2 = self.sampled_xy(r, phi1[sl])
+            kind[sl], idx[sl] = active_candidate(gap_candidates(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r))[0])
+            R[sl] = np.hypot(x2, y2)
+        return kind, idx, R
 
     def sampled_overlap(self, rd, phi1):
         """The common radial span of the flank samples and the conjugate CS of designs rd at poses phi1."""

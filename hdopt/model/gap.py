@@ -52,6 +52,19 @@ def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
     return out, engaged
 
 
+def active_candidate(cands):
+    """(kind, index) of the least of each pose's `gap_candidates`, each (n_pose,): kind 0 a sample, 1 the
+    vertex, 2 and 3 the span's lo and hi end; index the candidate's (the sample's, the middle sample's,
+    the edge's k)."""
+    j = np.argmin(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
+    n_s = cands[0][1].shape[1]
+    kind = np.where(j < n_s, 0, j - n_s + 1)
+    idx = j.copy()
+    for c in (1, 2, 3):
+        idx = np.where(kind == c, cands[c][2], idx)
+    return kind, idx
+
+
 def sampled_gap(x2, y2, lo_cs, hi_cs, theta_at, r_c: float):
     """gap_R (mm) from the FS flank samples x2, y2 (n_pose, n_u) in S2 against a tabulated CS flank
     spanning [lo_cs, hi_cs] (`gap_candidates`: the least of its candidates times r_c), NaN where the

@@ -5,8 +5,9 @@
     ev.F, ev.G, ev.valid, ev.rule
     J = obj.jacobian(X)           # (n, k, v): dF / d(variables)
 
-Values are those of `hdopt analyse` (the one engine, `engine.batch`). Derivatives come from
-`derivatives.batch_grad` and `derivatives.sensitivity`: the
+Values are those of `hdopt analyse` (the one engine, `engine.batch`). Derivatives come from the same
+engine run with record=True and `derivatives.batch_grad` on it, for every variable (any continuous
+config key: the chain rule through `config.design_partials`): the
 implicit function theorem at the numeric solution with the model's partial derivatives from CasADi;
 a minimum or maximum (over radii, poses, pairs) takes the derivative of its active element, so the
 Jacobian is exact where the metric is smooth and one-sided at a switch of the active element.
@@ -141,7 +142,9 @@ class Objectives:
             raise ConfigError("backend", backend, "must be numpy, analyse or casadi")
         if backend == "numpy":
             return self._evaluate_batched(X)
-        return self._evaluate_each(X, backend)
+        if backend == "casadi":
+            return self._evaluate_casadi(X)
+        return self._evaluate_each(X)
 
     def _designs(self, X) -> list:
         return [self._design(x) if np.all(np.isfinite(x)) else None for x in X]
@@ -166,7 +169,7 @@ class Objectives:
                                  **self._engine())
         return Evaluation(F, G, valid, rule)
 
-    def _evaluate_each(self, X, backend: str = "analyse") -> Evaluation:
+    def _evaluate_each(self, X) -> Evaluation:
         """evaluate, one `analyse` per design (cached for the jacobian)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         n, k, c = len(X), len(self.names), len(self._bounds)
@@ -177,7 +180,7 @@ class Objectives:
             if a is None:
                 rule[i] = why
                 continue
-            flat = self._casadi_values(a) if backend == "casadi" else self._numpy_values(a)
+            flat = self._numpy_values(a)
             self._put_row(i, lambda key: self._value(flat, key), F, G, valid, rule)
         return Evaluation(F, G, valid, rule)
 
@@ -241,10 +244,11 @@ class Objectives:
         if backend not in ("batch", "analyse"):
             raise ConfigError("backend", backend, "must be batch or analyse")
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        batched = backend == "batch" and self.smoothing_um == 0.0 and self._batched(keys)
-        if not batched:
-            self._tooth_only(keys)
-        J = self._jacobian_batched(X, keys) if batched else self._jacobian_each(X, keys)   # (n, k, len(fields))
+        if backend == "batch":
+            J = self._jacobian_batched(X, keys)                        # (n, k, len(fields))
+        else:                                                           # each design a batch of one
+            J = np.concatenate([self._jacobian_batched(x[None, :], keys) for x in X]) if len(X) else \
+                np.zeros((0, len(keys), self.model.n))
         # d field / d variable of each design (w0 = w0* m (Zc - Zf) / 2 moves with both where both vary)
         fields = self.model.fields
         D = np.zeros((len(X), len(fields), len(self.variables)))
@@ -258,93 +262,37 @@ class Objectives:
                     D[i, fields.index(f)] = rates
         return np.einsum("nkf,nfv->nkv", J, D) * np.asarray(signs, dtype=float)[None, :, None]
 
-    def _batched(self, keys) -> bool:
-        from ..engine.batch import handles
-
-        return handles([(name, prof) for name, prof, _ in keys])
-
-    def _tooth_only(self, keys) -> None:
-        """The design-by-design derivatives (`Sensitivity`: the blank zone, the contact poses, the conjugate
-        profile's backlash, the smooth variants) are the flexspline tooth's only: a ConfigError otherwise."""
-        for name, key in zip(self.variables, self._var_keys):
-            if key not in TOOTH_VARIABLES:
-                which = ", ".join(n for (n, p, _) in keys if not self._batched([(n, p, None)])) or "smooth variants"
-                raise ConfigError(f"optimise.variables.{name}", self.bounds[self.variables.index(name)],
-                                  f"has no exact derivative of {which} yet (of the zone lengths and the fitted "
-                                  "CS's backlash metrics it has; the others, in rho_a, rho_f, gamma_deg only)")
-
     def differentiable_variables(self) -> bool:
-        """Whether every variable has exact derivatives of every objective and constraint."""
+        """Whether every objective and constraint has exact derivatives (in every variable)."""
         keys = self._keys + [key for key, _ in self._bounds]
-        return (all(name in DIFFERENTIABLE for name, _, _ in keys)
-                and (all(key in TOOTH_VARIABLES for key in self._var_keys)
-                     or (self.smoothing_um == 0.0 and self._batched(keys))))
+        return all(name in DIFFERENTIABLE for name, _, _ in keys)
 
-    def _jacobian_batched(self, X, keys) -> np.ndarray:
-        """(n, len(keys), np) d metric/dp (p: `SymbolicModel.fields`, mm and rad) through the engine and
-        `derivatives.batch_grad` (many designs at once: the zone lengths and the fitted profile's backlash
-        metrics, exact)."""
+    def _recorded(self, X, put, rule=None) -> None:
+        """The engine on designs X with record=True and `derivatives.batch_grad` on each chunk: put(i, j,
+        metrics) of design i (the chunk's j-th), {(name, profile): (values, d/dp)} of its chunk."""
         from ..derivatives.batch_grad import BatchGradients
         from ..engine.batch import CHUNK, drive
 
-        n = len(X)
-        J = np.full((n, len(keys), self.model.n), np.nan)
+        self.last_errors = drive(self.numerics, self._designs(X), CHUNK, [None] * len(X) if rule is None else rule,
+                                 lambda b, res: BatchGradients(b, self.model).metrics(), put,
+                                 **self._engine(record=True))
+
+    def _jacobian_batched(self, X, keys) -> np.ndarray:
+        """(n, len(keys), np) d metric/dp (p: `SymbolicModel.fields`, mm and rad), many designs at once."""
+        J = np.full((len(X), len(keys), self.model.n), np.nan)
 
         def put(i, j, grads):
             for q, (name, prof, _) in enumerate(keys):
-                J[i, q] = grads[(name, prof)][j]
+                J[i, q] = grads[(name, prof)][1][j]
 
-        self.last_errors = drive(self.numerics, self._designs(X), CHUNK, [None] * n,
-                                 lambda b, res: BatchGradients(b, self.model).metrics(), put,
-                                 **self._engine(record=True))
+        self._recorded(X, put)
         return J
 
-    def _jacobian_each(self, X, keys) -> np.ndarray:
-        """(n, len(keys), 3): d metric/dp (p = rho_a, rho_f, gamma [rad]) design by design (`Sensitivity`).
-        Its model is the tooth's (`SymbolicModel` of the base design): the other fields do not move."""
+    def _evaluate_casadi(self, X) -> Evaluation:
+        """evaluate with the values of the CasADi graphs (`derivatives.batch_grad`): the second backend."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        J = np.full((len(X), len(keys), 3), np.nan)
-        for i, x in enumerate(X):
-            a, _ = self._analyse(x)
-            if a is None:
-                continue
-            grads = self._gradients(a)
-            for j, key in enumerate(keys):
-                J[i, j] = grads[key[1]][key[0]][1]
-        return J
-
-    def _gradients(self, a) -> dict:
-        """{profile or None: {metric: (value from CasADi, d/dp in reported units per (mm, mm, rad))}}."""
-        from ..derivatives.sensitivity import BacklashSensitivity, Sensitivity
-
-        s = Sensitivity(a, self.model)
-        zone_v = s.zone_values_casadi()
-        by_seg = s.conjugate_length_by_segment()
-        rad = 180.0 / math.pi
-        zones = {
-            "conjugate_length_mm": (zone_v["conjugate_length_mm"], by_seg.sum(axis=0)),
-            "conjugate_length_convex_mm": (zone_v["conjugate_length_convex_mm"], by_seg[0]),
-            "conjugate_length_tangent_mm": (zone_v["conjugate_length_tangent_mm"], by_seg[1]),
-            "conjugate_length_concave_mm": (zone_v["conjugate_length_concave_mm"], by_seg[2]),
-            "secondary_length_mm": (zone_v["secondary_length_mm"], s.secondary_length()),
-            "blank_zone_deg": (math.degrees(a.zones.blank_zone), rad * s.blank_zone()),
-            "contact_poses_deg": (math.degrees(a.zones.contact_poses), rad * s.contact_poses()),
-        }
-        out = {None: zones}
-        for prof in self._profiles:
-            bs = BacklashSensitivity(s, prof)
-            summ = bs.summary()
-            if self.smoothing_um > 0.0:
-                summ.update(bs.smooth_summary(self.smoothing_um / UM_PER_MM))
-            out[prof] = {(n := SUMMARY_METRICS[k]): (v * METRIC[n].scale, g * METRIC[n].scale)
-                         for k, (v, g) in summ.items()}
-        return out
-
-    def _casadi_values(self, a) -> dict:
-        """The flat metrics that the objectives use, recomputed from the CasADi graphs."""
-        grads = self._gradients(a)
-        flat = {}
-        for prof, d in grads.items():
-            for name, (v, _) in d.items():
-                flat[f"{prof}_{name}" if prof else name] = v
-        return flat
+        n, k, c = len(X), len(self.names), len(self._bounds)
+        F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
+        valid, rule = np.zeros(n, dtype=bool), [None] * n
+        self._recorded(X, lambda i, j, m: self._put_row(i, lambda key: m[key[:2]][0][j], F, G, valid, rule), rule)
+        return Evaluation(F, G, valid, rule)

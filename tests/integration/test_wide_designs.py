@@ -117,7 +117,7 @@ def test_objectives_over_wide_basic_dimensions_flag_every_invalid_design_with_it
     each = obj.evaluate(X, backend="analyse")
     assert ev.rule == each.rule and np.array_equal(ev.valid, each.valid)
     assert np.allclose(ev.F, each.F, rtol=1e-9, atol=0.0, equal_nan=True), (ev.F, each.F)
-    # and the batched Jacobian the derivatives of Sensitivity design by design
+    # and the batched Jacobian the derivatives of each design's batch of one
     J, J_each = obj.jacobian(X), obj.jacobian(X, backend="analyse")
     assert not obj.last_errors
     assert np.array_equal(np.isnan(J), np.isnan(J_each))

@@ -82,8 +82,8 @@ def test_every_metric_and_the_smooth_variant_in_the_batch_equal_the_per_design_o
 
 
 def test_batched_jacobian_equals_the_per_design_derivatives(obj):
-    """Objectives.jacobian (batch_grad: all designs at once) against Sensitivity design by design
-    (backend="analyse"): the same active elements, the same formulas - 1e-6 relative (1e-3 of the
+    """Objectives.jacobian of all designs at once against each design's batch of one (backend="analyse"):
+    no design's derivatives depend on the others in its batch - 1e-6 relative (1e-3 of the
     objective's largest derivative as the floor: a vanishing entry is a difference of large terms)."""
 
     X = designs()[::4]
