@@ -4,15 +4,18 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 
 import pytest
 
-from hdopt.model.design import Numerics
+# the tests' helpers (brute force, gradient check, gap model) import by their names
+sys.path.insert(0, str(Path(__file__).resolve().parent / "support"))
+
 from hdopt.engine.analysis import analyse
-from hdopt.model.design import Design, seed_base
+from hdopt.model.design import Design, Numerics, seed_base
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("HDOPT_SHARED", REPO.parent / "shared"))

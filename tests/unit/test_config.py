@@ -2,12 +2,11 @@
 import math
 
 import pytest
+from conftest import REPO
 
 from hdopt.config import Config, load_config
-from hdopt.model.design import seed_base
 from hdopt.errors import ConfigError
-
-from conftest import REPO
+from hdopt.model.design import seed_base
 
 
 def test_defaults_are_the_seed_base_design():

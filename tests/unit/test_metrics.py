@@ -1,9 +1,17 @@
 """The metric registry (hdopt.metrics): every path reports what it lists, in its units."""
 import pytest
-
 from conftest import cached_analysis
+
 from hdopt.engine.batch import Batch, Shared
-from hdopt.metrics import DIFFERENTIABLE, METRICS, PROFILES, SENSES, flat_metrics, flat_names, resolve
+from hdopt.metrics import (
+    DIFFERENTIABLE,
+    METRICS,
+    PROFILES,
+    SENSES,
+    flat_metrics,
+    flat_names,
+    resolve,
+)
 
 
 def test_flat_metrics_are_the_registry():

@@ -1,10 +1,17 @@
 """hdopt.evaluator: batches, the per-design failure record, the fault-injection hook (serial, in-process)."""
 import numpy as np
 import pytest
+from conftest import REPO
 
 import hdopt
-from conftest import REPO
-from hdopt.optimise.evaluator import FAILED, INVALID, OK, Evaluator, evaluate_batch, partition
+from hdopt.optimise.evaluator import (
+    FAILED,
+    INVALID,
+    OK,
+    Evaluator,
+    evaluate_batch,
+    partition,
+)
 
 FAST = ["analysis.pose_samples=361", "analysis.flank_samples=121", "analysis.gap_flank_samples=81",
         "analysis.gap_pose_samples=91"]

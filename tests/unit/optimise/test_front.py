@@ -2,7 +2,14 @@
 import numpy as np
 import pytest
 
-from hdopt.optimise.front import archive_update, empty_archive, hv_map, hypervolume, nondominated, select
+from hdopt.optimise.front import (
+    archive_update,
+    empty_archive,
+    hv_map,
+    hypervolume,
+    nondominated,
+    select,
+)
 from hdopt.optimise.run import signs
 
 S = signs(["min", "min", "max", "max"])

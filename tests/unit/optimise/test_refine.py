@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 
 import hdopt
-from hdopt.optimise.refine import RefineResult, _farthest_points, kkt_residual, refine_front
+from hdopt.optimise.refine import (
+    RefineResult,
+    _farthest_points,
+    kkt_residual,
+    refine_front,
+)
 
 BOUNDS = ((0.4, 1.0), (0.4, 1.0), (6.0, 18.0))
 

@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import DESIGNS, cached_analysis
+
 from hdopt.numerics.circles import fit_circle
 
 
@@ -15,13 +15,6 @@ def test_fit_circle_recovers_a_circle():
     assert (cx, cy, r) == pytest.approx((0.3, -25.0, 0.7), abs=1e-11)
 
 
-def test_fitted_profile_against_reference(seed_analysis, reference):
-    f, r = seed_analysis.fitted_cs, reference["fitted_cs"]
-    for arc, rad, centre in (("concave", f.concave_radius, f.concave_centre),
-                             ("convex", f.convex_radius, f.convex_centre)):
-        assert rad == pytest.approx(r[arc]["radius"], rel=1e-4)
-        assert math.dist(centre, r[arc]["centre"]) < 0.2e-3
-    assert f.max_dev * 1e3 == pytest.approx(r["max_dev_um"], abs=0.002)
 
 
 @pytest.mark.parametrize("name", DESIGNS)

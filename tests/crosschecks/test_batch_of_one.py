@@ -10,9 +10,9 @@ included, is elementwise the per-design arithmetic.
 """
 import numpy as np
 import pytest
+from conftest import REPO
 
 import hdopt
-from conftest import REPO
 
 RTOL = 1e-9
 

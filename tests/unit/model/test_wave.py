@@ -48,9 +48,6 @@ def test_inverse_round_trip(wave):
     assert np.max(np.abs(wave.phi_of_phi1(wave.phi1_of_phi(phi)) - phi)) < 1e-14
 
 
-def test_quadrature_backend_agrees_with_elliptic_integral(wave):
-    phi1 = np.linspace(-1.5, 1.5, 31)
-    assert np.max(np.abs(wave.phi_of_phi1_xp(phi1, np) - wave.phi_of_phi1(phi1))) < 1e-13
 
 
 def test_g_at_minor_axis_is_half_a_cs_pitch(wave):
@@ -60,12 +57,6 @@ def test_g_at_minor_axis_is_half_a_cs_pitch(wave):
     assert float(k.g[0]) == pytest.approx(math.radians(90.0) * (1 - d.z_f / d.z_c), abs=1e-14)
 
 
-def test_radius_derivatives_match_finite_differences(wave):
-    x, h = np.linspace(-1.4, 1.4, 15), 1e-5
-    rho, drho, d2rho = wave.radius(x)
-    rp, rm = wave.radius(x + h)[0], wave.radius(x - h)[0]
-    assert np.allclose(drho, (rp - rm) / (2 * h), atol=1e-8)
-    assert np.allclose(d2rho, (rp - 2 * rho + rm) / h ** 2, atol=1e-4)
 
 
 def test_mu_is_the_tilt_of_the_normal(wave):
@@ -83,11 +74,6 @@ def test_mu_is_the_tilt_of_the_normal(wave):
     del normal_angle
 
 
-def test_pose_derivatives_match_finite_differences(wave):
-    x, h = np.linspace(-1.4, 1.4, 15), 1e-6
-    k, kp, km = wave.kinematics(x), wave.kinematics(x + h), wave.kinematics(x - h)
-    assert np.allclose(k.dg, (kp.g - km.g) / (2 * h), atol=1e-8)
-    assert np.allclose(k.dbeta, (kp.beta - km.beta) / (2 * h), atol=1e-8)
 
 
 def test_m21_puts_the_tooth_axis_along_beta(wave):

@@ -1,4 +1,4 @@
-"""Independent cross-check: the brute-force implementation (tests/brute.py) against the fast solver.
+"""Independent cross-check: the brute-force implementation (support/brute.py) against the fast solver.
 
 Agreement required by the foundation issue: contacts, conjugate profile and backlash within 0.5 µm,
 on the seed's designs and on other gear sets.
@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-
 from brute import BruteMesh, margin_beyond_walls
 from conftest import DESIGNS, cached_analysis
 

@@ -1,8 +1,8 @@
 """The optimise section of the config: defaults, and each rule naming its key, value and rule."""
 import pytest
+from conftest import REPO
 
 import hdopt
-from conftest import REPO
 
 
 def test_defaults_match_the_issue():

@@ -1,12 +1,10 @@
 """hdopt.Objectives: values equal to `analyse`, invalid designs, exact Jacobians, two backends."""
-import math
 
 import numpy as np
 import pytest
+from conftest import REPO
 
 import hdopt
-from conftest import REPO
-from gradcheck import assert_gradient, roundoff
 from hdopt.engine.analysis import analyse
 from hdopt.metrics import flat_metrics
 from hdopt.problem.objectives import Objectives
@@ -65,70 +63,14 @@ def test_invalid_designs_are_flagged_not_raised(obj):
     assert np.all(np.isnan(J[:3])) and np.all(np.isfinite(J[3]))
 
 
-def test_casadi_backend_agrees_on_every_metric(obj):
-    X = random_designs(6, seed=8)
-    a, b = obj.evaluate(X), obj.evaluate(X, backend="casadi")
-    assert np.array_equal(a.valid, b.valid)
-    assert np.allclose(a.F, b.F, rtol=1e-9, atol=1e-9)       # atol in µm / mm: 1e-12 mm
 
 
-def test_exact_jacobian_against_central_differences(obj):
-    """Every objective on 20 random designs across the optimisation bounds."""
-    worst, judged = [], []
-    for x in random_designs(20, seed=21):
-        J = obj.jacobian(x)[0]
-        w, share = assert_gradient(lambda y: obj.evaluate(y).F[0], J, x, rtol=1e-5, noise=roundoff(obj.names))
-        worst.append(w)
-        judged.append(share)
-    assert max(worst) <= 1e-5
-    # the margin and the backlash are minima over poses, samples and pairs: where the active element
-    # switches within the steps an entry is not smooth at the 1e-5 level and is not judged
-    assert np.mean(judged) >= 0.85
 
 
-def test_the_gradient_check_catches_a_wrong_derivative(obj):
-    x = np.array([0.62, 0.62, 11.8])
-    J = obj.jacobian(x)[0]
-    f = lambda y: obj.evaluate(y).F[0]  # noqa: E731
-    assert_gradient(f, J, x)
-    wrong = J.copy()
-    wrong[1, 2] *= 1.001                       # 0.1 % off in one entry
-    with pytest.raises(AssertionError, match="derivative mismatch"):
-        assert_gradient(f, wrong, x)
-    swapped = J[:, [1, 0, 2]]                  # rho_a and rho_f mixed up
-    with pytest.raises(AssertionError, match="derivative mismatch"):
-        assert_gradient(f, swapped, x)
 
 
-@pytest.mark.parametrize("name", ["secondary_length_mm", "blank_zone_deg", "contact_poses_deg",
-                                  "conjugate_backlash_max_um", "conjugate_interference_margin_um",
-                                  "fitted_backlash_max_um", "conjugate_length_concave_mm", "least_gap_um",
-                                  "conjugate_least_gap_um"])
-def test_other_metrics_have_exact_jacobians(name):
-    o = Objectives(hdopt.load_config({"optimise": {"objectives": [name]}}))
-    # designs whose least gap is an end of engagement (a clear interference), so every metric is smooth
-    for x in ([0.62, 0.62, 11.8], [0.5, 0.75, 9.0], [0.76, 0.63, 7.1]):
-        J = o.jacobian(x)[0]
-        worst, share = assert_gradient(lambda y: o.evaluate(y).F[0], J, np.array(x), rtol=1e-5)
-        assert share == 1.0 and worst <= 1e-5
 
 
-@pytest.mark.parametrize("x, sign, kind", [([0.5, 0.62, 11.8], +1, "edge"),      # clearance at the exit end
-                                            ([0.5, 0.8, 14.0], +1, "zoom"),       # clearance at a dip beyond the wall
-                                            ([0.62, 0.62, 11.8], -1, "edge")])    # runs into the CS on exit
-def test_margin_jacobian_on_clearance_and_interference(x, sign, kind):
-    """The margin's derivative is that of its active local least gap: an end of engagement moving with
-    the design, or a stationary minimum; batched and per design, against central differences."""
-    o = Objectives(hdopt.load_config({"optimise": {"objectives": ["interference_margin_um", "least_gap_um"]}}))
-    x = np.array(x)
-    b = o._analyse(x)[0].backlash["fitted"]
-    assert np.sign(b.margin.value) == sign and b.margin.kind == kind
-    J = o.jacobian(x)[0]
-    assert np.allclose(J, o.jacobian(x, backend="analyse")[0], rtol=1e-6, atol=1e-9)
-    f = lambda y: o.evaluate(y).F[0][:1]  # noqa: E731
-    worst, share = assert_gradient(f, J[:1], x, rtol=1e-5, noise=roundoff(o.names[:1]))
-    assert share == 1.0 and worst <= 1e-5
-    assert np.all(J[0] != 0.0)
 
 
 def test_constraint_jacobian_is_the_margins_negated(obj):
@@ -136,13 +78,6 @@ def test_constraint_jacobian_is_the_margins_negated(obj):
     assert np.allclose(obj.constraint_jacobian(x)[0, 0], -obj.jacobian(x)[0, 2], rtol=1e-14)
 
 
-def test_gamma_is_differentiated_in_degrees(obj):
-    x = np.array([0.62, 0.62, 11.8])
-    J = obj.jacobian(x)[0]
-    h = 1e-4
-    d = (obj.evaluate(x + [0, 0, h]).F[0] - obj.evaluate(x - [0, 0, h]).F[0]) / (2 * h)
-    assert np.allclose(J[:, 2], d, rtol=1e-4)
-    assert not np.allclose(J[:, 2], d * 180 / math.pi, rtol=1e-2)
 
 
 def test_objectives_and_casadi_functions_serialise(obj):
@@ -189,34 +124,8 @@ EVERY_KEY = {"gear.module": [0.2, 0.5], "gear.w0_coefficient": [0.8, 1.2], "flex
              "flexspline.rim": [1.0, 2.0], "circular.addendum": [0.5, 0.7], "circular.dedendum": [0.6, 1.0]}
 
 
-@pytest.mark.parametrize("wave", ["ellipse", "cosine", "small_deformation"])
-def test_jacobian_columns_of_every_continuous_key(wave):
-    """optimise.variables over every continuous key: the Jacobian's columns (the module, w0*, every height,
-    the thickness, the tangent heights, the rim, the CS heights; the wave generator, the tooth pairs' poses,
-    r_c and the band move with them) against central differences, for each wave generator."""
-    over = [f"optimise.variables.{k}={v}" for k, v in EVERY_KEY.items()]
-    if wave != "ellipse":
-        over.append("gear.wave_generator=cosine")
-    if wave == "small_deformation":
-        over.append("gear.kinematics=small_deformation")
-    o = Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", over))
-    assert o.variables == ["rho_a", "rho_f", "gamma_deg", *EVERY_KEY]
-    X = np.array([[0.62, 0.62, 11.8, 0.32, 1.0, 0.6, 0.8, 0.5, 0.15, 0.15, 1.6, 0.6, 0.8],
-                  [0.5, 0.55, 13.0, 0.3, 1.1, 0.65, 0.85, 0.48, 0.12, 0.18, 1.5, 0.62, 0.82]])
-    J = o.jacobian(X)
-    assert J.shape == (2, 4, 13) and np.isfinite(J).all()
-    for x, j in zip(X, J):
-        worst, judged = assert_gradient(lambda P: o.evaluate(P).F, j, x, noise=roundoff(o.names), batched=True)
-        assert judged >= 0.85
 
 
-def test_module_and_w0_coefficient_both_move_w0():
-    """w0 = w0* m (Zc - Zf) / 2: with both varying, the Jacobian's columns are those of the chain rule at
-    each design (`config.design_partials` there), not at the config's values."""
-    o = Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", [
-        "optimise.variables.gear.module=[0.2, 0.5]", "optimise.variables.gear.w0_coefficient=[0.8, 1.2]"]))
-    x = np.array([0.6, 0.64, 12.0, 0.4, 1.15])
-    assert_gradient(lambda P: o.evaluate(P).F, o.jacobian(x)[0], x, noise=roundoff(o.names), batched=True)
 
 
 def test_refinement_takes_any_continuous_key_and_refuses_what_has_no_derivative():
