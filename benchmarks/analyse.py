@@ -27,7 +27,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _brute_module():
-    spec = importlib.util.spec_from_file_location("brute", REPO / "tests" / "brute.py")
+    spec = importlib.util.spec_from_file_location("brute", REPO / "tests" / "support" / "brute.py")
     mod = importlib.util.module_from_spec(spec)
     sys.modules["brute"] = mod
     spec.loader.exec_module(mod)

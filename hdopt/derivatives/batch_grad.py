@@ -54,10 +54,10 @@ class BatchGradients:
     def mid(self, seg, g):
         return self.b.mid[seg][g] if seg != 1 else np.zeros(len(g))
 
-    def contact(self, seg, g, phi1):
+    def contact(self, seg, g, phi1, radius: bool = True):
         """`SymbolicModel.contact_at` of segment seg at poses phi1 of designs g."""
         return self.m.contact_at(seg, self.p[g].T, self.turns[g].T, phi1, self.mid(seg, g)[None, :],
-                                 self.w[g][None, :], self.dw[g])
+                                 self.w[g][None, :], self.dw[g], radius)
 
     def pose_motion(self, g, phi1):
         """d(rho, g, beta)/dp (N, 3, n) and dphi/dp (N, n) of designs g at fixed poses phi1 (None: no motion)."""
@@ -66,8 +66,9 @@ class BatchGradients:
         return self.m.pose_grads(self.p[g].T, phi1, self.w[g][None, :], self.dw[g])
 
     def point(self, seg, g, u, phi1):
+        """x, y of flank points u of designs g at poses phi1 (`SymbolicModel.point_at`)."""
         return self.m.point_at(seg, self.p[g].T, self.turns[g].T, u[None, :], phi1, self.b.kin(phi1, g),
-                               self.pose_motion(g, phi1)[0])
+                               self.pose_motion(g, phi1)[0], ("x", "y"))
 
     def phi_grads(self, g, phi1, dphi1):
         """d phi/dp (N, n) of poses phi1 of designs g that move by dphi1 (N, n): phi(phi1) moves with the
@@ -195,7 +196,7 @@ class BatchGradients:
             m = np.nonzero(seg == s)[0]
             if m.size == 0:
                 continue
-            r = self.contact(s, g[m], phi1[m])
+            r = self.contact(s, g[m], phi1[m], radius=False)
             with np.errstate(divide="ignore", invalid="ignore"):
                 dphi1 = (du[m] - r["du_dp"]) / r["du_dphi1"][:, None]
             dphi1 = np.where(np.isfinite(dphi1), dphi1, 0.0)        # a turning point: the pose is stationary

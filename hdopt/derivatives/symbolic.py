@@ -66,20 +66,27 @@ class SymbolicModel:
         kin = swave.kinematics(phi1, xp)
         self.lengths = _jac_function("lengths", [p, turns], ["p", "turns"],
                                      [ca.vertcat(t.l1, t.l2, t.l3)], ["l"], ["p"])
-        self.contact, self.point = [], []
+        # w moves only with the gear set: without it, no derivative in w (its quadrature costs)
+        wrt = ["p", "w", "phi1"] if self.extra else ["p", "phi1"]
+        self.contact, self.contact_u, self.point = [], [], []
+        rates = swave.kinematics(phi1, xp, pose=False)          # u needs the rates only, not the pose
         for seg in range(3):
             cu, cx, cy = segment_contact(seg, t, kin, mid, xp)
             X, Y = to_s2(kin, cx, cy, xp)
-            self.contact.append(_jac_function(
-                f"contact{seg}", [p, w, turns, phi1, mid], ["p", "w", "turns", "phi1", "mid"],
-                [cu, ca.sqrt(X * X + Y * Y)], ["u", "R"], ["p", "w", "phi1"]))
+            names = ["p", "w", "turns", "phi1", "mid"]
+            self.contact.append(_jac_function(f"contact{seg}", [p, w, turns, phi1, mid], names,
+                                              [cu, ca.sqrt(X * X + Y * Y)], ["u", "R"], wrt))
+            self.contact_u.append(_jac_function(f"contact_u{seg}", [p, w, turns, phi1, mid], names,
+                                                [segment_contact(seg, t, rates, mid, xp)[0]], ["u"], wrt))
             # a flank point in S2 depends on the pose through rho, g and beta only: those are inputs (from
             # the numeric wave, `point_at`), so that the graph does without the arc-length quadrature
             x1, y1, _, _ = segment_point(seg, t, u, xp)
             X, Y = to_s2(Kinematics(pose[0], None, pose[1], pose[2], None, None, None), x1, y1, xp)
-            self.point.append(_jac_function(
-                f"point{seg}", [p, turns, u, pose], ["p", "turns", "u", "pose"],
-                [ca.sqrt(X * X + Y * Y), ca.atan2(X, Y), X, Y], ["R", "theta", "x", "y"], ["p", "u", "pose"]))
+            outs = {"R": ca.sqrt(X * X + Y * Y), "theta": ca.atan2(X, Y), "x": X, "y": Y}
+            self.point.append({which: _jac_function(f"point{seg}_{''.join(which)}", [p, turns, u, pose],
+                                                    ["p", "turns", "u", "pose"], [outs[k] for k in which],
+                                                    list(which), ["p", "u", "pose"])
+                               for which in POINT_OUTPUTS})
         # the pose (rho, g, beta) and phi at a fixed phi1 as the gear set moves; the band and r_c; the
         # inextensibility whose root is w
         self.pose = _jac_function("pose", [p, w, phi1], ["p", "w", "phi1"],
@@ -105,18 +112,19 @@ class SymbolicModel:
         out = self.call(self.inextensible, p.T, np.atleast_1d(w)[None, :])
         return -blocks(out["dexcess_dp"], self.n)[:, 0] / np.ravel(out["dexcess_dw"])[:, None]
 
-    def contact_at(self, seg: int, p, turns, phi1, mid, w=None, dw=None) -> dict:
-        """u, R of segment seg's contact at poses phi1 (N,) of parameters p, turns (one column, or one per
-        pose: (n, N), (2, N)) with du_dp, dR_dp (N, n) (w moving by dw (N, n), if given) and du_dphi1,
-        dR_dphi1 (N,)."""
+    def contact_at(self, seg: int, p, turns, phi1, mid, w=None, dw=None, radius: bool = True) -> dict:
+        """u and (with radius) R of segment seg's contact at poses phi1 (N,) of parameters p, turns (one
+        column, or one per pose: (n, N), (2, N)) with du_dp, dR_dp (N, n) (w moving by dw (N, n), if
+        given and the gear set has parameters) and du_dphi1, dR_dphi1 (N,)."""
         phi1 = np.ravel(np.asarray(phi1, dtype=float))
         w = self.w if w is None else w
-        r = self.call(self.contact[seg], p, np.atleast_2d(w), turns, phi1[None, :], np.atleast_2d(mid))
-        out = {"u": np.ravel(r["u"]), "R": np.ravel(r["R"]),
-               "du_dphi1": np.ravel(r["du_dphi1"]), "dR_dphi1": np.ravel(r["dR_dphi1"])}
-        for k in ("u", "R"):
+        f = (self.contact if radius else self.contact_u)[seg]
+        r = self.call(f, p, np.atleast_2d(w), turns, phi1[None, :], np.atleast_2d(mid))
+        out = {}
+        for k in ("u", "R") if radius else ("u",):
+            out[k], out[f"d{k}_dphi1"] = np.ravel(r[k]), np.ravel(r[f"d{k}_dphi1"])
             d = blocks(r[f"d{k}_dp"], self.n)[:, 0]
-            out[f"d{k}_dp"] = d if dw is None else d + np.ravel(r[f"d{k}_dw"])[:, None] * dw
+            out[f"d{k}_dp"] = d if dw is None or not self.extra else d + np.ravel(r[f"d{k}_dw"])[:, None] * dw
         return out
 
     def pose_grads(self, p, phi1, w=None, dw=None) -> tuple[np.ndarray, np.ndarray]:
@@ -131,16 +139,17 @@ class SymbolicModel:
             dphi = dphi + np.ravel(r["dphi_dw"])[:, None] * dw
         return dpose, dphi
 
-    def point_at(self, seg: int, p, turns, u, phi1, kin=None, dpose=None) -> dict:
-        """`point[seg]` at flank positions u and poses phi1 (any of them one per column), with the pose
-        derivatives d*_dphi1 by the chain rule through (rho, g, beta)' = (rho', g', beta'). kin: the
-        kinematics at phi1 (default: this gear set's wave); dpose (N, 3, n): the pose's motion with p at
-        fixed phi1 (`pose_grads`), added to d*_dp (N, n)."""
+    def point_at(self, seg: int, p, turns, u, phi1, kin=None, dpose=None, which=("R", "theta")) -> dict:
+        """`point[seg][which]` (`POINT_OUTPUTS`: R and theta, or x and y) at flank positions u and poses phi1
+        (any of them one per column), with the pose derivatives d*_dphi1 by the chain rule through
+        (rho, g, beta)' = (rho', g', beta'). kin: the kinematics at phi1 (default: this gear set's wave);
+        dpose (N, 3, n): the pose's motion with p at fixed phi1 (`pose_grads`), added to d*_dp (N, n)."""
         phi1 = np.ravel(np.asarray(phi1, dtype=float))
         k = self.wave.kinematics(phi1) if kin is None else kin
-        out = self.call(self.point[seg], p, turns, u, np.vstack([np.ravel(k.rho), np.ravel(k.g), np.ravel(k.beta)]))
+        out = self.call(self.point[seg][which], p, turns, u,
+                        np.vstack([np.ravel(k.rho), np.ravel(k.g), np.ravel(k.beta)]))
         rates = np.vstack([np.ravel(k.drho), np.ravel(k.dg), np.ravel(k.dbeta)])     # (3, N)
-        for name in ("R", "theta", "x", "y"):
+        for name in which:
             dpo = blocks3(out[f"d{name}_dpose"])                                       # (N, 3)
             out[f"d{name}_dphi1"] = np.sum(dpo * rates.T, axis=1)[None, :]
             if dpose is not None:
@@ -178,6 +187,7 @@ class SymbolicModel:
 
 
 CALL_BLOCK = 1024
+POINT_OUTPUTS = (("R", "theta"), ("x", "y"))      # the point graphs' outputs: what the gap, the CS points read
 
 
 def blocks3(arr) -> np.ndarray:

@@ -91,7 +91,7 @@ def test_objectives_and_casadi_functions_serialise(obj):
     twin = pickle.loads(pickle.dumps(obj))
     assert np.array_equal(twin.evaluate(x).F, obj.evaluate(x).F)
     assert np.array_equal(twin.jacobian(x), obj.jacobian(x))
-    f = obj.model.point[0]
+    f = obj.model.point[0][("R", "theta")]
     g = ca.Function.deserialize(f.serialize())
     args = [np.array([0.55, 0.7, 0.2]), np.array([0.0, 0.0]), 0.05, np.array([25.9, 0.1, 0.12])]   # p, turns, u, pose
     assert all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(f(*args), g(*args)))
