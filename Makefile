@@ -16,8 +16,12 @@ $(VENV)/.test: $(VENV)/.base
 	$(PIP) install --quiet -e '.[test]'
 	touch $@
 
+# the main job: the Pareto optimisation of the seed's design variables (10,000 evaluations) and its report,
+# then the analysis of the knee design
 demo: $(VENV)/.base
-	$(VENV)/bin/hdopt analyse configs/seed_base.yaml --out results/seed_base
+	$(VENV)/bin/hdopt optimise configs/seed_pareto.yaml --out results/seed_pareto $(if $(wildcard results/seed_pareto/checkpoint.pkl),--resume,)
+	$(VENV)/bin/hdopt analyse configs/seed_pareto.yaml --out results/seed_pareto/knee $$($(PY) -m hdopt.workflows.knee results/seed_pareto)
+	@echo "report: $(CURDIR)/results/seed_pareto/report.html (open it in a browser); the knee design: results/seed_pareto/knee"
 
 test: $(VENV)/.test
 	$(PY) -m pytest

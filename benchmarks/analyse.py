@@ -2,7 +2,8 @@
 
     python benchmarks/analyse.py [CONFIG] [--repeat N]
 
-Prints both times and their ratio from this one run. Target (foundation issue): <= 50 ms per analysis.
+Prints both times and their ratio from this one run. Target (the one-engine issue): <= 20 ms per analysis
+(every metric, both CS profiles).
 """
 from __future__ import annotations
 
@@ -65,8 +66,8 @@ def main() -> None:
 
     print(f"design: {args.config}")
     print(f"full analysis (median of {args.repeat}, one core): {fast * 1e3:8.2f} ms   "
-          f"[min {min(times) * 1e3:.2f}, max {max(times) * 1e3:.2f}]   target <= 50 ms: "
-          f"{'met' if fast <= 0.050 else 'NOT met'}")
+          f"[min {min(times) * 1e3:.2f}, max {max(times) * 1e3:.2f}]   target <= 20 ms: "
+          f"{'met' if fast <= 0.020 else 'NOT met'}")
     print(f"brute-force cross-check (241 flank points, 20001 poses, pairs + 6001-pose margin): {slow:8.2f} s")
     print(f"speed-up of the fast solver over the brute force: {slow / fast:8.0f} x")
     b = a.backlash["conjugate"]

@@ -6,8 +6,9 @@ Prints ms per design (wall and CPU) for obj.evaluate and obj.jacobian (both desi
 of random designs across the optimisation bounds (rho 0.45-0.85 mm, gamma 7-16 deg): the jacobian right
 after evaluate (as an optimiser calls it) and on its own (the per-design analysis cache cleared: it only
 serves designs the batch hands to `analyse`), their ratios, the plain `analyse` path (both CS profiles)
-per design and the speed-up of evaluate over it, all from this run. Targets (issue 3): evaluate <= 2 ms
-per design, jacobian <= 3 x evaluate.
+per design and the speed-up of evaluate over it, all from this run; and evaluate of every metric of
+summary.json (both CS profiles, the engine's full mode). Targets (the one-engine issue): evaluate <= 1.5 ms
+a design at batch 1000, every metric <= 4 ms, jacobian <= 2.5 x evaluate.
 """
 from __future__ import annotations
 
@@ -49,7 +50,12 @@ def main() -> None:
         out = fn()
         return out, (time.perf_counter() - w) / args.n, (time.process_time() - c) / args.n
 
+    every = Objectives(hdopt.load_config(args.config, ["optimise.objectives=[fitted_cs_max_dev_um, double_contact_length_mm, "
+                                                       "conjugate_backlash_mean_um, fitted_backlash_mean_um]",
+                                                       "optimise.select.weights=null"]))
+    every.evaluate(X[:2])
     ev, t_eval, c_eval = timed(lambda: obj.evaluate(X))
+    _, t_every, c_every = timed(lambda: every.evaluate(X))     # full mode, both profiles: every metric
     _, t_warm, c_warm = timed(lambda: obj.jacobian(X))          # as an optimiser calls it: after evaluate
     obj._cache.clear()
     _, t_cold, c_cold = timed(lambda: obj.jacobian(X))          # designs not evaluated before
@@ -64,11 +70,13 @@ def main() -> None:
     _, t_an, c_an = timed(analyse_all)
 
     print(f"batch of {args.n} designs ({int(ev.valid.sum())} valid), one core; ms per design, wall (CPU)")
-    print(f"evaluate            : {t_eval * 1e3:8.2f} ({c_eval * 1e3:.2f})   target <= 2 ms: "
-          f"{'met' if t_eval <= 2e-3 else 'NOT met'}")
+    print(f"evaluate            : {t_eval * 1e3:8.2f} ({c_eval * 1e3:.2f})   target <= 1.5 ms: "
+          f"{'met' if t_eval <= 1.5e-3 else 'NOT met'}")
+    print(f"every metric (full) : {t_every * 1e3:8.2f} ({c_every * 1e3:.2f})   target <= 4 ms: "
+          f"{'met' if t_every <= 4e-3 else 'NOT met'}")
     print(f"jacobian after it   : {t_warm * 1e3:8.2f} ({c_warm * 1e3:.2f})   ratio to evaluate {t_warm / t_eval:5.2f}")
     print(f"jacobian on its own : {t_cold * 1e3:8.2f} ({c_cold * 1e3:.2f})   ratio to evaluate {t_cold / t_eval:5.2f} "
-          f"(target <= 3: {'met' if t_cold <= 3 * t_eval else 'NOT met'})")
+          f"(target <= 2.5: {'met' if t_cold <= 2.5 * t_eval else 'NOT met'})")
     print(f"analyse (both CS)   : {t_an * 1e3:8.2f} ({c_an * 1e3:.2f})   speed-up of evaluate over analyse "
           f"{t_an / t_eval:5.2f} x")
 

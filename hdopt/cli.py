@@ -118,10 +118,11 @@ def analyse(config: Path = ConfigArg,
     cfg = load_config(config, set_ or [])
     prepare_out(out)
     from .engine.analysis import analyse as run
+    from .io.lock import folder_lock
     from .io.plots import write_figures
     from .io.results import write_analysis
 
-    with out_console.status("analysing…"):
+    with folder_lock(out, "analyse"), out_console.status("analysing…"):
         a = run(cfg.design(), cfg.numerics())
         files = write_analysis(a, out, cfg.as_dict())
         files += write_figures(a, out, cfg.analysis.plot_pose_deg)
@@ -135,7 +136,8 @@ def analyse(config: Path = ConfigArg,
 @guarded
 def study(config: Path = ConfigArg,
           out: Path = typer.Option(..., "--out", help="folder for study.csv, trends.md and the figures"),
-          set_: Optional[List[str]] = SetOpt) -> None:
+          set_: Optional[List[str]] = SetOpt,
+          no_report: bool = typer.Option(False, "--no-report", help="do not write report.html")) -> None:
     """One-at-a-time sweeps of rho_a, rho_f, gamma_deg around a base design; the seed's trend tables."""
     from .config import load_config
 
@@ -146,6 +148,13 @@ def study(config: Path = ConfigArg,
     if not cfg.study.sweeps:
         raise ConfigError("study.sweeps", {}, "name at least one sweep, e.g. study: {sweeps: {rho_a: [0.5, 0.6, 0.7]}}")
     prepare_out(out)
+    from .io.lock import folder_lock
+
+    with folder_lock(out, "study"):
+        _study(cfg, out, no_report)
+
+
+def _study(cfg, out: Path, no_report: bool) -> None:
     from rich.progress import Progress
 
     from .io.plots import write_study_figures
@@ -164,6 +173,8 @@ def study(config: Path = ConfigArg,
     agree, disagree = text.count("— agrees"), text.count("**disagrees**")
     out_console.print(f"{n} designs ({int(df['valid'].sum())} valid); trends.md: {agree} statements agree, "
                       f"{disagree} disagree; wrote {2 + len(figs)} files to {out}")
+    if not no_report:
+        _write_report(out)
 
 
 @app.command()
@@ -201,9 +212,28 @@ def _progress_lines(r: dict, names: list) -> tuple[str, str]:
 def optimise(config: Path = ConfigArg,
              out: Path = typer.Option(..., "--out", help="folder for the run's files (and its checkpoint)"),
              resume: bool = typer.Option(False, "--resume", help="continue the interrupted run in OUT"),
-             set_: Optional[List[str]] = SetOpt) -> None:
+             set_: Optional[List[str]] = SetOpt,
+             no_report: bool = typer.Option(False, "--no-report", help="do not write report.html")) -> None:
     """Pareto optimisation of the design variables (default rho_a, rho_f, gamma_deg; pymoo); checkpointed every
     generation, --resume continues."""
+    from .config import load_config
+
+    cfg = load_config(config, set_ or [])
+    from .optimise.run import check_run_config, open_run
+
+    check_run_config(cfg)
+    prepare_out(out)
+    from .io.lock import folder_lock
+
+    with folder_lock(out, "optimise"):
+        notes: list = []
+        open_run(cfg, out, resume, notes)
+        for note in notes:
+            out_console.print(f"[yellow]{escape(note)}[/]")
+        _optimise(cfg, out, resume, no_report)
+
+
+def _optimise(cfg, out: Path, resume: bool, no_report: bool) -> None:
     import json
 
     from rich.progress import (
@@ -215,14 +245,8 @@ def optimise(config: Path = ConfigArg,
     )
     from rich.text import Text
 
-    from .config import load_config
+    from .optimise.run import run_optimise
 
-    cfg = load_config(config, set_ or [])
-    from .optimise.run import check_run_config, open_run, run_optimise
-
-    check_run_config(cfg)
-    prepare_out(out)
-    open_run(cfg, out, resume)
     names = list(cfg.optimise.objectives)
 
     class RunProgress(Progress):
@@ -269,12 +293,24 @@ def optimise(config: Path = ConfigArg,
                           f"{_fmt(r['hv_after_run_map'])} ({r['added']} added, {r['kept_on_front']} on the front)")
     if selected.get("knee") is None and selected.get("knee_note"):
         out_console.print(f"[yellow]no knee point:[/] {escape(selected['knee_note'])}")
+    if not no_report and run["front_size"] > 0:
+        _write_report(out)
 
 
 @app.command()
 @guarded
 def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt analyse, study or optimise")) -> None:
     """Redraw the figures of a results folder (from its files: summary.json's config, study.csv, pareto.csv)."""
+    if not folder.is_dir():
+        raise ConfigError("FOLDER", str(folder), "is not a folder")
+    from .io.lock import folder_lock
+
+    prepare_out(folder, "FOLDER")
+    with folder_lock(folder, "plot", "FOLDER"):
+        _plot(folder)
+
+
+def _plot(folder: Path) -> None:
     import json
 
     import pandas as pd
@@ -283,8 +319,6 @@ def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt anal
     from .engine.analysis import analyse as run
     from .io.plots import write_figures, write_study_figures
 
-    if not folder.is_dir():
-        raise ConfigError("FOLDER", str(folder), "is not a folder")
     drawn = []
     if (folder / "summary.json").exists():
         try:
@@ -311,6 +345,37 @@ def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt anal
     if not drawn:
         raise ConfigError("FOLDER", str(folder), "holds no summary.json, study.csv or pareto.csv to draw from")
     out_console.print(f"redrew {len(drawn)} figures in {folder}: " + ", ".join(p.name for p in drawn))
+
+
+def _write_report(folder: Path) -> Path:
+    """report.html of a results folder, with a progress line (`io.report.write_report`)."""
+    import time
+
+    from .io.report import write_report
+
+    t0 = time.perf_counter()
+    with out_console.status("report: starting…") as status:
+        path = write_report(folder, progress=lambda message: status.update(f"report: {message}"))
+    size = path.stat().st_size / 1e6
+    out_console.print(f"wrote {path} ({size:.1f} MB, {time.perf_counter() - t0:.1f} s): open it in a browser")
+    return path
+
+
+@app.command()
+@guarded
+def report(folder: Path = typer.Argument(..., help="a results folder of hdopt optimise, analyse or study")) -> None:
+    """Write FOLDER/report.html: one self-contained interactive page of the folder's results (plotly)."""
+    from .io.lock import folder_lock
+    from .io.report import folder_kind
+
+    if not folder.is_dir():
+        raise ConfigError("DIR", str(folder), "is not a folder")
+    if folder_kind(folder) is None:
+        raise ConfigError("DIR", str(folder), "holds no results of hdopt optimise (pareto.csv, run.json), analyse "
+                                              "(summary.json) or study (study.csv)")
+    prepare_out(folder, "DIR")
+    with folder_lock(folder, "report", "DIR"):
+        _write_report(folder)
 
 
 def main() -> None:

@@ -164,10 +164,11 @@ class Batch:
     """The analysis of many designs (teeth) that share `shared`: profiles, the CS profiles whose backlash
     it computes; full, also the deviations of the fitted CS, the double contact and each design's parts
     of an `analysis.Analysis`; smoothing (mm), the smooth backlash maximum and margin instead of the exact
-    ones; record, what the derivatives need (`derivatives.batch_grad`)."""
+    ones; record, what the derivatives need (`derivatives.batch_grad`); curves, each design's backlash per
+    pair and gap over the path ("curves": for the report's figures)."""
 
     def __init__(self, shared: Shared, teeth: list[FlexsplineTooth], designs, record: bool = False,
-                 profiles=("fitted",), full: bool = False, smoothing: float = 0.0):
+                 profiles=("fitted",), full: bool = False, smoothing: float = 0.0, curves: bool = False):
         self.sh, self.nd, self.teeth, self.designs = shared, len(teeth), teeth, designs
         self.widx = np.array([shared.wave_index(d) for d in designs], dtype=int)
         self.one_wave = len(set(self.widx.tolist())) <= 1
@@ -184,7 +185,7 @@ class Batch:
         self.invalid: dict[int, str] = {}                  # designs without a result, and why
         self.fitted_error: dict[int, InvalidDesign] = {}   # designs without a fitted CS, and why
         self.record, self.rec = record, {}
-        self.profiles, self.full, self.tau = tuple(profiles), full, float(smoothing)
+        self.profiles, self.full, self.tau, self.with_curves = tuple(profiles), full, float(smoothing), curves
 
     # -- per-element wave, tooth and formulas ------------------------------------------------------------
     def kin(self, x, gid, pose: bool = True) -> Kinematics:
@@ -274,6 +275,8 @@ class Batch:
         for prof in self.profiles:
             metrics, results[prof] = self.backlash(prof, cs, fitted, basin)
             out.update(metrics)
+        if self.with_curves:
+            out["curves"] = {prof: self.design_curves(r) for prof, r in results.items()}
         out[("cs_undercut", None)] = np.array([float(c.undercut) if c is not None else np.nan for c in cs])
         for k, arc in enumerate(("concave", "convex")):
             out[(f"fitted_cs_{arc}_radius", None)] = np.array(
@@ -754,6 +757,17 @@ class Batch:
         if self.record:
             rec.update(margin=(lg.margin_phi1, lg.margin_kind), least_gap=(lg.least_phi1, lg.least_kind))
         return out, {"dd": dd, "g_r": g_r, "g_l": g_l, "curve": curve, "lg": lg, "stats": stats}
+
+    def design_curves(self, r) -> dict:
+        """Per design (None without the CS profile): the backlash of each tooth pair (mm; NaN: not engaged) at
+        the pairs' phi, and the right flank's gap over the path (mm) at the gap grid's phi (rad)."""
+        out = [None] * self.nd
+        if r is None:
+            return out
+        phi = self.phi(np.broadcast_to(self.sh.gap_grid, (len(r["dd"]), len(self.sh.gap_grid))), r["dd"][:, None])
+        for i, d in enumerate(r["dd"]):
+            out[d] = {"backlash": r["g_r"][i] + r["g_l"][i], "gap_phi": phi[i], "gap": r["curve"][i]}
+        return out
 
     def set_fitted(self, tables):
         """The fitted CS flanks the exact gap reads (a design without one takes another's, unused)."""

@@ -206,16 +206,17 @@ def _report(state: dict, names, s) -> dict:
             "hv": h.get("hv"), "front_size": len(F), "best": best}
 
 
-def open_run(cfg, out, resume: bool) -> dict | None:
-    """The checkpoint of the run in out to continue (None: start afresh), or ConfigError why not."""
+def open_run(cfg, out, resume: bool, notes: list | None = None) -> dict | None:
+    """The checkpoint of the run in out to continue (None: start afresh), or ConfigError why not; notes
+    gets what the user should know (a damaged checkpoint replaced by the previous one)."""
     out = Path(out)
-    if not (out / store.CHECKPOINT).exists():
+    if not store.has_checkpoint(out):
         return None
     if not resume:
         raise ConfigError("--out", str(out), "holds a run (checkpoint.pkl): add --resume to continue it, "
                           "or choose another folder")
     try:
-        state = store.load_checkpoint(out)
+        state = store.load_checkpoint(out, notes)
     except Exception as exc:  # noqa: BLE001 - any unreadable pickle
         raise HdoptError(f"cannot read {out / store.CHECKPOINT} ({type(exc).__name__}: {exc}); "
                          "start a new run in another folder") from None
@@ -489,7 +490,8 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
         "front_size": len(front), "refine": refine_info,
         "infeasible": infeasible_summary(state, dict(o.constraints), metric_senses),
         "files": ["evaluations.parquet", "evaluations.csv", "pareto.csv", "representatives.csv", "selected.json",
-                  *[p.name for p in figures], "run.json", store.CHECKPOINT],
+                  *[p.name for p in figures], "run.json", store.CHECKPOINT,
+                  *([store.PREVIOUS] if (out / store.PREVIOUS).exists() else [])],
     }
     write_json(out / "run.json", run)
     return run

@@ -24,6 +24,7 @@ from .evaluator import OK, BatchResult
 
 CHUNKS = "chunks"
 CHECKPOINT = "checkpoint.pkl"
+PREVIOUS = "checkpoint.prev.pkl"      # the checkpoint before the last: where the last is damaged
 _CHUNK = re.compile(r"^gen_(\d{6})\.parquet$")
 FLOAT_FORMAT = "%.12g"
 
@@ -160,13 +161,23 @@ def checkpoint_bytes(state: dict) -> bytes:
 
 
 def write_checkpoint(out: Path, data: bytes) -> None:
+    """checkpoint.pkl, atomically; the one it replaces stays as checkpoint.prev.pkl (`load_checkpoint` falls
+    back to it). At every moment checkpoint.pkl is a whole file: the old one is linked to the previous
+    name before the new one replaces it."""
+    out = Path(out)
+
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
 
-    atomic_write(Path(out) / CHECKPOINT, write)
+    if (out / CHECKPOINT).exists():
+        link = out / f".{PREVIOUS}.tmp"
+        link.unlink(missing_ok=True)
+        os.link(out / CHECKPOINT, link)
+        os.replace(link, out / PREVIOUS)
+    atomic_write(out / CHECKPOINT, write)
 
 
 class Writer:
@@ -225,12 +236,35 @@ class Writer:
         self.close()
 
 
-def load_checkpoint(out: Path) -> dict | None:
-    path = Path(out) / CHECKPOINT
-    if not path.exists():
+def has_checkpoint(out: Path) -> bool:
+    return (Path(out) / CHECKPOINT).exists() or (Path(out) / PREVIOUS).exists()
+
+
+def load_checkpoint(out: Path, notes: list | None = None) -> dict | None:
+    """The state of the run's last checkpoint; where checkpoint.pkl is cut short or damaged (a full disk,
+    an interrupted copy), the previous one (checkpoint.prev.pkl, a generation earlier), copied back into
+    place, with a note saying so. Raises the first file's error where neither reads."""
+    out = Path(out)
+    if not has_checkpoint(out):
         return None
-    with open(path, "rb") as f:
-        return pickle.load(f)  # noqa: S301 - the run's own file
+    try:
+        with open(out / CHECKPOINT, "rb") as f:
+            return pickle.load(f)  # noqa: S301 - the run's own file
+    except Exception as exc:  # noqa: BLE001 - any unreadable or missing pickle: try the previous one
+        if not (out / PREVIOUS).exists():
+            raise
+        first = exc
+    try:
+        with open(out / PREVIOUS, "rb") as f:
+            state = pickle.load(f)  # noqa: S301 - the run's own file
+    except Exception:  # noqa: BLE001
+        raise first from None
+    data = (out / PREVIOUS).read_bytes()
+    atomic_write(out / CHECKPOINT, lambda tmp: Path(tmp).write_bytes(data))
+    if notes is not None:
+        notes.append(f"{CHECKPOINT} could not be read ({type(first).__name__}: {first}); continuing from the "
+                     f"previous checkpoint ({PREVIOUS}, generation {state.get('generation')})")
+    return state
 
 
 def write_frame_csv(path: Path, frame: pd.DataFrame) -> None:

@@ -1,0 +1,564 @@
+"""`hdopt report DIR`: one self-contained HTML page of a results folder (OUTPUTS.md), interactive figures.
+
+    path = write_report(folder, progress=print)
+
+The folder's kind follows from what it holds: pareto.csv and run.json (`hdopt optimise`), summary.json
+(`hdopt analyse`), study.csv (`hdopt study`). The page is plotly figures built here (plotly.js inside the
+file: it opens from disk with no network) and the data they show, embedded as one JSON block
+(`<script id="hdopt-data">`); a little script draws them and, for a front, shows the design a click
+points at. Only Parquet, CSV and JSON are read: a folder received from someone else is never unpickled.
+For a front, each design's backlash per tooth pair and gap over the path come from the batched engine,
+which analyses the front designs again (the run's config, from run.json).
+"""
+from __future__ import annotations
+
+import html
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ConfigError
+from ..metrics import METRIC, PROFILES
+
+KINDS = ("optimise", "analyse", "study")
+REPORT = "report.html"
+SYMBOLS = {"knee": "star", "asf": "diamond", "representative": "square"}
+MARK_COLOURS = {"knee": "#d62728", "asf": "#ff7f0e", "representative": "#2ca02c"}
+VARIABLE_LABELS = {"rho_a": "ρa [mm]", "rho_f": "ρf [mm]", "gamma_deg": "γ [deg]"}
+
+
+def folder_kind(folder: Path) -> str | None:
+    """What wrote the folder: "optimise", "analyse", "study", or None."""
+    if (folder / "pareto.csv").exists() and (folder / "run.json").exists():
+        return "optimise"
+    if (folder / "summary.json").exists():
+        return "analyse"
+    if (folder / "study.csv").exists():
+        return "study"
+    return None
+
+
+def label(name: str) -> str:
+    """An axis title with its unit: a metric's (`metrics.METRIC`), a variable's."""
+    if name in VARIABLE_LABELS:
+        return VARIABLE_LABELS[name]
+    base, prof = name, None
+    for p in PROFILES:
+        if name.startswith(p + "_") and name[len(p) + 1:] in METRIC:
+            base, prof = name[len(p) + 1:], p
+    m = METRIC.get(base)
+    text = base.removesuffix(f"_{m.unit}") if m is not None and m.unit else base
+    text = text.replace("_", " ")
+    if prof:
+        text = f"{prof} {text}"
+    return f"{text} [{m.unit.replace('um', 'µm')}]" if m is not None and m.unit else text
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(path.name, str(path), f"unreadable ({exc})") from None
+
+
+def _clean(v):
+    """JSON-ready: NaN and infinities as null, numpy scalars and arrays as plain numbers and lists."""
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _clean(v.tolist())
+    if isinstance(v, (np.floating, float)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def _figure(fig) -> dict:
+    """A plotly figure as the page draws it: {data, layout}, plain JSON."""
+    import plotly.io as pio
+
+    return json.loads(pio.to_json(fig, validate=True))
+
+
+def _axis(fig, title: str, row=None, col=None, which="x", **kw):
+    getattr(fig, f"update_{which}axes")(title_text=title, row=row, col=col, automargin=True, **kw)
+
+
+# -- optimise ------------------------------------------------------------------------------------------------
+def _front_curves(run: dict, front: pd.DataFrame, variables: list[str], progress) -> tuple[str, dict]:
+    """{eval_id: {backlash, gap_phi, gap}} (um, deg) of the front designs, from the batched engine on the run's
+    config, against the CS profile its objectives read."""
+    from ..config import design_from, load_config
+    from ..engine.batch import CHUNK, drive
+
+    cfg = load_config(run["config"])
+    keys = [key for key, _ in cfg.variables().values()]
+    sections = cfg.sections()
+    prof = cfg.analysis.cs_profile
+    designs = [design_from(sections, dict(zip(keys, (float(front[v].iloc[i]) for v in variables))))
+               for i in range(len(front))]
+    out, ids = {}, front["eval_id"].to_numpy()
+    progress(f"analysing the {len(front)} front designs again (batched engine)…")
+
+    def put(i, j, curves):
+        c = curves[prof][j]
+        if c is not None:
+            out[int(ids[i])] = {"backlash": np.round(c["backlash"] * 1e3, 5),
+                                "gap_phi": np.round(np.degrees(c["gap_phi"]), 5), "gap": np.round(c["gap"] * 1e3, 5)}
+
+    errors = drive(cfg.numerics(), designs, CHUNK, [None] * len(designs), lambda b, res: res["curves"], put,
+                   profiles=(prof,), curves=True)
+    if errors:
+        progress(f"the engine failed on {len(errors)} front designs (no backlash for them): {next(iter(errors.values()))}")
+    return prof, out
+
+
+def _marks(selected: dict | None, front: pd.DataFrame, reps: pd.DataFrame | None) -> dict[str, list[int]]:
+    """{role: [front row]} of the knee, the ASF choice and the representatives."""
+    rows = {}
+    for role in ("knee", "asf"):
+        e = (selected or {}).get(role)
+        if e is not None and e.get("pareto_row") is not None:
+            rows[role] = [int(e["pareto_row"])]
+    if reps is not None and "pareto_row" in reps:
+        rows["representative"] = [int(r) for r, role in zip(reps["pareto_row"], reps.get("role", [""] * len(reps)))
+                                  if role not in ("knee", "asf")]
+    return {k: [r for r in v if 0 <= r < len(front)] for k, v in rows.items()}
+
+
+def _hover(names: list[str], variables: list[str]) -> str:
+    lines = ["eval_id %{customdata[0]}"]
+    lines += [f"{VARIABLE_LABELS.get(v, v)} = %{{customdata[{1 + i}]:.5g}}" for i, v in enumerate(variables)]
+    lines += [f"{label(n)} = %{{customdata[{1 + len(variables) + i}]:.5g}}" for i, n in enumerate(names)]
+    return "<br>".join(lines) + "<extra>%{fullData.name}</extra>"
+
+
+def optimise_page(folder: Path, progress) -> dict:
+    import plotly.graph_objects as go
+
+    run = _read_json(folder / "run.json")
+    front = pd.read_csv(folder / "pareto.csv")
+    selected = _read_json(folder / "selected.json") if (folder / "selected.json").exists() else None
+    reps = pd.read_csv(folder / "representatives.csv") if (folder / "representatives.csv").exists() else None
+    names, senses = list(run["objectives"]), list(run["senses"])
+    variables = list(run.get("variables") or ("rho_a", "rho_f", "gamma_deg"))
+    if front.empty:
+        raise ConfigError("pareto.csv", str(folder / "pareto.csv"), "holds no feasible design: there is no front to show")
+    prof, curves = _front_curves(run, front, variables, progress)
+    progress("drawing…")
+    ids = front["eval_id"].astype(int).to_numpy()
+    custom = np.c_[ids, front[variables].to_numpy(), front[names].to_numpy()]
+    marks = _marks(selected, front, reps)
+    hover = _hover(names, variables)
+    colour_by = names[3] if len(names) > 3 else names[-1]
+    k = len(names)
+    # the scatter matrix of the objectives (WebGL: thousands of points), the marked designs on top
+    mat = go.Figure()
+    trace_ids = []
+    dims_of = lambda r: [dict(label=label(n), values=front[n].to_numpy()[r]) for n in names]  # noqa: E731
+    for role, rows in [("front", list(range(len(front)))), *marks.items()]:
+        if not rows:
+            continue
+        r = np.asarray(rows)
+        marker = (dict(size=4, color=front[colour_by].to_numpy()[r], colorscale="Viridis", showscale=True,
+                       colorbar=dict(title=dict(text=label(colour_by)), len=0.6))
+                  if role == "front" else dict(size=12, symbol=SYMBOLS[role], color=MARK_COLOURS[role],
+                                               line=dict(width=1, color="black")))
+        mat.add_trace(go.Splom(dimensions=dims_of(r), marker=marker, customdata=custom[r], hovertemplate=hover,
+                               name=role, showupperhalf=False, diagonal=dict(visible=False)))
+        trace_ids.append(ids[r].tolist())
+    mat.update_layout(height=230 * (k - 1) + 140, margin=dict(l=70, r=20, t=90, b=60), hovermode="closest",
+                      dragmode="select", title=dict(text=f"Pareto front: {len(front)} designs (click one for its backlash)",
+                                                    y=0.98, yanchor="top"),
+                      legend=dict(orientation="h", yanchor="bottom", y=1.0, x=0.0, xanchor="left"))
+    figures = {"front-matrix": _figure(mat)}
+    ids_of = {"front-matrix": trace_ids}
+    # the 3-D scatter: the first three objectives, coloured by the fourth
+    if k >= 3:
+        s3 = go.Figure()
+        ids3 = []
+        for role, rows in [("front", list(range(len(front)))), *marks.items()]:
+            if not rows:
+                continue
+            r = np.asarray(rows)
+            marker = (dict(size=3, color=front[colour_by].to_numpy()[r], colorscale="Viridis",
+                           colorbar=dict(title=dict(text=label(colour_by)))) if role == "front"
+                      else dict(size=8, symbol={"knee": "diamond", "asf": "square", "representative": "circle"}[role],
+                                color=MARK_COLOURS[role]))
+            s3.add_trace(go.Scatter3d(x=front[names[0]].to_numpy()[r], y=front[names[1]].to_numpy()[r],
+                                      z=front[names[2]].to_numpy()[r], mode="markers", marker=marker, name=role,
+                                      customdata=custom[r], hovertemplate=hover))
+            ids3.append(ids[r].tolist())
+        s3.update_layout(height=560, margin=dict(l=0, r=0, t=40, b=0), title_text="The front in 3-D",
+                         legend=dict(x=0.0, y=1.0),
+                         scene=dict(xaxis_title=label(names[0]), yaxis_title=label(names[1]),
+                                    zaxis_title=label(names[2])))
+        figures["front-3d"], ids_of["front-3d"] = _figure(s3), ids3
+    # parallel coordinates over the variables and the objectives (drag along an axis to brush)
+    dims = [dict(label=label(c), values=front[c].to_numpy(), range=[float(front[c].min()), float(front[c].max())])
+            for c in (*variables, *names)]
+    pc = go.Figure(go.Parcoords(dimensions=dims, line=dict(color=front[colour_by].to_numpy(), colorscale="Viridis",
+                                                           showscale=True, colorbar=dict(title=dict(text=label(colour_by))))))
+    pc.update_layout(height=420, margin=dict(l=80, r=80, t=70, b=30),
+                     title_text="Variables and objectives (drag along an axis to brush)")
+    figures["parallel"] = _figure(pc)
+    # the hypervolume per generation
+    per_gen = (run.get("hypervolume") or {}).get("per_generation") or []
+    hv = go.Figure(go.Scatter(x=[g["generation"] for g in per_gen], y=[g["hv"] for g in per_gen], mode="lines+markers",
+                              name="hypervolume", hovertemplate="generation %{x}<br>HV %{y:.5f}<extra></extra>"))
+    _axis(hv, "generation")
+    _axis(hv, "hypervolume (normalised objectives)", which="y")
+    hv.update_layout(height=320, margin=dict(l=70, r=20, t=40, b=50), title_text="Hypervolume per generation",
+                     showlegend=False)
+    figures["hypervolume"] = _figure(hv)
+    # the detail panel's two figures (filled by the page with the design clicked)
+    pair_phi = [j * 360.0 / int(run["config"]["gear"]["z_flexspline"]) for j in
+                range(int(run["config"]["gear"]["z_flexspline"]) // 4 + 1)]
+    det_b = go.Figure(go.Bar(x=pair_phi, y=[None] * len(pair_phi), name="backlash",
+                             hovertemplate="φ %{x:.2f}°<br>backlash %{y:.3f} µm<extra></extra>"))
+    _axis(det_b, "tooth pair position φ [deg]")
+    _axis(det_b, f"backlash ({prof} CS) [µm]", which="y")
+    det_b.update_layout(height=300, margin=dict(l=70, r=20, t=40, b=50), title_text="Backlash per tooth pair")
+    det_g = go.Figure(go.Scatter(x=[], y=[], mode="lines", name="gap",
+                                 hovertemplate="φ %{x:.2f}°<br>gap %{y:.4f} µm<extra></extra>"))
+    _axis(det_g, "pose φ [deg]")
+    _axis(det_g, f"gap of the right flank ({prof} CS) [µm]", which="y")
+    det_g.update_layout(height=300, margin=dict(l=70, r=20, t=40, b=50), title_text="Gap over the path")
+    figures["detail-backlash"], figures["detail-gap"] = _figure(det_b), _figure(det_g)
+    # the table of the selected designs
+    table_rows = []
+    for role, rows in marks.items():
+        for r in rows:
+            table_rows.append({"role": role, "eval_id": int(ids[r]), **{v: float(front[v].iloc[r]) for v in variables},
+                               **{n: float(front[n].iloc[r]) for n in names}})
+    first = marks.get("knee", marks.get("asf", [0]))[0]
+    hv_final = (run.get("hypervolume") or {}).get("final")
+    facts = [("evaluations", run.get("evaluations")), ("front designs", len(front)), ("algorithm", run.get("algorithm")),
+             ("seed", run.get("seed")), ("hypervolume", hv_final), ("wall time [s]", run.get("wall_time_s"))]
+    return {"kind": "optimise", "title": f"hdopt optimise — {folder.name}", "facts": facts, "figures": figures,
+            "ids": ids_of, "curves": curves, "pair_phi": pair_phi, "first": int(ids[first]), "cs_profile": prof,
+            "table": {"columns": ["role", "eval_id", *variables, *names],
+                      "labels": ["role", "eval_id", *(label(c) for c in (*variables, *names))], "rows": table_rows},
+            "front": {"eval_id": ids.tolist(), **{c: front[c].tolist() for c in (*variables, *names)}},
+            "senses": dict(zip(names, senses))}
+
+
+# -- analyse ------------------------------------------------------------------------------------------------
+def analyse_page(folder: Path, progress) -> dict:
+    import plotly.graph_objects as go
+
+    from ..config import load_config
+    from ..model.spline import fitted_from_circles
+    from ..model.wave import build_wave, to_s2
+
+    summary = _read_json(folder / "summary.json")
+    cfg = load_config(summary["config"])
+    d = cfg.design()
+    fs = pd.read_csv(folder / "fs_profile.csv")
+    conj = pd.read_csv(folder / "conjugate.csv")
+    csc = pd.read_csv(folder / "cs_conjugate.csv")
+    bl = pd.read_csv(folder / "backlash.csv")
+    gc = pd.read_csv(folder / "gap_curve.csv") if (folder / "gap_curve.csv").exists() else None
+    progress("drawing…")
+    m = summary["metrics"]
+    figures = {}
+    # the tooth pair at the figure's pose: the FS flanks moved into S2, the CS flanks
+    wave = build_wave(d)
+    phi1 = float(wave.phi1_of_phi(np.radians(cfg.analysis.plot_pose_deg)))
+    kin = wave.kinematics(np.array([phi1]))
+    tp = go.Figure()
+    for side in (1.0, -1.0):
+        x2, y2 = to_s2(kin, side * fs["x1"].to_numpy(), fs["y1"].to_numpy())
+        tp.add_trace(go.Scatter(x=x2, y=y2, mode="lines", line=dict(color="#1f77b4"), name="flexspline",
+                                legendgroup="fs", showlegend=side > 0, hoverinfo="skip"))
+        tp.add_trace(go.Scatter(x=side * csc["x2"].to_numpy(), y=csc["y2"].to_numpy(), mode="lines",
+                                line=dict(color="#d62728"), name="conjugate CS", legendgroup="cc", showlegend=side > 0,
+                                hoverinfo="skip"))
+    f = summary.get("fitted_cs")
+    if f:
+        fitted = fitted_from_circles(None, d.band, tuple(f["concave"]["centre"]), f["concave"]["radius"],
+                                     tuple(f["convex"]["centre"]), f["convex"]["radius"], (0, 0))
+        R = np.linspace(*d.band, 200)
+        th = fitted.table.theta_at(R)
+        for side in (1.0, -1.0):
+            tp.add_trace(go.Scatter(x=side * R * np.sin(th), y=R * np.cos(th), mode="lines",
+                                    line=dict(color="#2ca02c", dash="dash"), name="fitted CS", legendgroup="fc",
+                                    showlegend=side > 0, hoverinfo="skip"))
+    _axis(tp, "x2 [mm]")
+    _axis(tp, "y2 [mm]", which="y", scaleanchor="x", scaleratio=1)
+    tp.update_layout(height=520, margin=dict(l=70, r=20, t=40, b=50), legend=dict(x=0.01, y=0.99),
+                     title_text=f"Tooth pair at φ = {cfg.analysis.plot_pose_deg:g}° (zoom with the mouse)")
+    figures["tooth-pair"] = _figure(tp)
+    # the contact map: every contact's flank position against its pose, the zones as bands of u
+    cm = go.Figure()
+    for seg, colour in (("convex", "rgba(31,119,180,0.08)"), ("tangent", "rgba(127,127,127,0.10)"),
+                        ("concave", "rgba(214,39,40,0.08)")):
+        u = fs["u"][fs["segment"] == seg]
+        if len(u):
+            cm.add_hrect(y0=float(u.min()), y1=float(u.max()), fillcolor=colour, line_width=0,
+                         annotation_text=seg, annotation_position="right")
+    for branch, name in ((1, "primary contact"), (2, "secondary contact")):
+        c = conj[conj["branch"] == branch]
+        cm.add_trace(go.Scatter(x=c["phi_deg"], y=c["u"], mode="markers", marker=dict(size=4), name=name,
+                                hovertemplate="φ %{x:.3f}°<br>u %{y:.4f} mm<extra></extra>"))
+    _axis(cm, "pose φ [deg]")
+    _axis(cm, "flank position u from the tip [mm]", which="y")
+    cm.update_layout(height=420, margin=dict(l=70, r=80, t=40, b=50), legend=dict(x=0.01, y=0.99),
+                     title_text=f"Contact map: conjugate length {m['conjugate_length_mm']:.4f} mm, "
+                                f"blank zone {m['blank_zone_deg']:.2f}°")
+    figures["contact-map"] = _figure(cm)
+    # backlash per pair and the gap over the path, both CS profiles
+    bf = go.Figure()
+    for prof in PROFILES:
+        b = bl[(bl["cs_profile"] == prof) & bl["engaged"].astype(bool)]
+        if len(b):
+            bf.add_trace(go.Scatter(x=b["phi_deg"], y=b["backlash_um"], mode="lines+markers", name=f"{prof} CS",
+                                    hovertemplate="pair j at φ %{x:.2f}°<br>backlash %{y:.3f} µm<extra></extra>"))
+    _axis(bf, "tooth pair position φ [deg]")
+    _axis(bf, "backlash [µm]", which="y")
+    bf.update_layout(height=380, margin=dict(l=70, r=20, t=40, b=50), legend=dict(x=0.01, y=0.99),
+                     title_text="Backlash per tooth pair")
+    figures["backlash"] = _figure(bf)
+    if gc is not None:
+        gf = go.Figure()
+        for prof in PROFILES:
+            g = gc[gc["cs_profile"] == prof]
+            if len(g):
+                gf.add_trace(go.Scatter(x=g["phi_deg"], y=g["gap_right_um"], mode="lines", name=f"{prof} CS",
+                                        hovertemplate="φ %{x:.2f}°<br>gap %{y:.4f} µm<extra></extra>"))
+            mp = m.get(prof)
+            if mp and mp.get("interference_at_phi_deg") is not None:
+                gf.add_trace(go.Scatter(x=[mp["interference_at_phi_deg"]], y=[mp["interference_margin_um"]],
+                                        mode="markers", marker=dict(size=11, symbol="x"), name=f"{prof} margin",
+                                        hovertemplate="margin %{y:.4f} µm at φ %{x:.2f}°<extra></extra>"))
+        _axis(gf, "pose φ [deg]")
+        _axis(gf, "gap of the right flank [µm]", which="y")
+        gf.update_layout(height=380, margin=dict(l=70, r=20, t=40, b=50), legend=dict(x=0.01, y=0.99),
+                         title_text="Gap over the path (the margin marked)")
+        figures["gap"] = _figure(gf)
+    facts = [("ρa [mm]", summary["design"]["rho_a"]), ("ρf [mm]", summary["design"]["rho_f"]),
+             ("γ [deg]", summary["design"]["gamma_deg"]), ("conjugate length [mm]", m["conjugate_length_mm"]),
+             ("secondary length [mm]", m["secondary_length_mm"]), ("blank zone [deg]", m["blank_zone_deg"])]
+    for prof in PROFILES:
+        mp = m.get(prof)
+        if mp:
+            facts += [(f"{prof}: backlash mean / std / max [µm]",
+                       " / ".join(f"{mp[k]:.3f}" for k in ("backlash_mean_um", "backlash_std_um", "backlash_max_um"))),
+                      (f"{prof}: margin [µm] at φ [deg]",
+                       f"{mp['interference_margin_um']:.4f} at {mp['interference_at_phi_deg']:.2f}")]
+    return {"kind": "analyse", "title": f"hdopt analyse — {folder.name}", "facts": facts, "figures": figures,
+            "summary": summary["metrics"],
+            "backlash": {c: bl[c].tolist() for c in ("cs_profile", "j", "phi_deg", "backlash_um", "engaged")}}
+
+
+# -- study ---------------------------------------------------------------------------------------------------
+STUDY_METRICS = ("backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm",
+                 "blank_zone_deg", "least_gap_um")
+
+
+def _inline(text: str) -> str:
+    """One line of trends.md as HTML: escaped, with its line breaks, bold and italics."""
+    s = html.escape(text).replace("&lt;br&gt;", "<br>")
+    s = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", s)
+    return re.sub(r"\*(.+?)\*", r"<em>\1</em>", s)
+
+
+def _markdown_tables(text: str) -> str:
+    """trends.md as HTML: its headings, its pipe tables as tables, other lines as paragraphs."""
+    out, rows = [], []
+
+    def flush():
+        if rows:
+            head, body = rows[0], [r for r in rows[1:] if not set("".join(r)) <= set("-: ")]
+            out.append("<table class='trend'><thead><tr>" + "".join(f"<th>{c}</th>" for c in head)
+                       + "</tr></thead><tbody>" + "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>"
+                                                          for r in body) + "</tbody></table>")
+            rows.clear()
+
+    for line in text.splitlines():
+        s = line.strip()
+        if s.startswith("|"):
+            rows.append([_inline(c.strip()) for c in s.strip("|").split("|")])
+            continue
+        flush()
+        if s.startswith("#"):
+            level = min(len(s) - len(s.lstrip("#")) + 1, 4)
+            out.append(f"<h{level}>{html.escape(s.lstrip('#').strip())}</h{level}>")
+        elif s:
+            out.append(f"<p>{_inline(s)}</p>")
+    flush()
+    return "\n".join(out)
+
+
+def study_page(folder: Path, progress) -> dict:
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    df = pd.read_csv(folder / "study.csv")
+    progress("drawing…")
+    prof = "fitted"
+    figures = {}
+    metrics = [n for n in STUDY_METRICS if (f"{prof}_{n}" if METRIC[n].per_profile else n) in df]
+    for sweep in dict.fromkeys(df["sweep"]):
+        s = df[(df["sweep"] == sweep) & df["valid"].astype(bool)].sort_values(sweep)
+        fig = make_subplots(rows=2, cols=3, subplot_titles=[label(n) for n in metrics], horizontal_spacing=0.08,
+                            vertical_spacing=0.16)
+        for i, n in enumerate(metrics):
+            names = [f"{p}_{n}" for p in PROFILES] if METRIC[n].per_profile else [n]
+            for col, colour in zip(names, ("#d62728", "#1f77b4")):
+                fig.add_trace(go.Scatter(x=s[sweep], y=s[col], mode="lines+markers", name=col.split("_")[0]
+                                         if METRIC[n].per_profile else "", line=dict(color=colour),
+                                         legendgroup=col.split("_")[0], showlegend=i == 0 and METRIC[n].per_profile,
+                                         hovertemplate=f"{label(sweep)} %{{x:.4g}}<br>{label(col)} %{{y:.4g}}<extra></extra>"),
+                              row=i // 3 + 1, col=i % 3 + 1)
+            _axis(fig, label(sweep), row=i // 3 + 1, col=i % 3 + 1)
+        fig.update_layout(height=620, margin=dict(l=60, r=20, t=80, b=50), title_text=f"Sweep of {label(sweep)}",
+                          legend=dict(orientation="h", y=1.08, x=1.0, xanchor="right"))
+        figures[f"sweep-{sweep}"] = _figure(fig)
+    trends = (folder / "trends.md").read_text(encoding="utf-8") if (folder / "trends.md").exists() else ""
+    facts = [("designs", len(df)), ("valid", int(df["valid"].astype(bool).sum())),
+             ("sweeps", ", ".join(dict.fromkeys(df["sweep"])))]
+    return {"kind": "study", "title": f"hdopt study — {folder.name}", "facts": facts, "figures": figures,
+            "trends_html": _markdown_tables(trends), "study": {c: df[c].tolist() for c in df.columns}}
+
+
+# -- the page ---------------------------------------------------------------------------------------------------
+def write_report(folder: str | Path, progress=lambda message: None) -> Path:
+    """Write folder/report.html for the folder of `hdopt optimise`, `analyse` or `study`; ConfigError for a
+    folder that holds none of them."""
+    import plotly.offline
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ConfigError("DIR", str(folder), "is not a folder")
+    kind = folder_kind(folder)
+    if kind is None:
+        raise ConfigError("DIR", str(folder), "holds no results of hdopt optimise (pareto.csv, run.json), analyse "
+                                              "(summary.json) or study (study.csv)")
+    progress(f"reading the {kind} folder…")
+    page = {"optimise": optimise_page, "analyse": analyse_page, "study": study_page}[kind](folder, progress)
+    progress("writing report.html…")
+    data = json.dumps(_clean(page), separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    facts = "".join(f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(_fact(v))}</td></tr>"
+                    for k, v in page["facts"])
+    text = (TEMPLATE.replace("@TITLE@", html.escape(page["title"])).replace("@FACTS@", facts)
+            .replace("@BODY@", BODIES[kind](page)).replace("@DATA@", data)
+            .replace("@PLOTLY@", plotly.offline.get_plotlyjs()).replace("@SCRIPT@", SCRIPT))
+    from .results import atomic_write
+
+    path = folder / REPORT
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    return path
+
+
+def _fact(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}" if math.isfinite(v) else "—"
+    return "—" if v is None else str(v)
+
+
+def _divs(page, ids) -> str:
+    return "".join(f"<div class='fig' id='{i}'></div>" for i in ids if i in page["figures"])
+
+
+BODIES = {
+    "optimise": lambda p: (
+        "<div class='row'><div class='main'>" + _divs(p, ["front-matrix"]) + "</div>"
+        "<div class='side' id='detail'><h2>Design <span id='detail-id'>—</span></h2>"
+        "<p id='detail-note'>Click a design in the scatter matrix, the 3-D view or the table.</p>"
+        + _divs(p, ["detail-backlash", "detail-gap"]) + "</div></div>"
+        + _divs(p, ["front-3d", "parallel", "hypervolume"])
+        + "<h2>Selected designs</h2><p>The knee, the ASF choice and the representatives (click a header to sort, "
+          "a row to show the design).</p><table id='selected' class='sortable'></table>"),
+    "analyse": lambda p: _divs(p, ["tooth-pair", "contact-map", "backlash", "gap"]),
+    "study": lambda p: _divs(p, [k for k in p["figures"]]) + "<h2>Trend tables</h2>" + p["trends_html"],
+}
+
+TEMPLATE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>@TITLE@</title>
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<style>
+body { font-family: system-ui, -apple-system, Segoe UI, Roboto, sans-serif; margin: 1.5em; color: #222; }
+h1 { font-size: 1.5em; margin-bottom: 0.3em; } h2 { font-size: 1.15em; }
+table.facts th { text-align: left; padding-right: 1.5em; font-weight: 600; }
+.row { display: flex; gap: 1.5em; align-items: flex-start; flex-wrap: wrap; }
+.main { flex: 3 1 600px; min-width: 0; } .side { flex: 2 1 380px; min-width: 0; position: sticky; top: 0; }
+.fig { width: 100%; margin: 0.6em 0; }
+table.sortable, table.trend { border-collapse: collapse; font-size: 0.9em; margin: 0.5em 0 1.5em; }
+table.sortable th, table.sortable td, table.trend th, table.trend td { border: 1px solid #ccc; padding: 0.25em 0.6em; }
+table.sortable th { cursor: pointer; background: #f3f3f3; } table.sortable tr:hover td { background: #fff6d6; cursor: pointer; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+</style>
+<script>@PLOTLY@</script>
+</head><body>
+<h1>@TITLE@</h1>
+<table class="facts">@FACTS@</table>
+@BODY@
+<script type="application/json" id="hdopt-data">@DATA@</script>
+<script>@SCRIPT@</script>
+</body></html>
+"""
+
+SCRIPT = r"""
+(function () {
+  const data = JSON.parse(document.getElementById('hdopt-data').textContent);
+  window.hdoptData = data;
+  const config = {responsive: true, displaylogo: false};
+  for (const [id, fig] of Object.entries(data.figures)) {
+    if (!id.startsWith('detail-')) Plotly.newPlot(id, fig.data, fig.layout, config);
+  }
+  if (data.kind !== 'optimise') return;
+  const fmt = v => (typeof v === 'number') ? (Number.isInteger(v) ? String(v) : v.toPrecision(6)) : String(v);
+  function showDesign(id) {
+    const c = data.curves[String(id)];
+    const b = data.figures['detail-backlash'], g = data.figures['detail-gap'];
+    const role = data.table.rows.filter(r => r.eval_id === id).map(r => r.role).join(', ');
+    document.getElementById('detail-id').textContent = 'eval_id ' + id + (role ? ' (' + role + ')' : '');
+    const i = data.front.eval_id.indexOf(id);
+    const vals = Object.keys(data.front).filter(k => k !== 'eval_id').map(k => k + ' = ' + fmt(data.front[k][i]));
+    document.getElementById('detail-note').textContent = c ? vals.join(', ') : 'no analysis of this design';
+    const bd = [Object.assign({}, b.data[0], {x: data.pair_phi, y: c ? c.backlash : []})];
+    const gd = [Object.assign({}, g.data[0], {x: c ? c.gap_phi : [], y: c ? c.gap : []})];
+    Plotly.react('detail-backlash', bd, b.layout, config);
+    Plotly.react('detail-gap', gd, g.layout, config);
+  }
+  window.hdoptShowDesign = showDesign;
+  for (const id of Object.keys(data.ids)) {
+    document.getElementById(id).on('plotly_click', ev => {
+      const p = ev.points[0];
+      showDesign(data.ids[id][p.curveNumber][p.pointNumber]);
+    });
+  }
+  // the table of the selected designs, sortable
+  const table = document.getElementById('selected');
+  const cols = data.table.columns;
+  table.innerHTML = '<thead><tr>' + data.table.labels.map(l => '<th>' + l + '</th>').join('') + '</tr></thead><tbody></tbody>';
+  const body = table.tBodies[0];
+  function fill(rows) {
+    body.innerHTML = rows.map(r => '<tr data-id="' + r.eval_id + '">' + cols.map(c =>
+      '<td class="' + (typeof r[c] === 'number' ? 'num' : '') + '">' + fmt(r[c]) + '</td>').join('') + '</tr>').join('');
+  }
+  let rows = data.table.rows.slice(), sortCol = null, dir = 1;
+  fill(rows);
+  table.tHead.querySelectorAll('th').forEach((th, k) => th.addEventListener('click', () => {
+    dir = (sortCol === k) ? -dir : 1; sortCol = k;
+    rows.sort((a, b) => (a[cols[k]] > b[cols[k]] ? 1 : a[cols[k]] < b[cols[k]] ? -1 : 0) * dir);
+    fill(rows);
+  }));
+  body.addEventListener('click', ev => {
+    const tr = ev.target.closest('tr');
+    if (tr) showDesign(Number(tr.dataset.id));
+  });
+  showDesign(data.first);
+})();
+"""
+

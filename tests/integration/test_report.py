@@ -1,0 +1,227 @@
+"""`hdopt report` (OUTPUTS.md): one self-contained page for an optimise, analyse and study folder; its
+numbers are the folder's; in a real browser (headless Chromium): no console errors, every plot drawn,
+a front point's tooltip, a click showing that design's backlash, a screenshot that is not blank."""
+from __future__ import annotations
+
+import io
+import json
+import os
+import pickle
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from browser import browser_page
+from conftest import REPO
+from typer.testing import CliRunner
+
+import hdopt
+from hdopt.cli import app
+from hdopt.engine.analysis import analyse
+
+FAST = ["analysis.pose_samples=361", "analysis.flank_samples=121", "analysis.gap_flank_samples=81",
+        "analysis.gap_pose_samples=91"]
+SMALL = ["optimise.pop_size=16", "optimise.generations=4", *FAST]
+
+
+def cli(*args):
+    """The command in-process (typer's runner): (exit code, output)."""
+    r = CliRunner().invoke(app, [str(a) for a in args], catch_exceptions=False)
+    return r.exit_code, r.output
+
+
+def sets(overrides):
+    return [a for o in overrides for a in ("--set", o)]
+
+
+def embedded(path: Path) -> dict:
+    """The page's data block, as the page reads it."""
+    text = path.read_text(encoding="utf-8")
+    m = re.search(r'<script type="application/json" id="hdopt-data">(.*?)</script>', text, re.S)
+    return json.loads(m.group(1).replace("<\\/", "</"))
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
+    """An optimise, an analyse and a study folder, each with the report its command writes."""
+    root = tmp_path_factory.mktemp("report")
+    code, out = cli("optimise", REPO / "configs" / "seed_pareto.yaml", "--out", root / "opt", *sets(SMALL))
+    assert code == 0, out
+    code, out = cli("analyse", REPO / "configs" / "seed_base.yaml", "--out", root / "an", *sets(FAST))
+    assert code == 0, out
+    code, out = cli("study", REPO / "configs" / "seed_base.yaml", "--out", root / "st",
+                    "--set", "study.sweeps={rho_a: [0.5, 0.6, 0.7], gamma_deg: [10, 12]}", *sets(FAST))
+    assert code == 0, out
+    code, out = cli("report", root / "an")                 # analyse writes none: the command does
+    assert code == 0 and "report.html" in out, out
+    return {"optimise": root / "opt", "analyse": root / "an", "study": root / "st"}
+
+
+def test_every_kind_gets_one_self_contained_page(folders):
+    for kind, folder in folders.items():
+        page = folder / "report.html"
+        text = page.read_text(encoding="utf-8")
+        assert embedded(page)["kind"] == kind
+        # plotly.js inside the file; nothing fetched from a network
+        assert "Plotly" in text and len(text) > 3_000_000
+        assert not re.search(r"<(script|link|img)[^>]+(src|href)=", text)
+
+
+def test_the_front_and_its_marks_are_the_folder_files(folders):
+    folder = folders["optimise"]
+    data = embedded(folder / "report.html")
+    front = pd.read_csv(folder / "pareto.csv")
+    run = json.loads((folder / "run.json").read_text())
+    assert data["front"]["eval_id"] == front["eval_id"].tolist()
+    for c in (*run["variables"], *run["objectives"]):
+        assert data["front"][c] == front[c].tolist(), c                      # the numbers of pareto.csv, exactly
+    selected = json.loads((folder / "selected.json").read_text())
+    roles = {r["role"]: r["eval_id"] for r in data["table"]["rows"]}
+    assert roles["knee"] == selected["knee"]["eval_id"] and data["first"] == selected["knee"]["eval_id"]
+    assert set(data["curves"]) == {str(i) for i in front["eval_id"]}
+
+
+def test_the_front_designs_curves_are_those_of_analyse(folders):
+    """The report analyses the front again with the batched engine: each design's backlash per pair and gap
+    over the path equal its own `analyse` (the run's config)."""
+    folder = folders["optimise"]
+    data = embedded(folder / "report.html")
+    run = json.loads((folder / "run.json").read_text())
+    cfg = hdopt.load_config(run["config"])
+    front = pd.read_csv(folder / "pareto.csv")
+    for _, row in front.head(3).iterrows():
+        d = hdopt.Objectives(cfg).design([row[v] for v in run["variables"]])
+        b = analyse(d, cfg.numerics()).backlash["fitted"]
+        c = data["curves"][str(int(row["eval_id"]))]
+        got = np.array([np.nan if v is None else v for v in c["backlash"]], dtype=float)
+        assert np.allclose(got, b.pairs.backlash * 1e3, atol=1e-4, equal_nan=True)
+        gap = np.array([np.nan if v is None else v for v in c["gap"]], dtype=float)
+        assert np.allclose(gap, b.curve_gap * 1e3, atol=1e-4, equal_nan=True)
+        assert np.allclose(c["gap_phi"], np.degrees(b.curve_phi), atol=1e-4)
+
+
+def test_analyse_and_study_pages_hold_the_folder_files(folders):
+    data = embedded(folders["analyse"] / "report.html")
+    bl = pd.read_csv(folders["analyse"] / "backlash.csv")
+    got = np.array([np.nan if v is None else v for v in data["backlash"]["backlash_um"]], dtype=float)
+    assert np.array_equal(got, bl["backlash_um"].to_numpy(), equal_nan=True)
+    summary = json.loads((folders["analyse"] / "summary.json").read_text())
+    assert data["summary"]["fitted"]["interference_margin_um"] == summary["metrics"]["fitted"]["interference_margin_um"]
+    data = embedded(folders["study"] / "report.html")
+    df = pd.read_csv(folders["study"] / "study.csv")
+    assert data["study"]["rho_a"] == df["rho_a"].tolist()
+    assert set(data["figures"]) == {"sweep-rho_a", "sweep-gamma_deg"}
+    assert "<table class='trend'>" in data["trends_html"]
+
+
+def test_no_report_skips_it_and_a_folder_of_nothing_is_exit_2(tmp_path):
+    code, out = cli("study", REPO / "configs" / "seed_base.yaml", "--out", tmp_path / "st", "--no-report",
+                    "--set", "study.sweeps={rho_a: [0.5, 0.6]}", *sets(FAST))
+    assert code == 0 and not (tmp_path / "st" / "report.html").exists()
+    (tmp_path / "empty").mkdir()
+    for folder in (tmp_path / "empty", tmp_path / "missing"):
+        code, out = cli("report", folder)
+        assert code == 2 and "DIR" in out and "report.html" not in out
+
+
+def test_report_and_plot_never_unpickle_what_a_folder_holds(folders, tmp_path):
+    """A folder received from someone else: a checkpoint that would run code when unpickled is not read."""
+    import shutil
+
+    folder = tmp_path / "received"
+    shutil.copytree(folders["optimise"], folder)
+    marker = tmp_path / "unpickled"
+
+    class Payload:
+        def __reduce__(self):
+            return (open, (str(marker), "w"))
+
+    (folder / "checkpoint.pkl").write_bytes(pickle.dumps(Payload()))
+    (folder / "checkpoint.prev.pkl").write_bytes(pickle.dumps(Payload()))
+    assert cli("report", folder)[0] == 0
+    assert cli("plot", folder)[0] == 0
+    assert not marker.exists()
+
+
+def test_the_report_command_as_a_subprocess(folders):
+    r = subprocess.run([sys.executable, "-m", "hdopt.cli", "report", str(folders["study"])], capture_output=True,
+                       text=True, timeout=300, env={**os.environ, "COLUMNS": "200"})
+    assert r.returncode == 0 and "report.html" in r.stdout, r.stderr
+
+
+# ------------------------------------------------------------------------------------- in a real browser
+def _open(page, path: Path):
+    page.goto(path.as_uri())
+    page.wait_for_function("window.hdoptData !== undefined", timeout=120_000)
+    page.wait_for_timeout(300)
+
+
+def _drawn(page, fid: str) -> int:
+    """The plot's drawn nodes: its SVG layers' children, and its WebGL canvases."""
+    return page.evaluate(f"""() => {{
+        const el = document.getElementById('{fid}');
+        const svg = Array.from(el.querySelectorAll('svg.main-svg')).reduce((n, s) => n + s.querySelectorAll('*').length, 0);
+        return svg + el.querySelectorAll('canvas').length;
+    }}""")
+
+
+def _not_blank(png: bytes) -> float:
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(io.BytesIO(png), format="png")
+    return float(img[..., :3].std())
+
+
+@pytest.mark.parametrize("kind", ["optimise", "analyse", "study"])
+def test_in_a_browser_every_plot_is_drawn_without_errors(folders, kind, tmp_path):
+    with browser_page() as (page, errors):
+        _open(page, folders[kind] / "report.html")
+        ids = page.evaluate("Object.keys(window.hdoptData.figures)")
+        assert ids
+        for fid in ids:
+            assert _drawn(page, fid) > 20, fid
+        shot = page.screenshot(full_page=True)
+        (tmp_path / f"{kind}.png").write_bytes(shot)
+        assert _not_blank(shot) > 0.05
+        assert errors == []
+
+
+def test_in_a_browser_a_front_point_tells_its_design_and_a_click_shows_its_backlash(folders):
+    folder = folders["optimise"]
+    data = embedded(folder / "report.html")
+    with browser_page() as (page, errors):
+        _open(page, folder / "report.html")
+        knee = data["first"]
+        assert page.text_content("#detail-id").startswith(f"eval_id {knee}")          # the knee, to start with
+        # a front point of the scatter matrix (objective 0 against 1), where the page draws it
+        at = page.evaluate("""() => {
+            const gd = document.getElementById('front-matrix'), L = gd._fullLayout, t = gd._fullData[0];
+            const i = Math.floor(t.dimensions[0].values.length / 2), r = gd.getBoundingClientRect();
+            return {x: r.left + L.xaxis._offset + L.xaxis.l2p(t.dimensions[0].values[i]),
+                    y: r.top + L.yaxis2._offset + L.yaxis2.l2p(t.dimensions[1].values[i])};
+        }""")
+        page.mouse.move(at["x"], at["y"])
+        page.wait_for_selector("#front-matrix .hoverlayer .hovertext", timeout=10_000)
+        tip = page.text_content("#front-matrix .hoverlayer .hovertext")
+        m = re.search(r"eval_id (\d+)", tip)
+        assert m and "backlash mean [µm]" in tip and "ρa [mm]" in tip, tip
+        eid = int(m.group(1))
+        assert eid in data["front"]["eval_id"]
+        page.mouse.click(at["x"], at["y"])
+        page.wait_for_function(f"document.getElementById('detail-id').textContent.startsWith('eval_id {eid}')",
+                               timeout=10_000)
+        shown = page.evaluate("document.getElementById('detail-backlash').data[0].y")
+        want = data["curves"][str(eid)]["backlash"]
+        assert shown == want and sum(v is not None for v in shown) > 5
+        assert page.evaluate("document.querySelectorAll('#detail-backlash .bars .point').length") > 5
+        assert page.evaluate("document.getElementById('detail-gap').data[0].y.length") > 20
+        # the table: sortable, and a row shows its design
+        page.click("#selected thead th:nth-child(2)")
+        page.click("#selected tbody tr:last-child")
+        last = int(page.text_content("#selected tbody tr:last-child td:nth-child(2)"))
+        assert page.text_content("#detail-id").startswith(f"eval_id {last}")
+        assert errors == []
