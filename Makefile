@@ -23,8 +23,10 @@ demo: $(VENV)/.base
 	$(VENV)/bin/hdopt analyse configs/seed_pareto.yaml --out results/seed_pareto/knee $$($(PY) -m hdopt.workflows.knee results/seed_pareto)
 	@echo "report: $(CURDIR)/results/seed_pareto/report.html (open it in a browser); the knee design: results/seed_pareto/knee"
 
+# the suite on both cores, a test file a worker (its module fixtures built once): 6 min here, 10 in one process
+WORKERS ?= 2
 test: $(VENV)/.test
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(WORKERS) --dist loadfile
 
 bench: $(VENV)/.base
 	$(PY) benchmarks/analyse.py
