@@ -318,6 +318,8 @@ class DaskEvaluator(Evaluator):
 
     backend = "dask"
     RECOVER_TIMEOUT_S = 60.0                 # waiting for a lost worker's replacement before going on without
+    ACTOR_TIMEOUT_S = 60.0                   # starting the actors (each builds the model once)
+    ACTOR_ATTEMPTS = 4
 
     def __init__(self, config, k, c, batch_size=None, retries=3, workers: int = 2, address: str | None = None):
         super().__init__(config, k, c, batch_size, retries)
@@ -347,12 +349,27 @@ class DaskEvaluator(Evaluator):
         return sorted(self.client.scheduler_info(n_workers=-1).get("workers", {}))
 
     def _start_actors(self) -> None:
-        addresses = self._worker_addresses()
-        if not addresses:
-            raise HdoptError(f"the Dask scheduler {self.address or 'of the local cluster'} has no workers")
-        futures = [self.client.submit(BatchRunner, self.config, actor=True, pure=False, workers=[a],
-                                      allow_other_workers=False) for a in addresses]
-        self.actors = [f.result() for f in futures]
+        """One actor on each worker there is. A worker the scheduler still lists may be on its way out (a
+        lost one's nanny restarting it): the actor asks for its worker loosely, so it goes to another where
+        that one is gone, and an attempt that does not finish in ACTOR_TIMEOUT_S is made again with the
+        workers there are then."""
+        from distributed import TimeoutError as DaskTimeout
+
+        for attempt in range(self.ACTOR_ATTEMPTS):
+            addresses = self._worker_addresses()
+            if not addresses:
+                raise HdoptError(f"the Dask scheduler {self.address or 'of the local cluster'} has no workers")
+            futures = [self.client.submit(BatchRunner, self.config, actor=True, pure=False, workers=[a],
+                                          allow_other_workers=True) for a in addresses]
+            try:
+                self.actors = [f.result(timeout=self.ACTOR_TIMEOUT_S) for f in futures]
+                break
+            except (DaskTimeout, TimeoutError):
+                for f in futures:
+                    f.cancel()
+        else:
+            raise HdoptError(f"no Dask actor could be started on {self._worker_addresses()} in "
+                             f"{self.ACTOR_ATTEMPTS} attempts of {self.ACTOR_TIMEOUT_S:g} s")
         self.slots = len(self.actors)
 
     def describe(self) -> dict:
