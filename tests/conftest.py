@@ -65,3 +65,25 @@ def reference():
     if not REFERENCE.exists():
         pytest.skip(f"the reference results are not at {REFERENCE} (set HDOPT_SHARED to the shared folder)")
     return json.loads(REFERENCE.read_text())
+
+
+# -- the objectives several files check (`support/cases.py`) ------------------------------------------------
+@pytest.fixture(scope="module")
+def obj():
+    from cases import seed_objectives
+
+    return seed_objectives()
+
+
+@pytest.fixture(scope="module")
+def smooth():
+    from cases import TAU, smooth_objectives
+
+    return smooth_objectives(TAU)
+
+
+@pytest.fixture(scope="module")
+def exact():
+    from cases import smooth_objectives
+
+    return smooth_objectives(0.0)

@@ -1,21 +1,10 @@
 """The two backends of one formulation: the CasADi graphs' values against numpy's, metric by metric."""
 import numpy as np
 import pytest
-from conftest import REPO
+from cases import SMOOTH_DESIGNS, random_designs
 
-import hdopt
 from hdopt.model.design import seed_base
 from hdopt.model.wave import EllipticWave
-
-
-@pytest.fixture(scope="module")
-def obj():
-    return hdopt.Objectives(hdopt.load_config(REPO / "configs" / "seed_base.yaml"))   # the public path
-
-
-def random_designs(n, seed=5):
-    rng = np.random.default_rng(seed)
-    return np.c_[rng.uniform(0.45, 0.85, n), rng.uniform(0.45, 0.85, n), rng.uniform(7.0, 16.0, n)]
 
 
 def test_casadi_backend_agrees_on_every_metric(obj):
@@ -23,26 +12,6 @@ def test_casadi_backend_agrees_on_every_metric(obj):
     a, b = obj.evaluate(X), obj.evaluate(X, backend="casadi")
     assert np.array_equal(a.valid, b.valid)
     assert np.allclose(a.F, b.F, rtol=1e-9, atol=1e-9)       # atol in µm / mm: 1e-12 mm
-
-
-TAU = 0.5     # um
-
-
-SMOOTH_DESIGNS = np.array([[0.62, 0.62, 11.8],      # runs into the CS by 3 um: an end of engagement
-                    [0.5, 0.8, 14.0],        # 14.8 um of clearance at a dip beyond the exit wall
-                    [0.7, 0.55, 9.5]])
-
-
-def objectives(tau):
-    cfg = hdopt.load_config(REPO / "configs" / "seed_base.yaml",
-                            ["optimise.objectives=[backlash_max_um, interference_margin_um, backlash_mean_um]",
-                             f"optimise.smoothing_um={tau}"])
-    return hdopt.Objectives(cfg)
-
-
-@pytest.fixture(scope="module")
-def smooth():
-    return objectives(TAU)
 
 
 def test_smooth_values_from_casadi_agree(smooth):

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+from cases import SMOOTH_DESIGNS, random_designs
 from conftest import REPO
 from gradcheck import assert_gradient, roundoff
 
@@ -11,16 +12,6 @@ from hdopt.model.contact import conjugate_residual
 from hdopt.model.design import seed_base
 from hdopt.model.wave import EllipticWave, to_s2
 from hdopt.problem.objectives import Objectives
-
-
-@pytest.fixture(scope="module")
-def obj():
-    return hdopt.Objectives(hdopt.load_config(REPO / "configs" / "seed_base.yaml"))   # the public path
-
-
-def random_designs(n, seed=5):
-    rng = np.random.default_rng(seed)
-    return np.c_[rng.uniform(0.45, 0.85, n), rng.uniform(0.45, 0.85, n), rng.uniform(7.0, 16.0, n)]
 
 
 def test_exact_jacobian_against_central_differences(obj):
@@ -126,26 +117,6 @@ def test_module_and_w0_coefficient_both_move_w0():
         "optimise.variables.gear.module=[0.2, 0.5]", "optimise.variables.gear.w0_coefficient=[0.8, 1.2]"]))
     x = np.array([0.6, 0.64, 12.0, 0.4, 1.15])
     assert_gradient(lambda P: o.evaluate(P).F, o.jacobian(x)[0], x, noise=roundoff(o.names), batched=True)
-
-
-TAU = 0.5     # um
-
-
-SMOOTH_DESIGNS = np.array([[0.62, 0.62, 11.8],      # runs into the CS by 3 um: an end of engagement
-                    [0.5, 0.8, 14.0],        # 14.8 um of clearance at a dip beyond the exit wall
-                    [0.7, 0.55, 9.5]])
-
-
-def objectives(tau):
-    cfg = hdopt.load_config(REPO / "configs" / "seed_base.yaml",
-                            ["optimise.objectives=[backlash_max_um, interference_margin_um, backlash_mean_um]",
-                             f"optimise.smoothing_um={tau}"])
-    return hdopt.Objectives(cfg)
-
-
-@pytest.fixture(scope="module")
-def smooth():
-    return objectives(TAU)
 
 
 def test_smooth_jacobian_against_central_differences(smooth):

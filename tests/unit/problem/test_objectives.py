@@ -2,22 +2,13 @@
 
 import numpy as np
 import pytest
+from cases import random_designs
 from conftest import REPO
 
 import hdopt
 from hdopt.engine.analysis import analyse
 from hdopt.metrics import flat_metrics
 from hdopt.problem.objectives import Objectives
-
-
-@pytest.fixture(scope="module")
-def obj():
-    return hdopt.Objectives(hdopt.load_config(REPO / "configs" / "seed_base.yaml"))   # the public path
-
-
-def random_designs(n, seed=5):
-    rng = np.random.default_rng(seed)
-    return np.c_[rng.uniform(0.45, 0.85, n), rng.uniform(0.45, 0.85, n), rng.uniform(7.0, 16.0, n)]
 
 
 def test_names_and_senses_follow_model_section_8(obj):
