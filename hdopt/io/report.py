@@ -93,6 +93,15 @@ def _axis(fig, title: str, row=None, col=None, which="x", **kw):
     getattr(fig, f"update_{which}axes")(title_text=title, row=row, col=col, automargin=True, **kw)
 
 
+def _titled(fig, title: str, x: str, y: str, height: int = 380) -> dict:
+    """A one-panel figure with its axis titles (units in them), its title and its legend inside, as JSON."""
+    _axis(fig, x)
+    _axis(fig, y, which="y")
+    fig.update_layout(height=height, margin=dict(l=70, r=20, t=40, b=50), legend=dict(x=0.01, y=0.99),
+                      title_text=title)
+    return _figure(fig)
+
+
 # -- optimise ------------------------------------------------------------------------------------------------
 def _front_curves(run: dict, front: pd.DataFrame, variables: list[str], progress) -> tuple[str, dict]:
     """{eval_id: {backlash, gap_phi, gap}} (um, deg) of the front designs, from the batched engine on the run's
@@ -215,25 +224,20 @@ def optimise_page(folder: Path, progress) -> dict:
     per_gen = (run.get("hypervolume") or {}).get("per_generation") or []
     hv = go.Figure(go.Scatter(x=[g["generation"] for g in per_gen], y=[g["hv"] for g in per_gen], mode="lines+markers",
                               name="hypervolume", hovertemplate="generation %{x}<br>HV %{y:.5f}<extra></extra>"))
-    _axis(hv, "generation")
-    _axis(hv, "hypervolume (normalised objectives)", which="y")
-    hv.update_layout(height=320, margin=dict(l=70, r=20, t=40, b=50), title_text="Hypervolume per generation",
-                     showlegend=False)
-    figures["hypervolume"] = _figure(hv)
+    hv.update_layout(showlegend=False)
+    figures["hypervolume"] = _titled(hv, "Hypervolume per generation", "generation",
+                                     "hypervolume (normalised objectives)", 320)
     # the detail panel's two figures (filled by the page with the design clicked)
     pair_phi = [j * 360.0 / int(run["config"]["gear"]["z_flexspline"]) for j in
                 range(int(run["config"]["gear"]["z_flexspline"]) // 4 + 1)]
     det_b = go.Figure(go.Bar(x=pair_phi, y=[None] * len(pair_phi), name="backlash",
                              hovertemplate="φ %{x:.2f}°<br>backlash %{y:.3f} µm<extra></extra>"))
-    _axis(det_b, "tooth pair position φ [deg]")
-    _axis(det_b, f"backlash ({prof} CS) [µm]", which="y")
-    det_b.update_layout(height=300, margin=dict(l=70, r=20, t=40, b=50), title_text="Backlash per tooth pair")
     det_g = go.Figure(go.Scatter(x=[], y=[], mode="lines", name="gap",
                                  hovertemplate="φ %{x:.2f}°<br>gap %{y:.4f} µm<extra></extra>"))
-    _axis(det_g, "pose φ [deg]")
-    _axis(det_g, f"gap of the right flank ({prof} CS) [µm]", which="y")
-    det_g.update_layout(height=300, margin=dict(l=70, r=20, t=40, b=50), title_text="Gap over the path")
-    figures["detail-backlash"], figures["detail-gap"] = _figure(det_b), _figure(det_g)
+    figures["detail-backlash"] = _titled(det_b, "Backlash per tooth pair", "tooth pair position φ [deg]",
+                                         f"backlash ({prof} CS) [µm]", 300)
+    figures["detail-gap"] = _titled(det_g, "Gap over the path", "pose φ [deg]",
+                                    f"gap of the right flank ({prof} CS) [µm]", 300)
     # the table of the selected designs
     table_rows = []
     for role, rows in marks.items():
@@ -323,11 +327,7 @@ def analyse_page(folder: Path, progress) -> dict:
         if len(b):
             bf.add_trace(go.Scatter(x=b["phi_deg"], y=b["backlash_um"], mode="lines+markers", name=f"{prof} CS",
                                     hovertemplate="pair j at φ %{x:.2f}°<br>backlash %{y:.3f} µm<extra></extra>"))
-    _axis(bf, "tooth pair position φ [deg]")
-    _axis(bf, "backlash [µm]", which="y")
-    bf.update_layout(height=380, margin=dict(l=70, r=20, t=40, b=50), legend=dict(x=0.01, y=0.99),
-                     title_text="Backlash per tooth pair")
-    figures["backlash"] = _figure(bf)
+    figures["backlash"] = _titled(bf, "Backlash per tooth pair", "tooth pair position φ [deg]", "backlash [µm]")
     if gc is not None:
         gf = go.Figure()
         for prof in PROFILES:
@@ -340,11 +340,8 @@ def analyse_page(folder: Path, progress) -> dict:
                 gf.add_trace(go.Scatter(x=[mp["interference_at_phi_deg"]], y=[mp["interference_margin_um"]],
                                         mode="markers", marker=dict(size=11, symbol="x"), name=f"{prof} margin",
                                         hovertemplate="margin %{y:.4f} µm at φ %{x:.2f}°<extra></extra>"))
-        _axis(gf, "pose φ [deg]")
-        _axis(gf, "gap of the right flank [µm]", which="y")
-        gf.update_layout(height=380, margin=dict(l=70, r=20, t=40, b=50), legend=dict(x=0.01, y=0.99),
-                         title_text="Gap over the path (the margin marked)")
-        figures["gap"] = _figure(gf)
+        figures["gap"] = _titled(gf, "Gap over the path (the margin marked)", "pose φ [deg]",
+                                 "gap of the right flank [µm]")
     facts = [("ρa [mm]", summary["design"]["rho_a"]), ("ρf [mm]", summary["design"]["rho_f"]),
              ("γ [deg]", summary["design"]["gamma_deg"]), ("conjugate length [mm]", m["conjugate_length_mm"]),
              ("secondary length [mm]", m["secondary_length_mm"]), ("blank zone [deg]", m["blank_zone_deg"])]
