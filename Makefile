@@ -6,14 +6,14 @@ PIP    := $(PY) -m pip
 
 .PHONY: demo test bench clean
 
+# --no-compile: the packages' bytecode is written as they are first imported, not all at install (10 s)
 $(VENV)/.base: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
-	$(PIP) install --quiet -e .
+	$(PIP) install --quiet --no-compile -e .
 	touch $@
 
 $(VENV)/.test: $(VENV)/.base
-	$(PIP) install --quiet -e '.[test]'
+	$(PIP) install --quiet --no-compile -e '.[test]'
 	touch $@
 
 # the main job: the Pareto optimisation of the seed's design variables (10,000 evaluations) and its report,

@@ -69,7 +69,11 @@ def _clean(v):
     """JSON-ready: NaN and infinities as null, numpy scalars and arrays as plain numbers and lists."""
     if isinstance(v, dict):
         return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, np.ndarray) and v.dtype.kind == "f" and v.ndim == 1:
+        return [x if math.isfinite(x) else None for x in v.tolist()]
     if isinstance(v, (list, tuple)):
+        if all(type(x) is float for x in v):
+            return [x if math.isfinite(x) else None for x in v]
         return [_clean(x) for x in v]
     if isinstance(v, np.ndarray):
         return _clean(v.tolist())
