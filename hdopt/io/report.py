@@ -119,7 +119,7 @@ def _front_curves(run: dict, front: pd.DataFrame, variables: list[str], progress
     prof = cfg.analysis.cs_profile
     designs = [design_from(sections, dict(zip(keys, (float(front[v].iloc[i]) for v in variables))))
                for i in range(len(front))]
-    out, ids = {}, front["eval_id"].to_numpy()
+    out, ids = {}, front_ids(front)
     progress(f"analysing the {len(front)} front designs again (batched engine)…")
 
     def put(i, j, curves):
@@ -133,6 +133,13 @@ def _front_curves(run: dict, front: pd.DataFrame, variables: list[str], progress
     if errors:
         progress(f"the engine failed on {len(errors)} front designs (no backlash for them): {next(iter(errors.values()))}")
     return prof, out
+
+
+def front_ids(front: pd.DataFrame) -> np.ndarray:
+    """The designs' eval_id; a point the gradient refinement added has none: -1, -2, ... in their order."""
+    ev = front["eval_id"].to_numpy(dtype=float)
+    missing = ~np.isfinite(ev)
+    return np.where(missing, -np.cumsum(missing), np.nan_to_num(ev)).astype(int)
 
 
 def _marks(selected: dict | None, front: pd.DataFrame, reps: pd.DataFrame | None) -> dict[str, list[int]]:
@@ -168,7 +175,7 @@ def optimise_page(folder: Path, progress) -> dict:
         raise ConfigError("pareto.csv", str(folder / "pareto.csv"), "holds no feasible design: there is no front to show")
     prof, curves = _front_curves(run, front, variables, progress)
     progress("drawing…")
-    ids = front["eval_id"].astype(int).to_numpy()
+    ids = front_ids(front)
     custom = np.c_[ids, front[variables].to_numpy(), front[names].to_numpy()]
     marks = _marks(selected, front, reps)
     hover = _hover(names, variables)
@@ -257,6 +264,7 @@ def optimise_page(folder: Path, progress) -> dict:
             "table": {"columns": ["role", "eval_id", *variables, *names],
                       "labels": ["role", "eval_id", *(label(c) for c in (*variables, *names))], "rows": table_rows},
             "front": {"eval_id": ids.tolist(), **{c: front[c].tolist() for c in (*variables, *names)}},
+            "refined": int((ids < 0).sum()),
             "senses": dict(zip(names, senses))}
 
 
@@ -475,7 +483,8 @@ BODIES = {
     "optimise": lambda p: (
         "<div class='row'><div class='main'>" + _divs(p, ["front-matrix"]) + "</div>"
         "<div class='side' id='detail'><h2>Design <span id='detail-id'>—</span></h2>"
-        "<p id='detail-note'>Click a design in the scatter matrix, the 3-D view or the table.</p>"
+        "<p id='detail-note'>Click a design in the scatter matrix, the 3-D view or the table (negative eval_id: a "
+        "point the gradient refinement added).</p>"
         + _divs(p, ["detail-backlash", "detail-gap"]) + "</div></div>"
         + _divs(p, ["front-3d", "parallel", "hypervolume"])
         + "<h2>Selected designs</h2><p>The knee, the ASF choice and the representatives (click a header to sort, "

@@ -2,7 +2,7 @@
 
     from hdopt.refine import refine_front
     res = refine_front(obj, X_front, F_front, bounds, points=3, seed=1, max_iter=30)
-    res.X, res.F, res.G            # (p, 3), (p, k), (p, c): the final point of each solve
+    res.X, res.F, res.G            # (p, v), (p, k), (p, c): the final point of each solve
     res.added                      # (p,) bool: joined the front (dominates its start or is non-dominated)
     res.kkt                        # (p,) first-order optimality residual at the final point (see below)
     res.hv_before, res.hv_after    # hypervolume of the front before and after, normalised (see below)
@@ -69,7 +69,7 @@ _CACHE_SIZE = 8
 
 @dataclass(frozen=True)
 class RefineResult:
-    X: np.ndarray               # (p, 3) final point of each solve (the start where the solve failed)
+    X: np.ndarray               # (p, v) final point of each solve (the start where the solve failed)
     F: np.ndarray               # (p, k) its objectives, metric units and senses of objectives.senses
     G: np.ndarray               # (p, c) its constraints, <= 0 feasible
     kkt: np.ndarray             # (p,) stationarity residual (module docstring); NaN where no solve ended
@@ -77,7 +77,7 @@ class RefineResult:
     hv_after: float             # normalised hypervolume of front_F
     added: np.ndarray           # (p,) bool
     ref_point: np.ndarray       # (k,) reference point used, metric units and senses
-    front_X: np.ndarray         # (q, 3) non-dominated union of the front and the added points
+    front_X: np.ndarray         # (q, v) non-dominated union of the front and the added points
     front_F: np.ndarray         # (q, k)
     start: np.ndarray           # (p,) row of X_front each solve started from
     objective: np.ndarray       # (p,) index of the objective improved
@@ -180,7 +180,7 @@ def _callback(model: _Model, name: str):
             return 1
 
         def get_sparsity_in(self, i):
-            return casadi.Sparsity.dense(3, 1)
+            return casadi.Sparsity.dense(v, 1)
 
         def get_sparsity_out(self, i):
             return casadi.Sparsity.dense(n, 1)
@@ -312,8 +312,8 @@ def refine_front(objectives, X_front, F_front, bounds, points: int, seed: int = 
     """Refine `points` rows of a front by ε-constraint IPOPT solves (module docstring).
 
     objectives: hdopt.Objectives (or anything with names, senses, constraint_names, evaluate, jacobian,
-    constraint_jacobian). X_front (m, 3) rho_a [mm], rho_f [mm], gamma_deg [deg]; F_front (m, k) in the
-    objectives' units and senses. bounds: ((lo, hi),) * 3 in the same units. ref_point: (k,) for the
+    constraint_jacobian). X_front (m, v) in the variables' units (default rho_a [mm], rho_f [mm], gamma_deg [deg]); F_front (m, k) in the
+    objectives' units and senses. bounds: ((lo, hi),) * v in the same units. ref_point: (k,) for the
     hypervolume, units and senses of F (default: worst + 10 % of range). objective: "room", "cycle" or an
     index. start: rows of the front to refine, instead of the farthest-point choice. max_evaluations:
     model evaluations per solve (default 4 max_iter + 10), a bound on IPOPT's backtracking at the edge of

@@ -225,3 +225,17 @@ def test_in_a_browser_a_front_point_tells_its_design_and_a_click_shows_its_backl
         last = int(page.text_content("#selected tbody tr:last-child td:nth-child(2)"))
         assert page.text_content("#detail-id").startswith(f"eval_id {last}")
         assert errors == []
+
+
+def test_points_the_refinement_added_have_negative_ids(folders, tmp_path):
+    """A refined point has no eval_id in pareto.csv: the page numbers them -1, -2, ... and analyses them too."""
+    import shutil
+
+    folder = tmp_path / "refined"
+    shutil.copytree(folders["optimise"], folder)
+    front = pd.read_csv(folder / "pareto.csv")
+    extra = front.tail(1).assign(eval_id=np.nan, source="refine")
+    pd.concat([front, extra], ignore_index=True).to_csv(folder / "pareto.csv", index=False)
+    assert cli("report", folder)[0] == 0
+    data = embedded(folder / "report.html")
+    assert data["front"]["eval_id"][-1] == -1 and data["refined"] == 1 and "-1" in data["curves"]

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import hdopt
+from conftest import REPO
 from hdopt.optimise.refine import (
     RefineResult,
     _farthest_points,
@@ -169,3 +170,15 @@ def test_an_infeasible_start_keeps_its_point():
     res = refine_front(strict, X, F, BOUNDS, points=1, start=[0], max_iter=5)
     assert not res.added[0]
     assert np.array_equal(res.X[0], X[0]) and "kept start" in res.status[0]
+
+
+def test_refinement_over_four_variables_moves_w0_too():
+    """Any continuous key is a variable of the refinement: its exact Jacobian column goes to IPOPT."""
+    cfg = hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", ["optimise.variables.gear.w0_coefficient=[0.8, 1.2]"])
+    obj = hdopt.Objectives(cfg)
+    X = np.array([[0.5, 0.5, 12.0, 1.0], [0.55, 0.5, 13.0, 1.1], [0.5, 0.6, 14.0, 0.95]])
+    ev = obj.evaluate(X)
+    ok = ev.valid & np.all(ev.G <= 0.0, axis=1)
+    res = refine_front(obj, X[ok], ev.F[ok], obj.bounds, points=1, seed=1, max_iter=8)
+    assert res.X.shape == (1, 4) and np.isfinite(res.X).all()
+    assert np.allclose(obj.evaluate(res.X).F, res.F)
