@@ -84,7 +84,7 @@ class Objectives:
         # the CS profiles the objectives and constraints read: the only ones analysed and differentiated
         self._profiles = tuple(sorted({p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}))
         self._model = None
-        self._cache: OrderedDict = OrderedDict()   # the latest analyses (jacobian, the per-design evaluate)
+        self._cache: OrderedDict = OrderedDict()   # the latest analyses (evaluate with backend="analyse")
         self.last_errors: dict = {}                # designs of the last batched call the engine failed on, why
 
     def __getstate__(self):
@@ -105,8 +105,7 @@ class Objectives:
 
     def _analyse(self, x):
         """(analysis, None) or (None, rule); never raises for a bad design. The latest CACHE_SIZE results
-        are kept, so that a jacobian of designs just analysed (a jacobian, or evaluate with
-        backend="analyse") does not analyse them again."""
+        are kept, so that designs evaluated with backend="analyse" again are not analysed again."""
         key = tuple(float(v) for v in x)
         hit = self._cache.get(key)
         if hit is not None:

@@ -47,14 +47,15 @@ def cli(*args, env=None, timeout=600):
 
 
 def optimise(out, overrides=SMALL, *extra, env=None):
-    r = cli("optimise", CONFIG, "--out", out, *sets(overrides), *extra, env=env)
+    # the report has its own tests (test_report.py): these runs skip it
+    r = cli("optimise", CONFIG, "--out", out, *sets(overrides), "--no-report", *extra, env=env)
     assert r.returncode == 0, r.stderr + r.stdout
     return out
 
 
 def popen(out, overrides, *extra):
     return subprocess.Popen([sys.executable, "-m", "hdopt.cli", "optimise", str(CONFIG), "--out", str(out),
-                             *sets(overrides), *extra], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             *sets(overrides), "--no-report", *extra], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def evaluations(out) -> pd.DataFrame:
