@@ -366,13 +366,9 @@ def _write_report(folder: Path) -> Path:
 def report(folder: Path = typer.Argument(..., help="a results folder of hdopt optimise, analyse or study")) -> None:
     """Write FOLDER/report.html: one self-contained interactive page of the folder's results (plotly)."""
     from .io.lock import folder_lock
-    from .io.report import folder_kind
+    from .io.report import report_kind
 
-    if not folder.is_dir():
-        raise ConfigError("DIR", str(folder), "is not a folder")
-    if folder_kind(folder) is None:
-        raise ConfigError("DIR", str(folder), "holds no results of hdopt optimise (pareto.csv, run.json), analyse "
-                                              "(summary.json) or study (study.csv)")
+    report_kind(folder)                       # before the lock: a folder there is no report of is exit 2
     prepare_out(folder, "DIR")
     with folder_lock(folder, "report", "DIR"):
         _write_report(folder)

@@ -234,16 +234,22 @@ CENTRES_KEYS = ("r1", "c1", "e1", "r2", "c2", "e2", "ha", "hf", "mu_s", "mu_t")
 DESIGN_SECTIONS = ("gear", "flexspline", "circular")
 
 
+def with_values(sections: dict[str, dict], values: dict[str, float] | None) -> dict[str, dict]:
+    """The sections' values with `values` ({config key: value}, e.g. "gear.w0_coefficient") in place."""
+    if not values:
+        return sections
+    sections = {k: dict(v) for k, v in sections.items()}
+    for key, v in values.items():
+        sec, name = key.split(".", 1)
+        sections[sec][name] = v
+    return sections
+
+
 def design_from(sections: dict[str, dict], values: dict[str, float] | None = None) -> Design:
     """The Design of the sections' values (`Config.sections`) with `values` ({config key: value}, e.g.
     "gear.w0_coefficient") in place of theirs: the one place where degrees and coefficients become the
     core's millimetres and radians."""
-    if values:
-        sections = {k: dict(v) for k, v in sections.items()}
-        for key, v in values.items():
-            sec, name = key.split(".", 1)
-            sections[sec][name] = v
-    g, f, c = sections["gear"], sections["flexspline"], sections["circular"]
+    g, f, c = (with_values(sections, values)[k] for k in DESIGN_SECTIONS)
     w0 = g["w0"] if g["w0"] is not None else g["w0_coefficient"] * g["module"] * (g["z_circular"] - g["z_flexspline"]) / 2.0
     centres = tuple(f[k] for k in CENTRES_KEYS) if f["construction"] == "centres" else None
     rho_a, rho_f = (f["r1"], f["r2"]) if centres else (f["rho_a"], f["rho_f"])
@@ -265,10 +271,11 @@ DESIGN_FIELDS = {"gear.module": ("m", 1.0), "gear.w0_coefficient": ("w0", None),
                  "circular.addendum": ("ha_c", 1.0), "circular.dedendum": ("hf_c", 1.0)}
 
 
-def design_partials(sections: dict[str, dict], keys) -> dict[str, list[float]]:
+def design_partials(sections: dict[str, dict], keys, values: dict[str, float] | None = None) -> dict[str, list[float]]:
     """{Design field: [d field / d key for each key]} of the fields that the config keys move, at the
-    sections' values (`design_from` is linear in each key but for w0 = w0* m (Zc - Zf) / 2)."""
-    g = sections["gear"]
+    sections' values with `values` in place (`design_from` is linear in each key but for
+    w0 = w0* m (Zc - Zf) / 2)."""
+    g = with_values(sections, values)["gear"]
     half_dz = (g["z_circular"] - g["z_flexspline"]) / 2.0
     out: dict[str, list[float]] = {}
     for j, key in enumerate(keys):

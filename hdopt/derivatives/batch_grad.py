@@ -65,10 +65,10 @@ class BatchGradients:
             return None, None
         return self.m.pose_grads(self.p[g].T, phi1, self.w[g][None, :], self.dw[g])
 
-    def point(self, seg, g, u, phi1):
-        """x, y of flank points u of designs g at poses phi1 (`SymbolicModel.point_at`)."""
+    def point(self, seg, g, u, phi1, which=("x", "y")):
+        """`SymbolicModel.point_at` of flank points u of designs g (on segment seg) at poses phi1."""
         return self.m.point_at(seg, self.p[g].T, self.turns[g].T, u[None, :], phi1, self.b.kin(phi1, g),
-                               self.pose_motion(g, phi1)[0], ("x", "y"))
+                               self.pose_motion(g, phi1)[0], which)
 
     def phi_grads(self, g, phi1, dphi1):
         """d phi/dp (N, n) of poses phi1 of designs g that move by dphi1 (N, n): phi(phi1) moves with the
@@ -77,12 +77,22 @@ class BatchGradients:
         return out if not self.moves else out + self.pose_motion(g, phi1)[1]
 
     def point_partials(self, d, u, phi1):
-        """(R, th, dR/dp, dth/dp, dR/du, dth/du, dR/dphi1, dth/dphi1) of flank points u of designs d at poses
-        phi1 (`point_partials`)."""
+        """R, theta of flank points u of designs d at poses phi1 and their partial derivatives from the
+        point graphs: (R, th, dR/dp (N, n), dth/dp (N, n) at fixed u, dR/du, dth/du, dR/dphi1, dth/dphi1)."""
+        phi1, u = np.asarray(phi1, float), np.asarray(u, float)
         seg = np.where(u <= self.b.T["l1"][d], 0, np.where(u <= self.b.T["l2"][d], 1, 2))
-        return point_partials(self.m, seg, u, phi1, lambda m: (self.p[d[m]].T, self.turns[d[m]].T,
-                                                               self.b.kin(phi1[m], d[m]),
-                                                               self.pose_motion(d[m], phi1[m])[0]))
+        N, n = len(u), self.n
+        out = [np.zeros(N), np.zeros(N), np.zeros((N, n)), np.zeros((N, n))] + [np.zeros(N) for _ in range(4)]
+        for k in range(3):
+            m = np.nonzero(seg == k)[0]
+            if m.size == 0:
+                continue
+            pt = self.point(k, d[m], u[m], phi1[m], ("R", "theta"))
+            out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
+            out[2][m], out[3][m] = blocks(pt["dR_dp"], n)[:, 0], blocks(pt["dtheta_dp"], n)[:, 0]
+            for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):
+                out[4 + i][m] = np.ravel(pt[key])
+        return tuple(out)
 
     # -- the contact pieces' ends, the zones ---------------------------------------------------------------------
     def piece_ends(self):
@@ -484,31 +494,10 @@ class BatchGradients:
 
 
 # -- the pieces the derivatives are made of ------------------------------------------------------------------------
-def point_partials(model, seg, u, phi1, design):
-    """R, theta of flank points u[i] (on segments seg[i]) at poses phi1[i] and their partial derivatives
-    from the CasADi point graphs: (R, th, dR/dp (n, np), dth/dp (n, np) at fixed u, dR/du, dth/du,
-    dR/dphi1, dth/dphi1). design(m) gives (p, turns, kin, dpose) of the points m (`SymbolicModel.point_at`;
-    kin and dpose may be None)."""
-    phi1, u = np.asarray(phi1, float), np.asarray(u, float)
-    n, w = len(u), model.n
-    out = [np.zeros(n), np.zeros(n), np.zeros((n, w)), np.zeros((n, w))] + [np.zeros(n) for _ in range(4)]
-    for k in range(3):
-        m = np.nonzero(seg == k)[0]
-        if m.size == 0:
-            continue
-        p, turns, kin, dpose = design(m)
-        pt = model.point_at(k, p, turns, u[m][None, :], phi1[m], kin, dpose)
-        out[0][m], out[1][m] = np.ravel(pt["R"]), np.ravel(pt["theta"])
-        out[2][m], out[3][m] = blocks(pt["dR_dp"], w)[:, 0], blocks(pt["dtheta_dp"], w)[:, 0]
-        for i, key in enumerate(("dR_du", "dtheta_du", "dR_dphi1", "dtheta_dphi1")):
-            out[4 + i][m] = np.ravel(pt[key])
-    return tuple(out)
-
-
 def active_gap_grads(partials, span, du_held, cs_theta, r_c, d_span, d_rc):
     """gap_R (mm) at the active points of `gap.fitted_gap`, with its d/dp (n, np) and d/dphi1.
 
-    partials: `point_partials` of the points; span: where the point is a crossing of an end of the CS
+    partials: `BatchGradients.point_partials` of the points; span: where the point is a crossing of an end of the CS
     span (u moves so that R stays there - at the end, which moves by d_span (n, np) - with the design and
     the pose); elsewhere the point moves by du_held (n, np): it is held (a stationary point: envelope) or
     moves with its flank end. cs_theta(R): theta_CS, d theta/dp at fixed R, d theta/dR. r_c (n,) moves by

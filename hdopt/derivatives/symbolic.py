@@ -150,7 +150,7 @@ class SymbolicModel:
                         np.vstack([np.ravel(k.rho), np.ravel(k.g), np.ravel(k.beta)]))
         rates = np.vstack([np.ravel(k.drho), np.ravel(k.dg), np.ravel(k.dbeta)])     # (3, N)
         for name in which:
-            dpo = blocks3(out[f"d{name}_dpose"])                                       # (N, 3)
+            dpo = blocks(out[f"d{name}_dpose"], 3)[:, 0]                               # (N, 3)
             out[f"d{name}_dphi1"] = np.sum(dpo * rates.T, axis=1)[None, :]
             if dpose is not None:
                 out[f"d{name}_dp"] = (blocks(out[f"d{name}_dp"], self.n)[:, 0]
@@ -188,11 +188,6 @@ class SymbolicModel:
 
 CALL_BLOCK = 1024
 POINT_OUTPUTS = (("R", "theta"), ("x", "y"))      # the point graphs' outputs: what the gap, the CS points read
-
-
-def blocks3(arr) -> np.ndarray:
-    """A mapped (1, 3 n) Jacobian row as (n, 3)."""
-    return np.asarray(arr).reshape(-1, 3)
 
 
 def blocks(arr, width: int) -> np.ndarray:

@@ -154,9 +154,10 @@ class Shared:
         return self._index[key]
 
 
-def _stack(kins, rows) -> Kinematics:
-    """Kinematics of rows (n,) of the per-wave kinematics kins, one row a design: (n, poses)."""
-    return Kinematics(*(None if kins[0][f] is None else np.stack([k[f] for k in kins])[rows]
+def _stack(kins, index) -> Kinematics:
+    """The per-wave kinematics kins stacked (wave, poses), at index: the waves of some designs (their rows,
+    each (poses,)), or (waves, pose indices) (one pose each)."""
+    return Kinematics(*(None if kins[0][f] is None else np.stack([k[f] for k in kins])[index]
                         for f in range(len(Kinematics._fields))))
 
 
@@ -191,24 +192,23 @@ class Batch:
     def kin(self, x, gid, pose: bool = True) -> Kinematics:
         """The kinematics at poses x of the designs gid (broadcast together): each its own wave generator."""
         x = np.asarray(x, dtype=float)
-        if self.one_wave:
-            return self.wave.kinematics(x, pose=pose)
         return self.waves_of(gid, x.shape).kinematics(x, pose=pose)
 
     def phi(self, x, gid):
         """phi(phi1) at x of the designs gid (broadcast together)."""
         x = np.asarray(x, dtype=float)
-        if self.one_wave:
-            return self.wave.phi_of_phi1(x)
         return self.waves_of(gid, x.shape).phi_of_phi1(x)
 
     def dphi(self, x, gid):
         """d phi / d phi1 at x of the designs gid (broadcast together)."""
         x = np.asarray(x, dtype=float)
-        return (self.wave if self.one_wave else self.waves_of(gid, x.shape)).dphi_dphi1(x)
+        return self.waves_of(gid, x.shape).dphi_dphi1(x)
 
     def waves_of(self, gid, shape):
-        """One wave generator whose parameters are arrays of `shape`, each element that of design gid's."""
+        """The wave generator of the designs gid at elements of `shape`: the batch's one, where it has one;
+        else one whose parameters are arrays of `shape`, each element that of design gid's."""
+        if self.one_wave:
+            return self.wave
         w = np.broadcast_to(self.widx[gid], shape)
         return dataclasses.replace(self.sh.waves[0], **{name: v[w] for name, v in self.sh.wave_parameters().items()})
 
@@ -216,9 +216,7 @@ class Batch:
         """The shared kinematics kins (per wave) of designs rows at pose indices pose."""
         if self.one_wave:
             return _take(kins[self.widx[0]] if self.nd else kins[0], pose)
-        w = self.widx[rows]
-        return Kinematics(*(None if kins[0][f] is None else np.stack([k[f] for k in kins])[w, pose]
-                            for f in range(len(Kinematics._fields))))
+        return _stack(kins, (self.widx[rows], pose))
 
     def pair_phi1(self, rows, pose):
         """phi1 of the tooth pairs' poses (j, then -j) of designs rows at pair indices pose."""

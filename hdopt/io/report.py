@@ -42,6 +42,17 @@ def folder_kind(folder: Path) -> str | None:
     return None
 
 
+def report_kind(folder: Path) -> str:
+    """`folder_kind` of a folder there is a report of; ConfigError (DIR, the rule) otherwise."""
+    if not folder.is_dir():
+        raise ConfigError("DIR", str(folder), "is not a folder")
+    kind = folder_kind(folder)
+    if kind is None:
+        raise ConfigError("DIR", str(folder), "holds no results of hdopt optimise (pareto.csv, run.json), analyse "
+                                              "(summary.json) or study (study.csv)")
+    return kind
+
+
 def label(name: str) -> str:
     """An axis title with its unit: a metric's (`metrics.METRIC`), a variable's."""
     if name in VARIABLE_LABELS:
@@ -107,18 +118,16 @@ def _titled(fig, title: str, x: str, y: str, height: int = 380) -> dict:
 
 
 # -- optimise ------------------------------------------------------------------------------------------------
-def _front_curves(run: dict, front: pd.DataFrame, variables: list[str], progress) -> tuple[str, dict]:
+def _front_curves(run: dict, front: pd.DataFrame, progress) -> tuple[str, dict]:
     """{eval_id: {backlash, gap_phi, gap}} (um, deg) of the front designs, from the batched engine on the run's
     config, against the CS profile its objectives read."""
-    from ..config import design_from, load_config
+    from ..config import load_config
     from ..engine.batch import CHUNK, drive
+    from ..problem.objectives import Objectives
 
-    cfg = load_config(run["config"])
-    keys = [key for key, _ in cfg.variables().values()]
-    sections = cfg.sections()
-    prof = cfg.analysis.cs_profile
-    designs = [design_from(sections, dict(zip(keys, (float(front[v].iloc[i]) for v in variables))))
-               for i in range(len(front))]
+    obj = Objectives(load_config(run["config"]))
+    prof = obj.cfg.analysis.cs_profile
+    designs = [obj.design(x) for x in front[obj.variables].to_numpy()]
     out, ids = {}, front_ids(front)
     progress(f"analysing the {len(front)} front designs again (batched engine)…")
 
@@ -128,7 +137,7 @@ def _front_curves(run: dict, front: pd.DataFrame, variables: list[str], progress
             out[int(ids[i])] = {"backlash": np.round(c["backlash"] * 1e3, 5),
                                 "gap_phi": np.round(np.degrees(c["gap_phi"]), 5), "gap": np.round(c["gap"] * 1e3, 5)}
 
-    errors = drive(cfg.numerics(), designs, CHUNK, [None] * len(designs), lambda b, res: res["curves"], put,
+    errors = drive(obj.numerics, designs, CHUNK, [None] * len(designs), lambda b, res: res["curves"], put,
                    profiles=(prof,), curves=True)
     if errors:
         progress(f"the engine failed on {len(errors)} front designs (no backlash for them): {next(iter(errors.values()))}")
@@ -173,7 +182,7 @@ def optimise_page(folder: Path, progress) -> dict:
     variables = list(run.get("variables") or ("rho_a", "rho_f", "gamma_deg"))
     if front.empty:
         raise ConfigError("pareto.csv", str(folder / "pareto.csv"), "holds no feasible design: there is no front to show")
-    prof, curves = _front_curves(run, front, variables, progress)
+    prof, curves = _front_curves(run, front, progress)
     progress("drawing…")
     ids = front_ids(front)
     custom = np.c_[ids, front[variables].to_numpy(), front[names].to_numpy()]
@@ -447,12 +456,7 @@ def write_report(folder: str | Path, progress=lambda message: None) -> Path:
     import plotly.offline
 
     folder = Path(folder)
-    if not folder.is_dir():
-        raise ConfigError("DIR", str(folder), "is not a folder")
-    kind = folder_kind(folder)
-    if kind is None:
-        raise ConfigError("DIR", str(folder), "holds no results of hdopt optimise (pareto.csv, run.json), analyse "
-                                              "(summary.json) or study (study.csv)")
+    kind = report_kind(folder)
     progress(f"reading the {kind} folder…")
     page = {"optimise": optimise_page, "analyse": analyse_page, "study": study_page}[kind](folder, progress)
     progress("writing report.html…")

@@ -98,10 +98,15 @@ class NeutralCurve:
 
     def perimeter_excess(self, xp=np, nodes: int = 256):
         """perimeter / (2 pi) - r_m, zero on an inextensible curve: the trapezoid rule, exact to rounding
-        for this periodic, analytic integrand; in any namespace (the derivatives of the free constant)."""
+        for this periodic, analytic integrand; in any namespace (another one: a sum over the nodes, for
+        the derivatives of the free constant)."""
+        t = np.linspace(0.0, 2.0 * math.pi, nodes + 1)[:-1]
+        if xp is np:
+            rho, drho, _ = self.radius(t)
+            return float(np.mean(np.hypot(rho, drho))) - self.r_m
         total = 0.0
-        for k in range(nodes):
-            rho, drho, _ = self.radius(2.0 * math.pi * k / nodes, xp)
+        for tk in t:
+            rho, drho, _ = self.radius(float(tk), xp)
             total = total + xp.sqrt(rho * rho + drho * drho)
         return total / nodes - self.r_m
 
@@ -179,11 +184,9 @@ class CosineWave(NeutralCurve):
     @classmethod
     def from_design(cls, d: Design) -> "CosineWave":
         r_m, w0 = d.r_m, d.w0
-        t = np.linspace(0.0, 2.0 * math.pi, 4097)[:-1]       # trapezoid rule: exact for a periodic integrand
 
         def excess(e):
-            r0 = r_m + w0 - e
-            return float(np.mean(np.hypot(r0 + e * np.cos(2 * t), 2 * e * np.sin(2 * t)))) - r_m
+            return cls(r_m=r_m, r0=r_m + w0 - e, e=e, ratio=d.z_f / d.z_c).perimeter_excess(nodes=4096)
 
         # rho > 0 needs e < (r_m + w0) / 2. The perimeter falls from 2 pi (r_m + w0) as e grows, then the
         # ripples lengthen it again: the first e where it equals 2 pi r_m, if there is one, is the curve

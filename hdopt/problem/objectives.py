@@ -225,8 +225,8 @@ class Objectives:
     def jacobian(self, X, backend: str = "batch") -> np.ndarray:
         """(n, k, v): dF/d(variables) in their config units (rho_a [mm], rho_f [mm], gamma_deg [deg], and any
         other continuous key's: a coefficient, mm); NaN rows for invalid designs.
-        backend "batch": all designs at once (`derivatives.batch_grad`); "analyse": design by design
-        from each design's `analyse` (the same derivatives; the flexspline tooth's variables only)."""
+        backend "batch": all designs at once (`derivatives.batch_grad`); "analyse": each design a batch of
+        one (the same derivatives: no design's depend on the others in its batch)."""
         return self._jacobian(X, self._keys, [1.0] * len(self._keys), backend)
 
     def constraint_jacobian(self, X, backend: str = "batch") -> np.ndarray:
@@ -253,11 +253,8 @@ class Objectives:
         D = np.zeros((len(X), len(fields), len(self.variables)))
         for i, x in enumerate(X):
             if np.all(np.isfinite(x)):
-                here = {k: {**v} for k, v in self._sections.items()}
-                for key, v in zip(self._var_keys, x):
-                    sec, name = key.split(".", 1)
-                    here[sec][name] = float(v)
-                for f, rates in design_partials(here, self._var_keys).items():
+                values = dict(zip(self._var_keys, (float(v) for v in x)))
+                for f, rates in design_partials(self._sections, self._var_keys, values).items():
                     D[i, fields.index(f)] = rates
         return np.einsum("nkf,nfv->nkv", J, D) * np.asarray(signs, dtype=float)[None, :, None]
 
