@@ -115,3 +115,20 @@ def flat_metrics(a) -> dict[str, float]:
     out["fitted_cs_max_dev_um"] = f["max_dev_um"] if f else math.nan
     out["cs_undercut"] = float(m["cs_undercut"])
     return out
+
+
+VARIABLE_LABELS = {"rho_a": "ρa [mm]", "rho_f": "ρf [mm]", "gamma_deg": "γ [deg]"}
+
+
+def metric_label(name: str, sense: str | None = None) -> str:
+    """'backlash_mean_um' -> 'backlash mean [µm] ↓' (the arrow: the better direction)."""
+    units = {"_um": "µm", "_mm": "mm", "_deg": "deg"}
+    unit = next((u for suffix, u in units.items() if name.endswith(suffix)), None)
+    words = name[: -len(next(s for s in units if name.endswith(s)))] if unit else name
+    label = words.replace("_", " ") + (f" [{unit}]" if unit else "")
+    return label + {"min": " ↓", "max": " ↑"}.get(sense, "")
+
+
+def axis_label(name: str, sense: str | None = None) -> str:
+    """An axis title with its unit: a default variable's (`VARIABLE_LABELS`), a metric's (`metric_label`)."""
+    return VARIABLE_LABELS.get(name) or metric_label(name, sense)

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..engine.analysis import Analysis
+from ..metrics import VARIABLE_LABELS, metric_label
 from ..model.wave import to_s2
 from .results import atomic_write
 
@@ -231,19 +232,9 @@ def write_study_figures(df, out) -> list[Path]:
 
 # ------------------------------------------------------------------------------ optimisation fronts
 OPTIMISE_FIGURES = ("pareto_scatter.png", "pareto_parallel.png")
-VARIABLE_LABELS = {"rho_a": "ρa [mm]", "rho_f": "ρf [mm]", "gamma_deg": "γ [deg]"}
 DEFAULT_VARIABLES = ("rho_a", "rho_f", "gamma_deg")
 MARKS = {"knee": ("*", "#c0392b", "knee (high trade-off)"), "asf": ("D", "#27ae60", "ASF choice (weights)")}
 REPRESENTATIVE = ("o", "#e67e22", "representative designs (representatives.csv)")
-
-
-def metric_label(name: str, sense: str | None = None) -> str:
-    """'backlash_mean_um' -> 'backlash mean [µm] ↓' (the arrow: the better direction)."""
-    units = {"_um": "µm", "_mm": "mm", "_deg": "deg"}
-    unit = next((u for suffix, u in units.items() if name.endswith(suffix)), None)
-    words = name[: -len(next(s for s in units if name.endswith(s)))] if unit else name
-    label = words.replace("_", " ") + (f" [{unit}]" if unit else "")
-    return label + {"min": " ↓", "max": " ↑"}.get(sense, "")
 
 
 def _selected_rows(selected: dict | None) -> dict:

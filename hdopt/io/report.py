@@ -22,13 +22,13 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError
-from ..metrics import METRIC, PROFILES
+from ..metrics import METRIC, PROFILES, VARIABLE_LABELS
+from ..metrics import axis_label as label
 
 KINDS = ("optimise", "analyse", "study")
 REPORT = "report.html"
 SYMBOLS = {"knee": "star", "asf": "diamond", "representative": "square"}
 MARK_COLOURS = {"knee": "#d62728", "asf": "#ff7f0e", "representative": "#2ca02c"}
-VARIABLE_LABELS = {"rho_a": "ρa [mm]", "rho_f": "ρf [mm]", "gamma_deg": "γ [deg]"}
 
 
 def folder_kind(folder: Path) -> str | None:
@@ -51,22 +51,6 @@ def report_kind(folder: Path) -> str:
         raise ConfigError("DIR", str(folder), "holds no results of hdopt optimise (pareto.csv, run.json), analyse "
                                               "(summary.json) or study (study.csv)")
     return kind
-
-
-def label(name: str) -> str:
-    """An axis title with its unit: a metric's (`metrics.METRIC`), a variable's."""
-    if name in VARIABLE_LABELS:
-        return VARIABLE_LABELS[name]
-    base, prof = name, None
-    for p in PROFILES:
-        if name.startswith(p + "_") and name[len(p) + 1:] in METRIC:
-            base, prof = name[len(p) + 1:], p
-    m = METRIC.get(base)
-    text = base.removesuffix(f"_{m.unit}") if m is not None and m.unit else base
-    text = text.replace("_", " ")
-    if prof:
-        text = f"{prof} {text}"
-    return f"{text} [{m.unit.replace('um', 'µm')}]" if m is not None and m.unit else text
 
 
 def _read_json(path: Path) -> dict:
