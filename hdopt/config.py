@@ -7,6 +7,7 @@ raises `ConfigError` naming the key, the value and the rule.
 from __future__ import annotations
 
 import copy
+import json
 import math
 import os
 import re
@@ -17,7 +18,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from .errors import ConfigError
-from .metrics import DEFAULT_CONSTRAINTS, DEFAULT_OBJECTIVES, SENSES
+from .metrics import DEFAULT_CONSTRAINTS, DEFAULT_OBJECTIVES, SENSES, split_percentile
 from .model.design import Design
 
 if TYPE_CHECKING:                      # the core loads when a config is turned into numerics, not to read one
@@ -61,15 +62,37 @@ class FlexsplineConfig(_Section):
     hf: float | None = Field(None, gt=0.0, le=100.0, description="centres: dedendum, mm")
     mu_s: float | None = Field(None, gt=0.0, le=1.0, description="centres: rim s = mu_s m Zf")
     mu_t: float | None = Field(None, gt=0.0, lt=2.0, description="centres: t = mu_t s")
+    flank_offset_um: float = Field(0.0, ge=-1000.0, le=1000.0,
+                                   description="normal offset of the whole flank, um (+: material added, less clearance)")
+
+
+class ArcConfig(_Section):
+    radius: float = Field(gt=0.0, le=10000.0, description="mm")
+    centre: list[float] = Field(min_length=2, max_length=2, description="[x2, y2] in S2, mm")
+
+
+class GivenCSConfig(_Section):
+    concave: ArcConfig = Field(description="the CS concave arc (the one the FS convex arc meshes with)")
+    convex: ArcConfig = Field(description="the CS convex arc (the one the FS concave arc meshes with)")
 
 
 class CircularConfig(_Section):
     addendum: float = Field(0.6, gt=0.0, le=3.0, description="ha_c*: CS tip circle r_c - ha_c* m")
     dedendum: float = Field(0.8, gt=0.0, le=3.0, description="hf_c*: CS root circle r_c + hf_c* m")
+    flank_offset_um: float = Field(0.0, ge=-1000.0, le=1000.0,
+                                   description="normal offset of the double-arc CS flanks, um (+: material removed, "
+                                               "more clearance); the conjugate CS is the theoretical one, not offset")
+    profile: Literal["generated", "given"] = Field(
+        "generated", description="generated: the conjugate and fitted CS of this flexspline; given: also an existing CS")
+    given: GivenCSConfig | None = Field(None, description="profile: given: the two arcs of the CS right flank (S2)")
+    given_from: str | None = Field(None, min_length=1,
+                                   description="profile: given: the fitted_cs of this summary.json (instead of given)")
+    given_source: str | None = Field(None, description="where circular.given came from (set by given_from)")
 
 
 class AnalysisConfig(_Section):
-    cs_profile: Literal["conjugate", "fitted"] = Field("fitted", description="CS profile the objectives use")
+    cs_profile: Literal["conjugate", "fitted", "given"] = Field(
+        "fitted", description="CS profile the objectives use (default given where circular.profile is given)")
     contact_tolerance_um: float = Field(1.0, gt=0.0, le=1000.0,
                                         description="a secondary contact this close to the conjugate CS carries load; "
                                                     "a gap this far above the contact's is a wall of the contact basin")
@@ -162,8 +185,7 @@ class OptimiseConfig(_Section):
         if not names:
             raise ValueError("at least one objective is needed")
         for n in names:
-            if n not in SENSES:
-                raise ValueError(f"unknown metric '{n}' (known: {', '.join(SENSES)})")
+            _known_metric(n)
         if len(set(names)) != len(names):
             raise ValueError("an objective is named twice")
         return names
@@ -172,9 +194,19 @@ class OptimiseConfig(_Section):
     @classmethod
     def _known_constraints(cls, items: dict[str, float]) -> dict[str, float]:
         for n in items:
-            if n not in SENSES:
-                raise ValueError(f"unknown metric '{n}' (known: {', '.join(SENSES)})")
+            _known_metric(n)
         return items
+
+
+def _known_metric(name: str) -> None:
+    """ValueError unless name is a metric an objective may use, or one with a percentile (`x@p5`)."""
+    try:
+        base, q = split_percentile(name)
+    except ValueError as exc:
+        raise ValueError(str(exc)) from None
+    if base not in SENSES:
+        raise ValueError(f"unknown metric '{base}' (known: {', '.join(SENSES)}; any of them with a percentile of "
+                         f"the tolerance model, e.g. least_gap_um@p1)")
 
 
 class StudyBase(_Section):
@@ -189,6 +221,27 @@ class StudyConfig(_Section):
         default_factory=dict, description="values of each variable, swept alone (each inside the variable's range)")
 
 
+class Spread(_Section):
+    """The distribution of one toleranced key about its nominal value (MODEL.md §11), in the key's unit."""
+
+    sd: float | None = Field(None, ge=0.0, description="normal, with this standard deviation")
+    plus_minus: float | None = Field(None, ge=0.0, description="uniform on nominal +- this")
+
+    def sigma(self) -> float:
+        """The standard deviation (a uniform's: h / sqrt 3)."""
+        return self.sd if self.sd is not None else self.plus_minus / math.sqrt(3.0)
+
+
+class ToleranceConfig(_Section):
+    samples: int = Field(2000, ge=2, le=10_000_000, description="Monte Carlo samples")
+    seed: int = Field(1, ge=0, le=2**32 - 1, description="random seed (same seed, same samples)")
+    cs: Literal["nominal", "given"] = Field(
+        "nominal", description="the fixed CS the samples mesh with: the nominal design's fitted CS, or circular.given")
+    parameters: dict[str, Spread] = Field(
+        default_factory=dict, description="{config key: {sd: s} | {plus_minus: h}}: any continuous key, in its unit "
+                                          "(rho_a, rho_f, gamma_deg stand for their flexspline keys)")
+
+
 class Config(_Section):
     gear: GearConfig = GearConfig()
     flexspline: FlexsplineConfig = FlexsplineConfig()
@@ -196,6 +249,12 @@ class Config(_Section):
     analysis: AnalysisConfig = AnalysisConfig()
     optimise: OptimiseConfig = OptimiseConfig()
     study: StudyConfig = StudyConfig()
+    tolerance: ToleranceConfig = ToleranceConfig()
+
+    def tolerances(self) -> dict[str, tuple[str, float]]:
+        """{name as written: (config key, standard deviation)} of the tolerance model, in order."""
+        return {name: (SHORT_VARIABLES.get(name, name), spread.sigma())
+                for name, spread in self.tolerance.parameters.items()}
 
     def study_base(self) -> dict:
         b = self.study.base
@@ -253,11 +312,16 @@ def design_from(sections: dict[str, dict], values: dict[str, float] | None = Non
     w0 = g["w0"] if g["w0"] is not None else g["w0_coefficient"] * g["module"] * (g["z_circular"] - g["z_flexspline"]) / 2.0
     centres = tuple(f[k] for k in CENTRES_KEYS) if f["construction"] == "centres" else None
     rho_a, rho_f = (f["r1"], f["r2"]) if centres else (f["rho_a"], f["rho_f"])
+    given = c.get("given") if c.get("profile") == "given" else None
+    given_cs = None if given is None else (*given["concave"]["centre"], given["concave"]["radius"],
+                                           *given["convex"]["centre"], given["convex"]["radius"])
     return Design(m=g["module"], z_f=g["z_flexspline"], z_c=g["z_circular"], w0=w0,
                   ha=f["addendum"], hf=f["dedendum"], ks=f["thickness_ratio"], tb=f["tangent_above"],
                   tc=f["tangent_below"], rim=f["rim"], ha_c=c["addendum"], hf_c=c["dedendum"],
                   rho_a=rho_a, rho_f=rho_f, gamma=math.radians(f["gamma_deg"]),
-                  wave_generator=g["wave_generator"], kinematics=g["kinematics"], centres=centres)
+                  wave_generator=g["wave_generator"], kinematics=g["kinematics"], centres=centres,
+                  fs_offset=f.get("flank_offset_um", 0.0) * 1e-3, cs_offset=c.get("flank_offset_um", 0.0) * 1e-3,
+                  given_cs=given_cs)
 
 
 # the Design field each continuous key sets, and d field / d value (the module also moves w0 when w0 is a
@@ -268,7 +332,8 @@ DESIGN_FIELDS = {"gear.module": ("m", 1.0), "gear.w0_coefficient": ("w0", None),
                  "flexspline.tangent_below": ("tc", 1.0), "flexspline.rim": ("rim", 1.0),
                  "flexspline.rho_a": ("rho_a", 1.0), "flexspline.rho_f": ("rho_f", 1.0),
                  "flexspline.gamma_deg": ("gamma", math.pi / 180.0),
-                 "circular.addendum": ("ha_c", 1.0), "circular.dedendum": ("hf_c", 1.0)}
+                 "circular.addendum": ("ha_c", 1.0), "circular.dedendum": ("hf_c", 1.0),
+                 "flexspline.flank_offset_um": ("fs_offset", 1e-3), "circular.flank_offset_um": ("cs_offset", 1e-3)}
 
 
 def design_partials(sections: dict[str, dict], keys, values: dict[str, float] | None = None) -> dict[str, list[float]]:
@@ -312,33 +377,94 @@ def _field_range(model: type[BaseModel], name: str) -> tuple[str, float, float, 
     return left, lo, hi, right
 
 
+def _design_key(section: str, name: str, value, seen: dict) -> str:
+    """The config key a variable or a toleranced parameter names (short names stand for their flexspline
+    keys): a continuous design key, named once in `section`; else ConfigError."""
+    keys = continuous_keys()
+    where = f"{section}.{name}"
+    key = SHORT_VARIABLES.get(name, name)
+    if key not in keys:
+        allowed = ", ".join([*SHORT_VARIABLES, *(k for k in keys if k not in SHORT_VARIABLES.values())])
+        sec, _, field = key.partition(".")
+        known = sec in DESIGN_SECTIONS and field in Config.model_fields[sec].annotation.model_fields
+        what = "is not a continuous design key (a whole number, a choice or a text)" if known else \
+            "is not a continuous design key"
+        raise ConfigError(where, value, f"{what} (allowed: {allowed})")
+    if key in seen:
+        raise ConfigError(where, value, f"names the same key as {section}.{seen[key]}")
+    seen[key] = name
+    return key
+
+
+def _w0_checks(section: str, seen: dict, values: dict, g: "GearConfig") -> None:
+    """w0 varies as the config gives it: gear.w0 (mm) or gear.w0_coefficient, not the other."""
+    if "gear.w0_coefficient" in seen and g.w0 is not None:
+        raise ConfigError(f"{section}.{seen['gear.w0_coefficient']}", values[seen["gear.w0_coefficient"]],
+                          "the config gives gear.w0 (mm), which w0_coefficient does not change: vary gear.w0")
+    if "gear.w0" in seen and g.w0 is None:
+        raise ConfigError(f"{section}.{seen['gear.w0']}", values[seen["gear.w0"]],
+                          "the config gives gear.w0_coefficient: vary gear.w0_coefficient, or give gear.w0")
+
+
 def _variables_checks(cfg: "Config") -> None:
     """Each variable a continuous design key with [lower < upper] inside the key's range."""
     keys = continuous_keys()
-    seen = {}
+    seen: dict = {}
     for name, b in cfg.optimise.variables.items():
         if b is None:
             continue
         where = f"optimise.variables.{name}"
-        key = SHORT_VARIABLES.get(name, name)
-        if key not in keys:
-            allowed = ", ".join([*SHORT_VARIABLES, *(k for k in keys if k not in SHORT_VARIABLES.values())])
-            raise ConfigError(where, b, f"is not a continuous design key (allowed: {allowed})")
-        if key in seen:
-            raise ConfigError(where, b, f"names the same key as optimise.variables.{seen[key]}")
-        seen[key] = name
+        key = _design_key("optimise.variables", name, b, seen)
         if not b[0] < b[1]:
             raise ConfigError(where, b, f"needs lower < upper, got [{b[0]:g}, {b[1]:g}]")
         left, lo, hi, right = _field_range(*keys[key])
         if not ((b[0] > lo if left == "(" else b[0] >= lo) and (b[1] < hi if right == ")" else b[1] <= hi)):
             raise ConfigError(where, b, f"must lie inside {left}{lo:g}, {hi:g}{right}")
-    g = cfg.gear
-    if "gear.w0_coefficient" in seen and g.w0 is not None:
-        raise ConfigError(f"optimise.variables.{seen['gear.w0_coefficient']}", cfg.optimise.variables[seen["gear.w0_coefficient"]],
-                          "the config gives gear.w0 (mm), which w0_coefficient does not change: vary gear.w0")
-    if "gear.w0" in seen and g.w0 is None:
-        raise ConfigError(f"optimise.variables.{seen['gear.w0']}", cfg.optimise.variables[seen["gear.w0"]],
-                          "the config gives gear.w0_coefficient: vary gear.w0_coefficient, or give gear.w0")
+    _w0_checks("optimise.variables", seen, cfg.optimise.variables, cfg.gear)
+
+
+def _tolerance_checks(cfg: "Config") -> None:
+    """Each toleranced parameter a continuous design key with one distribution; cs: given needs a given CS;
+    robust objectives and constraints need a tolerance model."""
+    t, seen = cfg.tolerance, {}
+    for name, spread in t.parameters.items():
+        _design_key("tolerance.parameters", name, spread.model_dump(exclude_none=True), seen)
+        if (spread.sd is None) == (spread.plus_minus is None):
+            raise ConfigError(f"tolerance.parameters.{name}", spread.model_dump(exclude_none=True),
+                              "give one distribution: {sd: s} (normal) or {plus_minus: h} (uniform)")
+    _w0_checks("tolerance.parameters", seen, {k: v.model_dump(exclude_none=True) for k, v in t.parameters.items()},
+               cfg.gear)
+    if t.cs == "given" and cfg.circular.profile != "given":
+        raise ConfigError("tolerance.cs", t.cs, "needs circular.profile: given (with circular.given or given_from)")
+    robust = [n for n in (*cfg.optimise.objectives, *cfg.optimise.constraints) if split_percentile(n)[1] is not None]
+    if robust and not t.parameters:
+        raise ConfigError("optimise.objectives" if robust[0] in cfg.optimise.objectives else "optimise.constraints",
+                          robust[0], "a percentile needs the tolerance model: give tolerance.parameters")
+
+
+def _circular_checks(cfg: "Config") -> None:
+    """circular.profile: given needs a given CS that makes a flank in the band; the given keys need it."""
+    c = cfg.circular
+    if c.profile == "given" and c.given is None:
+        raise ConfigError("circular.given", None, "circular.profile: given needs circular.given (two arcs: "
+                                                   "concave, convex) or circular.given_from (a summary.json)")
+    if c.profile != "given" and c.given is not None:
+        raise ConfigError("circular.given", c.given.model_dump(), "belongs to circular.profile: given")
+    if cfg.analysis.cs_profile == "given" and c.profile != "given":
+        raise ConfigError("analysis.cs_profile", "given", "needs circular.profile: given (and circular.given)")
+    if c.given is not None:
+        from .errors import InvalidDesign
+        from .model.spline import fitted_from_circles
+
+        d = cfg.design()
+        g = d.given_cs
+        try:
+            fitted_from_circles(None, d.band, g[0:2], g[2], g[3:5], g[5], (0, 0), d.cs_offset)
+        except InvalidDesign as exc:
+            lo, hi = d.band
+            raise ConfigError("circular.given", c.given.model_dump(),
+                              f"is not a double-arc CS flank across the band R = {lo:.6g} ... {hi:.6g} mm "
+                              f"({exc.rule}: {exc.detail})") from None
 
 
 def _study_checks(s: StudyConfig) -> None:
@@ -387,6 +513,8 @@ def _cross_checks(cfg: Config) -> None:
                           f"w0 must be smaller than the neutral radius (w0 = {w0:.4g} mm, r_m = {r_m:.4g} mm)")
     _optimise_checks(cfg.optimise)
     _variables_checks(cfg)
+    _circular_checks(cfg)
+    _tolerance_checks(cfg)
 
 
 def _optimise_checks(o: OptimiseConfig) -> None:
@@ -542,12 +670,53 @@ def load_config(source: str | os.PathLike | dict | Config, overrides: list[str] 
         data = read_yaml(source)
     for item in overrides:
         data = apply_override(data, item)
+    data = _resolve_given(data)
     try:
         cfg = Config.model_validate(data)
     except ValidationError as exc:
         raise _to_config_error(exc, data) from None
     _cross_checks(cfg)
     return cfg
+
+
+def _resolve_given(data: dict) -> dict:
+    """circular.given_from read into circular.given (its source kept in circular.given_source), and
+    analysis.cs_profile given by default where circular.profile is given."""
+    circ = data.get("circular")
+    if not isinstance(circ, dict):
+        return data
+    analysis = data.get("analysis")
+    if circ.get("profile") == "given" and (analysis is None or isinstance(analysis, dict) and "cs_profile" not in analysis):
+        data = {**data, "analysis": {**(analysis or {}), "cs_profile": "given"}}
+    src = circ.get("given_from")
+    if src is None:
+        return data
+    where = "circular.given_from"
+    if circ.get("given") is not None:
+        raise ConfigError(where, src, "give either circular.given or circular.given_from, not both")
+    if not isinstance(src, str) or not src:
+        raise ConfigError(where, src, "must be the path of a summary.json (hdopt analyse)")
+    path = Path(src)
+    if path.is_dir():
+        path = path / "summary.json"
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(where, src, f"'{path}' does not exist (give a summary.json that hdopt analyse wrote)") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(where, src, f"'{path}' is not a readable summary.json ({exc})") from None
+    fitted = summary.get("fitted_cs") if isinstance(summary, dict) else None
+    if not isinstance(fitted, dict):
+        why = (summary.get("fitted_cs_error") or {}).get("rule") if isinstance(summary, dict) else None
+        raise ConfigError(where, src, f"'{path}' has no fitted CS" + (f" (that design's: {why})" if why else
+                                                                       " (is it a summary.json of hdopt analyse?)"))
+    try:
+        given = {arc: {"radius": float(fitted[arc]["radius"]), "centre": [float(v) for v in fitted[arc]["centre"]]}
+                 for arc in ("concave", "convex")}
+    except (KeyError, TypeError, ValueError):
+        raise ConfigError(where, src, f"'{path}': its fitted_cs lacks the concave and convex radius and centre") from None
+    return {**data, "circular": {**{k: v for k, v in circ.items() if k != "given_from"}, "given": given,
+                                 "given_source": str(src)}}
 
 
 def _section_model(ann: Any) -> type[BaseModel] | None:

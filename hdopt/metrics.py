@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 UM_PER_MM = 1e3
 DEG_PER_RAD = 180.0 / math.pi
-PROFILES = ("conjugate", "fitted")
+PROFILES = ("conjugate", "fitted", "given")
+EXACT_PROFILES = ("fitted", "given")          # double circular arcs: the exact gap (MODEL.md §6, §10)
 
 
 @dataclass(frozen=True)
@@ -87,8 +88,25 @@ DEFAULT_OBJECTIVES = ("backlash_mean_um", "backlash_std_um", "interference_margi
 DEFAULT_CONSTRAINTS = {"interference_margin_um": 0.0}      # MODEL.md §8: no interference outside the contact
 
 
+def split_percentile(name: str) -> tuple[str, float | None]:
+    """'least_gap_um@p1' -> ('least_gap_um', 1.0): a metric at a percentile of the tolerance model (MODEL.md
+    §11, by first-order propagation); a plain name -> (name, None). ValueError for a malformed percentile."""
+    base, at, q = name.partition("@")
+    if not at:
+        return name, None
+    try:
+        value = float(q[1:]) if q.startswith("p") else math.nan
+    except ValueError:
+        value = math.nan
+    if not 0.0 < value < 100.0:
+        raise ValueError(f"'{name}': a percentile is written @p followed by a number in (0, 100), e.g. @p1, @p99")
+    return base, value
+
+
 def resolve(name: str, cs_profile: str) -> tuple[str, str | None, str]:
-    """(registry name, profile or None, sense) of a metric name an objective uses; KeyError if unknown."""
+    """(registry name, profile or None, sense) of a metric name an objective uses (a percentile, `x@p5`,
+    that of x); KeyError if unknown."""
+    name = split_percentile(name)[0]
     sense = SENSES[name]
     if name in METRIC:
         return name, (cs_profile if METRIC[name].per_profile else None), sense
@@ -108,7 +126,7 @@ def flat_metrics(a) -> dict[str, float]:
         out[f"conjugate_length_{seg}_mm"] = float(v)
     for p in PROFILES:
         for k in (x.name for x in METRICS if x.per_profile):
-            out[f"{p}_{k}"] = float(m[p][k]) if m[p] is not None else math.nan
+            out[f"{p}_{k}"] = float(m[p][k]) if m.get(p) is not None else math.nan
     f = a.fitted_summary()
     out["fitted_cs_concave_radius"] = f["concave"]["radius"] if f else math.nan
     out["fitted_cs_convex_radius"] = f["convex"]["radius"] if f else math.nan

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..engine.backlash import soft_extreme
 from ..engine.batch import KNOT_TURN, ZONE_KEYS, Batch
-from ..metrics import METRIC, SUMMARY_METRICS
+from ..metrics import EXACT_PROFILES, METRIC, SUMMARY_METRICS
 from ..numerics.intervals import measure_covered
 from ..model.spline import FlankTable
 from .symbolic import blocks, circle_fit_functions, dense, fitted_flank_functions, mapped
@@ -32,10 +32,11 @@ POSE_TOL = 1e-13         # rad: the ends of pose intervals that are one end (`me
 
 
 class BatchGradients:
-    """The derivatives of one recorded batch (`Batch(..., record=True).run()`)."""
+    """The derivatives of one recorded batch (`Batch(..., record=True).run()`); fixed_cs: with the fitted CS
+    held where it is (as a given CS: only its flank offset moves it), the sensitivities of MODEL.md §11."""
 
-    def __init__(self, b: Batch, model):
-        self.b, self.m = b, model
+    def __init__(self, b: Batch, model, fixed_cs: bool = False):
+        self.b, self.m, self.fixed_cs = b, model, fixed_cs
         n = self.n = model.n
         self.p = model.params(b.designs)                                          # (nd, n)
         self.turns = np.array([t.turns for t in b.teeth], dtype=float)          # (nd, 2)
@@ -221,12 +222,22 @@ class BatchGradients:
         return {"gid": g, "seg": seg, "x": c["x2"], "y": c["y2"], "R": R, "th": np.arctan2(x, y), "dP": dP,
                 "dR": dR, "dth": dth}
 
+    def offset_motion(self, dc):
+        """dc (nd, 6, n) of double-arc CS circles with the motion of the CS flank offset added, where it is a
+        parameter (`spline.offset_circles`: R1 + offset, R2 - offset)."""
+        if "cs_offset" in self.m.fields:
+            k = self.m.fields.index("cs_offset")
+            dc = dc.copy()
+            dc[:, 2, k] += 1.0
+            dc[:, 5, k] -= 1.0
+        return dc
+
     def circle_grads(self, pts):
         """dc/dp (nd, 6, n), c = (K1x, K1y, R1, K2x, K2y, R2): the implicit function theorem on each circle
         fit's optimum."""
         b, rec = self.b, self.b.rec
         nd, n = b.nd, self.n
-        C = np.array([t.c if t is not None else (np.nan,) * 6 for t in rec["tables"]])      # (nd, 6)
+        C = rec["circles"]                                                                     # (nd, 6)
         m = np.nonzero(pts["seg"] != 1)[0]
         if m.size == 0:                                   # no design of the batch has a fitted CS
             return np.full((nd, 6, n), np.nan)
@@ -249,10 +260,10 @@ class BatchGradients:
         return dc.reshape(nd, 6, n)
 
     # -- theta_CS(R) with its derivatives ---------------------------------------------------------------------
-    def fitted_theta(self, d, R, dc):
-        """theta_CS(R) of designs d at radii R against the fitted CS, d theta/dp at fixed R (N, n) and
-        d theta/dR."""
-        tabs = self.b.rec["tables"]
+    def fitted_theta(self, prof, d, R, dc):
+        """theta_CS(R) of designs d at radii R against their double-arc CS of profile prof (whose circles
+        move by dc (nd, 6, n)), d theta/dp at fixed R (N, n) and d theta/dR."""
+        tabs = self.b.rec["tables"][prof]
         rt = np.array([tabs[i].r_tangent for i in d]).reshape(-1, 2)
         piece = np.where(R >= rt[:, 0], 0, np.where(R >= rt[:, 1], 1, 2))
         th, dth, dR = np.zeros(len(R)), np.zeros((len(R), self.n)), np.zeros(len(R))
@@ -305,7 +316,7 @@ class BatchGradients:
         at fixed u (the tip end A is u = 0; elsewhere the point is stationary in what it serves)."""
         return np.where((u == self.b.T["l3"][d])[:, None], self.dl[d, 2], 0.0)
 
-    def exact_gap(self, d, phi1, dc, ex=None):
+    def exact_gap(self, prof, d, phi1, dc, ex=None):
         """gap_R (mm) of designs d at poses phi1 against the fitted CS with its d/dp (N, n) and d/dphi1, from
         the active point of `gap.fitted_gap` (ex: as the engine found it; else worked out again): a
         stationary point of the gap along the flank (envelope: held at fixed u), an end of the flank, or a
@@ -313,11 +324,11 @@ class BatchGradients:
         is an angle times r_c, which moves too."""
         b = self.b
         if ex is None:
-            ex = b.fitted_gap(d, b.kin(phi1, d), ("u", "kind"))
+            ex = b.fitted_gap(d, b.kin(phi1, d), ("u", "kind"), prof)
         u = ex["u"]
         span_end = np.where((ex["kind"] == 1)[:, None], self.dgear[d, 1], self.dgear[d, 2])
         return active_gap_grads(self.point_partials(d, u, phi1), ex["kind"] > 0, self.end_motion(d, u),
-                                lambda R: self.fitted_theta(d, R, dc), b.r_c[d], span_end, self.dgear[d, 0])
+                                lambda R: self.fitted_theta(prof, d, R, dc), b.r_c[d], span_end, self.dgear[d, 0])
 
     def samples_at(self, d, phi1, idx):
         """R, theta of the FS flank samples idx of designs d at poses phi1 (they move with l3), with d/dp and
@@ -386,21 +397,21 @@ class BatchGradients:
 
     def gap(self, prof, d, phi1, ctx, ex=None):
         """gap_R (mm), d/dp (N, n), d/dphi1 of designs d at poses phi1 against CS profile prof."""
-        if prof == "fitted":
-            return self.exact_gap(d, phi1, ctx, ex)
+        if prof in EXACT_PROFILES:
+            return self.exact_gap(prof, d, phi1, ctx, ex)
         return self.sampled_gap(d, phi1, ctx)
 
     def edge_pose(self, prof, d, phi1, ctx):
         """d(pose where the common span closes)/dp (N, n): overlap = min(R_fs_max, hi) - max(R_fs_min, lo) = 0;
         the fitted CS spans the band (which moves with the gear set only), the conjugate CS its end points."""
         b, n = self.b, len(d)
-        if prof == "fitted":
-            ex = b.fitted_gap(d, b.kin(phi1, d), ("u_rmin", "u_rmax"))
+        if prof in EXACT_PROFILES:
+            ex = b.fitted_gap(d, b.kin(phi1, d), ("u_rmin", "u_rmax"), prof)
             u = np.r_[ex["u_rmin"], ex["u_rmax"]]
             dd, ph = np.r_[d, d], np.r_[phi1, phi1]
             R, _, Rp, _, Ru, _, Rf, _ = self.point_partials(dd, u, ph)
             dR = Rp + Ru[:, None] * self.end_motion(dd, u)
-            lo, hi, d_lo, d_hi = b.cs_lo[d], b.cs_hi[d], self.dgear[d, 1], self.dgear[d, 2]
+            lo, hi, d_lo, d_hi = b.exact[prof]["lo"][d], b.exact[prof]["hi"][d], self.dgear[d, 1], self.dgear[d, 2]
         else:
             _, _, R_num = b.sampled_active(d, phi1)
             idx = np.r_[np.argmin(R_num, axis=1), np.argmax(R_num, axis=1)]
@@ -433,7 +444,7 @@ class BatchGradients:
         v, g = np.full(len(rows), np.nan), np.full((len(rows), n), np.nan)
         f = np.nonzero(np.isfinite(r["gap"]))[0]
         if f.size:
-            ex = {k: r[k][f] for k in ("u", "kind")} if prof == "fitted" else None
+            ex = {k: r[k][f] for k in ("u", "kind")} if prof in EXACT_PROFILES else None
             v[f], g[f], gf = self.gap(prof, rows[f], phi1[f], ctx, ex)
             if self.moves:                      # a pair sits at a fixed phi: its phi1 moves with the wave
                 _, dphi = self.pose_motion(rows[f], phi1[f])
@@ -482,7 +493,10 @@ class BatchGradients:
         pts = self.cs_points(du)
         ctx = {}
         if "fitted" in self.b.profiles:
-            ctx["fitted"] = self.circle_grads(pts)
+            ctx["fitted"] = self.offset_motion(np.zeros((self.b.nd, 6, self.n)) if self.fixed_cs
+                                               else self.circle_grads(pts))
+        if "given" in self.b.profiles:
+            ctx["given"] = self.offset_motion(np.zeros((self.b.nd, 6, self.n)))
         if "conjugate" in self.b.profiles:
             ctx["conjugate"] = self.conjugate_tables(pts)
         for prof, c in ctx.items():

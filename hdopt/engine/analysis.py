@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidDesign
-from ..metrics import METRIC, UM_PER_MM
+from ..metrics import METRIC, PROFILES, UM_PER_MM
 from ..model.contact import Contacts
 from ..model.design import Design, Numerics
 from ..model.profile import SEGMENTS, FlexsplineTooth
@@ -22,7 +22,7 @@ from .backlash import BacklashResult
 from .batch import Batch, Shared
 from .conjugate import Piece, Zones
 
-CS_PROFILES = ("conjugate", "fitted")
+CS_PROFILES = PROFILES          # conjugate, fitted, given (MODEL.md §6, §10)
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,8 @@ class Analysis:
     fitted_cs: FittedCS | None
     fitted_error: InvalidDesign | None
     backlash: dict[str, BacklashResult | None]
+    given_cs: FittedCS | None = None          # the given CS (circular.profile: given), offset
+    given_error: InvalidDesign | None = None
 
     def metrics(self) -> dict:
         """The metrics of OUTPUTS.md (summary.json's `metrics`), in reported units."""
@@ -53,7 +55,7 @@ class Analysis:
             "contact_poses_deg": math.degrees(z.contact_poses),
             "cs_undercut": self.conjugate_cs.undercut,
         }
-        for name in CS_PROFILES:
+        for name in self.profiles():
             b = self.backlash.get(name)
             if b is None:
                 out[name] = None
@@ -68,10 +70,28 @@ class Analysis:
         return out
 
     def fitted_summary(self) -> dict | None:
-        f = self.fitted_cs
-        if f is None:
-            return None
-        return {
+        return cs_summary(self.fitted_cs)
+
+    def given_summary(self) -> dict | None:
+        """The given CS as meshed (offset), and its signed distances from this flexspline's conjugate CS."""
+        return cs_summary(self.given_cs)
+
+    def profiles(self) -> tuple[str, ...]:
+        """The CS profiles this design is reported against: conjugate, fitted, and given where it has one."""
+        return tuple(p for p in CS_PROFILES if p != "given" or self.design.given_cs is not None)
+
+    def derived(self) -> dict:
+        d, w = self.design, self.wave
+        return {"r_f": d.r_f, "r_c": d.r_c, "r_m": d.r_m, "w0": d.w0, **w.axes(),
+                "gamma_deg": math.degrees(self.tooth.gamma)}
+
+
+def cs_summary(f: FittedCS | None) -> dict | None:
+    """A double-arc CS flank (fitted or given) as summary.json gives it: circles, tangent points, the
+    conjugate points' distances from it (signed: + into the CS material)."""
+    if f is None:
+        return None
+    return {
             "concave": {"radius": f.concave_radius, "centre": list(f.concave_centre)},
             "convex": {"radius": f.convex_radius, "centre": list(f.convex_centre)},
             "max_dev_um": f.max_dev * UM_PER_MM,
@@ -81,22 +101,20 @@ class Analysis:
             "n_fit_points": list(f.n_fit),
         }
 
-    def derived(self) -> dict:
-        d, w = self.design, self.wave
-        return {"r_f": d.r_f, "r_c": d.r_c, "r_m": d.r_m, "w0": d.w0, **w.axes(),
-                "gamma_deg": math.degrees(self.tooth.gamma)}
-
 
 def _deg_or_none(v: float) -> float | None:
     return math.degrees(v) if math.isfinite(v) else None
 
 
-def analyse(design: Design, numerics: Numerics = Numerics(), profiles=CS_PROFILES) -> Analysis:
+def analyse(design: Design, numerics: Numerics = Numerics(), profiles=None) -> Analysis:
     """The full analysis of one design: the engine (`batch.Batch`) run on a batch of one; raises
     InvalidDesign where the flexspline tooth, the wave generator or the conjugate profile does not exist.
 
-    `profiles`: the CS profiles whose backlash is computed (the others are None in `backlash`); the
-    objectives ask only for the one they use."""
+    `profiles`: the CS profiles whose backlash is computed (the others are None in `backlash`; default:
+    conjugate, fitted, and given where the design has a given CS); the objectives ask only for the one
+    they use."""
+    if profiles is None:
+        profiles = ("conjugate", "fitted", *(("given",) if design.given_cs is not None else ()))
     tooth = FlexsplineTooth.from_design(design)
     shared = Shared(numerics, design.z_f)
     wave = shared.waves[shared.wave_index(design)]

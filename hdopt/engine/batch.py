@@ -26,7 +26,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..errors import InvalidDesign
-from ..metrics import METRIC, SUMMARY_METRICS
+from ..metrics import EXACT_PROFILES, METRIC, PROFILES, SUMMARY_METRICS
 from ..model.contact import (
     END_KINDS,
     HALF_PI,
@@ -107,8 +107,9 @@ def drive(numerics, designs, chunk: int, rule: list, prepare, put, require_fitte
             continue
         for j, i in enumerate(ids):
             why = res["invalid"].get(j)
-            if why is None and require_fitted and j in res["fitted_error"]:
-                why = res["fitted_error"][j].rule
+            for prof in EXACT_PROFILES if require_fitted else ():
+                if why is None and prof in options.get("profiles", ("fitted",)) and j in res[f"{prof}_error"]:
+                    why = res[f"{prof}_error"][j].rule
             if why is not None:
                 rule[i] = why
                 continue
@@ -185,6 +186,8 @@ class Batch:
         self.bounds = {0: (np.zeros(self.nd), arr["l1"]), 1: (arr["l1"], arr["l2"]), 2: (arr["l2"], arr["l3"])}
         self.invalid: dict[int, str] = {}                  # designs without a result, and why
         self.fitted_error: dict[int, InvalidDesign] = {}   # designs without a fitted CS, and why
+        self.given_error: dict[int, InvalidDesign] = {}    # designs without the given CS, and why
+        self.exact: dict[str, dict] = {}                   # the double-arc CS flanks the exact gap reads
         self.record, self.rec = record, {}
         self.profiles, self.full, self.tau, self.with_curves = tuple(profiles), full, float(smoothing), curves
 
@@ -268,10 +271,15 @@ class Batch:
         prim = {k: v[C["branch"] == 1] for k, v in C.items()}
         cs, cs_pts = self.conjugate_profiles(C, prim)
         fitted = self.fit(cs, cs_pts)
+        given = self.given(cs) if "given" in self.profiles else [None] * self.nd
+        out["given_error"] = self.given_error
         basin = self.basin(prim)
+        flanks = {"conjugate": [c.table if c is not None else None for c in cs],
+                  "fitted": [f.table if f is not None else None for f in fitted],
+                  "given": [f.table if f is not None else None for f in given]}
         results = {}
         for prof in self.profiles:
-            metrics, results[prof] = self.backlash(prof, cs, fitted, basin)
+            metrics, results[prof] = self.backlash(prof, flanks[prof], basin)
             out.update(metrics)
         if self.with_curves:
             out["curves"] = {prof: self.design_curves(r) for prof, r in results.items()}
@@ -282,12 +290,12 @@ class Batch:
         if self.full:
             out[("fitted_cs_max_dev_um", None)] = np.array(
                 [f.max_dev * METRIC["fitted_cs_max_dev_um"].scale if f is not None else np.nan for f in fitted])
-            out["parts"] = self.parts(P, KPH, KU, KK, zones, C, cs, fitted, results)
+            out["parts"] = self.parts(P, KPH, KU, KK, zones, C, cs, fitted, given, results)
             out[("double_contact_length_mm", None)] = np.array(
                 [p["double_contact_length"] if p is not None else np.nan for p in out["parts"]])
         if self.record:
             self.rec.update(P=P, KPH=KPH, KU=KU, KK=KK, prim=cs_pts, zones=zones["zones"],
-                            tables=[f.table if f is not None else None for f in fitted])
+                            tables={prof: flanks[prof] for prof in EXACT_PROFILES})
         return out
 
     def pieces(self):
@@ -668,6 +676,8 @@ class Batch:
         n2 = np.bincount(g[seg == 2], minlength=nd)
         m = seg != 1
         K, rad = fit_circles(c["x2"][m], c["y2"][m], 2 * g[m] + (seg[m] == 2), 2 * nd)
+        if self.record:                           # the optima of the fits (the CS flank offset comes after)
+            self.rec["circles"] = np.c_[K[0][0::2], K[1][0::2], rad[0::2], K[0][1::2], K[1][1::2], rad[1::2]]
         fitted = [None] * nd
         for d in range(nd):
             if cs[d] is None:
@@ -677,10 +687,29 @@ class Batch:
                 fitted[d] = fitted_from_circles(cs[d] if self.full else None, self.designs[d].band,
                                                 (K[0][2 * d], K[1][2 * d]), rad[2 * d],
                                                 (K[0][2 * d + 1], K[1][2 * d + 1]), rad[2 * d + 1],
-                                                (int(n1[d]), int(n2[d])))
+                                                (int(n1[d]), int(n2[d])), self.designs[d].cs_offset)
             except InvalidDesign as exc:
                 self.fitted_error[d] = exc
         return fitted
+
+    def given(self, cs) -> list:
+        """The given CS of every design (MODEL.md §10: `Design.given_cs`, offset by its cs_offset), None where
+        the design has none or it does not make a flank in the design's band (the reason in given_error);
+        with full, its deviations from the design's conjugate CS."""
+        out = [None] * self.nd
+        for d, design in enumerate(self.designs):
+            if cs[d] is None:
+                continue
+            c = design.given_cs
+            if c is None:
+                self.given_error[d] = InvalidDesign("no_given_cs", "analysis against a given CS needs circular.given")
+                continue
+            try:
+                out[d] = fitted_from_circles(cs[d] if self.full else None, design.band, c[0:2], c[2], c[3:5], c[5],
+                                             (0, 0), design.cs_offset)
+            except InvalidDesign as exc:
+                self.given_error[d] = InvalidDesign(f"given_{exc.rule.removeprefix('fitted_')}", exc.detail)
+        return out
 
     def basin(self, c):
         """(nd, 2): phi1 of each design's first and last primary contact (NaN: none)."""
@@ -691,27 +720,36 @@ class Batch:
         return np.where(np.isfinite(out), out, np.nan)
 
     # -- backlash, least gap, margin ---------------------------------------------------------------------------
-    def backlash(self, prof, cs, fitted, basin):
-        """The backlash metrics of every design against CS profile prof ("fitted": the exact gap;
-        "conjugate": the sampled one): (metrics {(name, prof): (nd,)}, what `parts` needs of them)."""
+    def backlash(self, prof, flanks, basin):
+        """The backlash metrics of every design against CS profile prof, whose flanks (a table or None per
+        design) are given ("fitted", "given": double circular arcs, the exact gap; "conjugate": the sampled
+        one): (metrics {(name, prof): (nd,)}, what `parts` needs of them)."""
         nd, sh = self.nd, self.sh
         names = (*FITTED_KEYS, "interference_at_phi_deg", "least_gap_at_phi_deg", "engaged_pairs")
         out = {(name, prof): np.full(nd, np.nan) for name in names}
-        flanks = [f.table if f is not None else None for f in (fitted if prof == "fitted" else cs)]
         dd = np.nonzero([f is not None for f in flanks])[0]
         if dd.size == 0:
             return out, None
-        if prof == "fitted":
-            self.set_fitted(flanks)
-            gap_at, overlap, zoom = self.gap_at, self.overlap, self.gap_slope
+        exact = prof in EXACT_PROFILES
+        if exact:
+            self.set_exact(prof, flanks)
+
+            def gap_at(rd, x):
+                return self.gap(rd, self.kin(x, rd), prof)
+
+            def overlap(rd, x):
+                return self.overlap(rd, x, prof)
+
+            def zoom(rd, x):
+                return self.gap_slope(rd, x, prof)
         else:
             self.set_sampled(flanks)
             gap_at, overlap, zoom = self.sampled_gap, self.sampled_overlap, self.sampled_gap
         nj = len(sh.phi_j)
         rd = np.repeat(dd, 2 * nj)
         pose = np.tile(np.arange(2 * nj), len(dd))
-        if prof == "fitted":
-            ex = self.fitted_gap(rd, self.kin_rows(sh.kin_pairs, rd, pose), ("gap", "u", "seg", "kind"))
+        if exact:
+            ex = self.fitted_gap(rd, self.kin_rows(sh.kin_pairs, rd, pose), ("gap", "u", "seg", "kind"), prof)
             gp = self.r_c[rd] * ex["gap"]
         else:
             gp = self.sampled_gap(rd, self.pair_phi1(rd, pose))
@@ -729,12 +767,12 @@ class Batch:
         out[("engaged_pairs", prof)][dd] = engaged.sum(axis=1)
         if self.record:
             self.rec.setdefault("backlash", {})[prof] = rec = {"dd": dd, "rows": rd, "pose": pose, "gap": gp.ravel(),
-                                                               **({k: ex[k] for k in ("u", "kind")} if prof == "fitted" else {})}
+                                                               **({k: ex[k] for k in ("u", "kind")} if exact else {})}
         # over the path: the grid, the ends of engagement and the zoomed local minima
         ng = len(sh.gap_grid)
         rd = np.repeat(dd, ng)
-        if prof == "fitted":
-            curve = self.gap(rd, self.kin_rows(sh.kin_gap, rd, np.tile(np.arange(ng), len(dd))))
+        if exact:
+            curve = self.gap(rd, self.kin_rows(sh.kin_gap, rd, np.tile(np.arange(ng), len(dd))), prof)
         else:
             curve = self.sampled_gap(rd, np.tile(sh.gap_grid, len(dd)))
         curve = curve.reshape(len(dd), ng)
@@ -767,40 +805,37 @@ class Batch:
             out[d] = {"backlash": r["g_r"][i] + r["g_l"][i], "gap_phi": phi[i], "gap": r["curve"][i]}
         return out
 
-    def set_fitted(self, tables):
-        """The fitted CS flanks the exact gap reads (a design without one takes another's, unused)."""
+    def set_exact(self, prof, tables):
+        """The double-arc CS flanks of profile prof ("fitted", "given") that the exact gap reads: their pieces'
+        constants (nd, 3, 5), tangent radii (nd, 2) and spans (a design without one takes another's, unused)."""
         dummy = next(t for t in tables if t is not None)
         tabs = [t if t is not None else dummy for t in tables]
-        self.cs_K = np.array([t.constants for t in tabs])                  # (nd, 3, 5)
-        self.cs_rt = np.array([t.r_tangent for t in tabs])                 # (nd, 2)
-        self.cs_lo = np.array([t.span[0] for t in tabs])
-        self.cs_hi = np.array([t.span[1] for t in tabs])
+        self.exact[prof] = {"K": np.array([t.constants for t in tabs]), "rt": np.array([t.r_tangent for t in tabs]),
+                            "lo": np.array([t.span[0] for t in tabs]), "hi": np.array([t.span[1] for t in tabs])}
 
-    def fitted_gap(self, rd, kin, keys=("gap", "overlap")) -> dict:
-        """`gap.fitted_gap` of design rd[i] at the pose of kin[i], in blocks of GAP_BLOCK rows."""
-        out = []
+    def fitted_gap(self, rd, kin, keys=("gap", "overlap"), prof="fitted") -> dict:
+        """`gap.fitted_gap` of design rd[i] at the pose of kin[i] against its CS of profile prof (a double
+        circular arc), in blocks of GAP_BLOCK rows."""
+        cs, out = self.exact[prof], []
         for b0 in range(0, len(rd), GAP_BLOCK):
             sl = slice(b0, b0 + GAP_BLOCK)
             r = rd[sl]
-            out.append(fitted_gap(self.tooth(r), _take(kin, sl), self.cs_K[r], self.cs_rt[r],
-                                  self.cs_lo[r], self.cs_hi[r]))
+            out.append(fitted_gap(self.tooth(r), _take(kin, sl), cs["K"][r], cs["rt"][r], cs["lo"][r], cs["hi"][r]))
         return {k: np.concatenate([o[k] for o in out]) for k in keys}
 
-    def gap(self, rd, kin):
-        """gap_R (mm) of design rd[i] at the pose of kin[i] against the fitted CS (NaN: not engaged)."""
-        return self.r_c[rd] * self.fitted_gap(rd, kin)["gap"]
+    def gap(self, rd, kin, prof="fitted"):
+        """gap_R (mm) of design rd[i] at the pose of kin[i] against its CS of profile prof (NaN: not engaged)."""
+        return self.r_c[rd] * self.fitted_gap(rd, kin, prof=prof)["gap"]
 
-    def overlap(self, rd, phi1):
+    def overlap(self, rd, phi1, prof="fitted"):
         """`gap.fitted_overlap` of designs rd at poses phi1."""
-        return fitted_overlap(self.tooth(rd), self.kin(phi1, rd), self.cs_lo[rd], self.cs_hi[rd])
+        cs = self.exact[prof]
+        return fitted_overlap(self.tooth(rd), self.kin(phi1, rd), cs["lo"][rd], cs["hi"][rd])
 
-    def gap_slope(self, rd, phi1):
-        """(gap_R (mm), d gap_R / d phi1) of designs rd at poses phi1 against the fitted CS."""
-        out = self.fitted_gap(rd, self.kin(phi1, rd), ("gap", "slope"))
+    def gap_slope(self, rd, phi1, prof="fitted"):
+        """(gap_R (mm), d gap_R / d phi1) of designs rd at poses phi1 against their CS of profile prof."""
+        out = self.fitted_gap(rd, self.kin(phi1, rd), ("gap", "slope"), prof)
         return self.r_c[rd] * out["gap"], self.r_c[rd] * out["slope"]
-
-    def gap_at(self, rd, phi1):
-        return self.gap(rd, self.kin(phi1, rd))
 
     def set_sampled(self, tables):
         """The conjugate CS tables and the FS flank samples the sampled gap reads (n_gap_flank points
@@ -856,7 +891,7 @@ class Batch:
         return sampled_overlap(*self.sampled_xy(rd, phi1), self.s_lo[rd], self.s_hi[rd])
 
     # -- the parts of an Analysis -------------------------------------------------------------------------
-    def parts(self, P, KPH, KU, KK, zones, C, cs, fitted, results) -> list:
+    def parts(self, P, KPH, KU, KK, zones, C, cs, fitted, given, results) -> list:
         """Per design: the parts of `analysis.Analysis` (None for an invalid design)."""
         tol = self.sh.numerics.contact_tolerance
         out = [None] * self.nd
@@ -875,7 +910,7 @@ class Batch:
             contacts = self.design_contacts(C, d)
             double, dist = double_contact(contacts, cs[d], tol)
             backlash = {}
-            for prof in ("conjugate", "fitted"):
+            for prof in PROFILES:
                 i = rows.get(prof, {}).get(d)
                 if i is None:
                     backlash[prof] = None
@@ -885,7 +920,8 @@ class Batch:
                                                  self.sh.gap_grid, r["curve"][i], self.sh.waves[self.widx[d]])
             out[d] = {"tooth": self.teeth[d], "pieces": pieces, "contacts": contacts, "zones": zones["zones"][d],
                       "double_contact_length": double, "secondary_distance": dist, "conjugate_cs": cs[d],
-                      "fitted_cs": fitted[d], "fitted_error": self.fitted_error.get(d), "backlash": backlash}
+                      "fitted_cs": fitted[d], "fitted_error": self.fitted_error.get(d), "given_cs": given[d],
+                      "given_error": self.given_error.get(d), "backlash": backlash}
         return out
 
 

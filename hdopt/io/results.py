@@ -64,7 +64,7 @@ def summary(a: Analysis, config: dict | None = None) -> dict:
     z = a.zones
     return {
         "hdopt_version": __version__,
-        "design": {"rho_a": t.rho_a, "rho_f": t.rho_f, "gamma_deg": math.degrees(t.gamma)},
+        "design": {"rho_a": a.design.rho_a, "rho_f": a.design.rho_f, "gamma_deg": math.degrees(t.gamma)},
         "derived": a.derived(),
         "flank": {"length_mm": t.l3, "l1": t.l1, "l2": t.l2, "l3": t.l3,
                   "A": list(t.A), "B": list(t.B), "C": list(t.C), "D": list(t.D)},
@@ -76,6 +76,11 @@ def summary(a: Analysis, config: dict | None = None) -> dict:
         "fitted_cs": a.fitted_summary(),
         "fitted_cs_error": None if a.fitted_error is None else {"rule": a.fitted_error.rule,
                                                                 "detail": a.fitted_error.detail},
+        **({"given_cs": a.given_summary(),
+            "given_cs_error": None if a.given_error is None else {"rule": a.given_error.rule,
+                                                                  "detail": a.given_error.detail}}
+           if "given" in a.profiles() else {}),
+        "flank_offsets_um": {"flexspline": a.design.fs_offset * UM_PER_MM, "circular": a.design.cs_offset * UM_PER_MM},
         "config": config,
     }
 
@@ -95,7 +100,7 @@ def frames(a: Analysis) -> dict[str, pd.DataFrame]:
                         "segment": seg_names[cs.segment]})
     rows = []
     n_pairs = a.design.z_f // 4 + 1
-    for name in CS_PROFILES:
+    for name in a.profiles():
         b = a.backlash.get(name)
         for j in range(n_pairs):
             phi_deg = j * 360.0 / a.design.z_f

@@ -31,6 +31,9 @@ class Design:
     wave_generator: str = "ellipse"     # ellipse | cosine (MODEL.md §9)
     kinematics: str = "exact"           # exact | small_deformation (cosine only)
     centres: tuple[float, ...] | None = None   # Liu's construction: r1, c1, e1, r2, c2, e2, ha, hf, mu_s, mu_t
+    fs_offset: float = 0.0   # mm, normal offset of the FS flank (+: material added, MODEL.md §10)
+    cs_offset: float = 0.0   # mm, normal offset of the double-arc CS flanks (+: material removed)
+    given_cs: tuple[float, ...] | None = None   # a CS that exists: K1x, K1y, R1 (concave), K2x, K2y, R2 (convex), S2
 
     @property
     def r_f(self) -> float:
@@ -70,7 +73,11 @@ class Design:
 
     def scaled(self, k: float) -> "Design":
         """The same design with every length multiplied by k (angles and coefficients unchanged)."""
-        return replace(self, m=self.m * k, w0=self.w0 * k, rho_a=self.rho_a * k, rho_f=self.rho_f * k)
+        return replace(self, m=self.m * k, w0=self.w0 * k, rho_a=self.rho_a * k, rho_f=self.rho_f * k,
+                       fs_offset=self.fs_offset * k, cs_offset=self.cs_offset * k,
+                       given_cs=None if self.given_cs is None else tuple(v * k for v in self.given_cs),
+                       centres=None if self.centres is None else tuple(
+                           v * k if i < 8 else v for i, v in enumerate(self.centres)))
 
 
 def seed_base() -> Design:

@@ -55,7 +55,8 @@ math_ns = _MathNS()
 
 
 def tooth_formulas(d: Design, rho_a, rho_f, gamma, turns: tuple[int, int] | None, xp=np) -> SimpleNamespace:
-    """MODEL.md §3 as formulas of (rho_a, rho_f, gamma): the right flank's construction in S1.
+    """MODEL.md §3 as formulas of (rho_a, rho_f, gamma): the right flank's construction in S1, offset by
+    d.fs_offset along its normal (the returned rho_a, rho_f are the offset flank's radii).
 
     `turns` (whole turns added to the crossing angles of A and D) selects the crossings that the
     numeric construction found (None: stop before A and D); any namespace `xp` (numpy, math, CasADi)
@@ -64,8 +65,12 @@ def tooth_formulas(d: Design, rho_a, rho_f, gamma, turns: tuple[int, int] | None
     r_m = d.r_m
     tau = d.ks * math.pi * d.m / (2.0 * d.r_f)
     sin, cos = (math.sin, math.cos) if isinstance(tau, float) else (xp.sin, xp.cos)   # the gear set's symbols too
-    P = (d.r_f * sin(tau), d.r_f * cos(tau) - r_m)
     sg, cg = xp.sin(gamma), xp.cos(gamma)
+    # a flank offset (MODEL.md §10) moves the whole flank along its normal n = (cos gamma, sin gamma): the
+    # arcs keep their centres (the convex radius grows, the concave one shrinks), the tangent moves parallel
+    off = d.fs_offset
+    P = (d.r_f * sin(tau) + off * cg, d.r_f * cos(tau) - r_m + off * sg)
+    rho_a, rho_f = rho_a + off, rho_f - off
     B = (P[0] - d.tb * d.m * sg, P[1] + d.tb * d.m * cg)
     C = (P[0] + d.tc * d.m * sg, P[1] - d.tc * d.m * cg)
     O_a = (B[0] - rho_a * cg, B[1] - rho_a * sg)
@@ -129,22 +134,26 @@ class FlexsplineTooth:
             raise InvalidDesign("gamma_out_of_range", f"gamma = {math.degrees(d.gamma):.6g} deg must be in (-90, 90)")
         g = d.gamma
         geo = tooth_formulas(d, d.rho_a, d.rho_f, g, None, xp=math_ns)
+        rho_a, rho_f = geo.rho_a, geo.rho_f
+        if not (rho_a > 0.0 and rho_f > 0.0):
+            raise InvalidDesign("radius_not_positive", f"the flank offset {d.fs_offset * 1e3:.6g} um leaves an arc "
+                                f"radius <= 0 (rho_a {rho_a:.6g} mm, rho_f {rho_f:.6g} mm)")
         B, C, O_a, O_f, r_m = geo.B, geo.C, geo.O_a, geo.O_f, geo.r_m
         if math.hypot(B[0], B[1] + r_m) >= d.r_tip:
             raise InvalidDesign("tangent_beyond_tip", "the common tangent reaches the tip circle (B outside it)")
         if math.hypot(C[0], C[1] + r_m) <= d.r_root:
             raise InvalidDesign("tangent_beyond_root", "the common tangent reaches the root circle (C inside it)")
-        psi_a = first_crossing((O_a[0], O_a[1] + r_m), d.rho_a, +1.0, d.r_tip, g)
+        psi_a = first_crossing((O_a[0], O_a[1] + r_m), rho_a, +1.0, d.r_tip, g)
         if psi_a is None or psi_a - g >= math.pi:
             raise InvalidDesign("tip_not_reached", "the convex arc does not meet the tip circle (no point A)")
-        psi_d = first_crossing((O_f[0], O_f[1] + r_m), d.rho_f, -1.0, d.r_root, g)
+        psi_d = first_crossing((O_f[0], O_f[1] + r_m), rho_f, -1.0, d.r_root, g)
         if psi_d is None or psi_d - g >= math.pi:
             raise InvalidDesign("root_not_reached", "the concave arc does not meet the root circle (no point D)")
         geo = tooth_formulas(d, d.rho_a, d.rho_f, g, (0, 0), xp=math_ns)
         turns = (round((psi_a - geo.psi_a) / (2 * math.pi)), round((psi_d - geo.psi_d) / (2 * math.pi)))
         geo = tooth_formulas(d, d.rho_a, d.rho_f, g, turns, xp=math_ns)
         P, psi_a, psi_d, l1, l2, l3 = geo.P, geo.psi_a, geo.psi_d, geo.l1, geo.l2, geo.l3
-        tooth = cls(d.rho_a, d.rho_f, g, r_m, P, B, C, O_a, O_f, psi_a, psi_d, l1, l2, l3, turns)
+        tooth = cls(rho_a, rho_f, g, r_m, P, B, C, O_a, O_f, psi_a, psi_d, l1, l2, l3, turns)
         tooth._check(d)
         return tooth
 
@@ -156,6 +165,10 @@ class FlexsplineTooth:
         for name, value in (("r1", r1), ("r2", r2)):
             if not value > 0.0:
                 raise InvalidDesign("radius_not_positive", f"{name} = {value} mm must be > 0")
+        r1, r2 = r1 + d.fs_offset, r2 - d.fs_offset          # a flank offset keeps the centres (MODEL.md §10)
+        if not (r1 > 0.0 and r2 > 0.0):
+            raise InvalidDesign("radius_not_positive", f"the flank offset {d.fs_offset * 1e3:.6g} um leaves an arc "
+                                f"radius <= 0 (r1 {r1:.6g} mm, r2 {r2:.6g} mm)")
         ds = d.liu_ds
         O1 = (-c1, ds + hf - e1)
         O2 = (math.pi * d.m / 2.0 + c2, ds + hf + e2)

@@ -282,9 +282,25 @@ def check_fit_points(n1: int, n2: int, min_points: int = 5) -> None:
                             f"{n1} and {n2} conjugate points on the two arcs; the fit needs {min_points} each")
 
 
-def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R1, K2, R2, n_fit) -> FittedCS:
-    """The fitted flank of the two circles (the rest of `fit_cs`); cs None: without the deviations (NaN)."""
+def offset_circles(c, offset):
+    """The circles c = (K1x, K1y, R1, K2x, K2y, R2) of a double-arc CS flank offset by `offset` (mm) along its
+    normal, + removing CS material (MODEL.md §10): the concave arc's centre lies in the tooth space, the
+    convex arc's in the CS tooth, so R1 grows and R2 shrinks; the common tangent keeps its direction
+    (R1 + R2 is unchanged) and moves parallel. Any namespace."""
+    K1x, K1y, R1, K2x, K2y, R2 = c
+    return K1x, K1y, R1 + offset, K2x, K2y, R2 - offset
+
+
+def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R1, K2, R2, n_fit,
+                        offset: float = 0.0) -> FittedCS:
+    """The flank of the two circles, offset by `offset` (mm, `offset_circles`): the rest of `fit_cs`, or a
+    given CS; cs None: without the deviations from the conjugate CS (NaN)."""
     n1, n2 = n_fit
+    if offset:
+        _, _, R1, _, _, R2 = offset_circles((0.0, 0.0, R1, 0.0, 0.0, R2), offset)
+        if not (R1 > 0.0 and R2 > 0.0):
+            raise InvalidDesign("cs_radius_not_positive", f"the CS flank offset {offset * 1e3:.6g} um leaves an "
+                                f"arc radius <= 0 ({R1:.6g}, {R2:.6g} mm)")
     D = (K2[0] - K1[0], K2[1] - K1[1])
     dist = math.hypot(*D)
     if dist <= R1 + R2:

@@ -46,7 +46,7 @@ def test_override_accepts_exponent_without_dot():
     ({"gear": {"z_flexspline": 160.5}}, [], "gear.z_flexspline", "whole number"),
     ({"gear": {"z_circular": 158}}, [], "gear.z_circular", "greater than gear.z_flexspline"),
     ({"flexspline": {"gamma_deg": 95}}, [], "flexspline.gamma_deg", "less than 90"),
-    ({"analysis": {"cs_profile": "best"}}, [], "analysis.cs_profile", "'conjugate' or 'fitted'"),
+    ({"analysis": {"cs_profile": "best"}}, [], "analysis.cs_profile", "'conjugate', 'fitted' or 'given'"),
     ({"flexspline": [1, 2]}, [], "flexspline", "mapping"),
     ({}, ["flexspline.rho_a"], "--set", "KEY=VALUE"),
     ({"flexspline": {"rho_a": 0.5}}, ["flexspline.rho_a.x=1"], "flexspline.rho_a", "not a section"),

@@ -1,7 +1,11 @@
 """The metric registry (hdopt.metrics): every path reports what it lists, in its units."""
+from dataclasses import replace
+
+import numpy as np
 import pytest
 from conftest import cached_analysis
 
+from hdopt.engine.analysis import analyse
 from hdopt.engine.batch import Batch, Shared
 from hdopt.metrics import (
     DIFFERENTIABLE,
@@ -19,12 +23,15 @@ def test_flat_metrics_are_the_registry():
 
 
 def test_the_engine_reports_every_registered_metric():
-    a = cached_analysis("seed_base")
+    f = cached_analysis("seed_base").fitted_cs        # given: its own fitted CS, offset by 1 um
+    given = (*f.concave_centre, f.concave_radius, *f.convex_centre, f.convex_radius)
+    a = analyse(replace(cached_analysis("seed_base").design, given_cs=given, cs_offset=1e-3))
     res = Batch(Shared(a.numerics, a.design.z_f), [a.tooth], [a.design], profiles=PROFILES, full=True).run()
     flat = flat_metrics(a)
     for m in METRICS:
         for prof in (PROFILES if m.per_profile else (None,)):
             got = res[(m.name, prof)][0]
+            assert np.isfinite(got) or m.name == "fitted_cs_max_dev_um", (m.name, prof)
             assert got == pytest.approx(flat[f"{prof}_{m.name}" if prof else m.name], rel=1e-15), (m.name, prof)
 
 
