@@ -179,6 +179,57 @@ def _study(cfg, out: Path, no_report: bool) -> None:
 
 @app.command()
 @guarded
+def tolerance(config: Path = ConfigArg,
+              out: Path = typer.Option(..., "--out", help="folder for samples.parquet, tolerance.json and the figures"),
+              set_: Optional[List[str]] = SetOpt,
+              no_report: bool = typer.Option(False, "--no-report", help="do not write report.html")) -> None:
+    """Manufacturing tolerances: Monte Carlo of the config's tolerance model against a fixed CS, with the
+    first-order (exact Jacobian) statistics beside it."""
+    from .config import load_config
+
+    cfg = load_config(config, set_ or [])
+    if not cfg.tolerance.parameters:
+        raise ConfigError("tolerance.parameters", {}, "name at least one toleranced key, e.g. "
+                                                      "tolerance: {parameters: {rho_a: {sd: 0.002}}}")
+    prepare_out(out)
+    from .io.lock import folder_lock
+
+    with folder_lock(out, "tolerance"):
+        _tolerance(cfg, out, no_report)
+
+
+def _tolerance(cfg, out: Path, no_report: bool) -> None:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from .io.plots import write_tolerance_figures
+    from .metrics import metric_label
+    from .workflows.tolerance import SUMMARY, run_tolerance, write_tolerance
+
+    columns = (TextColumn("samples"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=out_console, transient=True) as bar:
+        task = bar.add_task("samples", total=cfg.tolerance.samples)
+        r = run_tolerance(cfg, progress=lambda done, total: bar.update(task, completed=done))
+    files = write_tolerance(r, out)
+    files += write_tolerance_figures(r.samples, r.band, r.summary, out)
+    s = r.summary
+    t = Table(title=f"hdopt tolerance — {s['valid_samples']} of {s['samples']} samples, CS fixed ({s['cs']['source']})",
+              title_justify="left")
+    for col in ("metric", "nominal", "p5", "p95", "σ Monte Carlo", "σ first order"):
+        t.add_column(col, justify="left" if col == "metric" else "right")
+    for name in SUMMARY:
+        st = s["metrics"][name]
+        t.add_row(escape(metric_label(name)), _fmt(s["nominal"][name], 3), _fmt(st.get("p5"), 3), _fmt(st.get("p95"), 3),
+                  _fmt(st.get("sd"), 3), _fmt(st.get("sd_linear"), 3))
+    out_console.print(t)
+    out_console.print(f"interference probability (least gap < {s['interference_threshold_um']:.4g} µm): "
+                      f"[bold]{s['interference_probability']:.1%}[/]")
+    out_console.print(f"wrote {len(files)} files to {out}")
+    if not no_report:
+        _write_report(out)
+
+
+@app.command()
+@guarded
 def export(config: Path = ConfigArg,
            dxf: Path = typer.Option(..., "--dxf", help="the DXF file to write"),
            teeth: str = typer.Option("1", "--teeth", help="number of teeth (and tooth spaces), or 'all'"),

@@ -32,8 +32,9 @@ POSE_TOL = 1e-13         # rad: the ends of pose intervals that are one end (`me
 
 
 class BatchGradients:
-    """The derivatives of one recorded batch (`Batch(..., record=True).run()`); fixed_cs: with the fitted CS
-    held where it is (as a given CS: only its flank offset moves it), the sensitivities of MODEL.md §11."""
+    """The derivatives of one recorded batch (`Batch(..., record=True).run()`); fixed_cs: with the generated
+    CS profiles held where they are (as a given CS: only the flank offset moves the fitted one), the
+    sensitivities of MODEL.md §11."""
 
     def __init__(self, b: Batch, model, fixed_cs: bool = False):
         self.b, self.m, self.fixed_cs = b, model, fixed_cs
@@ -291,7 +292,8 @@ class BatchGradients:
         for d in range(self.b.nd):
             own = order[bounds[d]:bounds[d + 1]]
             idx = own[FlankTable.order(pts["R"][own])] if own.size else own
-            out.append((pts["R"][idx], pts["th"][idx], pts["dR"][idx], pts["dth"][idx]))
+            dR, dth = (pts["dR"][idx], pts["dth"][idx]) if not self.fixed_cs else (np.zeros((len(idx), self.n)),) * 2
+            out.append((pts["R"][idx], pts["th"][idx], dR, dth))
         return out
 
     def conjugate_theta(self, d, R, tabs):

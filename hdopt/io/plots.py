@@ -19,7 +19,7 @@ STYLE = {
     "figure.dpi": 110, "savefig.dpi": 130, "font.size": 9.5, "axes.grid": True, "grid.alpha": 0.3,
     "axes.spines.top": False, "axes.spines.right": False, "legend.frameon": False,
 }
-COLOURS = {"fs": "#1f4e79", "conjugate": "#c0392b", "fitted": "#27ae60", "band": "#7f8c8d",
+COLOURS = {"fs": "#1f4e79", "conjugate": "#c0392b", "fitted": "#27ae60", "given": "#8e44ad", "band": "#7f8c8d",
            1: "#1f77b4", 2: "#ff7f0e", 3: "#9467bd"}
 FIGURES = ("tooth_pair.png", "conjugate_zones.png", "backlash.png")
 
@@ -57,6 +57,10 @@ def tooth_pair(a: Analysis, phi_deg: float = 0.0):
                 fx, fy = a.fitted_cs.polyline()
                 ax.plot(sgn * fx, fy, color=COLOURS["fitted"], lw=1.0, ls="--",
                         label="fitted circular spline (double arc)" if sgn == 1 else None)
+            if a.given_cs is not None:
+                gx, gy = a.given_cs.polyline()
+                ax.plot(sgn * gx, gy, color=COLOURS["given"], lw=1.0, ls="-.",
+                        label="given circular spline" if sgn == 1 else None)
         lo, hi = d.band
         span = max(abs(X).max(), abs(cs.x2).max()) * 1.4
         th = np.linspace(-span / lo, span / lo, 100)
@@ -116,7 +120,7 @@ def backlash(a: Analysis):
     with plt.rc_context(STYLE):
         fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.0, 5.2))
         shaded = False
-        for name in ("conjugate", "fitted"):
+        for name in a.profiles():
             b = a.backlash.get(name)
             if b is None:
                 continue
@@ -358,3 +362,92 @@ def show(fig, path) -> Path:
     if get_ipython() is not None:
         display(Image(filename=str(path)))
     return path
+
+
+# ------------------------------------------------------------------------------ tolerances
+TOLERANCE_FIGURES = ("tolerance_histograms.png", "backlash_band.png", "tornado.png")
+
+
+def tolerance_histograms(samples, summary: dict, metrics=("backlash_mean_um", "backlash_std_um", "backlash_max_um",
+                                                           "least_gap_um", "interference_margin_um")):
+    """Monte Carlo histogram of each summary metric, with the nominal value and the first-order normal
+    (mean nominal, sd_linear) over it; the least gap's panel marks the interference threshold."""
+    ok = samples[samples["valid"].astype(bool)]
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.4))
+        for ax, name in zip(np.atleast_1d(axes), metrics):
+            v = ok[name].to_numpy(dtype=float)
+            v = v[np.isfinite(v)]
+            st, nominal = summary["metrics"].get(name, {}), summary["nominal"].get(name)
+            if v.size:
+                ax.hist(v, bins=40, density=True, color="#95a5a6", alpha=0.8, label="Monte Carlo")
+            sd = st.get("sd_linear")
+            if sd and nominal is not None and math.isfinite(sd) and sd > 0:
+                x = np.linspace(nominal - 4 * sd, nominal + 4 * sd, 200)
+                ax.plot(x, np.exp(-0.5 * ((x - nominal) / sd) ** 2) / (sd * math.sqrt(2 * math.pi)), color="#2c3e50",
+                        lw=1.2, label=f"first order, σ = {sd:.3g}")
+            if nominal is not None:
+                ax.axvline(nominal, color="#c0392b", lw=1.2, label=f"nominal {nominal:.3g}")
+            if name == "least_gap_um":
+                thr = summary["interference_threshold_um"]
+                ax.axvline(thr, color="k", ls=":", lw=1.0,
+                           label=f"interference: P = {summary['interference_probability']:.1%}")
+            if "sd" in st:
+                ax.set_title(f"σ_MC {st['sd']:.3g}, p5 {st['p5']:.3g}, p95 {st['p95']:.3g}", fontsize=8.5)
+            ax.set_xlabel(metric_label(name))
+            ax.legend(fontsize=6.5)
+        fig.suptitle(f"{summary['valid_samples']} of {summary['samples']} samples, CS fixed ({summary['cs']['source']})",
+                     fontsize=10)
+        fig.tight_layout()
+        return fig
+
+
+def backlash_band_figure(band):
+    """The backlash of each tooth pair: nominal, and the 5-95 % band of the samples with their median."""
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(6.8, 4.2))
+        ax.fill_between(band["phi_deg"], band["p5_um"], band["p95_um"], color="#3498db", alpha=0.25,
+                        label="5 … 95 % of the samples")
+        ax.plot(band["phi_deg"], band["p50_um"], "--", color="#2980b9", lw=1.0, label="median")
+        ax.plot(band["phi_deg"], band["nominal_um"], "o-", ms=3, color="#c0392b", lw=1.0, label="nominal")
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_xlabel("pose of tooth pair φ_j [deg]")
+        ax.set_ylabel("backlash [µm]  (< 0: interference)")
+        ax.set_title("Backlash per tooth pair under the tolerances")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        return fig
+
+
+def tornado(summary: dict, metrics=("backlash_mean_um", "least_gap_um", "interference_margin_um")):
+    """Each toleranced key's first-order share of each metric's spread: |dm/dp_i| sigma_i, largest on top."""
+    model = summary["model"]
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(1, len(metrics), figsize=(4.3 * len(metrics), 0.45 * len(model) + 1.8))
+        for ax, name in zip(np.atleast_1d(axes), metrics):
+            sens = summary["sensitivities"].get(name, {})
+            rows = sorted(((abs(sens.get(m["key"], 0.0)) * m["sigma"], sens.get(m["key"], 0.0), label)
+                           for label, m in model.items()), key=lambda r: r[0])
+            y = np.arange(len(rows))
+            ax.barh(y, [r[0] * (1 if r[1] >= 0 else -1) for r in rows],
+                    color=["#27ae60" if r[1] >= 0 else "#c0392b" for r in rows])
+            ax.set_yticks(y, [r[2] for r in rows], fontsize=8)
+            ax.axvline(0.0, color="k", lw=0.6)
+            ax.set_xlabel(f"(∂m/∂p) σ_p  [{METRIC_UNITS.get(name, '')}]")
+            sd = summary["metrics"].get(name, {}).get("sd_linear")
+            ax.set_title(f"{metric_label(name)}: σ_lin {sd:.3g}" if sd is not None else metric_label(name), fontsize=9)
+        fig.suptitle("First-order sensitivities (green: the metric rises with the key)", fontsize=10)
+        fig.tight_layout()
+        return fig
+
+
+METRIC_UNITS = {"backlash_mean_um": "µm", "backlash_std_um": "µm", "backlash_max_um": "µm", "least_gap_um": "µm",
+                "interference_margin_um": "µm"}
+
+
+def write_tolerance_figures(samples, band, summary: dict, out) -> list[Path]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return [_save(tolerance_histograms(samples, summary), out / TOLERANCE_FIGURES[0]),
+            _save(backlash_band_figure(band), out / TOLERANCE_FIGURES[1]),
+            _save(tornado(summary), out / TOLERANCE_FIGURES[2])]

@@ -154,14 +154,22 @@ def versions() -> dict:
 # ----------------------------------------------------------------------------------- refinement
 def check_run_config(cfg) -> None:
     """Rules that need more than the config file (fail before any work)."""
-    from ..problem.objectives import TOOTH_VARIABLES, Objectives
+    from ..metrics import DIFFERENTIABLE, resolve
+    from ..problem.objectives import Objectives
 
-    if cfg.optimise.refine.points > 0 and not Objectives(cfg).differentiable_variables():
-        beyond = [name for name, (key, _) in cfg.variables().items() if key not in TOOTH_VARIABLES]
+    obj = Objectives(cfg) if cfg.optimise.refine.points > 0 else None
+    if obj is not None and obj.robust:
+        robust = [n for n in (*cfg.optimise.objectives, *cfg.optimise.constraints) if "@" in n]
         raise ConfigError("optimise.refine.points", cfg.optimise.refine.points,
-                          f"gradient refinement needs exact derivatives of every objective and constraint in "
-                          f"{', '.join(beyond)}, which hdopt has of the zone lengths and the fitted CS's backlash "
-                          "metrics only (the others in rho_a, rho_f, gamma_deg): set 0, or change the objectives")
+                          f"gradient refinement needs the gradient of every objective and constraint, and a "
+                          f"percentile's ({', '.join(robust)}) would need second derivatives, which hdopt does not "
+                          f"have: set refine.points to 0, or refine with plain metrics")
+    if obj is not None and not obj.differentiable_variables():
+        plain = [n for n in (*cfg.optimise.objectives, *cfg.optimise.constraints)
+                 if resolve(n, cfg.analysis.cs_profile)[0] not in DIFFERENTIABLE]
+        raise ConfigError("optimise.refine.points", cfg.optimise.refine.points,
+                          f"gradient refinement needs exact derivatives of every objective and constraint; "
+                          f"{', '.join(plain)} has none (set 0, or change the objectives)")
     if cfg.flexspline.construction != "standard":
         raise ConfigError("flexspline.construction", cfg.flexspline.construction,
                           "optimising over rho_a, rho_f, gamma_deg needs the standard construction")

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from statistics import NormalDist
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,16 +35,23 @@ from ..engine.analysis import analyse
 from ..errors import ConfigError, InvalidDesign
 from ..metrics import (
     DIFFERENTIABLE,
+    EXACT_PROFILES,
     FULL_ONLY,
     METRIC,
     SUMMARY_METRICS,
     UM_PER_MM,
     flat_metrics,
     resolve,
+    split_percentile,
 )
 
 CACHE_SIZE = 512                # ~100 kB an analysis
-TOOTH_VARIABLES = ("flexspline.rho_a", "flexspline.rho_f", "flexspline.gamma_deg")
+
+
+def _z_score(name: str) -> float | None:
+    """The standard normal quantile of a metric's percentile (`least_gap_um@p1` -> -2.326), None without."""
+    q = split_percentile(name)[1]
+    return None if q is None else NormalDist().inv_cdf(q / 100.0)
 
 
 @dataclass(frozen=True)
@@ -81,6 +89,13 @@ class Objectives:
         self.senses = [k[2] for k in self._keys]
         self.constraint_names = list(self.cfg.optimise.constraints)
         self._bounds = [(resolve(n, prof), v) for n, v in self.cfg.optimise.constraints.items()]
+        # robust metrics (`x@p5`): the percentile of the tolerance model by first-order propagation
+        self._z = [_z_score(n) for n in self.names]
+        self._bz = [_z_score(n) for n in self.constraint_names]
+        self.robust = any(z is not None for z in self._z + self._bz)
+        tol = self.cfg.tolerances()
+        self._tol_keys = [key for key, _ in tol.values()]
+        self._tol_sigma = np.array([s for _, s in tol.values()], dtype=float)
         # the CS profiles the objectives and constraints read: the only ones analysed and differentiated
         self._profiles = tuple(sorted({p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}))
         self._model = None
@@ -126,6 +141,8 @@ class Objectives:
             return None, exc.rule
         if "fitted" in self._profiles and a.fitted_cs is None:
             return None, a.fitted_error.rule if a.fitted_error else "fitted_missing"
+        if "given" in self._profiles and a.given_cs is None:
+            return None, a.given_error.rule if a.given_error else "given_missing"
         return a, None
 
     @staticmethod
@@ -152,7 +169,8 @@ class Objectives:
         """The options of `engine.batch.drive` these objectives need."""
         names = {name for name, _, _ in self._keys} | {name for (name, _, _), _ in self._bounds}
         return {"profiles": self._profiles, "full": bool(names & FULL_ONLY), "record": record,
-                "smoothing": self.smoothing_um / UM_PER_MM, "require_fitted": "fitted" in self._profiles}
+                "smoothing": self.smoothing_um / UM_PER_MM,
+                "require_fitted": bool(set(self._profiles) & set(EXACT_PROFILES))}
 
     def _evaluate_batched(self, X, chunk: int | None = None) -> Evaluation:
         """evaluate through the engine (`engine.batch`), many designs at once."""
@@ -162,6 +180,8 @@ class Objectives:
         n, k, c = len(X), len(self.names), len(self._bounds)
         F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
         valid, rule = np.zeros(n, dtype=bool), [None] * n
+        if self.robust:                  # the values with the derivatives that propagate the tolerances
+            return self._evaluate_recorded(X, numpy_values=True, chunk=chunk)
         self.last_errors = drive(self.numerics, self._designs(X), chunk or CHUNK, rule,
                                  lambda b, res: res,
                                  lambda i, j, res: self._put_row(i, lambda key: res[key[:2]][j], F, G, valid, rule),
@@ -169,8 +189,14 @@ class Objectives:
         return Evaluation(F, G, valid, rule)
 
     def _evaluate_each(self, X) -> Evaluation:
-        """evaluate, one `analyse` per design (cached for the jacobian)."""
+        """evaluate, one `analyse` per design (cached for the jacobian); with robust metrics, each design a
+        batch of one of the engine."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
+        if self.robust:
+            parts = [self._evaluate_batched(x[None, :]) for x in X]
+            return Evaluation(np.concatenate([p.F for p in parts]).reshape(len(X), len(self.names)),
+                              np.concatenate([p.G for p in parts]).reshape(len(X), len(self._bounds)),
+                              np.concatenate([p.valid for p in parts]).astype(bool), [r for p in parts for r in p.rule])
         n, k, c = len(X), len(self.names), len(self._bounds)
         F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
         valid, rule = np.zeros(n, dtype=bool), [None] * n
@@ -183,10 +209,14 @@ class Objectives:
             self._put_row(i, lambda key: self._value(flat, key), F, G, valid, rule)
         return Evaluation(F, G, valid, rule)
 
-    def _put_row(self, i, value, F, G, valid, rule) -> None:
-        """Row i of F and G from value(metric key), valid; or rule "metric_undefined" if one is not finite."""
-        f = np.array([value(key) for key in self._keys])
-        g = np.array([self._constraint(value(key), bound, key[2]) for key, bound in self._bounds])
+    def _put_row(self, i, value, F, G, valid, rule, spread=None) -> None:
+        """Row i of F and G from value(metric key), valid; or rule "metric_undefined" if one is not finite.
+        spread(metric key): its sigma_lin, for the robust metrics (value + z sigma_lin)."""
+        def at(key, z):
+            return value(key) if z is None else value(key) + z * spread(key)
+
+        f = np.array([at(key, z) for key, z in zip(self._keys, self._z)])
+        g = np.array([self._constraint(at(key, z), bound, key[2]) for (key, bound), z in zip(self._bounds, self._bz)])
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
             rule[i] = "metric_undefined"
             return
@@ -218,7 +248,7 @@ class Objectives:
             from ..config import design_partials
             from ..derivatives.symbolic import EXTRA_FIELDS, SymbolicModel
 
-            moved = design_partials(self._sections, self._var_keys)
+            moved = design_partials(self._sections, self._var_keys + self._tol_keys)
             self._model = SymbolicModel(self.base, tuple(f for f in EXTRA_FIELDS if f in moved))
         return self._model
 
@@ -237,6 +267,11 @@ class Objectives:
     def _jacobian(self, X, keys, signs, backend: str = "batch") -> np.ndarray:
         from ..config import design_partials
 
+        if self.robust:
+            raise ConfigError("optimise.objectives", [n for n, z in zip(self.names + self.constraint_names,
+                                                                        self._z + self._bz) if z is not None],
+                              "a percentile (x@pN) has no exact derivative in hdopt: its sigma_lin is made of first "
+                              "derivatives, so its gradient needs second ones; refine plain metrics only")
         for (name, _, _) in keys:
             if name not in DIFFERENTIABLE:
                 raise ConfigError("optimise.objectives", name, "has no exact derivative in hdopt (yet)")
@@ -248,30 +283,65 @@ class Objectives:
         else:                                                           # each design a batch of one
             J = np.concatenate([self._jacobian_batched(x[None, :], keys) for x in X]) if len(X) else \
                 np.zeros((0, len(keys), self.model.n))
-        # d field / d variable of each design (w0 = w0* m (Zc - Zf) / 2 moves with both where both vary)
-        fields = self.model.fields
-        D = np.zeros((len(X), len(fields), len(self.variables)))
-        for i, x in enumerate(X):
-            if np.all(np.isfinite(x)):
-                values = dict(zip(self._var_keys, (float(v) for v in x)))
-                for f, rates in design_partials(self._sections, self._var_keys, values).items():
-                    D[i, fields.index(f)] = rates
+        D = np.stack([self._field_rates(x, self._var_keys) for x in X]) if len(X) else \
+            np.zeros((0, self.model.n, len(self.variables)))
         return np.einsum("nkf,nfv->nkv", J, D) * np.asarray(signs, dtype=float)[None, :, None]
+
+    def _field_rates(self, x, keys) -> np.ndarray:
+        """d field / d key (len(fields), len(keys)) at the design of variables x (w0 = w0* m (Zc - Zf) / 2
+        moves with both where both vary); zeros where x is not finite."""
+        from ..config import design_partials
+
+        fields = self.model.fields
+        D = np.zeros((len(fields), len(keys)))
+        if np.all(np.isfinite(x)):
+            values = dict(zip(self._var_keys, (float(v) for v in x)))
+            for f, rates in design_partials(self._sections, keys, values).items():
+                D[fields.index(f)] = rates
+        return D
+
+    def sensitivities(self, X, keys, fixed_cs: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """The objectives' plain metrics (n, k) and their exact d/d(keys) (n, k, len(keys)) in the keys'
+        config units, with the CS held where it is (fixed_cs: MODEL.md §11's sensitivities; only a CS flank
+        offset moves it). keys: any continuous config keys of the tolerance model or the variables."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        V = np.full((len(X), len(self._keys)), np.nan)
+        J = np.full((len(X), len(self._keys), len(keys)), np.nan)
+
+        def put(i, j, out):
+            res, m = out
+            D = self._field_rates(X[i], keys)
+            for q, key in enumerate(self._keys):
+                V[i, q] = res[key[:2]][j]
+                J[i, q] = m[key[:2]][1][j] @ D
+
+        self._recorded(X, put, fixed_cs=fixed_cs, with_values=True)
+        return V, J
+
+    def spread(self, x, grad) -> float:
+        """sigma_lin = sqrt(sum (dm/dp_i sigma_i)^2) over the tolerance model's keys p_i, of a metric whose
+        d/d(model fields) at the design of variables x is grad (MODEL.md §11)."""
+        return float(np.sqrt(np.sum((grad @ self._field_rates(x, self._tol_keys) * self._tol_sigma) ** 2)))
 
     def differentiable_variables(self) -> bool:
         """Whether every objective and constraint has exact derivatives (in every variable)."""
         keys = self._keys + [key for key, _ in self._bounds]
-        return all(name in DIFFERENTIABLE for name, _, _ in keys)
+        return not self.robust and all(name in DIFFERENTIABLE for name, _, _ in keys)
 
-    def _recorded(self, X, put, rule=None) -> None:
+    def _recorded(self, X, put, rule=None, fixed_cs: bool = False, with_values: bool = False,
+                  chunk: int | None = None) -> None:
         """The engine on designs X with record=True and `derivatives.batch_grad` on each chunk: put(i, j,
-        metrics) of design i (the chunk's j-th), {(name, profile): (values, d/dp)} of its chunk."""
+        metrics) of design i (the chunk's j-th), {(name, profile): (values, d/dp)} of its chunk (fixed_cs:
+        with the CS held, `BatchGradients`; with_values: put(i, j, (engine results, metrics)))."""
         from ..derivatives.batch_grad import BatchGradients
         from ..engine.batch import CHUNK, drive
 
-        self.last_errors = drive(self.numerics, self._designs(X), CHUNK, [None] * len(X) if rule is None else rule,
-                                 lambda b, res: BatchGradients(b, self.model).metrics(), put,
-                                 **self._engine(record=True))
+        def prepare(b, res):
+            grads = BatchGradients(b, self.model, fixed_cs=fixed_cs).metrics()
+            return (res, grads) if with_values else grads
+
+        self.last_errors = drive(self.numerics, self._designs(X), chunk or CHUNK,
+                                 [None] * len(X) if rule is None else rule, prepare, put, **self._engine(record=True))
 
     def _jacobian_batched(self, X, keys) -> np.ndarray:
         """(n, len(keys), np) d metric/dp (p: `SymbolicModel.fields`, mm and rad), many designs at once."""
@@ -286,9 +356,21 @@ class Objectives:
 
     def _evaluate_casadi(self, X) -> Evaluation:
         """evaluate with the values of the CasADi graphs (`derivatives.batch_grad`): the second backend."""
+        return self._evaluate_recorded(X, numpy_values=False)
+
+    def _evaluate_recorded(self, X, numpy_values: bool, chunk: int | None = None) -> Evaluation:
+        """evaluate through a recorded engine run: the values of the engine (numpy_values) or of the CasADi
+        graphs, and the robust metrics' sigma_lin from the exact derivatives with the CS held where it is
+        (each design's own CS: MODEL.md §11)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         n, k, c = len(X), len(self.names), len(self._bounds)
         F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
         valid, rule = np.zeros(n, dtype=bool), [None] * n
-        self._recorded(X, lambda i, j, m: self._put_row(i, lambda key: m[key[:2]][0][j], F, G, valid, rule), rule)
+
+        def put(i, j, out):
+            res, m = out
+            value = (lambda key: res[key[:2]][j]) if numpy_values else (lambda key: m[key[:2]][0][j])
+            self._put_row(i, value, F, G, valid, rule, lambda key: self.spread(X[i], m[key[:2]][1][j]))
+
+        self._recorded(X, put, rule, fixed_cs=True, with_values=True, chunk=chunk)
         return Evaluation(F, G, valid, rule)

@@ -108,7 +108,7 @@ LABELS = {"conjugate_length_convex_mm": "conjugate length on the convex arc",
 def label(metric: str) -> str:
     if metric in LABELS:
         return LABELS[metric]
-    for p in ("conjugate_", "fitted_"):
+    for p in ("conjugate_", "fitted_", "given_"):
         if metric.startswith(p) and ("backlash" in metric or "interference" in metric or "least_gap" in metric):
             name = metric.removeprefix(p).removesuffix("_um").replace("_", " ")
             return f"{name} ({p[:-1]} CS)"

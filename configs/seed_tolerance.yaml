@@ -1,0 +1,15 @@
+# The seed's base design under manufacturing tolerances (MODEL.md §11):
+#   hdopt tolerance configs/seed_tolerance.yaml --out results/seed_tolerance
+# Each sample perturbs the flexspline and the wave generator and meshes it with the base design's fitted
+# circular spline, held fixed (tolerance.cs: nominal); the CS moves only by its own flank offset.
+tolerance:
+  samples: 2000
+  seed: 1
+  cs: nominal
+  parameters:
+    rho_a: {sd: 0.002}                      # mm
+    rho_f: {sd: 0.002}                      # mm
+    gamma_deg: {sd: 0.02}                   # deg
+    gear.w0_coefficient: {sd: 0.01}         # 1 % of w0
+    flexspline.flank_offset_um: {sd: 1.0}   # um, + thicker FS tooth
+    circular.flank_offset_um: {sd: 1.0}     # um, + thinner CS tooth

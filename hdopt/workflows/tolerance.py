@@ -1,0 +1,219 @@
+"""Manufacturing tolerances (MODEL.md §11): Monte Carlo through the batched engine, and first-order
+propagation with the exact Jacobian, of a flexspline meshing with a fixed circular spline.
+
+    result = run_tolerance(cfg, progress=lambda done, total: ...)
+    write_tolerance(result, out)              # samples.parquet, tolerance.json, backlash_band.csv
+
+The fixed CS is the nominal design's fitted CS (`tolerance.cs: nominal`) or the config's given one
+(`tolerance.cs: given`); a sample perturbs the toleranced keys (any continuous key), and only the
+`circular.*` ones move the CS (its flank offset). Every sample and the nominal design are one run of
+the engine (`engine.batch.drive`) against that CS as a given profile.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..config import Config, design_from, load_config
+from ..engine.analysis import analyse
+from ..engine.batch import drive
+from ..errors import ConfigError, InvalidDesign
+from ..metrics import METRIC, METRICS, UM_PER_MM
+from ..model.spline import offset_circles
+
+PERCENTILES = (1, 5, 50, 95, 99)
+# the metrics of every sample: the zones (of the flexspline alone) and §7's against the fixed CS
+ZONE_METRICS = tuple(m.name for m in METRICS if not m.per_profile and m.differentiable)
+GAP_METRICS = tuple(m.name for m in METRICS if m.per_profile)
+# the ones with a sense have exact derivatives: their sensitivities and sigma_lin
+SENSITIVE = tuple(n for n in ZONE_METRICS + GAP_METRICS if METRIC[n].sense is not None)
+SUMMARY = ("backlash_mean_um", "backlash_std_um", "backlash_max_um", "least_gap_um", "interference_margin_um")
+CHUNK = 250                      # samples a step of the progress bar
+
+
+@dataclass(frozen=True)
+class ToleranceResult:
+    samples: pd.DataFrame          # one row a sample: sample, each key's value, the metrics, valid, rule
+    band: pd.DataFrame             # j, phi_deg, nominal_um, p5_um, p50_um, p95_um
+    summary: dict                  # tolerance.json
+    pair_backlash: np.ndarray      # (samples, pairs) um, NaN where a pair is not engaged
+
+
+def fixed_cs(cfg: Config) -> tuple[tuple[float, ...], float]:
+    """The circles (K1x, K1y, R1, K2x, K2y, R2; S2, mm, before any CS flank offset) of the CS the samples
+    mesh with, and the max deviation (mm) of the nominal design's fitted CS (the interference threshold)."""
+    d = cfg.design()
+    try:
+        a = analyse(replace(d, given_cs=None, cs_offset=0.0), cfg.numerics(), profiles=("fitted",))
+    except InvalidDesign as exc:
+        raise ConfigError("flexspline", cfg.study_base(), f"the nominal design is invalid: {exc}") from None
+    f = a.fitted_cs
+    if f is None:
+        raise ConfigError("tolerance.cs", cfg.tolerance.cs, "the nominal design has no fitted CS "
+                                                            f"({a.fitted_error.rule}: {a.fitted_error.detail})")
+    circles = (*f.concave_centre, f.concave_radius, *f.convex_centre, f.convex_radius)
+    if cfg.tolerance.cs == "given":
+        circles = d.given_cs
+    return tuple(float(v) for v in circles), float(f.max_dev)
+
+
+def draw(cfg: Config) -> dict[str, np.ndarray]:
+    """{config key: (samples,) values} of the tolerance model: normal about the nominal value with sd, or
+    uniform on nominal +- plus_minus, in the key's unit; one generator seeded with tolerance.seed, the keys
+    drawn in the order the config gives them."""
+    t, sections = cfg.tolerance, cfg.sections()
+    rng = np.random.default_rng(t.seed)
+    out = {}
+    for name, spread in t.parameters.items():
+        key = cfg.tolerances()[name][0]
+        sec, field = key.split(".", 1)
+        nominal = float(sections[sec][field])
+        if spread.sd is not None:
+            out[key] = nominal + spread.sd * rng.standard_normal(t.samples)
+        else:
+            out[key] = nominal + spread.plus_minus * rng.uniform(-1.0, 1.0, t.samples)
+    return out
+
+
+def sensitivity_config(cfg: Config, circles) -> Config:
+    """The config whose objectives are the metrics with exact derivatives against the fixed CS (as a
+    given profile), for `Objectives.sensitivities`."""
+    data = cfg.as_dict()
+    data["circular"] = {**data["circular"], "profile": "given", "given_from": None,
+                        "given": {"concave": {"radius": circles[2], "centre": list(circles[0:2])},
+                                  "convex": {"radius": circles[5], "centre": list(circles[3:5])}}}
+    data["analysis"]["cs_profile"] = "given"
+    data["optimise"] = {**data["optimise"], "objectives": list(SENSITIVE), "constraints": {}, "hv_reference": None,
+                        "select": {**data["optimise"]["select"], "weights": None}}
+    return load_config(data)
+
+
+def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
+    """Monte Carlo of the tolerance model (every sample and the nominal in one engine run, chunks of
+    CHUNK), and the first-order statistics at the nominal design; progress(done, total) after each chunk."""
+    from ..problem.objectives import Objectives
+
+    t = cfg.tolerance
+    if not t.parameters:
+        raise ConfigError("tolerance.parameters", {}, "name at least one toleranced key, e.g. "
+                                                      "tolerance: {parameters: {rho_a: {sd: 0.002}}}")
+    if cfg.flexspline.construction != "standard":
+        raise ConfigError("flexspline.construction", cfg.flexspline.construction,
+                          "tolerances need the standard construction (rho_a, rho_f, gamma_deg)")
+    t0 = time.perf_counter()
+    circles, max_dev = fixed_cs(cfg)
+    values = draw(cfg)
+    n = t.samples
+    sections = cfg.sections()
+    designs = [replace(design_from(sections, {k: float(v[i]) for k, v in values.items()}), given_cs=circles)
+               for i in range(n)]
+    designs.append(replace(cfg.design(), given_cs=circles))            # the nominal, the last row
+    names = ZONE_METRICS + GAP_METRICS
+    M = np.full((n + 1, len(names)), np.nan)
+    nj = cfg.gear.z_flexspline // 4 + 1
+    pairs = np.full((n + 1, nj), np.nan)
+    rule: list = [None] * (n + 1)
+    done = [0]
+
+    def prepare(b, res):
+        done[0] += b.nd
+        if progress is not None:
+            progress(min(done[0], n), n)
+        return res
+
+    def put(i, j, res):
+        M[i] = [res[(name, None if name in ZONE_METRICS else "given")][j] for name in names]
+        pairs[i] = res["curves"]["given"][j]["backlash"] * UM_PER_MM
+
+    drive(cfg.numerics(), designs, CHUNK, rule, prepare, put, profiles=("given",), curves=True, require_fitted=True)
+    valid = np.array([r is None for r in rule])
+    if not valid[-1]:
+        raise ConfigError("tolerance.cs", t.cs, f"the nominal design does not mesh with the fixed CS ({rule[-1]})")
+    mc_seconds = time.perf_counter() - t0
+    # first order at the nominal: the exact Jacobian with the CS held (its flank offset moves it)
+    obj = Objectives(sensitivity_config(cfg, circles))
+    keys = [key for key, _ in cfg.tolerances().values()]
+    sigma = np.array([s for _, s in cfg.tolerances().values()])
+    x0 = np.array([[cfg.flexspline.rho_a, cfg.flexspline.rho_f, cfg.flexspline.gamma_deg]])
+    _, J = obj.sensitivities(x0, keys)
+    J = J[0]                                                           # (metrics, keys)
+    samples = pd.DataFrame({"sample": np.arange(n), **{k: v for k, v in values.items()},
+                            **{name: M[:n, q] for q, name in enumerate(names)},
+                            "valid": valid[:n], "rule": [r or "" for r in rule[:n]]})
+    nominal = dict(zip(names, M[n]))
+    ok = valid[:n]
+    stats = {}
+    for q, name in enumerate(names):
+        v = M[:n, q][ok]
+        v = v[np.isfinite(v)]
+        row = {"mean": v.mean(), "sd": v.std(ddof=1) if v.size > 1 else math.nan,
+               **{f"p{p}": np.percentile(v, p) for p in PERCENTILES}} if v.size else {}
+        if name in SENSITIVE:
+            s = J[SENSITIVE.index(name)]
+            row["sd_linear"] = float(np.sqrt(np.sum((s * sigma) ** 2)))
+        stats[name] = row
+    threshold = -max_dev * UM_PER_MM
+    least = M[:n, names.index("least_gap_um")]
+    band = pd.DataFrame({"j": np.arange(nj), "phi_deg": np.arange(nj) * 360.0 / cfg.gear.z_flexspline,
+                         "nominal_um": pairs[n]})
+    with np.errstate(all="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)       # a pair engaged in no sample: NaN
+            for p in (5, 50, 95):
+                band[f"p{p}_um"] = np.nanpercentile(pairs[:n][ok], p, axis=0) if ok.any() else np.nan
+    summary = {
+        "hdopt_version": __version__,
+        "samples": n, "seed": t.seed, "valid_samples": int(ok.sum()),
+        "invalid_rules": dict(pd.Series([r for r in rule[:n] if r]).value_counts().astype(int)),
+        "model": {name: {"key": key, **t.parameters[name].model_dump(exclude_none=True), "sigma": s}
+                  for name, (key, s) in cfg.tolerances().items()},
+        "cs": {"source": t.cs, "concave": {"radius": circles[2], "centre": list(circles[0:2])},
+               "convex": {"radius": circles[5], "centre": list(circles[3:5])},
+               "flank_offset_um": cfg.circular.flank_offset_um},
+        "nominal": nominal,
+        "metrics": stats,
+        "interference_probability": float(np.mean(least[ok] < threshold)) if ok.any() else math.nan,
+        "interference_threshold_um": threshold,
+        "sensitivities": {name: dict(zip(keys, J[q])) for q, name in enumerate(SENSITIVE)},
+        "sensitivity_units": {name: {key: f"{METRIC[name].unit or '1'} per {_unit(key)}" for key in keys}
+                              for name in SENSITIVE},
+        "first_order": "sd_linear = sqrt(sum (dm/dp_i sigma_i)^2), exact derivatives at the nominal design, CS fixed",
+        "monte_carlo_seconds": mc_seconds,
+        "config": cfg.as_dict(),
+    }
+    return ToleranceResult(samples, band, summary, pairs[:n])
+
+
+def _unit(key: str) -> str:
+    """The unit of a config key, for the sensitivities (from its name and description)."""
+    if key.endswith("_um"):
+        return "um"
+    if key.endswith("_deg"):
+        return "deg"
+    from ..config import continuous_keys
+
+    model, field = continuous_keys()[key]
+    text = model.model_fields[field].description or ""
+    return "mm" if ", mm" in text or text.endswith("mm") or "in mm" in text else "1"
+
+
+def write_tolerance(r: ToleranceResult, out) -> list:
+    """The files of OUTPUTS.md for `hdopt tolerance`, each written atomically."""
+    from pathlib import Path
+
+    from ..io.results import atomic_write, write_csv, write_json
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write(out / "samples.parquet", lambda tmp: r.samples.to_parquet(tmp, index=False))
+    write_json(out / "tolerance.json", r.summary)
+    write_csv(out / "backlash_band.csv", r.band)
+    return [out / "samples.parquet", out / "tolerance.json", out / "backlash_band.csv"]
+
