@@ -22,7 +22,7 @@ circular:
   dedendum: 0.8           # CS root circle r_c + hf_c* m
 
 analysis:
-  cs_profile: fitted      # profile the backlash objectives use: conjugate | fitted
+  cs_profile: fitted      # profile the backlash objectives use: conjugate | fitted | given
   contact_tolerance_um: 1.0  # a secondary contact this close to the conjugate CS carries load; a gap this
                              # far above the contact's is a wall of the contact basin (the margin lies beyond)
   pose_samples: 361       # poses over [-90, 90] deg that bracket the exact contact roots

@@ -89,7 +89,7 @@ def headline_table(metrics: dict) -> Table:
     t.add_row("blank zone [deg]", _fmt(metrics["blank_zone_deg"], 3))
     t.add_row("contact poses [deg]", _fmt(metrics["contact_poses_deg"], 3))
     t.add_row("CS undercut", str(metrics["cs_undercut"]))
-    for name in ("conjugate", "fitted"):
+    for name in ("conjugate", "fitted", *(("given",) if "given" in metrics else ())):
         m = metrics.get(name)
         if m is None:
             t.add_row(f"{name} CS", "does not exist")
@@ -234,7 +234,7 @@ def export(config: Path = ConfigArg,
            dxf: Path = typer.Option(..., "--dxf", help="the DXF file to write"),
            teeth: str = typer.Option("1", "--teeth", help="number of teeth (and tooth spaces), or 'all'"),
            set_: Optional[List[str]] = SetOpt) -> None:
-    """Export the flexspline tooth, the conjugate and the fitted circular spline to DXF (mm)."""
+    """Export the flexspline tooth, the conjugate, the fitted (and a given) circular spline to DXF (mm)."""
     from .config import load_config
 
     cfg = load_config(config, set_ or [])
@@ -249,7 +249,9 @@ def export(config: Path = ConfigArg,
     a = run(cfg.design(), cfg.numerics())
     write_dxf(a, dxf, None if teeth == "all" else int(teeth))
     note = "" if a.fitted_cs is not None else f" (no fitted CS: {a.fitted_error.detail})"
-    out_console.print(f"wrote {dxf}: layers FS, CS_CONJUGATE, CS_FITTED{note}")
+    layers = ["FS", "CS_CONJUGATE", *(["CS_FITTED"] if a.fitted_cs is not None else []),
+              *(["CS_GIVEN"] if a.given_cs is not None else [])]
+    out_console.print(f"wrote {dxf}: layers {', '.join(layers)}{note}")
 
 
 def _progress_lines(r: dict, names: list) -> tuple[str, str]:

@@ -464,7 +464,7 @@ def _circular_checks(cfg: "Config") -> None:
             lo, hi = d.band
             raise ConfigError("circular.given", c.given.model_dump(),
                               f"is not a double-arc CS flank across the band R = {lo:.6g} ... {hi:.6g} mm "
-                              f"({exc.rule}: {exc.detail})") from None
+                              f"({exc.rule.replace('fitted_', '')}: {exc.detail.replace('fitted ', '')})") from None
 
 
 def _study_checks(s: StudyConfig) -> None:

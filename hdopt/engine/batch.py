@@ -708,7 +708,8 @@ class Batch:
                 out[d] = fitted_from_circles(cs[d] if self.full else None, design.band, c[0:2], c[2], c[3:5], c[5],
                                              (0, 0), design.cs_offset)
             except InvalidDesign as exc:
-                self.given_error[d] = InvalidDesign(f"given_{exc.rule.removeprefix('fitted_')}", exc.detail)
+                self.given_error[d] = InvalidDesign(f"given_{exc.rule.removeprefix('fitted_')}",
+                                                    exc.detail.replace("fitted ", "given "))
         return out
 
     def basin(self, c):

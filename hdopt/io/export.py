@@ -15,7 +15,7 @@ import ezdxf
 from ..engine.analysis import Analysis
 from .results import atomic_write
 
-LAYERS = {"FS": 5, "CS_CONJUGATE": 1, "CS_FITTED": 3}
+LAYERS = {"FS": 5, "CS_CONJUGATE": 1, "CS_FITTED": 3, "CS_GIVEN": 6}
 
 
 def _rot(p, a):
@@ -80,8 +80,9 @@ def _cs_conjugate(sheet: _Sheet, a: Analysis) -> None:
     sheet.polyline([(-x, y) for x, y in pts])
 
 
-def _cs_fitted(sheet: _Sheet, a: Analysis) -> None:
-    f = a.fitted_cs
+def _cs_fitted(sheet: _Sheet, a: Analysis, f=None) -> None:
+    """A double-arc CS tooth space: the fitted CS (f None) or another one (the given CS)."""
+    f = a.fitted_cs if f is None else f
     xi0, xi_top, xi_bot = f.xi
     K1, R1, K2, R2 = f.concave_centre, f.concave_radius, f.convex_centre, f.convex_radius
     P1, P2 = f.tangent_points
@@ -123,6 +124,8 @@ def tooth_pair_dxf(a: Analysis, teeth: int | None = 1):
         _cs_conjugate(_Sheet(msp, "CS_CONJUGATE", ang), a)
         if a.fitted_cs is not None:
             _cs_fitted(_Sheet(msp, "CS_FITTED", ang), a)
+        if a.given_cs is not None:
+            _cs_fitted(_Sheet(msp, "CS_GIVEN", ang), a, a.given_cs)
     return doc
 
 

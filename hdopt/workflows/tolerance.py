@@ -12,7 +12,6 @@ the engine (`engine.batch.drive`) against that CS as a given profile.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -105,7 +104,6 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
     if cfg.flexspline.construction != "standard":
         raise ConfigError("flexspline.construction", cfg.flexspline.construction,
                           "tolerances need the standard construction (rho_a, rho_f, gamma_deg)")
-    t0 = time.perf_counter()
     circles, max_dev = fixed_cs(cfg)
     values = draw(cfg)
     n = t.samples
@@ -134,7 +132,6 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
     valid = np.array([r is None for r in rule])
     if not valid[-1]:
         raise ConfigError("tolerance.cs", t.cs, f"the nominal design does not mesh with the fixed CS ({rule[-1]})")
-    mc_seconds = time.perf_counter() - t0
     # first order at the nominal: the exact Jacobian with the CS held (its flank offset moves it)
     obj = Objectives(sensitivity_config(cfg, circles))
     keys = [key for key, _ in cfg.tolerances().values()]
@@ -185,7 +182,6 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
         "sensitivity_units": {name: {key: f"{METRIC[name].unit or '1'} per {_unit(key)}" for key in keys}
                               for name in SENSITIVE},
         "first_order": "sd_linear = sqrt(sum (dm/dp_i sigma_i)^2), exact derivatives at the nominal design, CS fixed",
-        "monte_carlo_seconds": mc_seconds,
         "config": cfg.as_dict(),
     }
     return ToleranceResult(samples, band, summary, pairs[:n])

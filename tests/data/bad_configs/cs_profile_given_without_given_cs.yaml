@@ -1,0 +1,1 @@
+analysis: {cs_profile: given}

@@ -1,0 +1,1 @@
+flexspline: {flank_offset_um: 5000}

@@ -1,0 +1,3 @@
+circular:
+  profile: given
+  given_from: results/no_such_run/summary.json

@@ -1,0 +1,2 @@
+optimise:
+  objectives: [backlash_mean_um, least_gap_um@p1]

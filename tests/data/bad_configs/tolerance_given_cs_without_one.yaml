@@ -1,0 +1,4 @@
+tolerance:
+  cs: given
+  parameters:
+    rho_a: {sd: 0.002}

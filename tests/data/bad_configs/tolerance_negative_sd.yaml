@@ -1,0 +1,3 @@
+tolerance:
+  parameters:
+    rho_a: {sd: -0.002}

@@ -1,0 +1,3 @@
+tolerance:
+  parameters:
+    gamma_deg: {}

@@ -1,0 +1,3 @@
+tolerance:
+  parameters:
+    gamma_deg: {sd: 0.02, plus_minus: 0.05}

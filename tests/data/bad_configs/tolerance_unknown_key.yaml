@@ -1,0 +1,3 @@
+tolerance:
+  parameters:
+    flexspline.rho_z: {sd: 0.002}

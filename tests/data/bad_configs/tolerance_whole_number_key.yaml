@@ -1,0 +1,3 @@
+tolerance:
+  parameters:
+    gear.z_flexspline: {sd: 1}
