@@ -32,6 +32,7 @@ bench: $(VENV)/.base
 	$(PY) benchmarks/analyse.py
 	$(PY) benchmarks/objectives.py
 	$(PY) benchmarks/optimise.py
+	$(PY) benchmarks/tolerance.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .hypothesis

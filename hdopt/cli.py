@@ -352,8 +352,9 @@ def _optimise(cfg, out: Path, resume: bool, no_report: bool) -> None:
 
 @app.command()
 @guarded
-def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt analyse, study or optimise")) -> None:
-    """Redraw the figures of a results folder (from its files: summary.json's config, study.csv, pareto.csv)."""
+def plot(folder: Path = typer.Argument(..., help="a results folder of hdopt analyse, study, optimise or tolerance")) -> None:
+    """Redraw the figures of a results folder (from its files: summary.json's config, study.csv, pareto.csv,
+    tolerance.json with samples.parquet)."""
     if not folder.is_dir():
         raise ConfigError("FOLDER", str(folder), "is not a folder")
     from .io.lock import folder_lock
@@ -395,8 +396,18 @@ def _plot(folder: Path) -> None:
             raise ConfigError("run.json", str(folder / "run.json"), f"unreadable ({exc})") from None
         drawn += write_optimise_figures(pd.read_csv(folder / "pareto.csv"), names, senses, selected, folder,
                                         list(run.get("variables") or ("rho_a", "rho_f", "gamma_deg")))
+    if (folder / "tolerance.json").exists() and (folder / "samples.parquet").exists():
+        from .io.plots import write_tolerance_figures
+
+        try:
+            tol = json.loads((folder / "tolerance.json").read_text(encoding="utf-8"))
+            samples, band = pd.read_parquet(folder / "samples.parquet"), pd.read_csv(folder / "backlash_band.csv")
+        except (ValueError, OSError, KeyError) as exc:
+            raise ConfigError("tolerance.json", str(folder), f"unreadable ({exc})") from None
+        drawn += write_tolerance_figures(samples, band, tol, folder)
     if not drawn:
-        raise ConfigError("FOLDER", str(folder), "holds no summary.json, study.csv or pareto.csv to draw from")
+        raise ConfigError("FOLDER", str(folder), "holds no summary.json, study.csv, pareto.csv or tolerance.json "
+                                                 "to draw from")
     out_console.print(f"redrew {len(drawn)} figures in {folder}: " + ", ".join(p.name for p in drawn))
 
 
@@ -416,7 +427,7 @@ def _write_report(folder: Path) -> Path:
 
 @app.command()
 @guarded
-def report(folder: Path = typer.Argument(..., help="a results folder of hdopt optimise, analyse or study")) -> None:
+def report(folder: Path = typer.Argument(..., help="a results folder of hdopt optimise, analyse, study or tolerance")) -> None:
     """Write FOLDER/report.html: one self-contained interactive page of the folder's results (plotly)."""
     from .io.lock import folder_lock
     from .io.report import report_kind

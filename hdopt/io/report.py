@@ -613,12 +613,13 @@ def _tolerance_tornado(summary: dict) -> dict:
             sel = [r for r in rows if (r[1] >= 0) == rises]
             if not sel:
                 continue
-            custom = [[r[4], r[1], r[2], _key_unit(summary, r[4]), r[1] * r[2]] for r in sel]
+            custom = [[r[4], r[1], r[2], _key_unit(summary, r[4]) or "1", r[1] * r[2], _key_unit(summary, r[4])]
+                      for r in sel]
             fig.add_trace(go.Bar(x=[r[0] for r in sel], y=[r[3] for r in sel], orientation="h",
                                  marker=dict(color=colour), name=legend, legendgroup=legend,
                                  showlegend=legend not in shown, customdata=custom,
                                  hovertemplate=f"%{{customdata[0]}}<br>∂m/∂p = %{{customdata[1]:.4g}} {_unit(n)} per "
-                                               f"%{{customdata[3]}}<br>σ = %{{customdata[2]:.4g}} %{{customdata[3]}}"
+                                               f"%{{customdata[3]}}<br>σ = %{{customdata[2]:.4g}} %{{customdata[5]}}"
                                                f"<br>|∂m/∂p|·σ = %{{x:.4g}} {_unit(n)}<extra>{label(n)}</extra>"),
                           row=1, col=c)
             shown.add(legend)
@@ -690,7 +691,8 @@ def _tolerance_scatter(ok: pd.DataFrame, summary: dict) -> dict:
                                    name="first order through the nominal (the other keys nominal)",
                                    hovertemplate=f"slope {s:.4g} µm per {unit or '1'}<extra>first order</extra>"),
                         "first", r, c)
-                add(go.Scatter(x=[x0], y=[nom], mode="markers", name="nominal",
+                # WebGL as the samples: drawn over them (an SVG marker would be under their canvas)
+                add(go.Scattergl(x=[x0], y=[nom], mode="markers", name="nominal",
                                marker=dict(size=12, symbol="star", color="#ff7f0e", line=dict(width=1, color="black")),
                                hovertemplate=f"nominal: {key} = %{{x:.6g}} {unit}<br>least gap %{{y:.4g}} µm"
                                              "<extra></extra>"), "nominal", r, c)

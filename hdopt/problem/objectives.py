@@ -265,8 +265,6 @@ class Objectives:
         return self._jacobian(X, keys, [-1.0 if key[2] == "max" else 1.0 for key in keys], backend)
 
     def _jacobian(self, X, keys, signs, backend: str = "batch") -> np.ndarray:
-        from ..config import design_partials
-
         if self.robust:
             raise ConfigError("optimise.objectives", [n for n, z in zip(self.names + self.constraint_names,
                                                                         self._z + self._bz) if z is not None],

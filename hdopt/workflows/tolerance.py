@@ -23,7 +23,6 @@ from ..engine.analysis import analyse
 from ..engine.batch import drive
 from ..errors import ConfigError, InvalidDesign
 from ..metrics import METRIC, METRICS, UM_PER_MM
-from ..model.spline import offset_circles
 
 PERCENTILES = (1, 5, 50, 95, 99)
 # the metrics of every sample: the zones (of the flexspline alone) and §7's against the fixed CS

@@ -66,8 +66,8 @@ COMMANDS = config_commands()
 
 
 def good(command: str) -> Path:
-    """A config the command runs (study needs sweeps)."""
-    return CONFIGS / ("seed_study.yaml" if command == "study" else "seed_base.yaml")
+    """A config the command runs (study needs sweeps, tolerance a tolerance model)."""
+    return CONFIGS / {"study": "seed_study.yaml", "tolerance": "seed_tolerance.yaml"}.get(command, "seed_base.yaml")
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,9 @@
-"""`hdopt report` (OUTPUTS.md): one self-contained page for an optimise, analyse and study folder; its
-numbers are the folder's; in a real browser (headless Chromium): no console errors, every plot drawn,
+"""`hdopt report` (OUTPUTS.md): one self-contained page for an optimise, analyse, study and tolerance folder;
+its numbers are the folder's; in a real browser (headless Chromium): no console errors, every plot drawn,
 a front point's tooltip, a click showing that design's backlash, a screenshot that is not blank."""
 from __future__ import annotations
 
+import base64
 import io
 import json
 import os
@@ -22,10 +23,12 @@ from typer.testing import CliRunner
 import hdopt
 from hdopt.cli import app
 from hdopt.engine.analysis import analyse
+from hdopt.io.report import folder_kind
 
 FAST = ["analysis.pose_samples=361", "analysis.flank_samples=121", "analysis.gap_flank_samples=81",
         "analysis.gap_pose_samples=91"]
 SMALL = ["optimise.pop_size=16", "optimise.generations=4", *FAST]
+TOL_SAMPLES = 150
 
 
 def cli(*args):
@@ -45,9 +48,20 @@ def embedded(path: Path) -> dict:
     return json.loads(m.group(1).replace("<\\/", "</"))
 
 
+def values(v) -> np.ndarray:
+    """A plotly figure's array as floats (None: NaN): a plain list, or plotly's typed array {dtype, bdata}."""
+    if isinstance(v, dict) and "bdata" in v:
+        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=v["dtype"]).astype(float)
+    return np.array([np.nan if x is None else x for x in v], dtype=float)
+
+
+def traces(fig: dict, name: str) -> list[dict]:
+    return [t for t in fig["data"] if t.get("name") == name]
+
+
 @pytest.fixture(scope="module")
 def folders(tmp_path_factory):
-    """An optimise, an analyse and a study folder, each with the report its command writes."""
+    """An optimise, an analyse, a study and a tolerance folder, each with the report its command writes."""
     root = tmp_path_factory.mktemp("report")
     code, out = cli("optimise", REPO / "configs" / "seed_pareto.yaml", "--out", root / "opt", *sets(SMALL))
     assert code == 0, out
@@ -56,9 +70,12 @@ def folders(tmp_path_factory):
     code, out = cli("study", REPO / "configs" / "seed_base.yaml", "--out", root / "st",
                     "--set", "study.sweeps={rho_a: [0.5, 0.6, 0.7], gamma_deg: [10, 12]}", *sets(FAST))
     assert code == 0, out
+    code, out = cli("tolerance", REPO / "configs" / "seed_tolerance.yaml", "--out", root / "tol",
+                    "--set", f"tolerance.samples={TOL_SAMPLES}", *sets(FAST))
+    assert code == 0 and "report.html" in out, out        # tolerance writes its report itself
     code, out = cli("report", root / "an")                 # analyse writes none: the command does
     assert code == 0 and "report.html" in out, out
-    return {"optimise": root / "opt", "analyse": root / "an", "study": root / "st"}
+    return {"optimise": root / "opt", "analyse": root / "an", "study": root / "st", "tolerance": root / "tol"}
 
 
 def test_every_kind_gets_one_self_contained_page(folders):
@@ -118,6 +135,106 @@ def test_analyse_and_study_pages_hold_the_folder_files(folders):
     assert "<table class='trend'>" in data["trends_html"]
 
 
+def test_the_tolerance_page_holds_the_folder_files(folders):
+    """The header, the band, the histograms, the scatter, the tornado and the table: tolerance.json,
+    backlash_band.csv and samples.parquet, exactly."""
+    folder = folders["tolerance"]
+    data = embedded(folder / "report.html")
+    summary = json.loads((folder / "tolerance.json").read_text())
+    samples = pd.read_parquet(folder / "samples.parquet")
+    ok = samples[samples["valid"].astype(bool)]
+    band = pd.read_csv(folder / "backlash_band.csv")
+    assert data["kind"] == "tolerance" and len(samples) == TOL_SAMPLES
+    # the header
+    t = data["tolerance"]
+    assert t["interference_probability"] == summary["interference_probability"]
+    assert t["interference_threshold_um"] == summary["interference_threshold_um"]
+    assert (t["samples"], t["valid_samples"], t["seed"], t["cs_source"]) == (
+        summary["samples"], summary["valid_samples"], summary["seed"], summary["cs"]["source"])
+    facts = dict(data["facts"])
+    assert facts["samples"] == TOL_SAMPLES and facts["seed"] == summary["seed"] and facts["fixed CS"] == "nominal"
+    assert facts["interference probability"].startswith(f"{summary['interference_probability']:.1%}")
+    # the band: backlash_band.csv, every column
+    assert set(data["band"]) == set(band.columns)
+    for c in band.columns:
+        assert np.array_equal(values(data["band"][c]), band[c].to_numpy(dtype=float), equal_nan=True), c
+    fig = data["figures"]["tol-band"]
+    m = band["p5_um"].notna().to_numpy()
+    assert np.array_equal(values(traces(fig, "p5 … p95 of the samples")[0]["y"]), band["p5_um"].to_numpy()[m])
+    assert np.array_equal(values(traces(fig, "p95")[0]["y"]), band["p95_um"].to_numpy()[m])
+    assert np.array_equal(values(traces(fig, "nominal")[0]["y"]), band["nominal_um"].dropna().to_numpy())
+    # the histograms: each summary metric's valid samples, its nominal, the first order normal
+    fig = data["figures"]["tol-histograms"]
+    hist = traces(fig, "Monte Carlo")
+    names = ["backlash_mean_um", "backlash_std_um", "backlash_max_um", "least_gap_um", "interference_margin_um"]
+    assert len(hist) == len(names)
+    normal = traces(fig, "first order: normal (nominal, σ first order)")
+    for h, nominal, curve, name in zip(hist, traces(fig, "nominal"), normal, names):
+        assert np.array_equal(values(h["x"]), ok[name].to_numpy(dtype=float)), name
+        assert values(nominal["x"]).tolist() == [summary["nominal"][name]] * 2
+        x, y = values(curve["x"]), values(curve["y"])
+        sd = summary["metrics"][name]["sd_linear"]
+        assert x[np.argmax(y)] == pytest.approx(summary["nominal"][name])
+        assert y.max() == pytest.approx(1 / (sd * np.sqrt(2 * np.pi)))
+    # the scatter: each key's samples against the least gap; the interfering ones those below the threshold
+    fig = data["figures"]["tol-scatter"]
+    keys = [m["key"] for m in summary["model"].values()]
+    clear, hits = traces(fig, "no interference"), traces(fig, "interference (least gap < threshold)")
+    thr = summary["interference_threshold_um"]
+    below = ok["least_gap_um"].to_numpy() < thr
+    for key, c, h in zip(keys, clear, hits):
+        assert np.array_equal(values(c["x"]), ok[key].to_numpy()[~below]), key
+        assert np.array_equal(values(h["x"]), ok[key].to_numpy()[below]), key
+        assert np.array_equal(values(h["y"]), ok["least_gap_um"].to_numpy()[below])
+    assert len(values(hits[0]["x"])) / len(ok) == pytest.approx(summary["interference_probability"])
+    # the tornado: |dm/dp| sigma of each key, sorted, the sign as the colour
+    fig = data["figures"]["tol-tornado"]
+    for i, name in enumerate(["backlash_mean_um", "least_gap_um", "interference_margin_um"]):
+        axis = "y" if i == 0 else f"y{i + 1}"
+        bars = [(t["y"][k], t["x"][k], t["customdata"][k][1], t["marker"]["color"])
+                for t in fig["data"] if t["yaxis"] == axis for k in range(len(t["y"]))]
+        sens = summary["sensitivities"][name]
+        want = {m["key"]: abs(sens[m["key"]]) * m["sigma"] for m in summary["model"].values()}
+        assert len(bars) == len(want)
+        for _, x, s, colour in bars:
+            assert colour == ("#27ae60" if s >= 0 else "#c0392b")
+        assert sorted(x for _, x, _, _ in bars) == pytest.approx(sorted(want.values()))
+        order = fig["layout"][axis.replace("y", "yaxis")]["categoryarray"]
+        share = {label: x for label, x, _, _ in bars}
+        assert [share[c] for c in order] == sorted(share.values())          # the largest on top
+    # the table: every metric of tolerance.json, nominal, Monte Carlo and first order
+    rows = {r["metric"]: r for r in data["table"]["rows"]}
+    assert set(rows) == set(summary["metrics"])
+    assert [r["metric"] for r in data["table"]["rows"]][:5] == names
+    for name, st in summary["metrics"].items():
+        assert rows[name]["nominal"] == summary["nominal"][name]
+        for c in ("mean", "sd", "sd_linear", "p1", "p5", "p50", "p95", "p99"):
+            assert rows[name][c] == st.get(c), (name, c)
+    text = (folder / "report.html").read_text(encoding="utf-8")
+    assert "<table class='trend' id='tolerance-stats'>" in text and "σ first order" in text
+
+
+def test_the_folder_kind_follows_from_its_files(folders, tmp_path):
+    import shutil
+
+    for kind, folder in folders.items():
+        assert folder_kind(folder) == kind
+    # tolerance.json alone is not a tolerance folder; with samples.parquet it is (the band drawn where it is)
+    part = tmp_path / "part"
+    part.mkdir()
+    shutil.copy(folders["tolerance"] / "tolerance.json", part)
+    assert folder_kind(part) is None
+    code, out = cli("report", part)
+    assert code == 2 and "tolerance" in out and "samples.parquet" in out, out
+    shutil.copy(folders["tolerance"] / "samples.parquet", part)
+    assert folder_kind(part) == "tolerance"
+    code, out = cli("report", part)
+    assert code == 0, out
+    data = embedded(part / "report.html")
+    assert data["band"] is None and "tol-band" not in data["figures"]
+    assert {"tol-histograms", "tol-tornado", "tol-scatter"} <= set(data["figures"])
+
+
 def test_no_report_skips_it_and_a_folder_of_nothing_is_exit_2(tmp_path):
     code, out = cli("study", REPO / "configs" / "seed_base.yaml", "--out", tmp_path / "st", "--no-report",
                     "--set", "study.sweeps={rho_a: [0.5, 0.6]}", *sets(FAST))
@@ -126,6 +243,8 @@ def test_no_report_skips_it_and_a_folder_of_nothing_is_exit_2(tmp_path):
     for folder in (tmp_path / "empty", tmp_path / "missing"):
         code, out = cli("report", folder)
         assert code == 2 and "DIR" in out and "report.html" not in out
+        if folder.exists():
+            assert "tolerance" in out                                 # the message names every kind there is
 
 
 def test_report_and_plot_never_unpickle_what_a_folder_holds(folders, tmp_path):
@@ -144,6 +263,10 @@ def test_report_and_plot_never_unpickle_what_a_folder_holds(folders, tmp_path):
     (folder / "checkpoint.prev.pkl").write_bytes(pickle.dumps(Payload()))
     assert cli("report", folder)[0] == 0
     assert cli("plot", folder)[0] == 0
+    tol = tmp_path / "received-tolerance"
+    shutil.copytree(folders["tolerance"], tol)
+    (tol / "checkpoint.pkl").write_bytes(pickle.dumps(Payload()))
+    assert cli("report", tol)[0] == 0
     assert not marker.exists()
 
 
@@ -176,7 +299,7 @@ def _not_blank(png: bytes) -> float:
     return float(img[..., :3].std())
 
 
-@pytest.mark.parametrize("kind", ["optimise", "analyse", "study"])
+@pytest.mark.parametrize("kind", ["optimise", "analyse", "study", "tolerance"])
 def test_in_a_browser_every_plot_is_drawn_without_errors(folders, kind, tmp_path):
     with browser_page() as (page, errors):
         _open(page, folders[kind] / "report.html")

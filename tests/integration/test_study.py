@@ -136,4 +136,4 @@ def test_plot_redraws_the_figures(study_out, tmp_path):
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in out.glob("study_*.png")) == [f"study_{v}.png" for v in sorted(SWEEPS)]
     r = subprocess.run([sys.executable, "-m", "hdopt.cli", "plot", str(tmp_path)], capture_output=True, text=True)
-    assert r.returncode == 2 and "holds no summary.json, study.csv or pareto.csv" in r.stderr
+    assert r.returncode == 2 and "holds no summary.json, study.csv, pareto.csv or tolerance.json" in r.stderr

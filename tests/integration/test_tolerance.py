@@ -187,3 +187,12 @@ def test_an_optimisation_with_a_robust_objective_runs_and_refinement_refuses_it(
     r = cli("optimise", CONFIG, "--out", tmp_path / "refined", *sets, "--set", "optimise.refine.points=2", "--no-report")
     assert r.returncode == 2 and "second derivatives" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "refined" / "evaluations.parquet").exists()
+
+
+def test_plot_redraws_a_tolerance_folder(folder):
+    out, _ = folder
+    before = (out / "tornado.png").stat().st_mtime_ns
+    (out / "backlash_band.png").unlink()
+    r = cli("plot", out)
+    assert r.returncode == 0, r.stderr
+    assert (out / "backlash_band.png").stat().st_size > 0 and (out / "tornado.png").stat().st_mtime_ns >= before

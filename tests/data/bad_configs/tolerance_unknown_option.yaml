@@ -1,0 +1,2 @@
+tolerance:
+  sample: 500
