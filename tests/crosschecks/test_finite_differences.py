@@ -86,25 +86,34 @@ def test_gamma_is_differentiated_in_degrees(obj):
 EVERY_KEY = {"gear.module": [0.2, 0.5], "gear.w0_coefficient": [0.8, 1.2], "flexspline.addendum": [0.5, 0.7],
              "flexspline.dedendum": [0.6, 1.0], "flexspline.thickness_ratio": [0.4, 0.6],
              "flexspline.tangent_above": [0.0, 0.3], "flexspline.tangent_below": [0.0, 0.3],
-             "flexspline.rim": [1.0, 2.0], "circular.addendum": [0.5, 0.7], "circular.dedendum": [0.6, 1.0]}
+             "flexspline.rim": [1.0, 2.0], "flexspline.flank_offset_um": [-5.0, 5.0], "circular.addendum": [0.5, 0.7],
+             "circular.dedendum": [0.6, 1.0], "circular.flank_offset_um": [-5.0, 5.0]}
+GIVEN = ["circular.profile=given", "analysis.cs_profile=given",
+         "circular.given={concave: {radius: 0.62044, centre: [-0.36583, 25.83889]}, "
+         "convex: {radius: 0.61956, centre: [0.86752, 25.99910]}}"]          # ~ the seed's fitted CS
 
 
-@pytest.mark.parametrize("wave", ["ellipse", "cosine", "small_deformation"])
+@pytest.mark.parametrize("wave", ["ellipse", "cosine", "small_deformation", "given_cs"])
 def test_jacobian_columns_of_every_continuous_key(wave):
     """optimise.variables over every continuous key: the Jacobian's columns (the module, w0*, every height,
-    the thickness, the tangent heights, the rim, the CS heights; the wave generator, the tooth pairs' poses,
-    r_c and the band move with them) against central differences, for each wave generator."""
+    the thickness, the tangent heights, the rim, the CS heights, both flank offsets; the wave generator, the
+    tooth pairs' poses, r_c and the band move with them) against central differences, for each wave
+    generator, and against a given CS (held: only its offset and the band move it)."""
     over = [f"optimise.variables.{k}={v}" for k, v in EVERY_KEY.items()]
-    if wave != "ellipse":
+    if wave in ("cosine", "small_deformation"):
         over.append("gear.wave_generator=cosine")
     if wave == "small_deformation":
         over.append("gear.kinematics=small_deformation")
+    if wave == "given_cs":
+        over += GIVEN
     o = Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", over))
     assert o.variables == ["rho_a", "rho_f", "gamma_deg", *EVERY_KEY]
-    X = np.array([[0.62, 0.62, 11.8, 0.32, 1.0, 0.6, 0.8, 0.5, 0.15, 0.15, 1.6, 0.6, 0.8],
-                  [0.5, 0.55, 13.0, 0.3, 1.1, 0.65, 0.85, 0.48, 0.12, 0.18, 1.5, 0.62, 0.82]])
+    X = np.array([[0.62, 0.62, 11.8, 0.32, 1.0, 0.6, 0.8, 0.5, 0.15, 0.15, 1.6, 0.0, 0.6, 0.8, 0.0],
+                  [0.5, 0.55, 13.0, 0.3, 1.1, 0.65, 0.85, 0.48, 0.12, 0.18, 1.5, 1.5, 0.62, 0.82, -2.0]])
+    if wave == "given_cs":                      # a CS that exists fits one gear set: m 0.32 mm
+        X[1, 3] = 0.32
     J = o.jacobian(X)
-    assert J.shape == (2, 4, 13) and np.isfinite(J).all()
+    assert J.shape == (2, 4, 15) and np.isfinite(J).all()
     for x, j in zip(X, J):
         worst, judged = assert_gradient(lambda P: o.evaluate(P).F, j, x, noise=roundoff(o.names), batched=True)
         assert judged >= 0.85
