@@ -139,7 +139,11 @@ VARIABLE_LABELS = {"rho_a": "ρa [mm]", "rho_f": "ρf [mm]", "gamma_deg": "γ [d
 
 
 def metric_label(name: str, sense: str | None = None) -> str:
-    """'backlash_mean_um' -> 'backlash mean [µm] ↓' (the arrow: the better direction)."""
+    """'backlash_mean_um' -> 'backlash mean [µm] ↓' (the arrow: the better direction); a percentile of the
+    tolerance model after it: 'least_gap_um@p1' -> 'least gap [µm] p1 ↑'."""
+    name, q = split_percentile(name)
+    if q is not None:
+        return metric_label(name) + f" p{q:g}" + {"min": " ↓", "max": " ↑"}.get(sense, "")
     units = {"_um": "µm", "_mm": "mm", "_deg": "deg"}
     unit = next((u for suffix, u in units.items() if name.endswith(suffix)), None)
     words = name[: -len(next(s for s in units if name.endswith(s)))] if unit else name

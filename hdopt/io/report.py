@@ -450,6 +450,18 @@ def _finite(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
+def _legend_once(fig):
+    """add(trace, group, row, col): a trace in a subplot, its legend entry shown for the group's first only."""
+    shown = set()
+
+    def add(trace, group, r, c):
+        trace.update(legendgroup=group, showlegend=group not in shown)
+        shown.add(group)
+        fig.add_trace(trace, row=r, col=c)
+
+    return add
+
+
 def _key_label(key: str) -> str:
     """A toleranced config key as an axis title: a design variable's label (ρa [mm]), else its section and
     its field's words with their unit ('gear w0 coefficient', 'circular flank offset [µm]')."""
@@ -502,12 +514,7 @@ def _tolerance_histograms(ok: pd.DataFrame, summary: dict) -> dict:
     fig = make_subplots(rows=2, cols=3, subplot_titles=[title(n) for n in names], horizontal_spacing=0.08,
                         vertical_spacing=0.2)
     thr, prob = summary.get("interference_threshold_um"), summary.get("interference_probability")
-    shown = set()
-
-    def add(trace, group, r, c):
-        trace.update(legendgroup=group, showlegend=group not in shown)
-        shown.add(group)
-        fig.add_trace(trace, row=r, col=c)
+    add = _legend_once(fig)
 
     for i, n in enumerate(names):
         r, c = i // 3 + 1, i % 3 + 1
@@ -659,12 +666,7 @@ def _tolerance_scatter(ok: pd.DataFrame, summary: dict) -> dict:
     nrows = -(-len(keys) // cols)
     fig = make_subplots(rows=nrows, cols=cols, subplot_titles=[title(k) for k in keys], horizontal_spacing=0.08,
                         vertical_spacing=0.22 if nrows > 1 else 0.1)
-    shown = set()
-
-    def add(trace, group, r, c):
-        trace.update(legendgroup=group, showlegend=group not in shown)
-        shown.add(group)
-        fig.add_trace(trace, row=r, col=c)
+    add = _legend_once(fig)
 
     for i, key in enumerate(keys):
         r, c = i // cols + 1, i % cols + 1
