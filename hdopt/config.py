@@ -692,6 +692,8 @@ def _resolve_given(data: dict) -> dict:
     if src is None:
         return data
     where = "circular.given_from"
+    if circ.get("profile") != "given":
+        raise ConfigError(where, src, "belongs to circular.profile: given (set it, or leave given_from out)")
     if circ.get("given") is not None:
         raise ConfigError(where, src, "give either circular.given or circular.given_from, not both")
     if not isinstance(src, str) or not src:

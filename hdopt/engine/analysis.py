@@ -92,14 +92,14 @@ def cs_summary(f: FittedCS | None) -> dict | None:
     if f is None:
         return None
     return {
-            "concave": {"radius": f.concave_radius, "centre": list(f.concave_centre)},
-            "convex": {"radius": f.convex_radius, "centre": list(f.convex_centre)},
-            "max_dev_um": f.max_dev * UM_PER_MM,
-            "rms_dev_um": f.rms_dev * UM_PER_MM,
-            "max_dev_signed_um": [v * UM_PER_MM for v in f.max_dev_signed],
-            "tangent_points": [list(p) for p in f.tangent_points],
-            "n_fit_points": list(f.n_fit),
-        }
+        "concave": {"radius": f.concave_radius, "centre": list(f.concave_centre)},
+        "convex": {"radius": f.convex_radius, "centre": list(f.convex_centre)},
+        "max_dev_um": f.max_dev * UM_PER_MM,
+        "rms_dev_um": f.rms_dev * UM_PER_MM,
+        "max_dev_signed_um": [v * UM_PER_MM for v in f.max_dev_signed],
+        "tangent_points": [list(p) for p in f.tangent_points],
+        "n_fit_points": list(f.n_fit),
+    }
 
 
 def _deg_or_none(v: float) -> float | None:

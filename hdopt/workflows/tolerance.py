@@ -12,6 +12,7 @@ the engine (`engine.batch.drive`) against that CS as a given profile.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -157,13 +158,10 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
     least = M[:n, names.index("least_gap_um")]
     band = pd.DataFrame({"j": np.arange(nj), "phi_deg": np.arange(nj) * 360.0 / cfg.gear.z_flexspline,
                          "nominal_um": pairs[n]})
-    with np.errstate(all="ignore"):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)       # a pair engaged in no sample: NaN
-            for p in (5, 50, 95):
-                band[f"p{p}_um"] = np.nanpercentile(pairs[:n][ok], p, axis=0) if ok.any() else np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)           # a pair engaged in no sample: NaN
+        for p in (5, 50, 95):
+            band[f"p{p}_um"] = np.nanpercentile(pairs[:n][ok], p, axis=0) if ok.any() else np.nan
     summary = {
         "hdopt_version": __version__,
         "samples": n, "seed": t.seed, "valid_samples": int(ok.sum()),

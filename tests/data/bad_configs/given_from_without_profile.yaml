@@ -1,0 +1,2 @@
+circular:
+  given_from: results/seed_base/summary.json
