@@ -644,12 +644,14 @@ class Batch:
         parts = [segment_point(s, t, u) for s in range(3)]
         return seg, np.choose(seg, [p[0] for p in parts]), np.choose(seg, [p[1] for p in parts])
 
-    def design_contacts(self, C, d) -> Contacts:
-        """The contacts of design d as `Contacts`."""
+    def design_contacts(self, C, d, with_phi: bool = True) -> Contacts:
+        """The contacts of design d as `Contacts` (without with_phi, their phi NaN: the profiles and the fit
+        need phi1 only, and phi(phi1) is an elliptic integral an element)."""
         lo, hi = np.searchsorted(C["gid"], [d, d + 1])
         sl = slice(lo, hi)
-        return Contacts(C["u"][sl], C["seg"][sl], C["branch"][sl], self.phi(C["phi1"][sl], d),
-                        C["phi1"][sl], C["x2"][sl], C["y2"][sl], C["curve"][sl])
+        phi = self.phi(C["phi1"][sl], d) if with_phi else np.full(hi - lo, np.nan)
+        return Contacts(C["u"][sl], C["seg"][sl], C["branch"][sl], phi, C["phi1"][sl], C["x2"][sl], C["y2"][sl],
+                        C["curve"][sl])
 
     def conjugate_profiles(self, C, prim):
         """The conjugate CS of every design (`spline.ConjugateCS.from_contacts`: undercut parts removed),
@@ -657,7 +659,7 @@ class Batch:
         the primary contacts that make the profiles, flat (those the fit and its derivatives read)."""
         cs, keep = [None] * self.nd, np.zeros(len(prim["gid"]), dtype=bool)
         for d in range(self.nd):
-            conj = ConjugateCS.from_contacts(self.design_contacts(C, d), self.FP[d, :self.L[d]])
+            conj = ConjugateCS.from_contacts(self.design_contacts(C, d, with_phi=self.full), self.FP[d, :self.L[d]])
             lo, hi = np.searchsorted(prim["gid"], [d, d + 1])
             keep[lo:hi] = np.isin(prim["u"][lo:hi], conj.u)
             if len(conj.u) < 2:

@@ -295,15 +295,19 @@ def analyse_page(folder: Path, progress) -> dict:
         tp.add_trace(go.Scatter(x=side * csc["x2"].to_numpy(), y=csc["y2"].to_numpy(), mode="lines",
                                 line=dict(color="#d62728"), name="conjugate CS", legendgroup="cc", showlegend=side > 0,
                                 hoverinfo="skip"))
-    f = summary.get("fitted_cs")
-    if f:
-        fitted = fitted_from_circles(None, d.band, tuple(f["concave"]["centre"]), f["concave"]["radius"],
-                                     tuple(f["convex"]["centre"]), f["convex"]["radius"], (0, 0))
+    # the double-arc CS flanks as meshed (summary.json's circles: offset already)
+    for key, name, colour, dash in (("fitted_cs", "fitted CS", "#2ca02c", "dash"),
+                                    ("given_cs", "given CS", "#8e44ad", "dashdot")):
+        f = summary.get(key)
+        if not f:
+            continue
+        flank = fitted_from_circles(None, d.band, tuple(f["concave"]["centre"]), f["concave"]["radius"],
+                                    tuple(f["convex"]["centre"]), f["convex"]["radius"], (0, 0))
         R = np.linspace(*d.band, 200)
-        th = fitted.table.theta_at(R)
+        th = flank.table.theta_at(R)
         for side in (1.0, -1.0):
             tp.add_trace(go.Scatter(x=side * R * np.sin(th), y=R * np.cos(th), mode="lines",
-                                    line=dict(color="#2ca02c", dash="dash"), name="fitted CS", legendgroup="fc",
+                                    line=dict(color=colour, dash=dash), name=name, legendgroup=key,
                                     showlegend=side > 0, hoverinfo="skip"))
     _axis(tp, "x2 [mm]")
     _axis(tp, "y2 [mm]", which="y", scaleanchor="x", scaleratio=1)

@@ -47,6 +47,10 @@ def test_analyse_against_the_cs_of_an_earlier_analysis(base, tmp_path):
     assert s["config"]["circular"]["given_source"] == str(base / "summary.json")
     bl = pd.read_csv(tmp_path / "backlash.csv")
     assert set(bl["cs_profile"]) == {"conjugate", "fitted", "given"}
+    r = cli("report", tmp_path)                              # the page draws the given CS and its backlash
+    assert r.returncode == 0, r.stderr
+    page = (tmp_path / "report.html").read_text(encoding="utf-8")
+    assert '"name":"given CS"' in page and "given: backlash mean" in page
     # a folder works as well as its summary.json
     r = cli("analyse", BASE, "--out", tmp_path / "dir", "--set", "circular.profile=given",
             "--set", f"circular.given_from={base}")
