@@ -129,6 +129,21 @@ class Shared:
         self.phi_j = np.arange(z_f // 4 + 1) * 2.0 * math.pi / z_f
         self.waves, self.kin_grid, self.phi1_j, self.kin_pairs, self.kin_gap = [], [], [], [], []
         self._index: dict[tuple, int] = {}
+        self._stacked: dict[tuple, object] = {}
+
+    def stacked(self, name: str):
+        """The per-wave kinematics `name` (kin_grid, kin_pairs, kin_gap) as one Kinematics of (wave, poses)
+        arrays, or "pair_phi1": the pairs' phi1 (j, then -j) as (wave, 2 pairs); stacked once for the waves
+        there are (a batch of many waves indexes them, chunk after chunk)."""
+        key = (name, len(self.waves))
+        if key not in self._stacked:
+            if name == "pair_phi1":
+                self._stacked[key] = np.array([np.r_[p, -p] for p in self.phi1_j])
+            else:
+                kins = getattr(self, name)
+                self._stacked[key] = Kinematics(*(None if kins[0][f] is None else np.stack([k[f] for k in kins])
+                                                  for f in range(len(Kinematics._fields))))
+        return self._stacked[key]
 
     def wave_parameters(self) -> dict[str, np.ndarray]:
         """Each parameter of the wave generators as an array over them (their dataclass fields)."""
@@ -139,27 +154,37 @@ class Shared:
 
     def wave_index(self, d) -> int:
         """The index of design d's wave generator among the batch's (built on first use; InvalidDesign
-        where it does not exist)."""
+        where it does not exist). Its kinematics on the fixed pose grids follow in `complete`."""
         if d.z_f != self.z_f:
             raise ValueError(f"a batch has one number of flexspline teeth ({self.z_f}), not {d.z_f}")
         key = (d.r_m, d.w0, d.z_f, d.z_c, d.wave_generator, d.kinematics)
         if key not in self._index:
-            wave = build_wave(d)
-            phi1_j = wave.phi1_of_phi(self.phi_j)
-            self.waves.append(wave)
-            self.kin_grid.append(wave.kinematics(self.grid))
-            self.phi1_j.append(phi1_j)
-            self.kin_pairs.append(wave.kinematics(np.r_[phi1_j, -phi1_j]))
-            self.kin_gap.append(wave.kinematics(self.gap_grid))
+            self.waves.append(build_wave(d))
             self._index[key] = len(self.waves) - 1
         return self._index[key]
 
-
-def _stack(kins, index) -> Kinematics:
-    """The per-wave kinematics kins stacked (wave, poses), at index: the waves of some designs (their rows,
-    each (poses,)), or (waves, pose indices) (one pose each)."""
-    return Kinematics(*(None if kins[0][f] is None else np.stack([k[f] for k in kins])[index]
-                        for f in range(len(Kinematics._fields))))
+    def complete(self) -> None:
+        """The kinematics of the fixed pose grids (the scan's, the pairs', the gap's) and the pairs' phi1 of
+        the waves that have none yet: the waves of one kind together, as one wave whose parameters are
+        arrays over them (a column each), so that many distinct wave generators cost a few vectorised
+        calls; each wave's rows are its own numbers."""
+        k = len(self.kin_grid)
+        while k < len(self.waves):
+            kind = type(self.waves[k])
+            n = next((i for i in range(k, len(self.waves)) if type(self.waves[i]) is not kind), len(self.waves)) - k
+            new = self.waves[k:k + n]
+            wave = new[0] if n == 1 else dataclasses.replace(new[0], **{
+                f.name: np.array([getattr(w, f.name) for w in new], dtype=float)[:, None]
+                for f in dataclasses.fields(new[0])})
+            phi1_j = np.broadcast_to(wave.phi1_of_phi(self.phi_j[None, :]), (n, len(self.phi_j)))
+            grids = [np.broadcast_to(self.grid, (n, len(self.grid))), np.c_[phi1_j, -phi1_j],
+                     np.broadcast_to(self.gap_grid, (n, len(self.gap_grid)))]
+            for store, x in zip((self.kin_grid, self.kin_pairs, self.kin_gap), grids):
+                kin = wave.kinematics(x)
+                store.extend(Kinematics(*(None if f is None else np.broadcast_to(f, x.shape)[i] for f in kin))
+                             for i in range(n))
+            self.phi1_j.extend(phi1_j[i] for i in range(n))
+            k += n
 
 
 class Batch:
@@ -173,6 +198,7 @@ class Batch:
                  profiles=("fitted",), full: bool = False, smoothing: float = 0.0, curves: bool = False):
         self.sh, self.nd, self.teeth, self.designs = shared, len(teeth), teeth, designs
         self.widx = np.array([shared.wave_index(d) for d in designs], dtype=int)
+        shared.complete()
         self.one_wave = len(set(self.widx.tolist())) <= 1
         self.wave = shared.waves[self.widx[0]] if self.nd else None
         self.r_c = np.array([d.r_c for d in designs])
@@ -215,16 +241,16 @@ class Batch:
         w = np.broadcast_to(self.widx[gid], shape)
         return dataclasses.replace(self.sh.waves[0], **{name: v[w] for name, v in self.sh.wave_parameters().items()})
 
-    def kin_rows(self, kins, rows, pose) -> Kinematics:
-        """The shared kinematics kins (per wave) of designs rows at pose indices pose."""
+    def kin_rows(self, name, rows, pose) -> Kinematics:
+        """The shared kinematics `name` (kin_pairs, kin_gap: per wave) of designs rows at pose indices pose."""
         if self.one_wave:
+            kins = getattr(self.sh, name)
             return _take(kins[self.widx[0]] if self.nd else kins[0], pose)
-        return _stack(kins, (self.widx[rows], pose))
+        return _take(self.sh.stacked(name), (self.widx[rows], pose))
 
     def pair_phi1(self, rows, pose):
         """phi1 of the tooth pairs' poses (j, then -j) of designs rows at pair indices pose."""
-        both = np.array([np.r_[p, -p] for p in self.sh.phi1_j])
-        return both[self.widx[rows], pose]
+        return self.sh.stacked("pair_phi1")[self.widx[rows], pose]
     def tooth(self, gid, fields=None):
         """The tooth fields of the designs gid (any shape), as the model's formula functions read them
         (fields: only those)."""
@@ -362,7 +388,7 @@ class Batch:
         npose = len(sh.grid)
         g2 = np.arange(nd)[:, None]
         kin_grid = (Kinematics(*(None if f is None else f[None, :] for f in sh.kin_grid[self.widx[0]]))
-                    if self.one_wave else _stack(sh.kin_grid, self.widx))
+                    if self.one_wave else _take(sh.stacked("kin_grid"), self.widx))
         u2, T2, A2 = self.terms(seg, g2, kin_grid, turn=True)
         G = np.repeat(np.arange(nd), npose)
         ph = np.tile(sh.grid, nd)
@@ -671,8 +697,11 @@ class Batch:
     def fit(self, cs, c) -> list:
         """The fitted CS of every design (`spline.fit_cs`; None where it does not exist, the reason in
         fitted_error), the circles of all designs by one batched Gauss-Newton (`circles.fit_circles`,
-        each design's numbers its own); the deviations from the conjugate CS with full only."""
+        each design's numbers its own); the deviations from the conjugate CS with full only. Where neither
+        the backlash nor the full mode asks for it (a batch against a given CS only), none."""
         nd = self.nd
+        if "fitted" not in self.profiles and not self.full:
+            return [None] * nd
         g, seg = c["gid"], c["seg"]
         n1 = np.bincount(g[seg == 0], minlength=nd)
         n2 = np.bincount(g[seg == 2], minlength=nd)
@@ -752,7 +781,7 @@ class Batch:
         rd = np.repeat(dd, 2 * nj)
         pose = np.tile(np.arange(2 * nj), len(dd))
         if exact:
-            ex = self.fitted_gap(rd, self.kin_rows(sh.kin_pairs, rd, pose), ("gap", "u", "seg", "kind"), prof)
+            ex = self.fitted_gap(rd, self.kin_rows("kin_pairs", rd, pose), ("gap", "u", "seg", "kind"), prof)
             gp = self.r_c[rd] * ex["gap"]
         else:
             gp = self.sampled_gap(rd, self.pair_phi1(rd, pose))
@@ -775,7 +804,7 @@ class Batch:
         ng = len(sh.gap_grid)
         rd = np.repeat(dd, ng)
         if exact:
-            curve = self.gap(rd, self.kin_rows(sh.kin_gap, rd, np.tile(np.arange(ng), len(dd))), prof)
+            curve = self.gap(rd, self.kin_rows("kin_gap", rd, np.tile(np.arange(ng), len(dd))), prof)
         else:
             curve = self.sampled_gap(rd, np.tile(sh.gap_grid, len(dd)))
         curve = curve.reshape(len(dd), ng)
