@@ -484,23 +484,31 @@ class BatchGradients:
         return out
 
     # -- all ------------------------------------------------------------------------------------------------------
-    def metrics(self) -> dict:
+    def metrics(self, keys=None) -> dict:
         """{(name, profile or None): (values from the graphs (nd,), d/dp (nd, n))} of every differentiable
-        metric, in the metrics' units (mm, deg; um for the backlash metrics)."""
-        u, du, dphi1 = self.piece_ends()
+        metric, in the metrics' units (mm, deg; um for the backlash metrics); keys: only those (name,
+        profile) pairs (and what they need: no zones without a zone metric, no conjugate CS points where the
+        CS is held and double-arc)."""
+        want = None if keys is None else set(keys)
+        zones = want is None or any(prof is None for _, prof in want)
+        profiles = [p for p in self.b.profiles if want is None or any(q == p for _, q in want)]
+        points = "conjugate" in profiles or ("fitted" in profiles and not self.fixed_cs)
         out = {}
-        for k, (v, g) in self.zone_grads(u, du, dphi1).items():
-            s = METRIC[k].scale
-            out[(k, None)] = (v * s, g * s)
-        pts = self.cs_points(du)
+        if zones or points:
+            u, du, dphi1 = self.piece_ends()
+        if zones:
+            for k, (v, g) in self.zone_grads(u, du, dphi1).items():
+                s = METRIC[k].scale
+                out[(k, None)] = (v * s, g * s)
+        pts = self.cs_points(du) if points else None
+        held = np.zeros((self.b.nd, 6, self.n))
         ctx = {}
-        if "fitted" in self.b.profiles:
-            ctx["fitted"] = self.offset_motion(np.zeros((self.b.nd, 6, self.n)) if self.fixed_cs
-                                               else self.circle_grads(pts))
-        if "given" in self.b.profiles:
-            ctx["given"] = self.offset_motion(np.zeros((self.b.nd, 6, self.n)))
-        if "conjugate" in self.b.profiles:
-            ctx["conjugate"] = self.conjugate_tables(pts)
+        for prof in profiles:
+            if prof == "conjugate":
+                ctx[prof] = self.conjugate_tables(pts)
+            else:               # a given CS is held; the fitted one moves with its fit unless held
+                ctx[prof] = self.offset_motion(self.circle_grads(pts) if prof == "fitted" and not self.fixed_cs
+                                               else held)
         for prof, c in ctx.items():
             for short, (v, g) in self.backlash(prof, c).items():
                 name = SUMMARY_METRICS[short]

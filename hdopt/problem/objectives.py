@@ -313,7 +313,7 @@ class Objectives:
                 V[i, q] = res[key[:2]][j]
                 J[i, q] = m[key[:2]][1][j] @ D
 
-        self._recorded(X, put, fixed_cs=fixed_cs, with_values=True)
+        self._recorded(X, put, fixed_cs=fixed_cs, with_values=True, keys=[key[:2] for key in self._keys])
         return V, J
 
     def spread(self, x, grad) -> float:
@@ -327,15 +327,16 @@ class Objectives:
         return not self.robust and all(name in DIFFERENTIABLE for name, _, _ in keys)
 
     def _recorded(self, X, put, rule=None, fixed_cs: bool = False, with_values: bool = False,
-                  chunk: int | None = None) -> None:
+                  chunk: int | None = None, keys=None) -> None:
         """The engine on designs X with record=True and `derivatives.batch_grad` on each chunk: put(i, j,
         metrics) of design i (the chunk's j-th), {(name, profile): (values, d/dp)} of its chunk (fixed_cs:
-        with the CS held, `BatchGradients`; with_values: put(i, j, (engine results, metrics)))."""
+        with the CS held, `BatchGradients`; with_values: put(i, j, (engine results, metrics)); keys: the
+        (name, profile) pairs needed, default all)."""
         from ..derivatives.batch_grad import BatchGradients
         from ..engine.batch import CHUNK, drive
 
         def prepare(b, res):
-            grads = BatchGradients(b, self.model, fixed_cs=fixed_cs).metrics()
+            grads = BatchGradients(b, self.model, fixed_cs=fixed_cs).metrics(keys)
             return (res, grads) if with_values else grads
 
         self.last_errors = drive(self.numerics, self._designs(X), chunk or CHUNK,
@@ -370,5 +371,7 @@ class Objectives:
             value = (lambda key: res[key[:2]][j]) if numpy_values else (lambda key: m[key[:2]][0][j])
             self._put_row(i, value, F, G, valid, rule, lambda key: self.spread(X[i], m[key[:2]][1][j]))
 
-        self._recorded(X, put, rule, fixed_cs=True, with_values=True, chunk=chunk)
+        pairs = list(zip(self._keys, self._z)) + [(key, z) for (key, _), z in zip(self._bounds, self._bz)]
+        keys = [key[:2] for key, z in pairs if z is not None or not numpy_values]
+        self._recorded(X, put, rule, fixed_cs=True, with_values=True, chunk=chunk, keys=keys)
         return Evaluation(F, G, valid, rule)
