@@ -100,10 +100,8 @@ def test_a_fixed_seed_gives_identical_files(tmp_path):
     cfg = cfg_of(samples=60)
     for k in (1, 2):
         write_tolerance(run_tolerance(cfg), tmp_path / f"run{k}")
-    for f in ("tolerance.json", "backlash_band.csv"):
+    for f in ("tolerance.json", "backlash_band.csv", "samples.parquet"):
         assert (tmp_path / "run1" / f).read_bytes() == (tmp_path / "run2" / f).read_bytes(), f
-    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "run1" / "samples.parquet"),
-                                  pd.read_parquet(tmp_path / "run2" / "samples.parquet"))
     other = run_tolerance(load_config({**cfg.as_dict(), "tolerance": {**cfg.as_dict()["tolerance"], "seed": 8}}))
     assert not np.allclose(other.samples["backlash_mean_um"], pd.read_parquet(tmp_path / "run1" / "samples.parquet")["backlash_mean_um"])
 
