@@ -186,11 +186,10 @@ def tolerance(config: Path = ConfigArg,
     """Manufacturing tolerances: Monte Carlo of the config's tolerance model against a fixed CS, with the
     first-order (exact Jacobian) statistics beside it."""
     from .config import load_config
+    from .workflows.tolerance import check_config
 
     cfg = load_config(config, set_ or [])
-    if not cfg.tolerance.parameters:
-        raise ConfigError("tolerance.parameters", {}, "name at least one toleranced key, e.g. "
-                                                      "tolerance: {parameters: {rho_a: {sd: 0.002}}}")
+    check_config(cfg)                          # before the folder: bad input writes nothing
     prepare_out(out)
     from .io.lock import folder_lock
 

@@ -21,13 +21,19 @@ walls (each refined local minimum and end of engagement there: `backlash.smooth_
 temperature tau (um), so their gradients no longer jump where the active pair or local minimum
 switches. They differ from `analyse`'s values by
 at most tau ln(n) (n the pairs or local minima), on the conservative side. The other metrics are unchanged; 0 (the default) is the exact model.
+
+Robust metrics (`least_gap_um@p1`, `interference_margin_um@p5`, ...: MODEL.md §11) are the metric at that
+percentile of the config's tolerance model by first-order propagation, m + z_q sigma_lin with
+sigma_lin = sqrt(sum (dm/dp_i sigma_i)^2), the exact derivatives in the toleranced keys taken with each
+design's own CS held where it is (`sensitivities`). They have no Jacobian (it would take second
+derivatives); `jacobian` says so.
 """
 from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from statistics import NormalDist
 from dataclasses import dataclass
+from statistics import NormalDist
 
 import numpy as np
 

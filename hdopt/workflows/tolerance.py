@@ -92,18 +92,23 @@ def sensitivity_config(cfg: Config, circles) -> Config:
     return load_config(data)
 
 
-def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
-    """Monte Carlo of the tolerance model (every sample and the nominal in one engine run, chunks of
-    CHUNK), and the first-order statistics at the nominal design; progress(done, total) after each chunk."""
-    from ..problem.objectives import Objectives
-
-    t = cfg.tolerance
-    if not t.parameters:
+def check_config(cfg: Config) -> None:
+    """ConfigError unless the config holds a tolerance model that `run_tolerance` can run."""
+    if not cfg.tolerance.parameters:
         raise ConfigError("tolerance.parameters", {}, "name at least one toleranced key, e.g. "
                                                       "tolerance: {parameters: {rho_a: {sd: 0.002}}}")
     if cfg.flexspline.construction != "standard":
         raise ConfigError("flexspline.construction", cfg.flexspline.construction,
                           "tolerances need the standard construction (rho_a, rho_f, gamma_deg)")
+
+
+def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
+    """Monte Carlo of the tolerance model (every sample and the nominal in one engine run, chunks of
+    CHUNK), and the first-order statistics at the nominal design; progress(done, total) after each chunk."""
+    from ..problem.objectives import Objectives
+
+    check_config(cfg)
+    t = cfg.tolerance
     circles, max_dev = fixed_cs(cfg)
     values = draw(cfg)
     n = t.samples
