@@ -186,9 +186,10 @@ def tolerance(config: Path = ConfigArg,
     """Manufacturing tolerances: Monte Carlo of the config's tolerance model against a fixed CS, with the
     first-order (exact Jacobian) statistics beside it."""
     from .config import load_config
+
+    cfg = load_config(config, set_ or [])      # a bad config fails before the core loads
     from .workflows.tolerance import check_config
 
-    cfg = load_config(config, set_ or [])
     check_config(cfg)                          # before the folder: bad input writes nothing
     prepare_out(out)
     from .io.lock import folder_lock
