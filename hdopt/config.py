@@ -454,17 +454,16 @@ def _circular_checks(cfg: "Config") -> None:
         raise ConfigError("analysis.cs_profile", "given", "needs circular.profile: given (and circular.given)")
     if c.given is not None:
         from .errors import InvalidDesign
-        from .model.spline import fitted_from_circles
+        from .model.spline import given_flank
 
         d = cfg.design()
-        g = d.given_cs
         try:
-            fitted_from_circles(None, d.band, g[0:2], g[2], g[3:5], g[5], (0, 0), d.cs_offset)
+            given_flank(d)
         except InvalidDesign as exc:
             lo, hi = d.band
             raise ConfigError("circular.given", c.given.model_dump(),
                               f"is not a double-arc CS flank across the band R = {lo:.6g} ... {hi:.6g} mm "
-                              f"({exc.rule.replace('fitted_', '')}: {exc.detail.replace('fitted ', '')})") from None
+                              f"({exc.rule}: {exc.detail})") from None
 
 
 def _study_checks(s: StudyConfig) -> None:

@@ -44,7 +44,7 @@ from ..model.gap import (
     sampled_overlap,
 )
 from ..model.profile import FlexsplineTooth, segment_point
-from ..model.spline import ConjugateCS, check_fit_points, fitted_from_circles
+from ..model.spline import ConjugateCS, check_fit_points, fitted_from_circles, given_flank
 from ..model.wave import Kinematics, build_wave, to_s2
 from ..numerics.circles import fit_circles
 from ..numerics.intervals import measure_covered, union_intervals
@@ -731,16 +731,13 @@ class Batch:
         for d, design in enumerate(self.designs):
             if cs[d] is None:
                 continue
-            c = design.given_cs
-            if c is None:
+            if design.given_cs is None:
                 self.given_error[d] = InvalidDesign("no_given_cs", "analysis against a given CS needs circular.given")
                 continue
             try:
-                out[d] = fitted_from_circles(cs[d] if self.full else None, design.band, c[0:2], c[2], c[3:5], c[5],
-                                             (0, 0), design.cs_offset)
+                out[d] = given_flank(design, cs[d] if self.full else None)
             except InvalidDesign as exc:
-                self.given_error[d] = InvalidDesign(f"given_{exc.rule.removeprefix('fitted_')}",
-                                                    exc.detail.replace("fitted ", "given "))
+                self.given_error[d] = exc
         return out
 
     def basin(self, c):

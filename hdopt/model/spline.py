@@ -292,19 +292,21 @@ def offset_circles(c, offset):
 
 
 def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R1, K2, R2, n_fit,
-                        offset: float = 0.0) -> FittedCS:
+                        offset: float = 0.0, name: str = "fitted") -> FittedCS:
     """The flank of the two circles, offset by `offset` (mm, `offset_circles`): the rest of `fit_cs`, or a
-    given CS; cs None: without the deviations from the conjugate CS (NaN)."""
+    given CS; cs None: without the deviations from the conjugate CS (NaN). Where the circles make no flank
+    in the band, InvalidDesign with a rule of the CS's name ("fitted" or "given": {name}_circles_overlap,
+    {name}_not_monotonic, {name}_radius_not_positive)."""
     n1, n2 = n_fit
     if offset:
         _, _, R1, _, _, R2 = offset_circles((0.0, 0.0, R1, 0.0, 0.0, R2), offset)
         if not (R1 > 0.0 and R2 > 0.0):
-            raise InvalidDesign("cs_radius_not_positive", f"the CS flank offset {offset * 1e3:.6g} um leaves an "
-                                f"arc radius <= 0 ({R1:.6g}, {R2:.6g} mm)")
+            raise InvalidDesign(f"{name}_radius_not_positive", f"the CS flank offset {offset * 1e3:.6g} um leaves "
+                                f"an arc radius <= 0 ({R1:.6g}, {R2:.6g} mm)")
     D = (K2[0] - K1[0], K2[1] - K1[1])
     dist = math.hypot(*D)
     if dist <= R1 + R2:
-        raise InvalidDesign("fitted_circles_overlap", "the two fitted circles overlap: no common tangent")
+        raise InvalidDesign(f"{name}_circles_overlap", f"the two {name} circles overlap: no common tangent")
     alpha = math.acos((R1 + R2) / dist)
     base = math.atan2(D[1], D[0])
     best = None
@@ -316,21 +318,21 @@ def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R
         if math.hypot(*P1) > math.hypot(*P2):          # concave (root side) above the convex (tip side)
             best = (side, xi0, P1, P2)
     if best is None:
-        raise InvalidDesign("fitted_not_monotonic", "no common tangent keeps the flank monotonic in radius")
+        raise InvalidDesign(f"{name}_not_monotonic", "no common tangent keeps the flank monotonic in radius")
     side, xi0, P1, P2 = best
     r_bot, r_top = band
     if not (r_bot < math.hypot(*P2) and math.hypot(*P1) < r_top):
-        raise InvalidDesign("fitted_not_monotonic", "the common tangent leaves the radial band")
+        raise InvalidDesign(f"{name}_not_monotonic", "the common tangent leaves the radial band")
     xi_top = first_crossing(K1, R1, +1.0, r_top, xi0)
     xi_bot = first_crossing(K2, R2, -1.0, r_bot, xi0)
     if xi_top is None or xi_bot is None or xi_top - xi0 >= math.pi or xi_bot - xi0 >= math.pi:
-        raise InvalidDesign("fitted_not_monotonic", "a fitted arc does not reach the edge of the band")
+        raise InvalidDesign(f"{name}_not_monotonic", f"a {name} arc does not reach the edge of the band")
     proto = FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), 0.0, 0.0, (0.0, 0.0),
                      FlankTable(np.zeros(2), np.zeros(2)), (n1, n2))
     x, y = proto.polyline()
     R = np.hypot(x, y)
     if not np.all(np.diff(R) < 0.0):
-        raise InvalidDesign("fitted_not_monotonic", "the fitted flank is not monotonic in radius")
+        raise InvalidDesign(f"{name}_not_monotonic", f"the {name} flank is not monotonic in radius")
     table = FittedTable.build(R[::-1], np.arctan2(x, y)[::-1], (*K1, R1, *K2, R2), side, P1, P2)
     proto = FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), 0.0, 0.0, (0.0, 0.0), table, (n1, n2))
     if cs is None:
@@ -338,3 +340,10 @@ def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R
     dev = proto.distance(cs.x2, cs.y2, signed=True)
     return FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), float(np.abs(dev).max()),
                     float(np.sqrt(np.mean(dev ** 2))), (float(dev.min()), float(dev.max())), table, (n1, n2))
+
+
+def given_flank(design, cs: ConjugateCS | None = None) -> FittedCS:
+    """The design's given CS (`Design.given_cs`: K1x, K1y, R1, K2x, K2y, R2) as a flank in its band, offset by
+    its cs_offset (`fitted_from_circles`, rules given_*); cs: with its deviations from that conjugate CS."""
+    c = design.given_cs
+    return fitted_from_circles(cs, design.band, c[0:2], c[2], c[3:5], c[5], (0, 0), design.cs_offset, "given")
