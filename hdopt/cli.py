@@ -202,8 +202,8 @@ def _tolerance(cfg, out: Path, no_report: bool) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     from .io.plots import write_tolerance_figures
-    from .metrics import metric_label
-    from .workflows.tolerance import SUMMARY, run_tolerance, write_tolerance
+    from .metrics import TOLERANCE_SUMMARY, metric_label
+    from .workflows.tolerance import run_tolerance, write_tolerance
 
     columns = (TextColumn("samples"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
     with Progress(*columns, console=out_console, transient=True) as bar:
@@ -216,7 +216,7 @@ def _tolerance(cfg, out: Path, no_report: bool) -> None:
               title_justify="left")
     for col in ("metric", "nominal", "p5", "p95", "σ Monte Carlo", "σ first order"):
         t.add_column(col, justify="left" if col == "metric" else "right")
-    for name in SUMMARY:
+    for name in TOLERANCE_SUMMARY:
         st = s["metrics"][name]
         t.add_row(escape(metric_label(name)), _fmt(s["nominal"][name], 3), _fmt(st.get("p5"), 3), _fmt(st.get("p95"), 3),
                   _fmt(st.get("sd"), 3), _fmt(st.get("sd_linear"), 3))

@@ -86,6 +86,10 @@ POSES = {"interference_margin_um": "interference_at_phi_deg", "least_gap_um": "l
 
 DEFAULT_OBJECTIVES = ("backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm")
 DEFAULT_CONSTRAINTS = {"interference_margin_um": 0.0}      # MODEL.md §8: no interference outside the contact
+# a tolerance run's headline metrics (MODEL.md §11), and those its tornado charts split by key
+TOLERANCE_SUMMARY = ("backlash_mean_um", "backlash_std_um", "backlash_max_um", "least_gap_um", "interference_margin_um")
+TORNADO_METRICS = ("backlash_mean_um", "least_gap_um", "interference_margin_um")
+UNIT_SUFFIXES = {"_um": "µm", "_mm": "mm", "_deg": "deg"}
 
 
 def split_percentile(name: str) -> tuple[str, float | None]:
@@ -144,11 +148,15 @@ def metric_label(name: str, sense: str | None = None) -> str:
     name, q = split_percentile(name)
     if q is not None:
         return metric_label(name) + f" p{q:g}" + {"min": " ↓", "max": " ↑"}.get(sense, "")
-    units = {"_um": "µm", "_mm": "mm", "_deg": "deg"}
-    unit = next((u for suffix, u in units.items() if name.endswith(suffix)), None)
-    words = name[: -len(next(s for s in units if name.endswith(s)))] if unit else name
-    label = words.replace("_", " ") + (f" [{unit}]" if unit else "")
+    suffix = next((s for s in UNIT_SUFFIXES if name.endswith(s)), None)
+    words = name[: -len(suffix)] if suffix else name
+    label = words.replace("_", " ") + (f" [{UNIT_SUFFIXES[suffix]}]" if suffix else "")
     return label + {"min": " ↓", "max": " ↑"}.get(sense, "")
+
+
+def display_unit(name: str) -> str:
+    """The unit a metric's (or a config key's) name ends in, as shown: 'µm', 'mm', 'deg'; '' without one."""
+    return next((u for s, u in UNIT_SUFFIXES.items() if split_percentile(name)[0].endswith(s)), "")
 
 
 def axis_label(name: str, sense: str | None = None) -> str:

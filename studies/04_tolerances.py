@@ -56,12 +56,12 @@ import pandas as pd  # noqa: E402
 import hdopt  # noqa: E402
 from hdopt.engine.analysis import analyse
 from hdopt.io import plots
-from hdopt.metrics import axis_label, flat_metrics, metric_label, split_percentile
+from hdopt.metrics import TOLERANCE_SUMMARY as SUMMARY, axis_label, flat_metrics, metric_label, split_percentile
 from hdopt.model.profile import FlexsplineTooth
 from hdopt.model.wave import to_s2
 from hdopt.optimise.run import run_optimise
 from hdopt.workflows.study import NEAR_MAJOR_AXIS, SYMBOL, margin_statements, run_study, trends_markdown
-from hdopt.workflows.tolerance import SUMMARY, run_tolerance
+from hdopt.workflows.tolerance import run_tolerance
 
 HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 REPO = HERE.parent

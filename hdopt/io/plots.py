@@ -11,9 +11,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..engine.analysis import Analysis
-from ..metrics import VARIABLE_LABELS, metric_label
+from ..metrics import TOLERANCE_SUMMARY, TORNADO_METRICS, VARIABLE_LABELS, display_unit, metric_label
 from ..model.wave import to_s2
-from .results import atomic_write
+from .results import atomic_write, first_order_shares
 
 STYLE = {
     "figure.dpi": 110, "savefig.dpi": 130, "font.size": 9.5, "axes.grid": True, "grid.alpha": 0.3,
@@ -368,8 +368,7 @@ def show(fig, path) -> Path:
 TOLERANCE_FIGURES = ("tolerance_histograms.png", "backlash_band.png", "tornado.png")
 
 
-def tolerance_histograms(samples, summary: dict, metrics=("backlash_mean_um", "backlash_std_um", "backlash_max_um",
-                                                           "least_gap_um", "interference_margin_um")):
+def tolerance_histograms(samples, summary: dict, metrics=TOLERANCE_SUMMARY):
     """Monte Carlo histogram of each summary metric, with the nominal value and the first-order normal
     (mean nominal, sd_linear) over it; the least gap's panel marks the interference threshold."""
     ok = samples[samples["valid"].astype(bool)]
@@ -419,30 +418,24 @@ def backlash_band_figure(band):
         return fig
 
 
-def tornado(summary: dict, metrics=("backlash_mean_um", "least_gap_um", "interference_margin_um")):
+def tornado(summary: dict, metrics=TORNADO_METRICS):
     """Each toleranced key's first-order share of each metric's spread: |dm/dp_i| sigma_i, largest on top."""
     model = summary["model"]
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(1, len(metrics), figsize=(4.3 * len(metrics), 0.45 * len(model) + 1.8))
         for ax, name in zip(np.atleast_1d(axes), metrics):
-            sens = summary["sensitivities"].get(name, {})
-            rows = sorted(((abs(sens.get(m["key"], 0.0)) * m["sigma"], sens.get(m["key"], 0.0), label)
-                           for label, m in model.items()), key=lambda r: r[0])
+            rows = first_order_shares(summary, name)
             y = np.arange(len(rows))
             ax.barh(y, [r[0] * (1 if r[1] >= 0 else -1) for r in rows],
                     color=["#27ae60" if r[1] >= 0 else "#c0392b" for r in rows])
-            ax.set_yticks(y, [r[2] for r in rows], fontsize=8)
+            ax.set_yticks(y, [r[3] for r in rows], fontsize=8)
             ax.axvline(0.0, color="k", lw=0.6)
-            ax.set_xlabel(f"(∂m/∂p) σ_p  [{METRIC_UNITS.get(name, '')}]")
+            ax.set_xlabel(f"(∂m/∂p) σ_p  [{display_unit(name)}]")
             sd = summary["metrics"].get(name, {}).get("sd_linear")
             ax.set_title(f"{metric_label(name)}: σ_lin {sd:.3g}" if sd is not None else metric_label(name), fontsize=9)
         fig.suptitle("First-order sensitivities (green: the metric rises with the key)", fontsize=10)
         fig.tight_layout()
         return fig
-
-
-METRIC_UNITS = {"backlash_mean_um": "µm", "backlash_std_um": "µm", "backlash_max_um": "µm", "least_gap_um": "µm",
-                "interference_margin_um": "µm"}
 
 
 def write_tolerance_figures(samples, band, summary: dict, out) -> list[Path]:

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError
-from ..metrics import METRIC, PROFILES, VARIABLE_LABELS
+from ..metrics import METRIC, PROFILES, TOLERANCE_SUMMARY, TORNADO_METRICS, VARIABLE_LABELS, display_unit
 from ..metrics import axis_label as label
 
 KINDS = ("optimise", "analyse", "study", "tolerance")
@@ -441,8 +441,6 @@ def study_page(folder: Path, progress) -> dict:
 
 
 # -- tolerance -----------------------------------------------------------------------------------------------
-TOLERANCE_SUMMARY = ("backlash_mean_um", "backlash_std_um", "backlash_max_um", "least_gap_um", "interference_margin_um")
-TORNADO_METRICS = ("backlash_mean_um", "least_gap_um", "interference_margin_um")
 STAT_COLUMNS = ("nominal", "mean", "sd", "sd_linear", "p1", "p5", "p50", "p95", "p99")
 STAT_LABELS = ("nominal", "mean", "σ Monte Carlo", "σ first order", "p1", "p5", "p50", "p95", "p99")
 RISES, FALLS = "#27ae60", "#c0392b"                      # the metric rises / falls with the key (as the PNG's)
@@ -480,11 +478,7 @@ def _key_unit(summary: dict, key: str) -> str:
     for units in (summary.get("sensitivity_units") or {}).values():
         if key in units:
             return UNITS.get(str(units[key]).rpartition(" per ")[2], "")
-    return next((u for s, u in (("_um", "µm"), ("_mm", "mm"), ("_deg", "deg")) if key.endswith(s)), "")
-
-
-def _unit(name: str) -> str:
-    return UNITS.get(METRIC[name].unit, "") if name in METRIC else ""
+    return display_unit(key)
 
 
 def _read_samples(path: Path) -> pd.DataFrame:
@@ -557,7 +551,7 @@ def _tolerance_histograms(ok: pd.DataFrame, summary: dict) -> dict:
                                 + (f": P = {prob:.1%}" if _finite(prob) else ""),
                            hovertemplate="threshold %{x:.4g} µm<extra></extra>"), "threshold", r, c)
         _axis(fig, label(n), row=r, col=c)
-        _axis(fig, f"density [1/{_unit(n)}]" if _unit(n) else "density", row=r, col=c, which="y")
+        _axis(fig, f"density [1/{display_unit(n)}]" if display_unit(n) else "density", row=r, col=c, which="y")
     fig.update_annotations(font_size=12)
     fig.update_layout(height=660, margin=dict(l=60, r=20, t=110, b=50), barmode="overlay",
                       title=dict(text=f"The summary metrics over {len(ok)} valid samples (Monte Carlo) and to first "
@@ -599,6 +593,8 @@ def _tolerance_tornado(summary: dict) -> dict:
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
+    from .results import first_order_shares
+
     model, sens = summary["model"], summary.get("sensitivities") or {}
     names = [n for n in TORNADO_METRICS if n in sens]
     if not names:
@@ -611,14 +607,8 @@ def _tolerance_tornado(summary: dict) -> dict:
     fig = make_subplots(rows=1, cols=len(names), subplot_titles=[title(n) for n in names], horizontal_spacing=0.17)
     shown = set()
     for c, n in enumerate(names, start=1):
-        rows = []
-        for name, m in model.items():
-            key, sigma = m["key"], float(m["sigma"])
-            s = sens[n].get(key)
-            if not _finite(s):
-                continue
-            rows.append((abs(s) * sigma, s, sigma, _key_label(key), key))
-        rows.sort(key=lambda r: r[0])                           # the plot's first category is at the bottom
+        # the plot's first category is at the bottom: the smallest share first
+        rows = [(share, s, sigma, _key_label(key), key) for share, s, sigma, _, key in first_order_shares(summary, n)]
         for rises, colour, legend in ((True, RISES, "the metric rises with the key"),
                                       (False, FALLS, "the metric falls with the key")):
             sel = [r for r in rows if (r[1] >= 0) == rises]
@@ -629,12 +619,12 @@ def _tolerance_tornado(summary: dict) -> dict:
             fig.add_trace(go.Bar(x=[r[0] for r in sel], y=[r[3] for r in sel], orientation="h",
                                  marker=dict(color=colour), name=legend, legendgroup=legend,
                                  showlegend=legend not in shown, customdata=custom,
-                                 hovertemplate=f"%{{customdata[0]}}<br>∂m/∂p = %{{customdata[1]:.4g}} {_unit(n)} per "
+                                 hovertemplate=f"%{{customdata[0]}}<br>∂m/∂p = %{{customdata[1]:.4g}} {display_unit(n)} per "
                                                f"%{{customdata[3]}}<br>σ = %{{customdata[2]:.4g}} %{{customdata[5]}}"
-                                               f"<br>|∂m/∂p|·σ = %{{x:.4g}} {_unit(n)}<extra>{label(n)}</extra>"),
+                                               f"<br>|∂m/∂p|·σ = %{{x:.4g}} {display_unit(n)}<extra>{label(n)}</extra>"),
                           row=1, col=c)
             shown.add(legend)
-        _axis(fig, f"|∂m/∂p|·σ [{_unit(n)}]" if _unit(n) else "|∂m/∂p|·σ", row=1, col=c)
+        _axis(fig, f"|∂m/∂p|·σ [{display_unit(n)}]" if display_unit(n) else "|∂m/∂p|·σ", row=1, col=c)
         _axis(fig, "", row=1, col=c, which="y", categoryorder="array", categoryarray=[r[3] for r in rows])
     fig.update_annotations(font_size=12)
     fig.update_layout(height=max(340, 46 * len(model) + 170), barmode="overlay", margin=dict(l=60, r=20, t=110, b=50),

@@ -59,6 +59,19 @@ def write_csv(path, frame: pd.DataFrame) -> None:
     atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.12g"))
 
 
+def first_order_shares(tolerance: dict, name: str) -> list[tuple]:
+    """Each toleranced key's first-order share of metric name's spread, from a tolerance.json: (|dm/dp| sigma,
+    dm/dp, sigma, the key as the model names it, its config key), smallest first (a tornado's bottom bar);
+    a key without a finite sensitivity is left out."""
+    sens = (tolerance.get("sensitivities") or {}).get(name) or {}
+    rows = []
+    for label, m in tolerance["model"].items():
+        s = sens.get(m["key"])
+        if isinstance(s, (int, float)) and math.isfinite(s):
+            rows.append((abs(s) * float(m["sigma"]), s, float(m["sigma"]), label, m["key"]))
+    return sorted(rows, key=lambda r: r[0])
+
+
 def summary(a: Analysis, config: dict | None = None) -> dict:
     t = a.tooth
     z = a.zones

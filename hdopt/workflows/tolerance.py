@@ -31,7 +31,6 @@ ZONE_METRICS = tuple(m.name for m in METRICS if not m.per_profile and m.differen
 GAP_METRICS = tuple(m.name for m in METRICS if m.per_profile)
 # the ones with a sense have exact derivatives: their sensitivities and sigma_lin
 SENSITIVE = tuple(n for n in ZONE_METRICS + GAP_METRICS if METRIC[n].sense is not None)
-SUMMARY = ("backlash_mean_um", "backlash_std_um", "backlash_max_um", "least_gap_um", "interference_margin_um")
 CHUNK = 500                      # samples a step of the progress bar (a batch of the engine)
 
 
