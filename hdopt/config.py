@@ -324,6 +324,12 @@ def design_from(sections: dict[str, dict], values: dict[str, float] | None = Non
                   given_cs=given_cs)
 
 
+def given_arcs(circles) -> dict:
+    """circular.given's arcs of the circles (K1x, K1y, R1, K2x, K2y, R2) of a CS flank (`Design.given_cs`)."""
+    return {"concave": {"radius": float(circles[2]), "centre": [float(v) for v in circles[0:2]]},
+            "convex": {"radius": float(circles[5]), "centre": [float(v) for v in circles[3:5]]}}
+
+
 # the Design field each continuous key sets, and d field / d value (the module also moves w0 when w0 is a
 # coefficient of it: `design_partials`)
 DESIGN_FIELDS = {"gear.module": ("m", 1.0), "gear.w0_coefficient": ("w0", None), "gear.w0": ("w0", 1.0),
@@ -442,7 +448,7 @@ def _tolerance_checks(cfg: "Config") -> None:
                           robust[0], "a percentile needs the tolerance model: give tolerance.parameters")
 
 
-def _circular_checks(cfg: "Config") -> None:
+def _circular_checks(cfg: "Config", d: Design) -> None:
     """circular.profile: given needs a given CS that makes a flank in the band; the given keys need it."""
     c = cfg.circular
     if c.profile == "given" and c.given is None:
@@ -456,7 +462,6 @@ def _circular_checks(cfg: "Config") -> None:
         from .errors import InvalidDesign
         from .model.spline import given_flank
 
-        d = cfg.design()
         try:
             given_flank(d)
         except InvalidDesign as exc:
@@ -503,16 +508,17 @@ def _cross_checks(cfg: Config) -> None:
     if g.z_circular <= g.z_flexspline:
         raise ConfigError("gear.z_circular", g.z_circular,
                           f"must be greater than gear.z_flexspline ({g.z_flexspline})")
-    if f.dedendum + f.rim / 2.0 <= 0.0 or cfg.design().r_m <= 0.0:
+    d = cfg.design()
+    if f.dedendum + f.rim / 2.0 <= 0.0 or d.r_m <= 0.0:
         raise ConfigError("flexspline.dedendum", f.dedendum, "the neutral circle must have a positive radius")
-    w0, r_m = cfg.design().w0, cfg.design().r_m
+    w0, r_m = d.w0, d.r_m
     if w0 >= r_m:
         key = "gear.w0" if g.w0 is not None else "gear.w0_coefficient"
         raise ConfigError(key, g.w0 if g.w0 is not None else g.w0_coefficient,
                           f"w0 must be smaller than the neutral radius (w0 = {w0:.4g} mm, r_m = {r_m:.4g} mm)")
     _optimise_checks(cfg.optimise)
     _variables_checks(cfg)
-    _circular_checks(cfg)
+    _circular_checks(cfg, d)
     _tolerance_checks(cfg)
 
 

@@ -221,6 +221,11 @@ class FittedCS:
     table: FlankTable
     n_fit: tuple[int, int]
 
+    @property
+    def circles(self) -> tuple[float, ...]:
+        """(K1x, K1y, R1, K2x, K2y, R2): the concave arc's circle, the convex arc's (as `Design.given_cs`)."""
+        return (*self.concave_centre, self.concave_radius, *self.convex_centre, self.convex_radius)
+
     def polyline(self, n_arc: int = 400):
         """Dense points of the flank from the CS root (band top) to the CS tip (band bottom)."""
         xi0, xi_top, xi_bot = self.xi

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
-from ..config import Config, design_from, load_config
+from ..config import Config, design_from, given_arcs, load_config
 from ..engine.analysis import analyse
 from ..engine.batch import drive
 from ..errors import ConfigError, InvalidDesign
@@ -54,9 +54,7 @@ def fixed_cs(cfg: Config) -> tuple[tuple[float, ...], float]:
     if f is None:
         raise ConfigError("tolerance.cs", cfg.tolerance.cs, "the nominal design has no fitted CS "
                                                             f"({a.fitted_error.rule}: {a.fitted_error.detail})")
-    circles = (*f.concave_centre, f.concave_radius, *f.convex_centre, f.convex_radius)
-    if cfg.tolerance.cs == "given":
-        circles = d.given_cs
+    circles = d.given_cs if cfg.tolerance.cs == "given" else f.circles
     return tuple(float(v) for v in circles), float(f.max_dev)
 
 
@@ -67,8 +65,9 @@ def draw(cfg: Config) -> dict[str, np.ndarray]:
     t, sections = cfg.tolerance, cfg.sections()
     rng = np.random.default_rng(t.seed)
     out = {}
+    keys = cfg.tolerances()
     for name, spread in t.parameters.items():
-        key = cfg.tolerances()[name][0]
+        key = keys[name][0]
         sec, field = key.split(".", 1)
         nominal = float(sections[sec][field])
         if spread.sd is not None:
@@ -82,9 +81,7 @@ def sensitivity_config(cfg: Config, circles) -> Config:
     """The config whose objectives are the metrics with exact derivatives against the fixed CS (as a
     given profile), for `Objectives.sensitivities`."""
     data = cfg.as_dict()
-    data["circular"] = {**data["circular"], "profile": "given", "given_from": None,
-                        "given": {"concave": {"radius": circles[2], "centre": list(circles[0:2])},
-                                  "convex": {"radius": circles[5], "centre": list(circles[3:5])}}}
+    data["circular"] = {**data["circular"], "profile": "given", "given_from": None, "given": given_arcs(circles)}
     data["analysis"]["cs_profile"] = "given"
     data["optimise"] = {**data["optimise"], "objectives": list(SENSITIVE), "constraints": {}, "hv_reference": None,
                         "select": {**data["optimise"]["select"], "weights": None}}
@@ -172,9 +169,7 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
         "invalid_rules": dict(pd.Series([r for r in rule[:n] if r]).value_counts().astype(int)),
         "model": {name: {"key": key, **t.parameters[name].model_dump(exclude_none=True), "sigma": s}
                   for name, (key, s) in cfg.tolerances().items()},
-        "cs": {"source": t.cs, "concave": {"radius": circles[2], "centre": list(circles[0:2])},
-               "convex": {"radius": circles[5], "centre": list(circles[3:5])},
-               "flank_offset_um": cfg.circular.flank_offset_um},
+        "cs": {"source": t.cs, **given_arcs(circles), "flank_offset_um": cfg.circular.flank_offset_um},
         "nominal": nominal,
         "metrics": stats,
         "interference_probability": float(np.mean(least[ok] < threshold)) if ok.any() else math.nan,

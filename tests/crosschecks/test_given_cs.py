@@ -17,14 +17,10 @@ from hdopt.model.wave import to_s2
 GAP_NAMES = ("max", "mean", "std", "margin", "least_gap")
 
 
-def circles(f):
-    return (*f.concave_centre, f.concave_radius, *f.convex_centre, f.convex_radius)
-
-
 def own_given(name, **kw):
     """The design meshing with its own fitted CS as a given CS (with flank offsets kw)."""
     a = cached_analysis(name)
-    return analyse(replace(a.design, given_cs=circles(a.fitted_cs), **kw))
+    return analyse(replace(a.design, given_cs=a.fitted_cs.circles, **kw))
 
 
 @pytest.mark.parametrize("name", list(DESIGNS))
@@ -121,7 +117,7 @@ def test_offset_flanks_against_a_given_cs_agree_with_the_brute_force(name):
     by its flank offset (brute force: the CS polyline moved along its own normal, worked out here): per
     pair, least gap and margin within 0.3 um."""
     base = cached_analysis(name)
-    c = circles(base.fitted_cs)
+    c = base.fitted_cs.circles
     fs_off, cs_off = 1.5e-3, -2.0e-3
     g = analyse(replace(base.design, given_cs=c, fs_offset=fs_off, cs_offset=cs_off))
     bm = BruteMesh(g.design, g.tooth)
@@ -150,7 +146,7 @@ def test_offset_flanks_against_a_given_cs_agree_with_the_brute_force(name):
 
 
 def test_the_offset_circles_keep_the_tangent_direction():
-    c = circles(cached_analysis("seed_base").fitted_cs)
+    c = cached_analysis("seed_base").fitted_cs.circles
     o = offset_circles(c, 3e-3)
     assert o[2] + o[5] == pytest.approx(c[2] + c[5], abs=1e-15) and o[2] > c[2] and o[5] < c[5]
 

@@ -24,7 +24,7 @@ def test_flat_metrics_are_the_registry():
 
 def test_the_engine_reports_every_registered_metric():
     f = cached_analysis("seed_base").fitted_cs        # given: its own fitted CS, offset by 1 um
-    given = (*f.concave_centre, f.concave_radius, *f.convex_centre, f.convex_radius)
+    given = f.circles
     a = analyse(replace(cached_analysis("seed_base").design, given_cs=given, cs_offset=1e-3))
     res = Batch(Shared(a.numerics, a.design.z_f), [a.tooth], [a.design], profiles=PROFILES, full=True).run()
     flat = flat_metrics(a)
