@@ -43,8 +43,8 @@ from ..model.gap import (
     sampled_gap,
     sampled_overlap,
 )
-from ..model.profile import FlexsplineTooth, segment_point
-from ..model.spline import ConjugateCS, check_fit_points, fitted_from_circles, given_flank
+from ..model.profile import FlexsplineTooth, flank_rules, segment_point
+from ..model.spline import ConjugateCS, check_fit_points, fitted_flanks, given_flanks, with_deviations
 from ..model.wave import Kinematics, build_wave, to_s2
 from ..numerics.circles import fit_circles
 from ..numerics.intervals import measure_covered, union_intervals
@@ -89,10 +89,16 @@ def drive(numerics, designs, chunk: int, rule: list, prepare, put, require_fitte
         try:
             shared = shared or Shared(numerics, d.z_f)
             shared.wave_index(d)
-            teeth.append(FlexsplineTooth.from_design(d))
+            teeth.append(FlexsplineTooth.from_design(d, check=False))
             idx.append(i)
         except InvalidDesign as exc:
             rule[i] = exc.rule
+    shape = flank_rules(teeth, [designs[i] for i in idx])          # the flanks' shapes, all at once
+    for i, err in zip(idx, shape):
+        if err is not None:
+            rule[i] = err.rule
+    teeth = [t for t, err in zip(teeth, shape) if err is None]
+    idx = [i for i, err in zip(idx, shape) if err is None]
     errors: dict[int, str] = {}
     for s in range(0, len(idx), chunk):
         ids = idx[s:s + chunk]
@@ -687,7 +693,8 @@ class Batch:
         for d in range(self.nd):
             conj = ConjugateCS.from_contacts(self.design_contacts(C, d, with_phi=self.full), self.FP[d, :self.L[d]])
             lo, hi = np.searchsorted(prim["gid"], [d, d + 1])
-            keep[lo:hi] = np.isin(prim["u"][lo:hi], conj.u)
+            # the primaries of the profile: all of them but where it undercuts itself (one primary a flank point)
+            keep[lo:hi] = np.isin(prim["u"][lo:hi], conj.u) if conj.undercut else True
             if len(conj.u) < 2:
                 self.invalid[d] = "no_conjugate_profile"
                 continue
@@ -707,20 +714,26 @@ class Batch:
         n2 = np.bincount(g[seg == 2], minlength=nd)
         m = seg != 1
         K, rad = fit_circles(c["x2"][m], c["y2"][m], 2 * g[m] + (seg[m] == 2), 2 * nd)
+        circles = np.c_[K[0][0::2], K[1][0::2], rad[0::2], K[0][1::2], K[1][1::2], rad[1::2]]
         if self.record:                           # the optima of the fits (the CS flank offset comes after)
-            self.rec["circles"] = np.c_[K[0][0::2], K[1][0::2], rad[0::2], K[0][1::2], K[1][1::2], rad[1::2]]
+            self.rec["circles"] = circles
         fitted = [None] * nd
+        ok = []
         for d in range(nd):
             if cs[d] is None:
                 continue
             try:
                 check_fit_points(int(n1[d]), int(n2[d]))
-                fitted[d] = fitted_from_circles(cs[d] if self.full else None, self.designs[d].band,
-                                                (K[0][2 * d], K[1][2 * d]), rad[2 * d],
-                                                (K[0][2 * d + 1], K[1][2 * d + 1]), rad[2 * d + 1],
-                                                (int(n1[d]), int(n2[d])), self.designs[d].cs_offset)
+                ok.append(d)
             except InvalidDesign as exc:
                 self.fitted_error[d] = exc
+        flanks = fitted_flanks(circles[ok], np.c_[self.band_lo, self.band_hi][ok], np.c_[n1, n2][ok],
+                               np.array([self.designs[d].cs_offset for d in ok], dtype=float))
+        for d, f in zip(ok, flanks):
+            if isinstance(f, InvalidDesign):
+                self.fitted_error[d] = f
+            else:
+                fitted[d] = with_deviations(f, cs[d]) if self.full else f
         return fitted
 
     def given(self, cs) -> list:
@@ -728,16 +741,17 @@ class Batch:
         the design has none or it does not make a flank in the design's band (the reason in given_error);
         with full, its deviations from the design's conjugate CS."""
         out = [None] * self.nd
+        ok = []
         for d, design in enumerate(self.designs):
-            if cs[d] is None:
-                continue
-            if design.given_cs is None:
+            if cs[d] is not None and design.given_cs is None:
                 self.given_error[d] = InvalidDesign("no_given_cs", "analysis against a given CS needs circular.given")
-                continue
-            try:
-                out[d] = given_flank(design, cs[d] if self.full else None)
-            except InvalidDesign as exc:
-                self.given_error[d] = exc
+            elif cs[d] is not None:
+                ok.append(d)
+        for d, f in zip(ok, given_flanks([self.designs[d] for d in ok])):
+            if isinstance(f, InvalidDesign):
+                self.given_error[d] = f
+            else:
+                out[d] = with_deviations(f, cs[d]) if self.full else f
         return out
 
     def basin(self, c):
@@ -786,11 +800,7 @@ class Batch:
         g_r, g_l = gp[:, :nj], gp[:, nj:]
         engaged = np.isfinite(g_r) & np.isfinite(g_l)
         blash = np.where(engaged, g_r + g_l, np.nan)
-        stats = np.full((len(dd), 3), np.nan)
-        for row in range(len(dd)):
-            e = blash[row][engaged[row]]
-            if e.size:
-                stats[row] = e.max(), e.mean(), e.std()
+        stats = pair_stats(blash, engaged)
         for k, name in enumerate(("backlash_max_um", "backlash_mean_um", "backlash_std_um")):
             out[(name, prof)][dd] = stats[:, k] * METRIC[name].scale
         out[("engaged_pairs", prof)][dd] = engaged.sum(axis=1)
@@ -952,6 +962,18 @@ class Batch:
                       "fitted_cs": fitted[d], "fitted_error": self.fitted_error.get(d), "given_cs": given[d],
                       "given_error": self.given_error.get(d), "backlash": backlash}
         return out
+
+
+def pair_stats(backlash, engaged) -> np.ndarray:
+    """(max, mean, std) of each row's engaged tooth pairs' backlash (rows, pairs), NaN for a row without
+    one: the population std, about the mean, as numpy's."""
+    n = engaged.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        top = np.max(np.where(engaged, backlash, -np.inf), axis=1)
+        mean = np.sum(np.where(engaged, backlash, 0.0), axis=1) / n
+        dev = np.where(engaged, backlash - mean[:, None], 0.0)
+        std = np.sqrt(np.sum(dev * dev, axis=1) / n)
+    return np.where((n > 0)[:, None], np.c_[top, mean, std], np.nan)
 
 
 def double_contact(c: Contacts, conj: ConjugateCS, tol: float):

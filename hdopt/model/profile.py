@@ -45,6 +45,16 @@ def first_crossing(centre, radius: float, sign: float, target: float, psi0: floa
     return psi0 + (psi - psi0) % (2.0 * math.pi)
 
 
+def first_crossings(dx, dy, radius, sign: float, target, psi0) -> np.ndarray:
+    """`first_crossing` of many circles at once (arrays of one shape): NaN where one never reaches target."""
+    dn = np.hypot(dx, dy)
+    k = sign * (target ** 2 - dn ** 2 - radius ** 2) / (2.0 * radius)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        psi = crossing_angle(dx, dy, radius, sign, target)
+    none = (dn == 0.0) | (np.abs(k) > dn) | (dx * np.cos(psi0) + dy * np.sin(psi0) >= k)
+    return np.where(none, np.nan, psi0 + np.mod(psi - psi0, 2.0 * math.pi))
+
+
 class _MathNS:
     """math as an array namespace, for scalar use of the shared formulas."""
 
@@ -122,11 +132,16 @@ class FlexsplineTooth:
     turns: tuple[int, int]   # whole turns of the crossing angles of A and D (see tooth_formulas)
 
     @classmethod
-    def from_design(cls, d: Design) -> "FlexsplineTooth":
-        if d.centres is not None:
-            tooth = cls._from_centres(d)
-            tooth._check(d)
-            return tooth
+    def from_design(cls, d: Design, check: bool = True) -> "FlexsplineTooth":
+        """The tooth of design d (InvalidDesign where it does not exist); without check, the flank's shape
+        is not checked (`flank_rules`: the caller checks many teeth at once)."""
+        tooth = cls._from_centres(d) if d.centres is not None else cls._from_parameters(d)
+        if check and (err := flank_rules([tooth], [d])[0]) is not None:
+            raise err
+        return tooth
+
+    @classmethod
+    def _from_parameters(cls, d: Design) -> "FlexsplineTooth":
         for name, value in (("rho_a", d.rho_a), ("rho_f", d.rho_f)):
             if not value > 0.0:
                 raise InvalidDesign("radius_not_positive", f"{name} = {value} mm must be > 0")
@@ -153,9 +168,7 @@ class FlexsplineTooth:
         turns = (round((psi_a - geo.psi_a) / (2 * math.pi)), round((psi_d - geo.psi_d) / (2 * math.pi)))
         geo = tooth_formulas(d, d.rho_a, d.rho_f, g, turns, xp=math_ns)
         P, psi_a, psi_d, l1, l2, l3 = geo.P, geo.psi_a, geo.psi_d, geo.l1, geo.l2, geo.l3
-        tooth = cls(rho_a, rho_f, g, r_m, P, B, C, O_a, O_f, psi_a, psi_d, l1, l2, l3, turns)
-        tooth._check(d)
-        return tooth
+        return cls(rho_a, rho_f, g, r_m, P, B, C, O_a, O_f, psi_a, psi_d, l1, l2, l3, turns)
 
     @classmethod
     def _from_centres(cls, d: Design) -> "FlexsplineTooth":
@@ -194,21 +207,6 @@ class FlexsplineTooth:
         l3 = l2 + r2 * (psi_d - gamma)
         return cls(r1, r2, gamma, d.r_m, (math.nan, math.nan), B, C, O1, O2, alpha, psi_d, l1, l2, l3, (0, 0))
 
-    def _check(self, d: Design) -> None:
-        u = np.linspace(0.0, self.l3, 401)                  # u[0] = 0: the tip point A
-        x, y = self.point(u)
-        if not x[0] > 0.0:
-            raise InvalidDesign("tip_land_vanishes", f"the tip point A has x1 = {x[0]:.6g} mm <= 0: "
-                                "the flanks meet before the tip circle")
-        theta = np.arctan2(x, y + self.r_m)
-        if np.any(x <= 0.0):
-            raise InvalidDesign("flanks_cross", "the right flank crosses the tooth axis")
-        if theta.max() >= math.pi / d.z_f:
-            raise InvalidDesign("space_closed", "the flank reaches beyond the tooth space's axis "
-                                f"({math.degrees(theta.max()):.4g} deg >= {180.0 / d.z_f:.4g} deg)")
-        if not np.all(np.diff(np.hypot(x, y + self.r_m)) < 0.0):
-            raise InvalidDesign("flank_not_monotonic", "the flank's radius does not fall steadily from tip to root")
-
     # -- evaluation ----------------------------------------------------------------------------------
     def segment_bounds(self) -> dict[str, tuple[float, float]]:
         return {"convex": (0.0, self.l1), "tangent": (self.l1, self.l2), "concave": (self.l2, self.l3)}
@@ -236,3 +234,42 @@ class FlexsplineTooth:
     @property
     def D(self):
         return tuple(float(v) for v in self.point(self.l3))
+
+
+FLANK_CHECK_POINTS = 401       # points along u at which a flank's shape is checked (u = 0: the tip point A)
+
+
+def flank_rules(teeth: list[FlexsplineTooth], designs: list[Design]) -> list[InvalidDesign | None]:
+    """Whether each tooth's right flank makes a tooth space (checked at FLANK_CHECK_POINTS points, all teeth
+    at once): InvalidDesign where it does not - the tip land vanishes (A at x1 <= 0), the flank crosses
+    the tooth axis, reaches beyond the space's axis (pi / z_f), or its radius does not fall steadily from
+    tip to root -, else None."""
+    out: list[InvalidDesign | None] = [None] * len(teeth)
+    if not teeth:
+        return out
+    t = SimpleNamespace(**{f: np.array([getattr(k, f) for k in teeth])[:, None]
+                           for f in ("rho_a", "rho_f", "gamma", "psi_a", "l1", "l2", "l3", "r_m")})
+    for f in ("O_a", "O_f", "B"):
+        setattr(t, f, tuple(np.array([getattr(k, f)[i] for k in teeth])[:, None] for i in (0, 1)))
+    u = np.linspace(0.0, t.l3[:, 0], FLANK_CHECK_POINTS, axis=-1)
+    seg = np.where(u <= t.l1, 0, np.where(u <= t.l2, 1, 2))
+    parts = [segment_point(k, t, u) for k in range(3)]
+    x, y = np.choose(seg, [p[0] for p in parts]), np.choose(seg, [p[1] for p in parts])
+    theta_max = np.arctan2(x, y + t.r_m).max(axis=1)
+    crosses = np.any(x <= 0.0, axis=1)
+    falls = np.all(np.diff(np.hypot(x, y + t.r_m), axis=1) < 0.0, axis=1)
+    for i in np.nonzero(~(x[:, 0] > 0.0) | crosses | (theta_max >= math.pi / np.array([d.z_f for d in designs]))
+                        | ~falls)[0]:
+        z_f = designs[i].z_f
+        if not x[i, 0] > 0.0:
+            out[i] = InvalidDesign("tip_land_vanishes", f"the tip point A has x1 = {x[i, 0]:.6g} mm <= 0: "
+                                   "the flanks meet before the tip circle")
+        elif crosses[i]:
+            out[i] = InvalidDesign("flanks_cross", "the right flank crosses the tooth axis")
+        elif theta_max[i] >= math.pi / z_f:
+            out[i] = InvalidDesign("space_closed", "the flank reaches beyond the tooth space's axis "
+                                   f"({math.degrees(theta_max[i]):.4g} deg >= {180.0 / z_f:.4g} deg)")
+        else:
+            out[i] = InvalidDesign("flank_not_monotonic",
+                                   "the flank's radius does not fall steadily from tip to root")
+    return out

@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 from ..errors import InvalidDesign
 from ..numerics.circles import fit_circle
 from .contact import Contacts
-from .profile import first_crossing, math_ns
+from .profile import first_crossings
 
 
 @dataclass(frozen=True)
@@ -90,18 +90,6 @@ class FittedTable(FlankTable):
     signs: tuple[float, float, float] = (1.0, 1.0, 1.0)   # the intersection of each piece (concave, line, convex)
     constants: np.ndarray | None = None   # (3, 5) `fitted_piece_constants` of the pieces, in that order
 
-    @classmethod
-    def build(cls, R, theta, c, side, P1, P2) -> "FittedTable":
-        """The table with each piece's intersection sign chosen so that the piece passes its tangent point."""
-        signs = []
-        for piece, P in zip(PIECES, (P1, P1, P2)):
-            r, th = math.hypot(*P), math.atan2(P[0], P[1])
-            errs = [abs(fitted_theta_piece(piece, c, s, side, r) - th) for s in (1.0, -1.0)]
-            signs.append(1.0 if errs[0] <= errs[1] else -1.0)
-        K = np.array([[float(v) for v in fitted_piece_constants(name, c, signs[k], side, math_ns)]
-                      for k, name in enumerate(PIECES)])
-        return cls(R, theta, tuple(c), side, (math.hypot(*P1), math.hypot(*P2)), tuple(signs), K)
-
     def piece_of(self, R):
         R = np.asarray(R, dtype=float)
         return np.where(R >= self.r_tangent[0], 0, np.where(R >= self.r_tangent[1], 1, 2))
@@ -112,6 +100,27 @@ class FittedTable(FlankTable):
 
 
 PIECES = ("concave", "line", "convex")
+
+
+def fitted_tables(R, theta, c, side, P1, P2):
+    """The FittedTables of many fitted flanks at once: R, theta (n, m) their dense points from the band top
+    down, c the circles (six (n,) arrays), side (n,), P1, P2 the tangent points ((n,), (n,)); each piece's
+    intersection sign chosen so that the piece passes its tangent point. Returns table(i): the i-th."""
+    signs, K = [], []
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for piece, P in zip(PIECES, (P1, P1, P2)):
+            r, th = np.hypot(*P), np.arctan2(P[0], P[1])
+            errs = [np.abs(fitted_theta_piece(piece, c, s, side, r) - th) for s in (1.0, -1.0)]
+            signs.append(np.where(errs[0] <= errs[1], 1.0, -1.0))
+            K.append(np.broadcast_arrays(*fitted_piece_constants(piece, c, signs[-1], side)))
+    K = np.moveaxis(np.array(K, dtype=float), -1, 0)              # (n, 3, 5)
+    rt = np.c_[np.hypot(*P1), np.hypot(*P2)]
+    sg = np.stack(signs, axis=1)
+
+    def table(i) -> FittedTable:
+        return FittedTable(R[i, ::-1], theta[i, ::-1], tuple(float(v[i]) for v in c), float(side[i]),
+                           (float(rt[i, 0]), float(rt[i, 1])), tuple(float(v) for v in sg[i]), K[i])
+    return table
 
 
 def pieces_theta(K, r_tangent, R):
@@ -301,54 +310,98 @@ def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R
     """The flank of the two circles, offset by `offset` (mm, `offset_circles`): the rest of `fit_cs`, or a
     given CS; cs None: without the deviations from the conjugate CS (NaN). Where the circles make no flank
     in the band, InvalidDesign with a rule of the CS's name ("fitted" or "given": {name}_circles_overlap,
-    {name}_not_monotonic, {name}_radius_not_positive)."""
-    n1, n2 = n_fit
-    if offset:
-        _, _, R1, _, _, R2 = offset_circles((0.0, 0.0, R1, 0.0, 0.0, R2), offset)
-        if not (R1 > 0.0 and R2 > 0.0):
-            raise InvalidDesign(f"{name}_radius_not_positive", f"the CS flank offset {offset * 1e3:.6g} um leaves "
-                                f"an arc radius <= 0 ({R1:.6g}, {R2:.6g} mm)")
-    D = (K2[0] - K1[0], K2[1] - K1[1])
-    dist = math.hypot(*D)
-    if dist <= R1 + R2:
-        raise InvalidDesign(f"{name}_circles_overlap", f"the two {name} circles overlap: no common tangent")
-    alpha = math.acos((R1 + R2) / dist)
-    base = math.atan2(D[1], D[0])
-    best = None
-    for side in (1.0, -1.0):
-        xi0 = base + side * alpha
-        e = (math.cos(xi0), math.sin(xi0))
-        P1 = (K1[0] + R1 * e[0], K1[1] + R1 * e[1])
-        P2 = (K2[0] - R2 * e[0], K2[1] - R2 * e[1])
-        if math.hypot(*P1) > math.hypot(*P2):          # concave (root side) above the convex (tip side)
-            best = (side, xi0, P1, P2)
-    if best is None:
-        raise InvalidDesign(f"{name}_not_monotonic", "no common tangent keeps the flank monotonic in radius")
-    side, xi0, P1, P2 = best
-    r_bot, r_top = band
-    if not (r_bot < math.hypot(*P2) and math.hypot(*P1) < r_top):
-        raise InvalidDesign(f"{name}_not_monotonic", "the common tangent leaves the radial band")
-    xi_top = first_crossing(K1, R1, +1.0, r_top, xi0)
-    xi_bot = first_crossing(K2, R2, -1.0, r_bot, xi0)
-    if xi_top is None or xi_bot is None or xi_top - xi0 >= math.pi or xi_bot - xi0 >= math.pi:
-        raise InvalidDesign(f"{name}_not_monotonic", f"a {name} arc does not reach the edge of the band")
-    proto = FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), 0.0, 0.0, (0.0, 0.0),
-                     FlankTable(np.zeros(2), np.zeros(2)), (n1, n2))
-    x, y = proto.polyline()
-    R = np.hypot(x, y)
-    if not np.all(np.diff(R) < 0.0):
-        raise InvalidDesign(f"{name}_not_monotonic", f"the {name} flank is not monotonic in radius")
-    table = FittedTable.build(R[::-1], np.arctan2(x, y)[::-1], (*K1, R1, *K2, R2), side, P1, P2)
-    proto = FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), 0.0, 0.0, (0.0, 0.0), table, (n1, n2))
-    if cs is None:
-        return replace(proto, max_dev=math.nan, rms_dev=math.nan, max_dev_signed=(math.nan, math.nan))
-    dev = proto.distance(cs.x2, cs.y2, signed=True)
-    return FittedCS(K1, R1, K2, R2, (P1, P2), (xi0, xi_top, xi_bot), float(np.abs(dev).max()),
-                    float(np.sqrt(np.mean(dev ** 2))), (float(dev.min()), float(dev.max())), table, (n1, n2))
+    {name}_not_monotonic, {name}_radius_not_positive). `fitted_flanks` on one."""
+    out = fitted_flanks(np.array([[K1[0], K1[1], R1, K2[0], K2[1], R2]], dtype=float), np.array([band], dtype=float),
+                        [n_fit], np.array([offset], dtype=float), name)[0]
+    if isinstance(out, InvalidDesign):
+        raise out
+    return out if cs is None else with_deviations(out, cs)
+
+
+def with_deviations(f: FittedCS, cs: ConjugateCS) -> FittedCS:
+    """f with its deviations from the conjugate CS cs (signed: + into the CS material)."""
+    dev = f.distance(cs.x2, cs.y2, signed=True)
+    return replace(f, max_dev=float(np.abs(dev).max()), rms_dev=float(np.sqrt(np.mean(dev ** 2))),
+                   max_dev_signed=(float(dev.min()), float(dev.max())))
+
+
+def fitted_flanks(circles, band, n_fit, offset, name: str = "fitted", n_arc: int = 400) -> list:
+    """The double-arc flanks of many pairs of circles at once: circles (n, 6) = (K1x, K1y, R1, K2x, K2y, R2)
+    each, band (n, 2) = (r_bot, r_top), n_fit the points each was fitted to, offset (n,) mm
+    (`offset_circles`). Each FittedCS without its deviations (NaN), or the InvalidDesign of
+    `fitted_from_circles` where the circles make no flank in the band."""
+    c = np.asarray(circles, dtype=float)
+    off = np.asarray(offset, dtype=float)
+    K1x, K1y, R1, K2x, K2y, R2 = offset_circles(tuple(c.T), off)
+    r_bot, r_top = np.asarray(band, dtype=float).T
+    with np.errstate(invalid="ignore", divide="ignore"):
+        Dx, Dy = K2x - K1x, K2y - K1y
+        dist = np.hypot(Dx, Dy)
+        alpha = np.arccos((R1 + R2) / dist)
+        base = np.arctan2(Dy, Dx)
+        # the common tangent of the side whose concave (root side) point lies above the convex (tip side)
+        # one; where both sides do, the second (-1)
+        sides = []
+        for side in (1.0, -1.0):
+            xi = base + side * alpha
+            ex, ey = np.cos(xi), np.sin(xi)
+            P1, P2 = (K1x + R1 * ex, K1y + R1 * ey), (K2x - R2 * ex, K2y - R2 * ey)
+            sides.append((xi, P1, P2, np.hypot(*P1) > np.hypot(*P2)))
+        neg = sides[1][3]
+        side = np.where(neg, -1.0, 1.0)
+        xi0 = np.where(neg, sides[1][0], sides[0][0])
+        P1 = tuple(np.where(neg, sides[1][1][k], sides[0][1][k]) for k in (0, 1))
+        P2 = tuple(np.where(neg, sides[1][2][k], sides[0][2][k]) for k in (0, 1))
+        r1, r2 = np.hypot(*P1), np.hypot(*P2)
+        xi_top = first_crossings(K1x, K1y, R1, +1.0, r_top, xi0)
+        xi_bot = first_crossings(K2x, K2y, R2, -1.0, r_bot, xi0)
+        a = np.linspace(xi_top, xi0, n_arc, axis=-1)
+        b = np.linspace(xi0, xi_bot, n_arc, axis=-1)
+        x = np.c_[K1x[:, None] + R1[:, None] * np.cos(a), K2x[:, None] - R2[:, None] * np.cos(b)]
+        y = np.c_[K1y[:, None] + R1[:, None] * np.sin(a), K2y[:, None] - R2[:, None] * np.sin(b)]
+        R = np.hypot(x, y)
+        monotonic = np.all(np.diff(R, axis=1) < 0.0, axis=1)
+    checks = ((off != 0.0) & ~((R1 > 0.0) & (R2 > 0.0)), ~(dist > R1 + R2), ~(sides[0][3] | neg),
+              ~((r_bot < r2) & (r1 < r_top)), ~(xi_top - xi0 < math.pi) | ~(xi_bot - xi0 < math.pi), ~monotonic)
+    table = fitted_tables(R, np.arctan2(x, y), (K1x, K1y, R1, K2x, K2y, R2), side, P1, P2)
+    out: list = []
+    for i in range(len(c)):
+        fail = next((k for k, bad in enumerate(checks) if bad[i]), None)
+        if fail is not None:
+            out.append(_flank_error(name, fail, off[i], R1[i], R2[i]))
+            continue
+        out.append(FittedCS((float(K1x[i]), float(K1y[i])), float(R1[i]), (float(K2x[i]), float(K2y[i])), float(R2[i]),
+                            ((float(P1[0][i]), float(P1[1][i])), (float(P2[0][i]), float(P2[1][i]))),
+                            (float(xi0[i]), float(xi_top[i]), float(xi_bot[i])), math.nan, math.nan,
+                            (math.nan, math.nan), table(i), tuple(int(v) for v in n_fit[i])))
+    return out
+
+
+def _flank_error(name: str, fail: int, offset: float, R1: float, R2: float) -> InvalidDesign:
+    """The InvalidDesign of check `fail` of `fitted_flanks` (in their order)."""
+    if fail == 0:
+        return InvalidDesign(f"{name}_radius_not_positive", f"the CS flank offset {offset * 1e3:.6g} um leaves "
+                             f"an arc radius <= 0 ({R1:.6g}, {R2:.6g} mm)")
+    if fail == 1:
+        return InvalidDesign(f"{name}_circles_overlap", f"the two {name} circles overlap: no common tangent")
+    return InvalidDesign(f"{name}_not_monotonic", (
+        "no common tangent keeps the flank monotonic in radius", "the common tangent leaves the radial band",
+        f"a {name} arc does not reach the edge of the band", f"the {name} flank is not monotonic in radius")[fail - 2])
+
+
+def given_flanks(designs) -> list:
+    """The designs' given CS (`Design.given_cs`: K1x, K1y, R1, K2x, K2y, R2) as flanks in their bands, offset
+    by their cs_offset, all at once (`fitted_flanks`, rules given_*): a FittedCS or an InvalidDesign each."""
+    n = len(designs)
+    return fitted_flanks(np.array([d.given_cs for d in designs], dtype=float).reshape(n, 6),
+                         np.array([d.band for d in designs], dtype=float).reshape(n, 2), [(0, 0)] * n,
+                         np.array([d.cs_offset for d in designs], dtype=float), "given")
 
 
 def given_flank(design, cs: ConjugateCS | None = None) -> FittedCS:
-    """The design's given CS (`Design.given_cs`: K1x, K1y, R1, K2x, K2y, R2) as a flank in its band, offset by
-    its cs_offset (`fitted_from_circles`, rules given_*); cs: with its deviations from that conjugate CS."""
-    c = design.given_cs
-    return fitted_from_circles(cs, design.band, c[0:2], c[2], c[3:5], c[5], (0, 0), design.cs_offset, "given")
+    """The design's given CS as a flank (`given_flanks` of one; InvalidDesign where it makes none); cs: with
+    its deviations from that conjugate CS."""
+    out = given_flanks([design])[0]
+    if isinstance(out, InvalidDesign):
+        raise out
+    return out if cs is None else with_deviations(out, cs)
