@@ -9,7 +9,6 @@ sample is interior, over the vertex of the parabola through it and its neighbour
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,26 +59,40 @@ class BacklashResult:
     minima: tuple = ()       # the refined local least gaps (gap mm, phi1 rad, "zoom" or "edge", beyond the walls)
 
 
-def backlash_result(phi_j, g_r, g_l, stats, lg: "LeastGaps", row: int, grid, curve, wave) -> BacklashResult:
+def backlash_result(phi_j, g_r, g_l, stats, lg: "LeastGaps", row: int, own, phis, curve_phi, curve) -> BacklashResult:
     """The BacklashResult of one design: its pairs' gaps g_r, g_l at the pair poses phi_j, (max, mean,
-    std) of the engaged pairs' backlash, and row `row` of the least gaps lg over the pose grid."""
+    std) of the engaged pairs' backlash, and row `row` of the least gaps lg over the pose grid: own, the
+    indices of its candidates (lg.cand) in their order; phis, phi (rad) of its least gap, margin, basin
+    (2) and walls (2) (`least_gap_phis`); curve, its gap at the grid poses curve_phi (phi, rad)."""
     engaged = np.isfinite(g_r) & np.isfinite(g_l)
     pairs = PairBacklash(phi_j, g_l, g_r, np.where(engaged, g_r + g_l, np.nan), engaged)
     cd = lg.cand
-    own = cd["rows"] == row
     minima = tuple((float(v), float(x), GAP_KINDS[k], bool(c)) for v, x, k, c in
                    zip(cd["value"][own], cd["phi1"][own], cd["kind"][own], cd["counted"][own]) if k != 0)
+    phis = [float(v) for v in phis]
 
-    def phi(x):
-        return float(wave.phi_of_phi1(x)) if math.isfinite(x) else math.nan
-
-    def local(v, x, k):
-        return LocalGap(float(v[row]), float(x[row]), phi(float(x[row])), GAP_KINDS[k[row]] if k[row] >= 0 else "none")
+    def local(v, x, k, ph):
+        return LocalGap(float(v[row]), float(x[row]), ph, GAP_KINDS[k[row]] if k[row] >= 0 else "none")
 
     return BacklashResult(pairs, float(stats[0]), float(stats[1]), float(stats[2]),
-                          local(lg.least, lg.least_phi1, lg.least_kind), local(lg.margin, lg.margin_phi1, lg.margin_kind),
-                          float(lg.g0[row]), tuple(phi(v) for v in lg.basin[row]), tuple(phi(v) for v in lg.walls[row]),
-                          int(engaged.sum()), wave.phi_of_phi1(grid), curve, minima)
+                          local(lg.least, lg.least_phi1, lg.least_kind, phis[0]),
+                          local(lg.margin, lg.margin_phi1, lg.margin_kind, phis[1]),
+                          float(lg.g0[row]), tuple(phis[2:4]), tuple(phis[4:6]), int(engaged.sum()), curve_phi, curve,
+                          minima)
+
+
+def least_gap_phi1(lg: "LeastGaps") -> np.ndarray:
+    """(nd, 6): phi1 of each design's least gap, margin, basin (2) and walls (2), the poses `backlash_result`
+    reports in phi (NaN: none)."""
+    return np.c_[lg.least_phi1, lg.margin_phi1, lg.basin, lg.walls]
+
+
+def candidates_by_row(lg: "LeastGaps", nd: int) -> list:
+    """The indices of each design's candidates in lg.cand, in their order there."""
+    rows = lg.cand["rows"]
+    order = np.argsort(rows, kind="stable")
+    bounds = np.searchsorted(rows[order], np.arange(nd + 1))
+    return [order[bounds[r]:bounds[r + 1]] for r in range(nd)]
 
 
 # -- the least gap and the interference margin over the path (MODEL.md §7) ------------------------------------

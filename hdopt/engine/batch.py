@@ -49,7 +49,7 @@ from ..model.wave import Kinematics, build_wave, to_s2
 from ..numerics.circles import fit_circles
 from ..numerics.intervals import measure_covered, union_intervals
 from ..numerics.roots import CONTACT_XTOL, bounded_minima, bracketed_roots
-from .backlash import backlash_result, least_gaps, smooth_margin_elements, soft_extremes
+from .backlash import backlash_result, candidates_by_row, least_gap_phi1, least_gaps, smooth_margin_elements, soft_extremes
 from .conjugate import Piece, Zones
 
 ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
@@ -939,6 +939,11 @@ class Batch:
         phi_j = self.sh.phi_j
         rows = {prof: {int(d): i for i, d in enumerate(r["dd"])} if r is not None else {}
                 for prof, r in results.items()}
+        # the poses each design's backlash reports in phi, and its candidates, of every profile at once
+        ng = len(self.sh.gap_grid)
+        per = {prof: (self.phi(least_gap_phi1(r["lg"]), r["dd"][:, None]),
+                      self.phi(np.broadcast_to(self.sh.gap_grid, (len(r["dd"]), ng)), r["dd"][:, None]),
+                      candidates_by_row(r["lg"], len(r["dd"]))) for prof, r in results.items() if r is not None}
         for d in range(self.nd):
             if cs[d] is None:
                 continue
@@ -955,8 +960,9 @@ class Batch:
                     backlash[prof] = None
                     continue
                 r = results[prof]
-                backlash[prof] = backlash_result(phi_j, r["g_r"][i], r["g_l"][i], r["stats"][i], r["lg"], i,
-                                                 self.sh.gap_grid, r["curve"][i], self.sh.waves[self.widx[d]])
+                phis, curve_phi, own = per[prof]
+                backlash[prof] = backlash_result(phi_j, r["g_r"][i], r["g_l"][i], r["stats"][i], r["lg"], i, own[i],
+                                                 phis[i], curve_phi[i], r["curve"][i])
             out[d] = {"tooth": self.teeth[d], "pieces": pieces, "contacts": contacts, "zones": zones["zones"][d],
                       "double_contact_length": double, "secondary_distance": dist, "conjugate_cs": cs[d],
                       "fitted_cs": fitted[d], "fitted_error": self.fitted_error.get(d), "given_cs": given[d],
