@@ -266,7 +266,10 @@ def optimise(config: Path = ConfigArg,
              out: Path = typer.Option(..., "--out", help="folder for the run's files (and its checkpoint)"),
              resume: bool = typer.Option(False, "--resume", help="continue the interrupted run in OUT"),
              set_: Optional[List[str]] = SetOpt,
-             no_report: bool = typer.Option(False, "--no-report", help="do not write report.html")) -> None:
+             no_report: bool = typer.Option(False, "--no-report", help="do not write report.html"),
+             no_figures: bool = typer.Option(False, "--no-figures",
+                                             help="do not draw the Pareto figures (`hdopt plot OUT` draws them later)"),
+             ) -> None:
     """Pareto optimisation of the design variables (default rho_a, rho_f, gamma_deg; pymoo); checkpointed every
     generation, --resume continues."""
     from .config import load_config
@@ -283,10 +286,10 @@ def optimise(config: Path = ConfigArg,
         open_run(cfg, out, resume, notes)
         for note in notes:
             out_console.print(f"[yellow]{escape(note)}[/]")
-        _optimise(cfg, out, resume, no_report)
+        _optimise(cfg, out, resume, no_report, no_figures)
 
 
-def _optimise(cfg, out: Path, resume: bool, no_report: bool) -> None:
+def _optimise(cfg, out: Path, resume: bool, no_report: bool, no_figures: bool = False) -> None:
     import json
 
     from rich.progress import (
@@ -319,7 +322,7 @@ def _optimise(cfg, out: Path, resume: bool, no_report: bool) -> None:
             bar.best = Text(best)
             bar.update(task, completed=r["generation"], info=line)
 
-        run = run_optimise(cfg, out, resume=resume, progress=progress)
+        run = run_optimise(cfg, out, resume=resume, progress=progress, figures=not no_figures)
     selected = json.loads((out / "selected.json").read_text(encoding="utf-8"))
     chosen = [(key, selected[key]) for key in ("knee", "asf") if selected.get(key) is not None]
     if chosen:

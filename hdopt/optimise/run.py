@@ -237,8 +237,10 @@ def open_run(cfg, out, resume: bool, notes: list | None = None) -> dict | None:
     return state
 
 
-def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None] | None = None) -> dict:
-    """Run (or continue) the optimisation of cfg.optimise into the folder out; returns run.json's content."""
+def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None] | None = None,
+                 figures: bool = True) -> dict:
+    """Run (or continue) the optimisation of cfg.optimise into the folder out; returns run.json's content.
+    Without figures, the Pareto figures are not drawn (`hdopt plot` draws them from the folder later)."""
     from ..problem.objectives import Objectives
 
     out = Path(out)
@@ -334,7 +336,8 @@ def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None
             writer.generation(gen, table, state)
             if progress:
                 progress(_report(state, names, s))
-    return _finalise(cfg, obj, out, state, table_schema, bounds, metric_senses, time.perf_counter() - t_session)
+    return _finalise(cfg, obj, out, state, table_schema, bounds, metric_senses, time.perf_counter() - t_session,
+                     figures)
 
 
 def _closest_update(closest: dict | None, r: BatchResult, X: np.ndarray, cnames, variables) -> dict:
@@ -399,8 +402,9 @@ def _front_frame(arc: dict, names, constraints: dict, metric_senses, source: str
     return df
 
 
-def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_senses, session_s: float) -> dict:
-    """Write evaluations.*, pareto.csv, selected.json, the figures and, last, run.json."""
+def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_senses, session_s: float,
+              figures: bool = True) -> dict:
+    """Write evaluations.*, pareto.csv, selected.json, the figures (unless not figures) and, last, run.json."""
     o = cfg.optimise
     names, senses = list(obj.names), list(obj.senses)
     s = signs(senses)
@@ -464,9 +468,11 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
 
     write_json(out / "selected.json", selected)
 
-    from ..io.plots import write_optimise_figures
+    drawn = []
+    if figures:
+        from ..io.plots import write_optimise_figures
 
-    figures = write_optimise_figures(front, names, senses, selected, out, obj.variables)
+        drawn = write_optimise_figures(front, names, senses, selected, out, obj.variables)
 
     m = state["hv_map"]
     n = max(1, state["n_evals"])
@@ -498,7 +504,7 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
         "front_size": len(front), "refine": refine_info,
         "infeasible": infeasible_summary(state, dict(o.constraints), metric_senses),
         "files": ["evaluations.parquet", "evaluations.csv", "pareto.csv", "representatives.csv", "selected.json",
-                  *[p.name for p in figures], "run.json", store.CHECKPOINT,
+                  *[p.name for p in drawn], "run.json", store.CHECKPOINT,
                   *([store.PREVIOUS] if (out / store.PREVIOUS).exists() else [])],
     }
     write_json(out / "run.json", run)

@@ -46,9 +46,10 @@ def cli(*args, env=None, timeout=600):
                           timeout=timeout, env=e)
 
 
-def optimise(out, overrides=SMALL, *extra, env=None):
-    # the report has its own tests (test_report.py): these runs skip it
-    r = cli("optimise", CONFIG, "--out", out, *sets(overrides), "--no-report", *extra, env=env)
+def optimise(out, overrides=SMALL, *extra, env=None, figures=False):
+    # the report has its own tests (test_report.py): these runs skip it, and the figures but where asked for
+    r = cli("optimise", CONFIG, "--out", out, *sets(overrides), "--no-report", *([] if figures else ["--no-figures"]),
+            *extra, env=env)
     assert r.returncode == 0, r.stderr + r.stdout
     return out
 
@@ -88,7 +89,7 @@ def dominates(a, b) -> bool:
 
 @pytest.fixture(scope="module")
 def serial_run(tmp_path_factory):
-    return optimise(tmp_path_factory.mktemp("serial") / "run")
+    return optimise(tmp_path_factory.mktemp("serial") / "run", figures=True)
 
 
 @pytest.fixture(scope="module")
@@ -250,9 +251,9 @@ def test_plot_redraws_an_optimise_folder(serial_run):
 def test_same_seed_same_run_and_another_seed_differs(serial_run, tmp_path):
     from hdopt.optimise.run import run_optimise
 
-    run_optimise(hdopt.load_config(CONFIG, SMALL), tmp_path / "again")            # in-process, same seed
+    run_optimise(hdopt.load_config(CONFIG, SMALL), tmp_path / "again", figures=False)            # in-process, same seed
     assert_same_run(serial_run, tmp_path / "again")
-    run_optimise(hdopt.load_config(CONFIG, [*SMALL, "optimise.seed=2"]), tmp_path / "seed2")
+    run_optimise(hdopt.load_config(CONFIG, [*SMALL, "optimise.seed=2"]), tmp_path / "seed2", figures=False)
     assert not np.array_equal(evaluations(serial_run)["rho_a"], evaluations(tmp_path / "seed2")["rho_a"])
 
 
@@ -303,7 +304,7 @@ def test_killed_at_random_moments_then_resumed_equals_uninterrupted(tmp_path):
     from hdopt.optimise.run import run_optimise
 
     ref = tmp_path / "reference"
-    run_optimise(hdopt.load_config(CONFIG, LONG), ref)
+    run_optimise(hdopt.load_config(CONFIG, LONG), ref, figures=False)
     out = tmp_path / "killed"
     # first, one kill certainly mid-run: once generation 3 is checkpointed
     p = popen(out, LONG, "--resume")              # --resume without a checkpoint starts the run
@@ -463,7 +464,7 @@ def test_nsga2_front_beats_random_search_with_the_same_budget(tmp_path):
     overrides = ["optimise.pop_size=12", "optimise.generations=14", *FAST]
     from hdopt.optimise.run import run_optimise
 
-    run = run_optimise(hdopt.load_config(CONFIG, overrides), tmp_path / "nsga2")
+    run = run_optimise(hdopt.load_config(CONFIG, overrides), tmp_path / "nsga2", figures=False)
     cfg = hdopt.load_config(CONFIG, overrides)
     obj = hdopt.Objectives(cfg)
     s = signs(obj.senses)
@@ -490,7 +491,7 @@ def test_each_algorithm_resumes_to_the_same_run(algorithm, tmp_path):
 
     cfg = hdopt.load_config(CONFIG, ["optimise.pop_size=8", "optimise.generations=3",
                                      f"optimise.algorithm={algorithm}", *FAST])
-    run = run_optimise(cfg, tmp_path / "whole")
+    run = run_optimise(cfg, tmp_path / "whole", figures=False)
     assert run["algorithm"] == algorithm and run["evaluations"] >= 16 and run["front_size"] >= 1
 
     def stop_after_first(report):
@@ -498,9 +499,9 @@ def test_each_algorithm_resumes_to_the_same_run(algorithm, tmp_path):
             raise Interrupt
 
     with pytest.raises(Interrupt):
-        run_optimise(cfg, tmp_path / "cut", progress=stop_after_first)
+        run_optimise(cfg, tmp_path / "cut", progress=stop_after_first, figures=False)
     assert not (tmp_path / "cut" / "run.json").exists()
-    run_optimise(cfg, tmp_path / "cut", resume=True)
+    run_optimise(cfg, tmp_path / "cut", resume=True, figures=False)
     assert_same_run(tmp_path / "whole", tmp_path / "cut")
 
 
@@ -509,7 +510,7 @@ def test_refinement_goes_into_run_json_and_the_front(tmp_path):
 
     names, sn = senses()
     run = run_optimise(hdopt.load_config(CONFIG, [*SMALL, "optimise.refine.points=2", "optimise.refine.max_iter=3"]),
-                       tmp_path)
+                       tmp_path, figures=False)
     r = run["refine"]
     assert r["points"] == 2 and len(r["per_point"]) == 2
     assert all("kkt" in p for p in r["per_point"])

@@ -17,6 +17,7 @@ from hdopt.cli import app
 from hdopt.io.lock import LOCK, folder_lock
 
 CONFIG = REPO / "configs" / "seed_pareto.yaml"
+QUIET = ("--no-report", "--no-figures")      # these runs are about the folder, not its pictures
 FAST = ["analysis.pose_samples=361", "analysis.flank_samples=121", "analysis.gap_flank_samples=81",
         "analysis.gap_pose_samples=91"]
 
@@ -40,14 +41,14 @@ def test_a_folder_being_written_refuses_a_second_writer(tmp_path):
 def test_a_second_optimise_on_a_running_folder_exits_2_and_a_killed_run_releases_it(tmp_path):
     out = tmp_path / "run"
     over = ["optimise.pop_size=8", "optimise.generations=60", *FAST]
-    first = subprocess.Popen(command("optimise", CONFIG, "--out", out, "--no-report", *sets(over)),
+    first = subprocess.Popen(command("optimise", CONFIG, "--out", out, *QUIET, *sets(over)),
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.time() + 120
         while not ((out / LOCK).exists() and (out / LOCK).read_text() and (out / "checkpoint.pkl").exists()):
             assert first.poll() is None and time.time() < deadline, "the first run ended before it was seen running"
             time.sleep(0.05)
-        second = subprocess.run(command("optimise", CONFIG, "--out", out, "--resume", "--no-report", *sets(over)),
+        second = subprocess.run(command("optimise", CONFIG, "--out", out, "--resume", *QUIET, *sets(over)),
                                 capture_output=True, text=True, timeout=120)
         assert first.poll() is None, "the first run ended before the second was refused: make it longer"
         assert second.returncode == 2, second.stderr + second.stdout
@@ -57,7 +58,7 @@ def test_a_second_optimise_on_a_running_folder_exits_2_and_a_killed_run_releases
         first.send_signal(signal.SIGKILL)
         first.wait()
     # SIGKILL leaves no stale lock: the run resumes to its end
-    again = subprocess.run(command("optimise", CONFIG, "--out", out, "--resume", "--no-report", *sets(over)),
+    again = subprocess.run(command("optimise", CONFIG, "--out", out, "--resume", *QUIET, *sets(over)),
                            capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr + again.stdout
 
@@ -65,7 +66,7 @@ def test_a_second_optimise_on_a_running_folder_exits_2_and_a_killed_run_releases
 @pytest.fixture(scope="module")
 def whole_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("whole") / "run"
-    r = subprocess.run(command("optimise", CONFIG, "--out", out, "--no-report", *sets(SMALL)), capture_output=True,
+    r = subprocess.run(command("optimise", CONFIG, "--out", out, *QUIET, *sets(SMALL)), capture_output=True,
                        text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     return out
@@ -82,7 +83,7 @@ def test_a_checkpoint_cut_short_falls_back_to_the_previous_one(whole_run, tmp_pa
     assert (out / "checkpoint.prev.pkl").exists()
     data = (out / "checkpoint.pkl").read_bytes()
     (out / "checkpoint.pkl").write_bytes(data[: len(data) // 2])        # a copy interrupted, a disk full
-    r = subprocess.run(command("optimise", CONFIG, "--out", out, "--resume", "--no-report", *sets(SMALL)),
+    r = subprocess.run(command("optimise", CONFIG, "--out", out, "--resume", *QUIET, *sets(SMALL)),
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr + r.stdout
     assert "could not be read" in r.stdout and "previous checkpoint" in r.stdout and "generation 3" in r.stdout
@@ -99,6 +100,6 @@ def test_two_damaged_checkpoints_say_so(whole_run, tmp_path):
     shutil.copytree(whole_run, out)
     for name in ("checkpoint.pkl", "checkpoint.prev.pkl"):
         (out / name).write_bytes(b"\x80\x05not a pickle")
-    r = subprocess.run(command("optimise", CONFIG, "--out", out, "--resume", "--no-report", *sets(SMALL)),
+    r = subprocess.run(command("optimise", CONFIG, "--out", out, "--resume", *QUIET, *sets(SMALL)),
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 1 and "cannot read" in r.stderr and "Traceback" not in r.stderr, r.stderr

@@ -178,11 +178,11 @@ def test_a_percentile_objective_is_the_metric_plus_z_sigma_lin():
 def test_an_optimisation_with_a_robust_objective_runs_and_refinement_refuses_it(tmp_path):
     sets = ["--set", "optimise.pop_size=8", "--set", "optimise.generations=2", "--set", "analysis.gap_pose_samples=61",
             "--set", "optimise.objectives=[backlash_mean_um, backlash_std_um, interference_margin_um@p5]"]
-    r = cli("optimise", CONFIG, "--out", tmp_path / "run", *sets, "--no-report")
+    r = cli("optimise", CONFIG, "--out", tmp_path / "run", *sets, "--no-report", "--no-figures")
     assert r.returncode == 0, r.stderr + r.stdout
     front = pd.read_csv(tmp_path / "run" / "pareto.csv")
     assert "interference_margin_um@p5" in front.columns and len(front) >= 1
-    r = cli("optimise", CONFIG, "--out", tmp_path / "refined", *sets, "--set", "optimise.refine.points=2", "--no-report")
+    r = cli("optimise", CONFIG, "--out", tmp_path / "refined", *sets, "--set", "optimise.refine.points=2", "--no-report", "--no-figures")
     assert r.returncode == 2 and "second derivatives" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "refined" / "evaluations.parquet").exists()
 
