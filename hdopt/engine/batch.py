@@ -284,6 +284,18 @@ class Batch:
             return u, terms
         return u, terms, (None if seg == 1 else np.arctan2(*centre_velocity(seg, self.tooth(gid), kin)[::-1]))
 
+    @staticmethod
+    def by_segment(seg, fun, shape=None):
+        """The values fun(s, k) of the elements k of each segment s (seg: each element's), put together (one
+        call of fun a segment that has elements); shape: a leading shape of each value (e.g. (4,))."""
+        seg = np.asarray(seg)
+        out = np.empty((*(shape or ()), len(seg)))
+        for s in range(3):
+            k = np.nonzero(seg == s)[0]
+            if k.size:
+                out[..., k] = fun(s, k)
+        return out
+
     def on_segment(self, seg, gid, u):
         lo_b, hi_b = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
         eps = 1e-12 * self.T["l3"][gid]
@@ -333,7 +345,27 @@ class Batch:
     def pieces(self):
         """The monotone contact pieces of every segment of every design (`seg_pieces`), one flat table:
         P (per piece: gid, seg, start and end knot, lo and hi u, curve), and the knots' poses, u and kinds."""
-        pieces = [self.seg_pieces(seg) for seg in range(3)]
+        runs = [self.seg_runs(seg) for seg in range(3)]
+        live = [r for r in runs if r is not None]
+        # the runs' ends inside the pose range refined to roots, all segments together
+        gr = np.concatenate([r["gr"] for r in live]) if live else np.zeros(0, dtype=int)
+        sr = np.concatenate([np.full(len(r["gr"]), r["seg"]) for r in live]) if live else np.zeros(0, dtype=int)
+
+        def margin(x, idx):
+            return self.by_segment(sr[idx], lambda seg, k: self.terms(seg, gr[idx[k]],
+                                                                       self.kin(x[k], gr[idx[k]]))[1].min(axis=0))
+
+        roots = bracketed_roots(margin, np.concatenate([r["a"] for r in live]) if live else np.zeros(0),
+                                np.concatenate([r["b"] for r in live]) if live else np.zeros(0), xtol=CONTACT_XTOL,
+                                subset=True)
+        cuts = np.cumsum([0, *(len(r["gr"]) for r in live)])
+        knots = [self.seg_knots(r, roots[c0:c1]) for r, c0, c1 in zip(live, cuts[:-1], cuts[1:])]
+        self.move_turns(knots)
+        done = {kn["seg"]: self.seg_pieces(kn) for kn in knots}
+        none = np.zeros(0, dtype=int)
+        empty = {"gid": none, "seg": none, "start": none, "end": none, "ph": np.zeros(0), "u": np.zeros(0),
+                 "kind": none, "run": none}
+        pieces = [done.get(seg, empty) for seg in range(3)]
         P = {k: np.concatenate([p[k] for p in pieces]) for k in ("gid", "seg", "start", "end", "run")}
         offs = np.cumsum([0] + [len(p["ph"]) for p in pieces])
         counts = [len(p["gid"]) for p in pieces]
@@ -378,18 +410,20 @@ class Batch:
         _, label = connected_components(adj, directed=False)
         return label[P["run"]]
 
-    def seg_pieces(self, seg, levels: int = 5, split: int = 24, max_intervals: int = 64):
-        """The monotone pieces of segment seg of all designs: flat knots (ph, u, kind) and per piece its
-        design, first and last knot and run.
+    def seg_runs(self, seg, levels: int = 5, split: int = 24, max_intervals: int = 64):
+        """The runs of segment seg's contact of all designs on the pose grid (the first stage of `pieces`):
+        the scanned poses (G, ph, U) in (design, pose) order, each run's first and last, and the brackets
+        (a, b, design gr) of the run ends inside the pose range, which `pieces` refines to roots; None
+        where no design has a contact on the segment.
 
         The contact's runs on the pose grid, the grid subdivided (`levels` times, `split` parts, at most
         `max_intervals` intervals a design, the nearest to a contact first) wherever the contact crosses an
         end of the segment between two poses that are both outside: a whole run of contacts can be shorter
         than a grid step (near the major axis the contact may sweep a whole arc within a few hundredths of
         a degree, and the arc's root may wrap beyond it within the same step, or turn back where the arc's
-        centre velocity turns fast). Each run's ends inside the pose range are refined to roots (their
-        kind: the condition that is zero there) and split at the turning points of u(phi1), each moved to
-        the exact extremum."""
+        centre velocity turns fast). `pieces` refines each run's ends inside the pose range to roots (their
+        kind: the condition that is zero there) and splits the runs at the turning points of u(phi1), each
+        moved to the exact extremum (`seg_knots`, `move_turns`, `seg_pieces`)."""
         nd, sh = self.nd, self.sh
         npose = len(sh.grid)
         g2 = np.arange(nd)[:, None]
@@ -462,20 +496,22 @@ class Batch:
         start = np.nonzero(inside & ~(np.r_[False, inside[:-1]] & ~first))[0]
         end = np.nonzero(inside & ~(np.r_[inside[1:], False] & ~last))[0]
         if start.size == 0:                            # no design has a contact on this segment
-            none = np.zeros(0, dtype=int)
-            return {"gid": none, "seg": none, "start": none, "end": none, "ph": np.zeros(0), "u": np.zeros(0),
-                    "kind": none, "run": none}
+            return None
         # the ends of the runs that are not the ends of the pose range, refined
         has_lo, has_hi = ~first[start], ~last[end]
         s_in, e_in = start[has_lo], end[has_hi]
         a = np.r_[ph[s_in - 1], ph[e_in]]
         b = np.r_[ph[s_in], ph[e_in + 1]]
         gr = np.r_[G[s_in], G[e_in]]
+        return {"seg": seg, "G": G, "ph": ph, "U": U, "first": first, "last": last, "start": start, "end": end,
+                "has_lo": has_lo, "has_hi": has_hi, "a": a, "b": b, "gr": gr}
 
-        def margin(x, idx):
-            return self.terms(seg, gr[idx], self.kin(x, gr[idx]))[1].min(axis=0)
-
-        roots = bracketed_roots(margin, a, b, xtol=CONTACT_XTOL, subset=True)
+    def seg_knots(self, r, roots):
+        """The knots of segment r["seg"]'s runs (`seg_runs`; the second stage of `pieces`): each run's grid
+        poses and its ends refined to the poses roots, sorted, with their u and kind; and the knots where
+        u(phi1) turns (`move_turns` moves them to the exact extrema)."""
+        seg, G, ph, U, start, end, has_lo, has_hi, gr = (r[k] for k in ("seg", "G", "ph", "U", "start", "end",
+                                                                      "has_lo", "has_hi", "gr"))
         u_roots = self.contact_u(seg, gr, self.kin(roots, gr, pose=False))[0]
         # what ends each refined run end: the condition that is zero there
         root_kind = 1 + np.argmin(np.abs(self.terms(seg, gr, self.kin(roots, gr))[1]), axis=0)
@@ -508,27 +544,45 @@ class Batch:
         interior = np.nonzero(same[1:] & same[:-1])[0] + 1      # knot j with j-1, j+1 in its run
         dl, dr = du[interior - 1], du[interior]
         turn = interior[(dr != 0) & (dl != 0) & (dr != dl)]
-        if turn.size:
-            sgn_t = du[turn - 1]
-            is_turn = np.zeros(len(kph), dtype=bool)
-            is_turn[turn] = True
-            # a turn right after another uses the moved knot as its bracket: solve chains in order
-            chain = np.zeros(len(turn), dtype=int)
+        return {"seg": seg, "kr": kr, "kph": kph, "ku": ku, "kind": kind, "kg": kg, "turn": turn,
+                "sgn": du[turn - 1]}
+
+    def move_turns(self, knots) -> None:
+        """Move every turning knot of u(phi1) of `seg_knots` (all segments) to the exact extremum, in place:
+        a bounded minimum of -/+u between its neighbours, all segments together. A turn right after another
+        uses the moved knot as its bracket: chains are solved link after link."""
+        for kn in knots:
+            turn = kn["turn"]
+            kn["chain"] = chain = np.zeros(len(turn), dtype=int)
             for j in range(1, len(turn)):
                 if turn[j] - 1 == turn[j - 1]:
                     chain[j] = chain[j - 1] + 1
-            for level in range(chain.max() + 1):
-                sel = chain == level
-                tj, sg, gt = turn[sel], sgn_t[sel], kg[turn[sel]]
+        for level in range(max((int(kn["chain"].max()) + 1 for kn in knots if len(kn["turn"])), default=0)):
+            sel = [kn["chain"] == level for kn in knots]
+            tj = [kn["turn"][m] for kn, m in zip(knots, sel)]
+            sg = np.concatenate([kn["sgn"][m] for kn, m in zip(knots, sel)])
+            gt = np.concatenate([kn["kg"][t] for kn, t in zip(knots, tj)])
+            st = np.concatenate([np.full(len(t), kn["seg"]) for kn, t in zip(knots, tj)])
+            lo = np.concatenate([kn["kph"][t - 1] for kn, t in zip(knots, tj)])
+            hi = np.concatenate([kn["kph"][t + 1] for kn, t in zip(knots, tj)])
 
-                def neg_u(x, idx, sg=sg, gt=gt):
-                    return -sg[idx] * self.contact_u(seg, gt[idx], self.kin(x, gt[idx], pose=False))[0]
+            def neg_u(x, idx):
+                return self.by_segment(st[idx], lambda seg, k: -sg[idx[k]] * self.contact_u(
+                    seg, gt[idx[k]], self.kin(x[k], gt[idx[k]], pose=False))[0])
 
-                xf, fx = bounded_minima(neg_u, kph[tj - 1], kph[tj + 1], xatol=1e-13, subset=True)
-                kph[tj] = xf
-                ku[tj] = self.on_segment(seg, gt, -sg * fx)
-        else:
-            is_turn = np.zeros(len(kph), dtype=bool)
+            xf, fx = bounded_minima(neg_u, lo, hi, xatol=1e-13, subset=True)
+            cuts = np.cumsum([0, *(len(t) for t in tj)])
+            for kn, t, c0, c1 in zip(knots, tj, cuts[:-1], cuts[1:]):
+                kn["kph"][t] = xf[c0:c1]
+                kn["ku"][t] = self.on_segment(kn["seg"], gt[c0:c1], -sg[c0:c1] * fx[c0:c1])
+
+    @staticmethod
+    def seg_pieces(kn) -> dict:
+        """The monotone pieces of a segment's knots (`seg_knots`, turns moved): flat knots (ph, u, kind) and per
+        piece its design, first and last knot and run."""
+        seg, kr, kph, ku, kind, kg, turn = (kn[k] for k in ("seg", "kr", "kph", "ku", "kind", "kg", "turn"))
+        is_turn = np.zeros(len(kph), dtype=bool)
+        is_turn[turn] = True
         kind[is_turn] = KNOT_TURN
         # pieces: between consecutive cuts (a run's ends and its turns)
         cut = is_turn | np.r_[True, kr[1:] != kr[:-1]] | np.r_[kr[1:] != kr[:-1], True]
@@ -642,17 +696,16 @@ class Batch:
         # the values at the brackets' ends are the knots' u (the same formulas at the same poses)
         fa_all = np.where(ta == a, ua, ub) - qu
         fb_all = np.where(tb == a, ua, ub) - qu
-        for seg in range(3):
-            m = (qs == seg) & (ta != tb)
-            if not m.any():
-                continue
-            gm, target = qg[m], qu[m]
+        # the roots of all three segments together (one call a segment each round)
+        m = np.nonzero(ta != tb)[0]
+        gm, sm, target = qg[m], qs[m], qu[m]
 
-            def fun(x, idx, seg=seg, gm=gm, target=target):
-                u = self.contact_u(seg, gm[idx], self.kin(x, gm[idx], pose=False))[0]
-                return self.on_segment(seg, gm[idx], u) - target[idx]
+        def fun(x, idx):
+            return self.by_segment(sm[idx], lambda seg, k: self.on_segment(
+                seg, gm[idx[k]], self.contact_u(seg, gm[idx[k]], self.kin(x[k], gm[idx[k]], pose=False))[0])
+                - target[idx[k]])
 
-            root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
+        root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
         order = np.lexsort((root, qu, qg))
         g, u, phi1, src, curve = qg[order], qu[order], root[order], qsrc[order], P["curve"][qp][order]
         if g.size == 0:                                # no flank point of any design in a piece
