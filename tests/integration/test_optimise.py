@@ -247,6 +247,20 @@ def test_plot_redraws_an_optimise_folder(serial_run):
         assert (serial_run / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_no_figures_leaves_them_to_plot(serial_run, tmp_path):
+    """--no-figures: the same run without its PNGs (run.json's files say so); `hdopt plot` draws them later,
+    the same images as the run's own."""
+    out = optimise(tmp_path / "bare")
+    assert not list(out.glob("*.png"))
+    assert not any(f.endswith(".png") for f in run_json(out)["files"])
+    assert {"pareto_scatter.png", "pareto_parallel.png"} <= set(run_json(serial_run)["files"])
+    assert_same_run(serial_run, out)
+    r = cli("plot", out)
+    assert r.returncode == 0, r.stderr
+    for name in ("pareto_scatter.png", "pareto_parallel.png"):
+        assert (out / name).read_bytes() == (serial_run / name).read_bytes(), name
+
+
 # ---------------------------------------------------------------------------------- reproducibility
 def test_same_seed_same_run_and_another_seed_differs(serial_run, tmp_path):
     from hdopt.optimise.run import run_optimise

@@ -146,3 +146,25 @@ def test_exact_gap_slope_and_overlap(name):
     assert err.max() < 2e-5
     ov = fitted_overlap(a.tooth, a.wave.kinematics(phi1), *table.span)
     assert np.max(np.abs(ov - r0["overlap"])) < 1e-12
+
+
+def test_pair_statistics_are_those_of_the_engaged_pairs():
+    """`batch.pair_stats`: each row's max, mean and (population) std over its engaged pairs only, as numpy
+    gives them for those pairs; NaN for a row with none."""
+    from hdopt.engine.batch import pair_stats
+
+    rng = np.random.default_rng(2)
+    B = rng.normal(70.0, 3.0, (50, 41)) * 1e-3
+    engaged = rng.random((50, 41)) < 0.6
+    engaged[3] = False
+    engaged[4] = False
+    engaged[4, 7] = True
+    B = np.where(engaged, B, np.nan)
+    got = pair_stats(B, engaged)
+    for r in range(50):
+        e = B[r][engaged[r]]
+        if e.size == 0:
+            assert np.all(np.isnan(got[r]))
+            continue
+        assert got[r] == pytest.approx([e.max(), e.mean(), e.std()], rel=1e-13, abs=1e-18)
+    assert got[4, 2] == 0.0

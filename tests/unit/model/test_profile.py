@@ -70,3 +70,29 @@ def test_invalid_designs_name_their_rule(changes, rule):
         FlexsplineTooth.from_design(replace(seed_base(), **changes))
     assert info.value.rule == rule
     assert rule in str(info.value)
+
+
+def test_the_flank_check_of_many_teeth_gives_each_its_own_rule():
+    """`flank_rules` checks all teeth at once (the engine's path); each tooth gets the rule, message and all,
+    that its own check gives (`from_design`, a batch of one), valid and invalid teeth mixed."""
+    from hdopt.model.profile import flank_rules
+
+    rng = np.random.default_rng(0)
+    designs, expected = [], []
+    for _ in range(400):
+        d = replace(seed_base(), rho_a=rng.uniform(0.05, 3.0), rho_f=rng.uniform(0.05, 3.0),
+                    gamma=math.radians(rng.uniform(-30.0, 60.0)))
+        try:
+            FlexsplineTooth.from_design(d, check=False)
+        except InvalidDesign:
+            continue                                   # no tooth to check: its construction's rule
+        designs.append(d)
+        try:
+            FlexsplineTooth.from_design(d)
+            expected.append(None)
+        except InvalidDesign as exc:
+            expected.append((exc.rule, str(exc)))
+    got = flank_rules([FlexsplineTooth.from_design(d, check=False) for d in designs], designs)
+    assert [None if e is None else (e.rule, str(e)) for e in got] == expected
+    rules = {e[0] for e in expected if e is not None}
+    assert {"tip_land_vanishes", "space_closed"} <= rules and None in expected

@@ -74,3 +74,33 @@ def test_undercut_keeps_the_larger_theta():
     assert np.all(np.diff(cs.table.R) > 0)
     # at R = 0.9 the kept theta is the larger one (0.03)
     assert cs.table.theta_at(0.9) == pytest.approx(0.03)
+
+
+def test_the_flanks_of_many_circle_pairs_are_those_of_each():
+    """`fitted_flanks` builds the flanks of many circle pairs at once (the engine's fit and given CS);
+    `fitted_from_circles` is it on one. Each pair's flank (circles, tangent points, angles, table) or
+    rule and message is its own, valid and invalid pairs mixed (overlapping circles, a tangent that
+    leaves the band, a flank offset that leaves a radius <= 0)."""
+    from hdopt.errors import InvalidDesign
+    from hdopt.model.spline import fitted_flanks, fitted_from_circles
+
+    a = cached_analysis("seed_base")
+    base = np.array(a.fitted_cs.circles)
+    band = a.design.band
+    rng = np.random.default_rng(5)
+    circles = base + rng.normal(0.0, [0.05, 0.05, 0.05, 0.05, 0.05, 0.05], (300, 6)) * rng.uniform(0, 8, (300, 1))
+    offsets = np.where(rng.random(300) < 0.2, rng.uniform(-0.8, 0.8, 300), 0.0)
+    many = fitted_flanks(circles, np.tile(band, (300, 1)), [(7, 9)] * 300, offsets)
+    kinds = set()
+    for c, off, got in zip(circles, offsets, many):
+        try:
+            one = fitted_from_circles(None, band, c[:2], c[2], c[3:5], c[5], (7, 9), off)
+        except InvalidDesign as exc:
+            assert isinstance(got, InvalidDesign) and (got.rule, str(got)) == (exc.rule, str(exc))
+            kinds.add(exc.rule)
+            continue
+        kinds.add("valid")
+        assert got.circles == one.circles and got.tangent_points == one.tangent_points and got.xi == one.xi
+        assert np.array_equal(got.table.R, one.table.R) and np.array_equal(got.table.constants, one.table.constants)
+        assert got.table.signs == one.table.signs and got.table.r_tangent == one.table.r_tangent
+    assert {"valid", "fitted_circles_overlap", "fitted_not_monotonic"} <= kinds, kinds
