@@ -912,7 +912,8 @@ class Batch:
         for b0 in range(0, len(rd), GAP_BLOCK):
             sl = slice(b0, b0 + GAP_BLOCK)
             r = rd[sl]
-            out.append(fitted_gap(self.tooth(r), _take(kin, sl), cs["K"][r], cs["rt"][r], cs["lo"][r], cs["hi"][r]))
+            out.append(fitted_gap(self.tooth(r), _take(kin, sl), cs["K"][r], cs["rt"][r], cs["lo"][r], cs["hi"][r],
+                                  keys))
         return {k: np.concatenate([o[k] for o in out]) for k in keys}
 
     def gap(self, rd, kin, prof="fitted"):

@@ -225,44 +225,50 @@ def _u_of(t, seg, px, py):
     return np.clip(u, 0.0, t.l3)
 
 
-def fitted_gap(t, kin, K, rt, lo, hi):
+def fitted_gap(t, kin, K, rt, lo, hi, keys=None):
     """The exact gap_R (rad of theta; times r_c: mm) of the right flank of tooth t at the poses of kin (n,)
     against the fitted CS: K (n, 3, 5) or (3, 5), its pieces' constants (`spline.FittedTable.constants`),
     rt its tangent radii, [lo, hi] its span (scalars or per pose). NaN where the flanks share no radius.
     Returns dict(gap, u, seg, kind (index of EXACT_KINDS): the active flank point; engaged; overlap (the
     common radial span's length, negative: none); u_rmin, seg_rmin, u_rmax, seg_rmax: the FS flank's
     points nearest to and farthest from O2; at the poses clearly not engaged, NaN, and the overlap of
-    `fitted_overlap`)."""
+    `fitted_overlap`). keys: only those (None: all; the flank points' u are worked out only where asked
+    for, and the slope)."""
     n = np.asarray(kin.beta).shape[0]
+    keys = FITTED_GAP_KEYS if keys is None else tuple(keys)
     t = _rows(t, n)
     K = np.broadcast_to(np.asarray(K, dtype=float), (n, 3, 5))
     rt = np.broadcast_to(np.asarray(rt, dtype=float), (n, 2))
     lo, hi = np.broadcast_to(np.asarray(lo, float), (n,)), np.broadcast_to(np.asarray(hi, float), (n,))
+    o2 = _o2_in_s1(kin)
     # the poses where the flank clearly shares no radius with the CS (fitted_overlap, the cheap span,
     # below -1e-9 mm: far beyond its difference from the span worked out here) are not engaged
-    ov = fitted_overlap(t, kin, lo, hi)
+    ov = fitted_overlap(t, kin, lo, hi, o2)
     work = np.nonzero(ov >= -1e-9)[0]
     if len(work) == n:
-        return _fitted_gap(t, kin, K, rt, lo, hi)
-    out = {"gap": np.full(n, np.nan), "slope": np.full(n, np.nan), "u": np.full(n, np.nan),
-           "seg": np.zeros(n, dtype=int), "kind": np.zeros(n, dtype=int), "engaged": np.zeros(n, dtype=bool),
-           "overlap": ov.copy(), "u_rmin": np.full(n, np.nan), "seg_rmin": np.zeros(n, dtype=int),
-           "u_rmax": np.full(n, np.nan), "seg_rmax": np.zeros(n, dtype=int)}
+        return _fitted_gap(t, kin, K, rt, lo, hi, o2, keys)
+    out = {k: np.full(n, np.nan) if k in ("gap", "slope", "u", "u_rmin", "u_rmax") else np.zeros(n, dtype=int)
+           for k in keys if k not in ("engaged", "overlap")}
+    out.update(engaged=np.zeros(n, dtype=bool), overlap=ov.copy())
     if len(work):
         sub = _fitted_gap(SimpleNamespace(**{f: (tuple(c[work] for c in v) if isinstance(v, tuple) else v[work])
                                              for f, v in vars(t).items()}),
                           type(kin)(*(None if f is None else np.asarray(f)[work] for f in kin)),
-                          K[work], rt[work], lo[work], hi[work])
-        for k, v in sub.items():
-            out[k][work] = v
+                          K[work], rt[work], lo[work], hi[work], tuple(v[work] for v in o2), keys)
+        for k in out:
+            out[k][work] = sub[k]
     return out
 
 
-def _fitted_gap(t, kin, K, rt, lo, hi):
-    """`fitted_gap` at poses of which none is clearly not engaged (every argument one row a pose)."""
+FITTED_GAP_KEYS = ("gap", "slope", "u", "seg", "kind", "engaged", "overlap", "u_rmin", "seg_rmin", "u_rmax", "seg_rmax")
+
+
+def _fitted_gap(t, kin, K, rt, lo, hi, o2, keys):
+    """`fitted_gap` at poses of which none is clearly not engaged (every argument one row a pose; o2: their
+    `_o2_in_s1`): the keys asked for, and engaged, overlap."""
     n = len(lo)
     beta = np.asarray(kin.beta, dtype=float)
-    cb, sb, o2x, o2y = _o2_in_s1(kin)
+    cb, sb, o2x, o2y = o2
     # a CS arc centred at distance W/2 from O2: Q = |K|^2 - r^2 (`fitted_piece_constants`); the line at Q
     circles = [(K[:, k, 4] * 0.5, np.sqrt(np.maximum(K[:, k, 4] ** 2 * 0.25 - K[:, k, 3], 0.0))) for k in (0, 2)]
     px, py, valid, seg, kind = _fitted_candidates(t, o2x, o2y, circles, K[:, 1, 3], lo, hi, rt)   # (m, n)
@@ -289,21 +295,25 @@ def _fitted_gap(t, kin, K, rt, lo, hi):
     Ra = np.sqrt(R2[k, cols])
     ka = kind[k]
     ka = np.where((ka == 1) & (np.abs(Ra - lo) <= SPAN_TOL), 1, np.where((ka == 2) & (np.abs(Ra - hi) <= SPAN_TOL), 2, 0))
-    pick = np.stack([k, kmin, kmax])
-    u = _u_of(t, seg[pick], px[pick, cols] + o2x, py[pick, cols] + o2y)
-    slope = _gap_slope(t, kin, cb, sb, px[k, cols], py[k, cols], o2x, o2y, seg[k], ka, Kf, rt)
-    return {"gap": np.where(engaged, h[k, cols], np.nan), "slope": np.where(engaged, slope, np.nan),
-            "u": u[0], "seg": seg[k], "kind": ka, "engaged": engaged, "overlap": overlap,
-            "u_rmin": u[1], "seg_rmin": seg[kmin], "u_rmax": u[2], "seg_rmax": seg[kmax]}
+    out = {"gap": np.where(engaged, h[k, cols], np.nan), "seg": seg[k], "kind": ka, "engaged": engaged,
+           "overlap": overlap, "seg_rmin": seg[kmin], "seg_rmax": seg[kmax]}
+    if {"u", "u_rmin", "u_rmax"} & set(keys):
+        pick = np.stack([k, kmin, kmax])
+        u = _u_of(t, seg[pick], px[pick, cols] + o2x, py[pick, cols] + o2y)
+        out.update(u=u[0], u_rmin=u[1], u_rmax=u[2])
+    if "slope" in keys:
+        slope = _gap_slope(t, kin, cb, sb, px[k, cols], py[k, cols], o2x, o2y, seg[k], ka, Kf, rt)
+        out["slope"] = np.where(engaged, slope, np.nan)
+    return out
 
 
-def fitted_overlap(t, kin, lo, hi):
+def fitted_overlap(t, kin, lo, hi, o2=None):
     """The length of the common radial span of the right flank of tooth t at the poses of kin (n,) and the
     span [lo, hi] (negative: none): `fitted_gap`'s overlap, from the flank's points nearest to and
     farthest from O2 only (its ends, the arcs' points on the line through O2 and their centres, the
-    line's foot), for the end-of-engagement roots."""
+    line's foot), for the end-of-engagement roots. o2: the poses' `_o2_in_s1`, where worked out already."""
     t = _rows(t, np.asarray(kin.beta).shape[0])
-    _, _, o2x, o2y = _o2_in_s1(kin)
+    _, _, o2x, o2y = _o2_in_s1(kin) if o2 is None else o2
     sg, cg = np.sin(t.gamma), np.cos(t.gamma)
     r2 = []
     for cx, cy, rho, sgn, psi_end in ((t.O_a[0], t.O_a[1], t.rho_a, 1.0, t.psi_a),
