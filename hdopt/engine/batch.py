@@ -56,6 +56,7 @@ ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conj
              "conjugate_length_concave_mm": 2, "secondary_length_mm": "sec"}
 FITTED_KEYS = {name: short for short, name in SUMMARY_METRICS.items()}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
+# the tooth fields a segment's contact (`segment_contact`) and its points (`segment_point`) read
 CONTACT_FIELDS = {0: ("O_a", "rho_a", "psi_a"), 1: ("gamma", "B", "l1"), 2: ("O_f", "rho_f", "l2", "gamma")}
 GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
 SAMPLED_BLOCK = 1024       # rows of the sampled gap per block: 1024 x n_gap_flank samples
@@ -486,9 +487,9 @@ class Batch:
         if new_G:
             G, ph = np.r_[G, np.concatenate(new_G)], np.r_[ph, np.concatenate(new_ph)]
             U = np.r_[U, np.concatenate(new_U)]
-            T = np.c_[T, np.concatenate(new_T, axis=1)]
+            T = np.concatenate([T, *new_T], axis=1)
             order = np.lexsort((ph, G))
-            G, ph, U, T = G[order], ph[order], U[order], T[:, order]
+            G, ph, U, T = G[order], ph[order], U[order], np.take(T, order, axis=1)     # take: 4x a fancy index here
         H = T.min(axis=0)
         inside = np.nan_to_num(H, nan=-1.0) >= 0.0
         first = np.r_[True, G[1:] != G[:-1]]
@@ -723,11 +724,13 @@ class Batch:
                 "curve": curve}
 
     def flank_point(self, g, u):
-        """(segment, x1, y1) of the flank points u of designs g (`FlexsplineTooth.point`; any shape)."""
-        t = self.tooth(g)
-        seg = np.where(u <= t.l1, 0, np.where(u <= t.l2, 1, 2))
-        parts = [segment_point(s, t, u) for s in range(3)]
-        return seg, np.choose(seg, [p[0] for p in parts]), np.choose(seg, [p[1] for p in parts])
+        """(segment, x1, y1) of the flank points u of designs g (`FlexsplineTooth.point`; broadcast together),
+        each point worked out on its own segment only."""
+        shape = np.broadcast_shapes(np.shape(g), np.shape(u))
+        g, u = np.broadcast_to(g, shape).ravel(), np.broadcast_to(u, shape).ravel()
+        seg = np.where(u <= self.T["l1"][g], 0, np.where(u <= self.T["l2"][g], 1, 2))
+        xy = self.by_segment(seg, lambda s, k: segment_point(s, self.tooth(g[k], CONTACT_FIELDS[s]), u[k])[:2], (2,))
+        return seg.reshape(shape), xy[0].reshape(shape), xy[1].reshape(shape)
 
     def design_contacts(self, C, d, with_phi: bool = True) -> Contacts:
         """The contacts of design d as `Contacts` (without with_phi, their phi NaN: the profiles and the fit

@@ -7,6 +7,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from ..numerics.indexing import nonzero2, take2
+
 
 def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
     """The values the gap is the least of, for the FS flank samples x2, y2 (n_pose, n_u) in S2 against a CS
@@ -34,7 +36,7 @@ def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
     k = np.argmin(dm, axis=1) if len(e) else np.zeros(0, int)
     rows = np.arange(len(e))
     kk = np.clip(k, 1, n_u - 2)
-    y0, y1, y2 = dm[rows, kk - 1], dm[rows, kk], dm[rows, kk + 1]
+    y0, y1, y2 = take2(dm, rows, kk - 1), take2(dm, rows, kk), take2(dm, rows, kk + 1)
     with np.errstate(invalid="ignore"):
         curv = y0 - 2.0 * y1 + y2
         vertex = y1 - (y2 - y0) ** 2 / (8.0 * curv)
@@ -85,10 +87,11 @@ def _edge_value(R, th, edge, theta_cs_edge):
     n = R.shape[1]
     k = np.clip((R > edge[:, None]).sum(axis=1), 1, n - 1)   # R[k-1] > edge >= R[k] where monotone
     rows = np.arange(R.shape[0])
-    Ra, Rb = R[rows, k - 1], R[rows, k]
+    Ra, Rb = take2(R, rows, k - 1), take2(R, rows, k)
     with np.errstate(invalid="ignore", divide="ignore"):
         w = np.clip((Ra - edge) / (Ra - Rb), 0.0, 1.0)
-    th_fs = th[rows, k - 1] + w * (th[rows, k] - th[rows, k - 1])
+    th_a = take2(th, rows, k - 1)
+    th_fs = th_a + w * (take2(th, rows, k) - th_a)
     val = theta_cs_edge - th_fs
     valid = (Ra >= edge) & (Rb <= edge) & np.isfinite(val)
     return np.where(valid, val, np.inf), k
@@ -278,31 +281,32 @@ def _fitted_gap(t, kin, K, rt, lo, hi, o2, keys):
     ext_valid, ext_R2 = valid[EXTREME_ROWS], R2[EXTREME_ROWS]
     kmin = EXTREME_ROWS[np.argmin(np.where(ext_valid, ext_R2, np.inf), axis=0)]
     kmax = EXTREME_ROWS[np.argmax(np.where(ext_valid, ext_R2, -np.inf), axis=0)]
-    overlap = np.minimum(np.sqrt(R2[kmax, cols]), hi) - np.maximum(np.sqrt(R2[kmin, cols]), lo)
+    overlap = np.minimum(np.sqrt(take2(R2, kmax, cols)), hi) - np.maximum(np.sqrt(take2(R2, kmin, cols)), lo)
     engaged = overlap >= 0.0
     with np.errstate(invalid="ignore"):
         inside = valid & (R2 >= ((lo - SPAN_TOL) ** 2)[None]) & (R2 <= ((hi + SPAN_TOL) ** 2)[None])
-    c_i, r_i = np.nonzero(inside)
-    Ri = np.sqrt(R2[c_i, r_i])
-    piece = (Ri < rt[r_i, 0]).astype(int) + (Ri < rt[r_i, 1])
+    c_i, r_i = nonzero2(inside)
+    Ri = np.sqrt(take2(R2, c_i, r_i))
+    piece = (Ri < take2(rt, r_i, 0)).astype(int) + (Ri < take2(rt, r_i, 1))
     Kf = K.reshape(n, 15)
-    A, S, Pc, Q, W = (Kf[r_i, 5 * piece + j] for j in range(5))
+    A, S, Pc, Q, W = (take2(Kf, r_i, 5 * piece + j) for j in range(5))
     with np.errstate(invalid="ignore"):
-        h_i = A + S * np.arccos((Pc * Ri * Ri + Q) / (W * Ri)) - (np.arctan2(px[c_i, r_i], py[c_i, r_i]) + beta[r_i])
+        h_i = A + S * np.arccos((Pc * Ri * Ri + Q) / (W * Ri)) - (np.arctan2(take2(px, c_i, r_i), take2(py, c_i, r_i))
+                                                                  + beta[r_i])
     h = np.full(R2.shape, np.inf)
-    h[c_i, r_i] = np.where(np.isfinite(h_i), h_i, np.inf)
+    h.ravel()[c_i * n + r_i] = np.where(np.isfinite(h_i), h_i, np.inf)
     k = np.argmin(h, axis=0)
-    Ra = np.sqrt(R2[k, cols])
+    Ra = np.sqrt(take2(R2, k, cols))
     ka = kind[k]
     ka = np.where((ka == 1) & (np.abs(Ra - lo) <= SPAN_TOL), 1, np.where((ka == 2) & (np.abs(Ra - hi) <= SPAN_TOL), 2, 0))
-    out = {"gap": np.where(engaged, h[k, cols], np.nan), "seg": seg[k], "kind": ka, "engaged": engaged,
+    out = {"gap": np.where(engaged, take2(h, k, cols), np.nan), "seg": seg[k], "kind": ka, "engaged": engaged,
            "overlap": overlap, "seg_rmin": seg[kmin], "seg_rmax": seg[kmax]}
     if {"u", "u_rmin", "u_rmax"} & set(keys):
         pick = np.stack([k, kmin, kmax])
-        u = _u_of(t, seg[pick], px[pick, cols] + o2x, py[pick, cols] + o2y)
+        u = _u_of(t, seg[pick], take2(px, pick, cols) + o2x, take2(py, pick, cols) + o2y)
         out.update(u=u[0], u_rmin=u[1], u_rmax=u[2])
     if "slope" in keys:
-        slope = _gap_slope(t, kin, cb, sb, px[k, cols], py[k, cols], o2x, o2y, seg[k], ka, Kf, rt)
+        slope = _gap_slope(t, kin, cb, sb, take2(px, k, cols), take2(py, k, cols), o2x, o2y, seg[k], ka, Kf, rt)
         out["slope"] = np.where(engaged, slope, np.nan)
     return out
 
@@ -331,7 +335,7 @@ def fitted_overlap(t, kin, lo, hi, o2=None):
     fx, fy = wx + s_foot * sg, wy - s_foot * cg
     r2.append(np.where((s_foot >= 0.0) & (s_foot <= t.l2 - t.l1), fx * fx + fy * fy, np.nan))
     R2 = np.stack(r2)
-    return (np.minimum(np.sqrt(np.nanmax(R2, axis=0)), hi) - np.maximum(np.sqrt(np.nanmin(R2, axis=0)), lo))
+    return (np.minimum(np.sqrt(np.fmax.reduce(R2, axis=0)), hi) - np.maximum(np.sqrt(np.fmin.reduce(R2, axis=0)), lo))
 
 
 def _gap_slope(t, kin, cb, sb, px, py, o2x, o2y, seg, kind, Kf, rt):
@@ -361,7 +365,7 @@ def _gap_slope(t, kin, cb, sb, px, py, o2x, o2y, seg, kind, Kf, rt):
     # theta_CS'(R) of the piece at R: theta = A + S arccos(z), z = (P R^2 + Q) / (W R)
     rows = np.arange(len(R))
     piece = (R < rt[:, 0]).astype(int) + (R < rt[:, 1])
-    S, P, Q, W = (Kf[rows, 5 * piece + j] for j in (1, 2, 3, 4))
+    S, P, Q, W = (take2(Kf, rows, 5 * piece + j) for j in (1, 2, 3, 4))
     z = (P * R2 + Q) / (W * R)
     with np.errstate(invalid="ignore", divide="ignore"):
         dcs = -S * (P * R2 - Q) / (W * R2) / np.sqrt(1.0 - z * z)
