@@ -266,11 +266,12 @@ class Batch:
         return SimpleNamespace(**{f: (T[f][0][gid], T[f][1][gid]) if isinstance(T[f], tuple) else T[f][gid]
                                   for f in want})
 
-    def contact_u(self, seg, gid, kin):
-        """(u, x1, y1) of segment seg's contact at the poses of kin (`conjugate.segment_contact`)."""
+    def contact_u(self, seg, gid, kin, point: bool = True):
+        """(u, x1, y1) of segment seg's contact at the poses of kin (`contact.segment_contact`; without point,
+        u alone: (u, None, None))."""
         mid = self.mid[seg][gid] if seg != 1 else None
         with np.errstate(divide="ignore", invalid="ignore"):
-            return segment_contact(seg, self.tooth(gid, CONTACT_FIELDS[seg]), kin, mid)
+            return segment_contact(seg, self.tooth(gid, CONTACT_FIELDS[seg]), kin, mid, point=point)
 
     def terms(self, seg, gid, kin, turn: bool = False):
         """u and the four conditions of a contact at the poses of kin (>= 0 each): on the segment (u - lo,
@@ -513,7 +514,7 @@ class Batch:
         u(phi1) turns (`move_turns` moves them to the exact extrema)."""
         seg, G, ph, U, start, end, has_lo, has_hi, gr = (r[k] for k in ("seg", "G", "ph", "U", "start", "end",
                                                                       "has_lo", "has_hi", "gr"))
-        u_roots = self.contact_u(seg, gr, self.kin(roots, gr, pose=False))[0]
+        u_roots = self.contact_u(seg, gr, self.kin(roots, gr, pose=False), point=False)[0]
         # what ends each refined run end: the condition that is zero there
         root_kind = 1 + np.argmin(np.abs(self.terms(seg, gr, self.kin(roots, gr))[1]), axis=0)
         nrun = len(start)
@@ -569,7 +570,7 @@ class Batch:
 
             def neg_u(x, idx):
                 return self.by_segment(st[idx], lambda seg, k: -sg[idx[k]] * self.contact_u(
-                    seg, gt[idx[k]], self.kin(x[k], gt[idx[k]], pose=False))[0])
+                    seg, gt[idx[k]], self.kin(x[k], gt[idx[k]], pose=False), point=False)[0])
 
             xf, fx = bounded_minima(neg_u, lo, hi, xatol=1e-13, subset=True)
             cuts = np.cumsum([0, *(len(t) for t in tj)])
@@ -702,9 +703,11 @@ class Batch:
         gm, sm, target = qg[m], qs[m], qu[m]
 
         def fun(x, idx):
-            return self.by_segment(sm[idx], lambda seg, k: self.on_segment(
-                seg, gm[idx[k]], self.contact_u(seg, gm[idx[k]], self.kin(x[k], gm[idx[k]], pose=False))[0])
-                - target[idx[k]])
+            def residual(seg, k):
+                g = gm[idx[k]]
+                u = self.contact_u(seg, g, self.kin(x[k], g, pose=False), point=False)[0]
+                return self.on_segment(seg, g, u) - target[idx[k]]
+            return self.by_segment(sm[idx], residual)
 
         root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
         order = np.lexsort((root, qu, qg))

@@ -63,8 +63,9 @@ def centre_velocity(seg: int, t, kin, xp=np, v=None):
     return kin.dbeta * centre[1] + vx, vy - kin.dbeta * centre[0]
 
 
-def segment_contact(seg: int, t, kin, mid, xp=np):
-    """(u, x1, y1): the contact of segment seg of tooth t at the pose of `kin`, in closed form.
+def segment_contact(seg: int, t, kin, mid, xp=np, point: bool = True):
+    """(u, x1, y1): the contact of segment seg of tooth t at the pose of `kin`, in closed form (without
+    point: (u, None, None), for the root finders, which read u only).
 
     Arcs: the root psi of A cos psi + B sin psi = 0 within pi/2 of the arc's middle angle `mid` (a
     constant that only selects the root); the line: linear in its parameter. u may lie outside the
@@ -74,16 +75,19 @@ def segment_contact(seg: int, t, kin, mid, xp=np):
     if seg == 1:
         sg, cg = xp.sin(t.gamma), xp.cos(t.gamma)
         s = cg * t.B[1] - sg * t.B[0] + (cg * vx + sg * vy) / kin.dbeta
-        return t.l1 + s, t.B[0] + s * sg, t.B[1] - s * cg
+        return (t.l1 + s, t.B[0] + s * sg, t.B[1] - s * cg) if point else (t.l1 + s, None, None)
     centre = t.O_a if seg == 0 else t.O_f
     A, B = centre_velocity(seg, t, kin, xp, (vx, vy))
     cm, sm = xp.cos(mid), xp.sin(mid)
     P = A * cm + B * sm
     Q = B * cm - A * sm
     psi = mid + xp.arctan2(-P * xp.sign(Q), xp.abs(Q))
+    u = t.rho_a * (t.psi_a - psi) if seg == 0 else t.l2 + t.rho_f * (psi - t.gamma)
+    if not point:
+        return u, None, None
     if seg == 0:
-        return t.rho_a * (t.psi_a - psi), centre[0] + t.rho_a * xp.cos(psi), centre[1] + t.rho_a * xp.sin(psi)
-    return t.l2 + t.rho_f * (psi - t.gamma), centre[0] - t.rho_f * xp.cos(psi), centre[1] - t.rho_f * xp.sin(psi)
+        return u, centre[0] + t.rho_a * xp.cos(psi), centre[1] + t.rho_a * xp.sin(psi)
+    return u, centre[0] - t.rho_f * xp.cos(psi), centre[1] - t.rho_f * xp.sin(psi)
 
 
 def conjugate_residual(tooth, wave, u, phi1):
