@@ -237,15 +237,7 @@ class FittedCS:
 
     def polyline(self, n_arc: int = 400):
         """Dense points of the flank from the CS root (band top) to the CS tip (band bottom)."""
-        xi0, xi_top, xi_bot = self.xi
-        a = np.linspace(xi_top, xi0, n_arc)
-        K1, K2 = self.concave_centre, self.convex_centre
-        x1 = K1[0] + self.concave_radius * np.cos(a)
-        y1 = K1[1] + self.concave_radius * np.sin(a)
-        b = np.linspace(xi0, xi_bot, n_arc)
-        x2 = K2[0] - self.convex_radius * np.cos(b)
-        y2 = K2[1] - self.convex_radius * np.sin(b)
-        return np.r_[x1, x2], np.r_[y1, y2]
+        return flank_polyline(self.circles, self.xi, n_arc)
 
     def distance(self, x, y, signed: bool = False):
         """Distance of S2 points to the fitted flank (arcs, tangent segment); signed: + into the CS material."""
@@ -263,6 +255,18 @@ class FittedCS:
         th_p = np.arctan2(x, y)
         side = np.sign(th_p - self.table.theta_at(np.hypot(x, y)))
         return side * d
+
+
+def flank_polyline(c, xi, n_arc: int = 400):
+    """(x, y) of n_arc points on each arc of a double-arc flank, from the band top down: c = (K1x, K1y, R1,
+    K2x, K2y, R2), xi = (tangent angle, the concave arc's end angle, the convex arc's), numbers or arrays
+    (n,) of many flanks (then (n, 2 n_arc) each)."""
+    K1x, K1y, R1, K2x, K2y, R2 = (np.asarray(v, dtype=float)[..., None] for v in c)
+    xi0, xi_top, xi_bot = xi
+    a = np.linspace(xi_top, xi0, n_arc, axis=-1)
+    b = np.linspace(xi0, xi_bot, n_arc, axis=-1)
+    return (np.concatenate([K1x + R1 * np.cos(a), K2x - R2 * np.cos(b)], axis=-1),
+            np.concatenate([K1y + R1 * np.sin(a), K2y - R2 * np.sin(b)], axis=-1))
 
 
 def _dist_to_arc(P, centre, radius, sign, xi_a, xi_b):
@@ -355,10 +359,7 @@ def fitted_flanks(circles, band, n_fit, offset, name: str = "fitted", n_arc: int
         r1, r2 = np.hypot(*P1), np.hypot(*P2)
         xi_top = first_crossings(K1x, K1y, R1, +1.0, r_top, xi0)
         xi_bot = first_crossings(K2x, K2y, R2, -1.0, r_bot, xi0)
-        a = np.linspace(xi_top, xi0, n_arc, axis=-1)
-        b = np.linspace(xi0, xi_bot, n_arc, axis=-1)
-        x = np.c_[K1x[:, None] + R1[:, None] * np.cos(a), K2x[:, None] - R2[:, None] * np.cos(b)]
-        y = np.c_[K1y[:, None] + R1[:, None] * np.sin(a), K2y[:, None] - R2[:, None] * np.sin(b)]
+        x, y = flank_polyline((K1x, K1y, R1, K2x, K2y, R2), (xi0, xi_top, xi_bot), n_arc)
         R = np.hypot(x, y)
         monotonic = np.all(np.diff(R, axis=1) < 0.0, axis=1)
     checks = ((off != 0.0) & ~((R1 > 0.0) & (R2 > 0.0)), ~(dist > R1 + R2), ~(sides[0][3] | neg),
