@@ -490,7 +490,7 @@ class Batch:
             U = np.r_[U, np.concatenate(new_U)]
             T = np.concatenate([T, *new_T], axis=1)
             order = np.lexsort((ph, G))
-            G, ph, U, T = G[order], ph[order], U[order], np.take(T, order, axis=1)     # take: 4x a fancy index here
+            G, ph, U, T = G[order], ph[order], U[order], np.take(T, order, axis=1)   # np.take: ~4x T[:, order]
         H = T.min(axis=0)
         inside = np.nan_to_num(H, nan=-1.0) >= 0.0
         first = np.r_[True, G[1:] != G[:-1]]
