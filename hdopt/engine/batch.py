@@ -44,7 +44,7 @@ from ..model.gap import (
     sampled_overlap,
 )
 from ..model.profile import FlexsplineTooth, flank_rules, segment_point
-from ..model.spline import ConjugateCS, check_fit_points, fitted_flanks, given_flanks, with_deviations
+from ..model.spline import ConjugateCS, check_fit_points, conjugate_profiles, fitted_flanks, given_flanks, with_deviations
 from ..model.wave import Kinematics, build_wave, to_s2
 from ..numerics.circles import fit_circles
 from ..numerics.intervals import measure_covered, union_intervals
@@ -660,7 +660,7 @@ class Batch:
     def contacts(self, P, KPH, KU):
         """Every contact of every flank point of every design (the roots on each piece that covers it), as
         flat arrays in (design, u, pose) order: gid, u, seg, branch (1: primary), phi1, x2, y2, curve (of its piece),
-        src (where its flank point comes from, for the derivatives)."""
+        src (where its flank point comes from, for the derivatives), k (its flank point's index, in FP)."""
         FP, L = self.flank_points(P)
         self.FP, self.L = FP, L
         rows = FP[P["gid"]]
@@ -711,20 +711,20 @@ class Batch:
 
         root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
         order = np.lexsort((root, qu, qg))
-        g, u, phi1, src, curve = qg[order], qu[order], root[order], qsrc[order], P["curve"][qp][order]
+        g, u, phi1, src, curve, fk = qg[order], qu[order], root[order], qsrc[order], P["curve"][qp][order], qk[order]
         if g.size == 0:                                # no flank point of any design in a piece
-            return {"gid": g, "u": u, "seg": g, "branch": g, "x2": u, "y2": u, "phi1": u, "src": g, "curve": g}
+            return {"gid": g, "u": u, "seg": g, "branch": g, "x2": u, "y2": u, "phi1": u, "src": g, "curve": g, "k": g}
         newg = np.r_[True, g[1:] != g[:-1]]
         # the same contact reached from two pieces (a junction or a turning point): keep one
         dup = np.r_[False, (np.diff(u) == 0.0) & (np.abs(np.diff(phi1)) < 1e-9)] & ~newg
-        g, u, phi1, src, curve = g[~dup], u[~dup], phi1[~dup], src[~dup], curve[~dup]
+        g, u, phi1, src, curve, fk = g[~dup], u[~dup], phi1[~dup], src[~dup], curve[~dup], fk[~dup]
         first = np.r_[True, (np.diff(u) != 0.0) | (g[1:] != g[:-1])]
         idx = np.arange(len(u))
         branch = idx - np.maximum.accumulate(np.where(first, idx, 0)) + 1
         seg, x1, y1 = self.flank_point(g, u)
         x2, y2 = to_s2(self.kin(phi1, g), x1, y1)
         return {"gid": g, "u": u, "seg": seg, "branch": branch, "x2": x2, "y2": y2, "phi1": phi1, "src": src,
-                "curve": curve}
+                "curve": curve, "k": fk}
 
     def flank_point(self, g, u):
         """(segment, x1, y1) of the flank points u of designs g (`FlexsplineTooth.point`; broadcast together),
@@ -735,25 +735,28 @@ class Batch:
         xy = self.by_segment(seg, lambda s, k: segment_point(s, self.tooth(g[k], CONTACT_FIELDS[s]), u[k])[:2], (2,))
         return seg.reshape(shape), xy[0].reshape(shape), xy[1].reshape(shape)
 
-    def design_contacts(self, C, d, with_phi: bool = True) -> Contacts:
-        """The contacts of design d as `Contacts` (without with_phi, their phi NaN: the profiles and the fit
-        need phi1 only, and phi(phi1) is an elliptic integral an element)."""
+    def design_contacts(self, C, d) -> Contacts:
+        """The contacts of design d as `Contacts` (for an Analysis)."""
         lo, hi = np.searchsorted(C["gid"], [d, d + 1])
         sl = slice(lo, hi)
-        phi = self.phi(C["phi1"][sl], d) if with_phi else np.full(hi - lo, np.nan)
+        phi = self.phi(C["phi1"][sl], d)
         return Contacts(C["u"][sl], C["seg"][sl], C["branch"][sl], phi, C["phi1"][sl], C["x2"][sl], C["y2"][sl],
                         C["curve"][sl])
 
     def conjugate_profiles(self, C, prim):
-        """The conjugate CS of every design (`spline.ConjugateCS.from_contacts`: undercut parts removed),
+        """The conjugate CS of every design (`spline.conjugate_profiles`: undercut parts removed),
         None where it has fewer than two points (the design is invalid: rule no_conjugate_profile); and
         the primary contacts that make the profiles, flat (those the fit and its derivatives read)."""
-        cs, keep = [None] * self.nd, np.zeros(len(prim["gid"]), dtype=bool)
-        for d in range(self.nd):
-            conj = ConjugateCS.from_contacts(self.design_contacts(C, d, with_phi=self.full), self.FP[d, :self.L[d]])
-            lo, hi = np.searchsorted(prim["gid"], [d, d + 1])
-            # the primaries of the profile: all of them but where it undercuts itself (one primary a flank point)
-            keep[lo:hi] = np.isin(prim["u"][lo:hi], conj.u) if conj.undercut else True
+        g = prim["gid"]
+        # phi(phi1) is an elliptic integral an element: worked out where an Analysis reports it (full) only
+        phi = self.phi(prim["phi1"], g) if self.full else np.full(len(g), np.nan)
+        profiles = conjugate_profiles(g, self.nd, prim["u"], prim["k"], prim["x2"], prim["y2"], phi, prim["seg"],
+                                      np.diff(prim["curve"]) == 0)
+        cs, keep = [None] * self.nd, np.ones(len(g), dtype=bool)
+        for d, conj in enumerate(profiles):
+            if conj.undercut:           # the primaries of the profile: all but where it undercuts itself
+                lo, hi = np.searchsorted(g, [d, d + 1])
+                keep[lo:hi] = np.isin(prim["u"][lo:hi], conj.u)
             if len(conj.u) < 2:
                 self.invalid[d] = "no_conjugate_profile"
                 continue

@@ -114,12 +114,12 @@ def fitted_tables(R, theta, c, side, P1, P2):
             signs.append(np.where(errs[0] <= errs[1], 1.0, -1.0))
             K.append(np.broadcast_arrays(*fitted_piece_constants(piece, c, signs[-1], side)))
     K = np.moveaxis(np.array(K, dtype=float), -1, 0)              # (n, 3, 5)
-    rt = np.c_[np.hypot(*P1), np.hypot(*P2)]
-    sg = np.stack(signs, axis=1)
+    rt = np.c_[np.hypot(*P1), np.hypot(*P2)].tolist()
+    sg = np.stack(signs, axis=1).tolist()
+    cs, sides = np.stack(c, axis=1).tolist(), np.asarray(side, dtype=float).tolist()
 
     def table(i) -> FittedTable:
-        return FittedTable(R[i, ::-1], theta[i, ::-1], tuple(float(v[i]) for v in c), float(side[i]),
-                           (float(rt[i, 0]), float(rt[i, 1])), tuple(float(v) for v in sg[i]), K[i])
+        return FittedTable(R[i, ::-1], theta[i, ::-1], tuple(cs[i]), sides[i], tuple(rt[i]), tuple(sg[i]), K[i])
     return table
 
 
@@ -157,22 +157,14 @@ class ConjugateCS:
 
     @classmethod
     def from_contacts(cls, c: Contacts, flank_u: np.ndarray | None = None) -> "ConjugateCS":
+        """The profile of one design's contacts c (`conjugate_profiles` of one); flank_u: its flank points
+        (default: the contacts' u)."""
         m = c.branch == 1
-        x, y, u, phi, seg = c.x2[m], c.y2[m], c.u[m], c.phi[m], c.segment[m]
-        R, th = np.hypot(x, y), np.arctan2(x, y)
+        u = c.u[m]
         grid = np.unique(c.u) if flank_u is None else np.asarray(flank_u)
-        pos = np.searchsorted(grid, u)
-        same = np.diff(c.curve[m]) == 0 if c.curve is not None else np.abs(np.diff(phi)) <= PHI_JUMP
-        joined = (np.diff(pos) == 1) & same
-        undercut = bool(len(R) > 1 and np.any(np.diff(R) > 1e-12 * R[0]))
-        keep = np.ones(len(R), dtype=bool)
-        if undercut:
-            env = _upper_envelope(R, th, joined)
-            keep = th >= env - HIDE_TOL / R
-        idx = np.nonzero(keep)[0]
-        joined_kept = joined[idx[:-1]] & (np.diff(idx) == 1) if len(idx) > 1 else np.zeros(0, bool)
-        table = FlankTable.from_points(x[keep], y[keep])
-        return cls(x[keep], y[keep], u[keep], phi[keep], seg[keep], joined_kept, undercut, table)
+        same = np.diff(c.curve[m]) == 0 if c.curve is not None else np.abs(np.diff(c.phi[m])) <= PHI_JUMP
+        return conjugate_profiles(np.zeros(len(u), dtype=int), 1, u, np.searchsorted(grid, u), c.x2[m], c.y2[m],
+                                  c.phi[m], c.segment[m], same)[0]
 
     def distance(self, x, y):
         """Unsigned distance of S2 points to the curve (its pieces as polylines, isolated points as points)."""
@@ -184,6 +176,44 @@ class ConjugateCS:
             if len(piece):
                 best = np.minimum(best, _dist_to_polyline(P, V[piece]))
         return best
+
+
+def conjugate_profiles(g, nd: int, u, k, x2, y2, phi, seg, same) -> list[ConjugateCS]:
+    """The conjugate CS of nd designs at once, from their primary contacts, flat in (design, u) order: g the
+    design, u, k the index of its flank point on the design's flank points, x2, y2, phi, seg; same[i]:
+    contacts i and i + 1 lie on one contact curve. A design without a contact gets an empty profile.
+
+    Consecutive points are joined where they are neighbours on the flank (k one apart) and on one curve.
+    Where a design's profile folds back in radius (R rising by more than 1e-12 R0 from one point to the
+    next) it undercuts itself, and the points behind another piece at their radius (HIDE_TOL) are dropped;
+    the others keep every point. Its table: the points sorted by radius, the first of equal radii."""
+    g, k = np.asarray(g, dtype=int), np.asarray(k)
+    R, th = np.hypot(x2, y2), np.arctan2(x2, y2)
+    bounds = np.searchsorted(g, np.arange(nd + 1))
+    one = g[1:] == g[:-1]                                  # consecutive points of one design
+    joined = (np.diff(k) == 1) & same & one
+    rise = one & (np.diff(R) > 1e-12 * R[bounds[g[:-1]]])
+    undercut = np.bincount(g[:-1][rise], minlength=nd) > 0
+    order = np.lexsort((R, g))                             # by design, then radius (stable)
+    first = np.r_[True, (np.diff(R[order]) > 0.0) | (g[order][1:] != g[order][:-1])][:len(order)]
+    tab = order[first]
+    tab_bounds = np.searchsorted(g[tab], np.arange(nd + 1))
+    out = []
+    for d in range(nd):
+        lo, hi = bounds[d], bounds[d + 1]
+        sl, js = slice(lo, hi), joined[lo:max(lo, hi - 1)]
+        if not undercut[d]:
+            t = tab[tab_bounds[d]:tab_bounds[d + 1]]
+            out.append(ConjugateCS(x2[sl], y2[sl], u[sl], phi[sl], seg[sl], js, False, FlankTable(R[t], th[t])))
+            continue
+        env = _upper_envelope(R[sl], th[sl], js)
+        keep = th[sl] >= env - HIDE_TOL / R[sl]
+        idx = np.nonzero(keep)[0]
+        joined_kept = js[idx[:-1]] & (np.diff(idx) == 1) if len(idx) > 1 else np.zeros(0, bool)
+        x, y = x2[sl][keep], y2[sl][keep]
+        out.append(ConjugateCS(x, y, u[sl][keep], phi[sl][keep], seg[sl][keep], joined_kept, True,
+                               FlankTable.from_points(x, y)))
+    return out
 
 
 def _upper_envelope(R, th, joined):
@@ -365,16 +395,17 @@ def fitted_flanks(circles, band, n_fit, offset, name: str = "fitted", n_arc: int
     checks = ((off != 0.0) & ~((R1 > 0.0) & (R2 > 0.0)), ~(dist > R1 + R2), ~(sides[0][3] | neg),
               ~((r_bot < r2) & (r1 < r_top)), ~(xi_top - xi0 < math.pi) | ~(xi_bot - xi0 < math.pi), ~monotonic)
     table = fitted_tables(R, np.arctan2(x, y), (K1x, K1y, R1, K2x, K2y, R2), side, P1, P2)
+    fails = np.argmax(np.c_[np.stack(checks, axis=1), np.ones(len(c), dtype=bool)], axis=1).tolist()   # first failed
+    k1x, k1y, r1_, k2x, k2y, r2_, p1x, p1y, p2x, p2y, x0, xt, xb = (
+        v.tolist() for v in (K1x, K1y, R1, K2x, K2y, R2, *P1, *P2, xi0, xi_top, xi_bot))
     out: list = []
-    for i in range(len(c)):
-        fail = next((k for k, bad in enumerate(checks) if bad[i]), None)
-        if fail is not None:
+    for i, fail in enumerate(fails):
+        if fail < len(checks):
             out.append(_flank_error(name, fail, off[i], R1[i], R2[i]))
             continue
-        out.append(FittedCS((float(K1x[i]), float(K1y[i])), float(R1[i]), (float(K2x[i]), float(K2y[i])), float(R2[i]),
-                            ((float(P1[0][i]), float(P1[1][i])), (float(P2[0][i]), float(P2[1][i]))),
-                            (float(xi0[i]), float(xi_top[i]), float(xi_bot[i])), math.nan, math.nan,
-                            (math.nan, math.nan), table(i), tuple(int(v) for v in n_fit[i])))
+        out.append(FittedCS((k1x[i], k1y[i]), r1_[i], (k2x[i], k2y[i]), r2_[i], ((p1x[i], p1y[i]), (p2x[i], p2y[i])),
+                            (x0[i], xt[i], xb[i]), math.nan, math.nan, (math.nan, math.nan), table(i),
+                            tuple(int(v) for v in n_fit[i])))
     return out
 
 

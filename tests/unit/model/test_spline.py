@@ -104,3 +104,35 @@ def test_the_flanks_of_many_circle_pairs_are_those_of_each():
         assert np.array_equal(got.table.R, one.table.R) and np.array_equal(got.table.constants, one.table.constants)
         assert got.table.signs == one.table.signs and got.table.r_tangent == one.table.r_tangent
     assert {"valid", "fitted_circles_overlap", "fitted_not_monotonic"} <= kinds, kinds
+
+
+def test_the_conjugate_profiles_of_many_designs_are_those_of_each():
+    """`conjugate_profiles` makes the profiles of many designs at once (the engine's path); each is the
+    profile of its design alone (`ConjugateCS.from_contacts`, a batch of one), an undercut one included
+    (its hidden points dropped) beside designs whose profile keeps every point."""
+    from dataclasses import replace
+
+    from hdopt.engine.analysis import analyse
+    from hdopt.model.design import seed_base
+    from hdopt.model.spline import ConjugateCS, conjugate_profiles
+
+    base = seed_base()
+    undercut = replace(base, rho_a=1.9598516905041874, rho_f=2.5726352315939045, gamma=math.radians(19.6470509052142),
+                       w0=base.w0 * 0.7861071925109455)
+    contacts = [cached_analysis("seed_base").contacts, analyse(undercut).contacts,
+                cached_analysis("seed_variant").contacts]
+    alone = [ConjugateCS.from_contacts(c) for c in contacts]
+    assert [a.undercut for a in alone] == [False, True, False]
+    assert len(alone[1].u) < int((contacts[1].branch == 1).sum())         # the undercut profile drops points
+    parts = []
+    for d, c in enumerate(contacts):
+        m = c.branch == 1
+        parts.append((np.full(int(m.sum()), d), c.u[m], np.searchsorted(np.unique(c.u), c.u[m]), c.x2[m], c.y2[m],
+                      c.phi[m], c.segment[m], np.r_[np.diff(c.curve[m]) == 0, False]))
+    g, u, k, x2, y2, phi, seg, same = (np.concatenate(v) for v in zip(*parts))
+    many = conjugate_profiles(g, 3, u, k, x2, y2, phi, seg, same[:-1])
+    for a, b in zip(alone, many):
+        assert b.undercut == a.undercut
+        for f in ("x2", "y2", "u", "phi", "segment", "joined"):
+            assert np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True), f
+        assert np.array_equal(a.table.R, b.table.R) and np.array_equal(a.table.theta, b.table.theta)
