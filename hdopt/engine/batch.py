@@ -43,21 +43,33 @@ from ..model.gap import (
     sampled_gap,
     sampled_overlap,
 )
-from ..model.profile import FlexsplineTooth, flank_rules, segment_point
-from ..model.spline import ConjugateCS, check_fit_points, conjugate_profiles, fitted_flanks, given_flanks, with_deviations
+from ..model.profile import SEGMENT_FIELDS, FlexsplineTooth, by_segment, flank_rules, segment_point
+from ..model.spline import (
+    ConjugateCS,
+    check_fit_points,
+    conjugate_profiles,
+    fitted_flanks,
+    given_flanks,
+    with_deviations,
+)
 from ..model.wave import Kinematics, build_wave, to_s2
 from ..numerics.circles import fit_circles
 from ..numerics.intervals import measure_covered, union_intervals
 from ..numerics.roots import CONTACT_XTOL, bounded_minima, bracketed_roots
-from .backlash import backlash_result, candidates_by_row, least_gap_phi1, least_gaps, smooth_margin_elements, soft_extremes
+from .backlash import (
+    backlash_result,
+    candidates_by_row,
+    least_gap_phi1,
+    least_gaps,
+    smooth_margin_elements,
+    soft_extremes,
+)
 from .conjugate import Piece, Zones
 
 ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
              "conjugate_length_concave_mm": 2, "secondary_length_mm": "sec"}
 FITTED_KEYS = {name: short for short, name in SUMMARY_METRICS.items()}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
-# the tooth fields a segment's contact (`segment_contact`) and its points (`segment_point`) read
-CONTACT_FIELDS = {0: ("O_a", "rho_a", "psi_a"), 1: ("gamma", "B", "l1"), 2: ("O_f", "rho_f", "l2", "gamma")}
 GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
 SAMPLED_BLOCK = 1024       # rows of the sampled gap per block: 1024 x n_gap_flank samples
 CHUNK = 1000               # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
@@ -271,7 +283,7 @@ class Batch:
         u alone: (u, None, None))."""
         mid = self.mid[seg][gid] if seg != 1 else None
         with np.errstate(divide="ignore", invalid="ignore"):
-            return segment_contact(seg, self.tooth(gid, CONTACT_FIELDS[seg]), kin, mid, point=point)
+            return segment_contact(seg, self.tooth(gid, SEGMENT_FIELDS[seg]), kin, mid, point=point)
 
     def terms(self, seg, gid, kin, turn: bool = False):
         """u and the four conditions of a contact at the poses of kin (>= 0 each): on the segment (u - lo,
@@ -285,18 +297,6 @@ class Batch:
         if not turn:
             return u, terms
         return u, terms, (None if seg == 1 else np.arctan2(*centre_velocity(seg, self.tooth(gid), kin)[::-1]))
-
-    @staticmethod
-    def by_segment(seg, fun, shape=None):
-        """The values fun(s, k) of the elements k of each segment s (seg: each element's), put together (one
-        call of fun a segment that has elements); shape: a leading shape of each value (e.g. (4,))."""
-        seg = np.asarray(seg)
-        out = np.empty((*(shape or ()), len(seg)))
-        for s in range(3):
-            k = np.nonzero(seg == s)[0]
-            if k.size:
-                out[..., k] = fun(s, k)
-        return out
 
     def on_segment(self, seg, gid, u):
         lo_b, hi_b = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
@@ -354,7 +354,7 @@ class Batch:
         sr = np.concatenate([np.full(len(r["gr"]), r["seg"]) for r in live]) if live else np.zeros(0, dtype=int)
 
         def margin(x, idx):
-            return self.by_segment(sr[idx], lambda seg, k: self.terms(seg, gr[idx[k]],
+            return by_segment(sr[idx], lambda seg, k: self.terms(seg, gr[idx[k]],
                                                                        self.kin(x[k], gr[idx[k]]))[1].min(axis=0))
 
         roots = bracketed_roots(margin, np.concatenate([r["a"] for r in live]) if live else np.zeros(0),
@@ -569,7 +569,7 @@ class Batch:
             hi = np.concatenate([kn["kph"][t + 1] for kn, t in zip(knots, tj)])
 
             def neg_u(x, idx):
-                return self.by_segment(st[idx], lambda seg, k: -sg[idx[k]] * self.contact_u(
+                return by_segment(st[idx], lambda seg, k: -sg[idx[k]] * self.contact_u(
                     seg, gt[idx[k]], self.kin(x[k], gt[idx[k]], pose=False), point=False)[0])
 
             xf, fx = bounded_minima(neg_u, lo, hi, xatol=1e-13, subset=True)
@@ -707,7 +707,7 @@ class Batch:
                 g = gm[idx[k]]
                 u = self.contact_u(seg, g, self.kin(x[k], g, pose=False), point=False)[0]
                 return self.on_segment(seg, g, u) - target[idx[k]]
-            return self.by_segment(sm[idx], residual)
+            return by_segment(sm[idx], residual)
 
         root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
         order = np.lexsort((root, qu, qg))
@@ -732,7 +732,7 @@ class Batch:
         shape = np.broadcast_shapes(np.shape(g), np.shape(u))
         g, u = np.broadcast_to(g, shape).ravel(), np.broadcast_to(u, shape).ravel()
         seg = np.where(u <= self.T["l1"][g], 0, np.where(u <= self.T["l2"][g], 1, 2))
-        xy = self.by_segment(seg, lambda s, k: segment_point(s, self.tooth(g[k], CONTACT_FIELDS[s]), u[k])[:2], (2,))
+        xy = by_segment(seg, lambda s, k: segment_point(s, self.tooth(g[k], SEGMENT_FIELDS[s]), u[k])[:2], (2,))
         return seg.reshape(shape), xy[0].reshape(shape), xy[1].reshape(shape)
 
     def design_contacts(self, C, d) -> Contacts:

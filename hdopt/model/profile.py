@@ -96,6 +96,10 @@ def tooth_formulas(d: Design, rho_a, rho_f, gamma, turns: tuple[int, int] | None
                            psi_a=psi_a, psi_d=psi_d, l1=l1, l2=l2, l3=l3)
 
 
+# the tooth fields a segment's points (`segment_point`) and its contact (`contact.segment_contact`) read
+SEGMENT_FIELDS = {0: ("O_a", "rho_a", "psi_a"), 1: ("gamma", "B", "l1"), 2: ("O_f", "rho_f", "l2", "gamma")}
+
+
 def segment_point(seg: int, t, u, xp=np):
     """r1(u) and the outward unit normal on segment seg of the tooth t (any namespace): (x, y, nx, ny)."""
     if seg == 0:
@@ -236,6 +240,18 @@ class FlexsplineTooth:
         return tuple(float(v) for v in self.point(self.l3))
 
 
+def by_segment(seg, fun, shape=()):
+    """The values fun(s, k) of the elements k of each flank segment s (seg: each element's, 1-D), put together:
+    one call of fun a segment that has elements; shape: a leading shape of each value (e.g. (2,))."""
+    seg = np.asarray(seg)
+    out = np.empty((*shape, len(seg)))
+    for s in range(3):
+        k = np.nonzero(seg == s)[0]
+        if k.size:
+            out[..., k] = fun(s, k)
+    return out
+
+
 FLANK_CHECK_POINTS = 401       # points along u at which a flank's shape is checked (u = 0: the tip point A)
 
 
@@ -247,17 +263,23 @@ def flank_rules(teeth: list[FlexsplineTooth], designs: list[Design]) -> list[Inv
     out: list[InvalidDesign | None] = [None] * len(teeth)
     if not teeth:
         return out
-    t = SimpleNamespace(**{f: np.array([getattr(k, f) for k in teeth])[:, None]
-                           for f in ("rho_a", "rho_f", "gamma", "psi_a", "l1", "l2", "l3", "r_m")})
-    for f in ("O_a", "O_f", "B"):
-        setattr(t, f, tuple(np.array([getattr(k, f)[i] for k in teeth])[:, None] for i in (0, 1)))
-    u = np.linspace(0.0, t.l3[:, 0], FLANK_CHECK_POINTS, axis=-1)
-    seg = np.where(u <= t.l1, 0, np.where(u <= t.l2, 1, 2))
-    parts = [segment_point(k, t, u) for k in range(3)]
-    x, y = np.choose(seg, [p[0] for p in parts]), np.choose(seg, [p[1] for p in parts])
-    theta_max = np.arctan2(x, y + t.r_m).max(axis=1)
+    t = {f: np.array([getattr(k, f) for k in teeth]) for f in ("rho_a", "rho_f", "gamma", "psi_a", "l1", "l2", "l3",
+                                                                 "r_m")}
+    t.update({f: tuple(np.array([getattr(k, f)[i] for k in teeth]) for i in (0, 1)) for f in ("O_a", "O_f", "B")})
+    u = np.linspace(0.0, t["l3"], FLANK_CHECK_POINTS, axis=-1)
+    seg = np.where(u <= t["l1"][:, None], 0, np.where(u <= t["l2"][:, None], 1, 2))
+    row = np.repeat(np.arange(len(teeth)), FLANK_CHECK_POINTS)
+
+    def point(s, k):                      # segment s's points k (of the flat arrays), each tooth's own fields
+        r = row[k]
+        return segment_point(s, SimpleNamespace(**{f: tuple(c[r] for c in t[f]) if isinstance(t[f], tuple) else t[f][r]
+                                                   for f in SEGMENT_FIELDS[s]}), u.ravel()[k])[:2]
+
+    x, y = (v.reshape(u.shape) for v in by_segment(seg.ravel(), point, (2,)))
+    r_m = t["r_m"][:, None]
+    theta_max = np.arctan2(x, y + r_m).max(axis=1)
     crosses = np.any(x <= 0.0, axis=1)
-    falls = np.all(np.diff(np.hypot(x, y + t.r_m), axis=1) < 0.0, axis=1)
+    falls = np.all(np.diff(np.hypot(x, y + r_m), axis=1) < 0.0, axis=1)
     for i in np.nonzero(~(x[:, 0] > 0.0) | crosses | (theta_max >= math.pi / np.array([d.z_f for d in designs]))
                         | ~falls)[0]:
         z_f = designs[i].z_f
