@@ -710,7 +710,7 @@ class Batch:
             return by_segment(sm[idx], residual)
 
         root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
-        order = np.lexsort((root, qu, qg))
+        order = np.lexsort((root, qg * FP.shape[1] + qk))      # by design, u (its flank point's index), pose
         g, u, phi1, src, curve, fk = qg[order], qu[order], root[order], qsrc[order], P["curve"][qp][order], qk[order]
         if g.size == 0:                                # no flank point of any design in a piece
             return {"gid": g, "u": u, "seg": g, "branch": g, "x2": u, "y2": u, "phi1": u, "src": g, "curve": g, "k": g}

@@ -199,9 +199,10 @@ def _arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi):
         sig = np.stack([np.ones_like(rc), np.where(rho >= rc, 1.0, -1.0)])
         c = (kn * kn + kc * kc - D * D) / (2.0 * kn * kc)
         s = SIGNS * np.sqrt(1.0 - c * c)                   # (2, 2, 2, n): and the side
-        vx = (kc * (ux * c - uy * s) - kx).reshape(8, -1)
-        vy = (kc * (uy * c + ux * s) - ky).reshape(8, -1)
-        f = np.broadcast_to(sig * rho, (2, 2, 2, len(kn))).reshape(8, -1) / np.hypot(vx, vy)
+        vx = kc * (ux * c - uy * s) - kx                   # (2, 2, 2, n)
+        vy = kc * (uy * c + ux * s) - ky
+        f = ((sig * rho) / np.hypot(vx, vy)).reshape(8, -1)
+        vx, vy = vx.reshape(8, -1), vy.reshape(8, -1)
         px_a, py_a = kx + f * vx, ky + f * vy
         # K + lam e(theta_K -+ a): tangent to the CS line (the centre at d +- rho from O2 along its
         # normal), crossing an end of the span (|p| = lo, hi), nearest to and farthest from O2 (a = 0)
