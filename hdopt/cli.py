@@ -105,6 +105,7 @@ def headline_table(metrics: dict) -> Table:
 
 ConfigArg = typer.Argument(..., help="YAML configuration file", show_default=False)
 SetOpt = typer.Option(None, "--set", help="override a key, e.g. --set flexspline.rho_a=0.7 (repeatable)")
+NoReportOpt = typer.Option(False, "--no-report", help="do not write report.html")
 
 
 @app.command()
@@ -137,7 +138,7 @@ def analyse(config: Path = ConfigArg,
 def study(config: Path = ConfigArg,
           out: Path = typer.Option(..., "--out", help="folder for study.csv, trends.md and the figures"),
           set_: Optional[List[str]] = SetOpt,
-          no_report: bool = typer.Option(False, "--no-report", help="do not write report.html")) -> None:
+          no_report: bool = NoReportOpt) -> None:
     """One-at-a-time sweeps of rho_a, rho_f, gamma_deg around a base design; the seed's trend tables."""
     from .config import load_config
 
@@ -182,7 +183,7 @@ def _study(cfg, out: Path, no_report: bool) -> None:
 def tolerance(config: Path = ConfigArg,
               out: Path = typer.Option(..., "--out", help="folder for samples.parquet, tolerance.json and the figures"),
               set_: Optional[List[str]] = SetOpt,
-              no_report: bool = typer.Option(False, "--no-report", help="do not write report.html")) -> None:
+              no_report: bool = NoReportOpt) -> None:
     """Manufacturing tolerances: Monte Carlo of the config's tolerance model against a fixed CS, with the
     first-order (exact Jacobian) statistics beside it."""
     from .config import load_config
@@ -266,7 +267,7 @@ def optimise(config: Path = ConfigArg,
              out: Path = typer.Option(..., "--out", help="folder for the run's files (and its checkpoint)"),
              resume: bool = typer.Option(False, "--resume", help="continue the interrupted run in OUT"),
              set_: Optional[List[str]] = SetOpt,
-             no_report: bool = typer.Option(False, "--no-report", help="do not write report.html"),
+             no_report: bool = NoReportOpt,
              no_figures: bool = typer.Option(False, "--no-figures",
                                              help="do not draw the Pareto figures (`hdopt plot OUT` draws them later)"),
              ) -> None:
