@@ -54,6 +54,12 @@ from ..metrics import (
 CACHE_SIZE = 512                # ~100 kB an analysis
 
 
+def sigma_linear(dm_dp, sigma) -> float:
+    """The first-order standard deviation of a metric, sqrt(sum (dm/dp_i sigma_i)^2), from its derivatives
+    dm_dp in the toleranced keys p_i and their sigma_i (MODEL.md §11)."""
+    return float(np.sqrt(np.sum((np.asarray(dm_dp) * sigma) ** 2)))
+
+
 def _z_score(name: str) -> float | None:
     """The standard normal quantile of a metric's percentile (`least_gap_um@p1` -> -2.326), None without."""
     q = split_percentile(name)[1]
@@ -322,10 +328,10 @@ class Objectives:
         self._recorded(X, put, fixed_cs=fixed_cs, with_values=True, keys=[key[:2] for key in self._keys])
         return V, J
 
-    def spread(self, x, grad) -> float:
-        """sigma_lin = sqrt(sum (dm/dp_i sigma_i)^2) over the tolerance model's keys p_i, of a metric whose
-        d/d(model fields) at the design of variables x is grad (MODEL.md §11)."""
-        return float(np.sqrt(np.sum((grad @ self._field_rates(x, self._tol_keys) * self._tol_sigma) ** 2)))
+    def spread(self, grad, rates) -> float:
+        """`sigma_linear` over the tolerance model's keys p_i of a metric whose d/d(model fields) is grad, at a
+        design whose d field / d p_i are rates (`_field_rates`)."""
+        return sigma_linear(grad @ rates, self._tol_sigma)
 
     def differentiable_variables(self) -> bool:
         """Whether every objective and constraint has exact derivatives (in every variable)."""
@@ -375,7 +381,8 @@ class Objectives:
         def put(i, j, out):
             res, m = out
             value = (lambda key: res[key[:2]][j]) if numpy_values else (lambda key: m[key[:2]][0][j])
-            self._put_row(i, value, F, G, valid, rule, lambda key: self.spread(X[i], m[key[:2]][1][j]))
+            rates = self._field_rates(X[i], self._tol_keys) if self.robust else None     # once a design
+            self._put_row(i, value, F, G, valid, rule, lambda key: self.spread(m[key[:2]][1][j], rates))
 
         pairs = list(zip(self._keys, self._z)) + [(key, z) for (key, _), z in zip(self._bounds, self._bz)]
         keys = [key[:2] for key, z in pairs if z is not None or not numpy_values]

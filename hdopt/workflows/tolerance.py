@@ -101,7 +101,7 @@ def check_config(cfg: Config) -> None:
 def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
     """Monte Carlo of the tolerance model (every sample and the nominal in one engine run, chunks of
     CHUNK), and the first-order statistics at the nominal design; progress(done, total) after each chunk."""
-    from ..problem.objectives import Objectives
+    from ..problem.objectives import Objectives, sigma_linear
 
     check_config(cfg)
     t = cfg.tolerance
@@ -135,8 +135,9 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
         raise ConfigError("tolerance.cs", t.cs, f"the nominal design does not mesh with the fixed CS ({rule[-1]})")
     # first order at the nominal: the exact Jacobian with the CS held (its flank offset moves it)
     obj = Objectives(sensitivity_config(cfg, circles))
-    keys = [key for key, _ in cfg.tolerances().values()]
-    sigma = np.array([s for _, s in cfg.tolerances().values()])
+    model = cfg.tolerances()
+    keys = [key for key, _ in model.values()]
+    sigma = np.array([s for _, s in model.values()])
     x0 = np.array([[cfg.flexspline.rho_a, cfg.flexspline.rho_f, cfg.flexspline.gamma_deg]])
     _, J = obj.sensitivities(x0, keys)
     J = J[0]                                                           # (metrics, keys)
@@ -153,7 +154,7 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
                **{f"p{p}": np.percentile(v, p) for p in PERCENTILES}} if v.size else {}
         if name in SENSITIVE:
             s = J[SENSITIVE.index(name)]
-            row["sd_linear"] = float(np.sqrt(np.sum((s * sigma) ** 2)))
+            row["sd_linear"] = sigma_linear(s, sigma)
         stats[name] = row
     threshold = -max_dev * UM_PER_MM
     least = M[:n, names.index("least_gap_um")]
@@ -168,7 +169,7 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
         "samples": n, "seed": t.seed, "valid_samples": int(ok.sum()),
         "invalid_rules": dict(pd.Series([r for r in rule[:n] if r]).value_counts().astype(int)),
         "model": {name: {"key": key, **t.parameters[name].model_dump(exclude_none=True), "sigma": s}
-                  for name, (key, s) in cfg.tolerances().items()},
+                  for name, (key, s) in model.items()},
         "cs": {"source": t.cs, **given_arcs(circles), "flank_offset_um": cfg.circular.flank_offset_um},
         "nominal": nominal,
         "metrics": stats,
