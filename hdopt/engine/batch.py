@@ -56,6 +56,7 @@ from ..model.wave import Kinematics, build_wave, to_s2
 from ..numerics.circles import fit_circles
 from ..numerics.intervals import measure_covered, union_intervals
 from ..numerics.roots import CONTACT_XTOL, bounded_minima, bracketed_roots
+from ..numerics.sorting import group_searchsorted, lexsort_small_groups, merged_order
 from .backlash import (
     backlash_result,
     candidates_by_row,
@@ -171,6 +172,16 @@ class Shared:
                              for f in dataclasses.fields(self.waves[0])}, len(self.waves))
         return self._params[0]
 
+    def phi_terms(self) -> np.ndarray:
+        """The waves' `phi_terms` as one array (wave, K + 1): the shorter series end in zeros."""
+        if getattr(self, "_terms", (None, -1))[1] != len(self.waves):
+            terms = [w.phi_terms for w in self.waves]
+            out = np.zeros((len(terms), max(len(t) for t in terms)))
+            for i, t in enumerate(terms):
+                out[i, :len(t)] = t
+            self._terms = (out, len(self.waves))
+        return self._terms[0]
+
     def wave_index(self, d) -> int:
         """The index of design d's wave generator among the batch's (built on first use; InvalidDesign
         where it does not exist). Its kinematics on the fixed pose grids follow in `complete`."""
@@ -195,11 +206,12 @@ class Shared:
             wave = new[0] if n == 1 else dataclasses.replace(new[0], **{
                 f.name: np.array([getattr(w, f.name) for w in new], dtype=float)[:, None]
                 for f in dataclasses.fields(new[0])})
-            phi1_j = np.broadcast_to(wave.phi1_of_phi(self.phi_j[None, :]), (n, len(self.phi_j)))
+            terms = None if n == 1 else self.phi_terms()[k:k + n, None, :]
+            phi1_j = np.broadcast_to(wave.phi1_of_phi(self.phi_j[None, :], terms=terms), (n, len(self.phi_j)))
             grids = [np.broadcast_to(self.grid, (n, len(self.grid))), np.c_[phi1_j, -phi1_j],
                      np.broadcast_to(self.gap_grid, (n, len(self.gap_grid)))]
             for store, x in zip((self.kin_grid, self.kin_pairs, self.kin_gap), grids):
-                kin = wave.kinematics(x)
+                kin = wave.kinematics(x, phi_terms=terms)
                 store.extend(Kinematics(*(None if f is None else np.broadcast_to(f, x.shape)[i] for f in kin))
                              for i in range(n))
             self.phi1_j.extend(phi1_j[i] for i in range(n))
@@ -240,12 +252,20 @@ class Batch:
     def kin(self, x, gid, pose: bool = True) -> Kinematics:
         """The kinematics at poses x of the designs gid (broadcast together): each its own wave generator."""
         x = np.asarray(x, dtype=float)
-        return self.waves_of(gid, x.shape).kinematics(x, pose=pose)
+        return self.waves_of(gid, x.shape).kinematics(x, pose=pose, phi_terms=self.phi_terms_of(gid, x.shape)
+                                                      if pose else None)
 
     def phi(self, x, gid):
         """phi(phi1) at x of the designs gid (broadcast together)."""
         x = np.asarray(x, dtype=float)
-        return self.waves_of(gid, x.shape).phi_of_phi1(x)
+        return self.waves_of(gid, x.shape).phi_of_phi1(x, self.phi_terms_of(gid, x.shape))
+
+    def phi_terms_of(self, gid, shape):
+        """The `phi_terms` of the designs gid at elements of `shape` (shape + (K + 1,)); None where the batch
+        has one wave (its own)."""
+        if self.one_wave:
+            return None
+        return self.sh.phi_terms()[np.broadcast_to(self.widx[gid], shape)]
 
     def dphi(self, x, gid):
         """d phi / d phi1 at x of the designs gid (broadcast together)."""
@@ -486,10 +506,13 @@ class Batch:
             if Al is not None:
                 Al = np.c_[Al[ri, ci], Anew.reshape(k, len(w)), Al[ri, ci + 1]]
         if new_G:
-            G, ph = np.r_[G, np.concatenate(new_G)], np.r_[ph, np.concatenate(new_ph)]
+            # the new poses sorted by (design, pose), then merged into the grid (the same for every design)
+            gn, pn = np.concatenate(new_G), np.concatenate(new_ph)
+            new = np.lexsort((pn, gn))
+            order = merged_order(len(G), new, gn[new] * npose + np.searchsorted(sh.grid, pn[new], side="right"))
+            G, ph = np.r_[G, gn], np.r_[ph, pn]
             U = np.r_[U, np.concatenate(new_U)]
             T = np.concatenate([T, *new_T], axis=1)
-            order = np.lexsort((ph, G))
             G, ph, U, T = G[order], ph[order], U[order], np.take(T, order, axis=1)   # np.take: ~4x T[:, order]
         H = T.min(axis=0)
         inside = np.nan_to_num(H, nan=-1.0) >= 0.0
@@ -680,14 +703,7 @@ class Batch:
         kidx = np.where(asc[kp], P["start"][kp] + pos, P["end"][kp] - pos)
         uu, ff = KU[kidx], KPH[kidx]
         koff = np.cumsum(nk) - nk
-        # searchsorted(uu, sel, side="right") within each piece, by one merged sort
-        allp, allv = np.r_[kp, qp], np.r_[uu, qu]
-        allt = np.r_[np.zeros(len(kp), int), np.ones(len(qp), int)]
-        order = np.lexsort((allt, allv, allp))
-        cum = np.cumsum(allt[order] == 0)
-        ss = np.empty(len(qp), dtype=int)
-        qpos = order >= len(kp)
-        ss[order[qpos] - len(kp)] = cum[qpos] - koff[allp[order[qpos]]]
+        ss = group_searchsorted(uu, koff, nk, qu, qp, side="right")       # within each piece
         k = np.clip(ss - 1, 0, nk[qp] - 2) + koff[qp]
         a, b, ua, ub = ff[k], ff[k + 1], uu[k], uu[k + 1]
         exact_a, exact_b = qu == ua, qu == ub
@@ -710,7 +726,7 @@ class Batch:
             return by_segment(sm[idx], residual)
 
         root[m] = bracketed_roots(fun, ta[m], tb[m], fa_all[m], fb_all[m], xtol=CONTACT_XTOL, subset=True)
-        order = np.lexsort((root, qg * FP.shape[1] + qk))      # by design, u (its flank point's index), pose
+        order = lexsort_small_groups(root, qg * FP.shape[1] + qk)   # by design, u (its flank point's index), pose
         g, u, phi1, src, curve, fk = qg[order], qu[order], root[order], qsrc[order], P["curve"][qp][order], qk[order]
         if g.size == 0:                                # no flank point of any design in a piece
             return {"gid": g, "u": u, "seg": g, "branch": g, "x2": u, "y2": u, "phi1": u, "src": g, "curve": g, "k": g}

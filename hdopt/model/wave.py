@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import brentq
-from scipy.special import ellipe, ellipeinc
+from scipy.special import ellipe
 
 from .design import Design
 
@@ -44,9 +44,36 @@ class NeutralCurve:
     def radius(self, phi1, xp=np):  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def phi_of_phi1(self, phi1):
-        """phi(phi1) = arc length of the curve from the major axis / r_m (Gauss-Legendre quadrature)."""
-        return self.phi_of_phi1_xp(np.asarray(phi1, dtype=float), np)
+    def phi_of_phi1(self, phi1, terms=None):
+        """phi(phi1) = arc length of the curve from the major axis / r_m, from its Fourier series
+        (`phi_terms`): c0 phi1 + sum_k b_k sin(2 k phi1), summed by Clenshaw's recurrence. terms: the
+        series of each element (..., K + 1) where the curve's parameters are arrays (a batch's many
+        waves); None: the curve's own."""
+        phi1 = np.asarray(phi1, dtype=float)
+        terms = self.phi_terms if terms is None else terms
+        x2 = 2.0 * phi1
+        t = 2.0 * np.cos(x2)
+        y1 = y2 = 0.0
+        for k in range(terms.shape[-1] - 1, 0, -1):
+            y1, y2 = terms[..., k] + t * y1 - y2, y1
+        return terms[..., 0] * phi1 + y1 * np.sin(x2)
+
+    @functools.cached_property
+    def phi_terms(self) -> np.ndarray:
+        """(c0, b_1, ..., b_K) of phi(phi1) = c0 phi1 + sum_k b_k sin(2 k phi1), for a curve whose
+        parameters are numbers: the arc-length rate sqrt(rho^2 + rho'^2) / r_m is even and pi-periodic,
+        so its cosine series in 2 phi1, from the FFT of samples over a period, integrates term by term.
+        The series is exact to rounding for this analytic integrand: the samples double (from 128) until
+        the terms beyond K, all below 1e-17, are most of the spectrum."""
+        nodes = 128
+        while True:
+            rho, drho, _ = self.radius(np.arange(nodes) * math.pi / nodes)
+            c = np.fft.rfft(np.hypot(rho, drho) / self.r_m).real / nodes
+            b = c[1:nodes // 2] / np.arange(1, nodes // 2)          # 2 c_k / (2 k)
+            big = np.nonzero(np.abs(b) > 1e-17)[0]
+            if big.size == 0 or big[-1] < nodes // 4 or nodes >= 1 << 14:
+                return np.r_[c[0], b[:big[-1] + 1] if big.size else []]
+            nodes *= 2
 
     def phi_of_phi1_xp(self, phi1, xp, nodes: int = 32):
         """phi(phi1) by Gauss-Legendre quadrature of the arc length, in any array namespace."""
@@ -62,12 +89,12 @@ class NeutralCurve:
         rho, drho, _ = self.radius(phi1, xp)
         return xp.sqrt(rho * rho + drho * drho) / self.r_m
 
-    def phi1_of_phi(self, phi, tol: float = 1e-15, maxiter: int = 50):
+    def phi1_of_phi(self, phi, tol: float = 1e-15, maxiter: int = 50, terms=None):
         """Inverse of phi_of_phi1 by Newton's method (phi' > 0, so it converges from phi1 = phi)."""
         phi = np.asarray(phi, dtype=float)
         x = phi.copy()
         for _ in range(maxiter):
-            step = (self.phi_of_phi1(x) - phi) / self.dphi_dphi1(x)
+            step = (self.phi_of_phi1(x, terms) - phi) / self.dphi_dphi1(x)
             x = x - step
             if np.all(np.abs(step) <= tol):
                 break
@@ -77,16 +104,16 @@ class NeutralCurve:
         """The polar angle phi1 of the tooth's origin at the motion parameter (itself, here)."""
         return np.asarray(phi1, dtype=float)
 
-    def kinematics(self, phi1, xp=np, pose: bool = True) -> Kinematics:
+    def kinematics(self, phi1, xp=np, pose: bool = True, phi_terms=None) -> Kinematics:
         """The pose quantities at phi1; pose=False leaves out g and beta (None), which need phi(phi1), for
-        the contact conditions, which depend on the rates only."""
+        the contact conditions, which depend on the rates only; phi_terms: `phi_of_phi1`'s terms."""
         rho, drho, d2rho = self.radius(phi1, xp)
         mu = xp.arctan(-drho / rho)
         dmu = -(d2rho * rho - drho * drho) / (rho * rho + drho * drho)
         dg = 1.0 - self.ratio * xp.sqrt(rho * rho + drho * drho) / self.r_m
         if not pose:
             return Kinematics(rho, drho, None, None, mu, dg, dg + dmu)
-        phi = self.phi_of_phi1(phi1) if xp is np else self.phi_of_phi1_xp(phi1, xp)
+        phi = self.phi_of_phi1(phi1, phi_terms) if xp is np else self.phi_of_phi1_xp(phi1, xp)
         g = phi1 - self.ratio * phi
         return Kinematics(rho, drho, g, g + mu, mu, dg, dg + dmu)
 
@@ -151,24 +178,6 @@ class EllipticWave(NeutralCurve):
         d2rho = rho * q * q - rho * dq
         return rho, drho, d2rho
 
-    def phi_of_phi1(self, phi1):
-        """phi(phi1) = arc length of the ellipse from the major axis / r_m (incomplete elliptic integral).
-
-        The point at phi1 is (b sin t, a cos t) with tan t = (a/b) tan phi1; its arc length from t = 0 is
-        a [E(m) - E(pi/2 - t | m)], m = 1 - b^2/a^2.
-        """
-        phi1 = np.asarray(phi1, dtype=float)
-        t = np.arctan2(self.a * np.sin(phi1), self.b * np.cos(phi1))
-        return self.a * (self._quarter - ellipeinc(np.pi / 2.0 - t, self._m)) / self.r_m
-
-    @functools.cached_property
-    def _m(self) -> float:
-        return 1.0 - (self.b / self.a) ** 2
-
-    @functools.cached_property
-    def _quarter(self) -> float:
-        """E(m): a quarter of the perimeter / a."""
-        return float(ellipe(self._m)) if np.ndim(self._m) == 0 else ellipe(self._m)
 
 
 @dataclass(frozen=True)
@@ -227,8 +236,12 @@ class SmallDeformationWave(NeutralCurve):
         c2, s2 = xp.cos(2.0 * phi), xp.sin(2.0 * phi)
         return self.r_m + self.w0 * c2, -2.0 * self.w0 * s2, -4.0 * self.w0 * c2
 
-    def phi_of_phi1(self, phi1):
+    def phi_of_phi1(self, phi1, terms=None):
         return np.asarray(phi1, dtype=float)
+
+    @property
+    def phi_terms(self) -> np.ndarray:
+        return np.ones(1)           # phi = phi1: the motion parameter is phi
 
     def phi_of_phi1_xp(self, phi1, xp, nodes: int = 32):
         return phi1
@@ -236,14 +249,14 @@ class SmallDeformationWave(NeutralCurve):
     def dphi_dphi1(self, phi1, xp=np):
         return 1.0 + 0.0 * phi1
 
-    def phi1_of_phi(self, phi, tol: float = 1e-15, maxiter: int = 50):
+    def phi1_of_phi(self, phi, tol: float = 1e-15, maxiter: int = 50, terms=None):
         return np.asarray(phi, dtype=float)
 
     def polar(self, phi):
         phi = np.asarray(phi, dtype=float)
         return phi - self.w0 * np.sin(2.0 * phi) / (2.0 * self.r_m)
 
-    def kinematics(self, phi, xp=np, pose: bool = True) -> Kinematics:
+    def kinematics(self, phi, xp=np, pose: bool = True, phi_terms=None) -> Kinematics:
         rho, drho, _ = self.radius(phi, xp)
         k = 2.0 * self.w0 / self.r_m
         mu, dmu = k * xp.sin(2.0 * phi), 2.0 * k * xp.cos(2.0 * phi)

@@ -82,3 +82,50 @@ def test_m21_puts_the_tooth_axis_along_beta(wave):
     x1, y1 = to_s2(k, 0.0, 1.0)
     assert math.atan2(x1 - x0, y1 - y0) == pytest.approx(float(k.beta), abs=1e-14)
     assert math.hypot(x0, y0) == pytest.approx(float(k.rho), abs=1e-12)
+
+
+@pytest.mark.parametrize("w0_over_r_m", [0.001, 0.012, 0.05, 0.15, 0.3])
+def test_phi_series_equals_the_incomplete_elliptic_integral(w0_over_r_m):
+    # the closed form: the point at phi1 is (b sin t, a cos t), tan t = (a / b) tan phi1, and its arc length
+    # from t = 0 is a [E(m) - E(pi/2 - t | m)], m = 1 - b^2 / a^2
+    from scipy.special import ellipe, ellipeinc
+
+    r_m = 25.0
+    a = r_m * (1.0 + w0_over_r_m)
+    w = EllipticWave(r_m=r_m, a=a, b=ellipse_minor_axis(a, r_m), ratio=1.0)
+    phi1 = np.linspace(-math.pi, math.pi, 2001)
+    m = 1.0 - (w.b / w.a) ** 2
+    t = np.arctan2(w.a * np.sin(phi1), w.b * np.cos(phi1))
+    closed = w.a * (ellipe(m) - ellipeinc(np.pi / 2.0 - t, m)) / w.r_m
+    assert np.max(np.abs(w.phi_of_phi1(phi1) - closed)) < 1e-14
+    assert w.phi_terms[0] == pytest.approx(1.0, abs=1e-14)        # inextensible: a quarter turn a quarter
+    assert np.all(np.abs(w.phi_terms[1:]) > 1e-17) and len(w.phi_terms) < 60
+
+
+def test_phi_series_of_a_cosine_curve_equals_its_quadrature():
+    from hdopt.model.wave import CosineWave
+
+    d = seed_base()
+    w = CosineWave.from_design(d)
+    phi1 = np.linspace(-math.pi / 2, math.pi / 2, 301)
+    assert np.max(np.abs(w.phi_of_phi1(phi1) - w.phi_of_phi1_xp(phi1, np, nodes=64))) < 1e-14
+
+
+def test_phi_series_given_per_element_is_each_curves_own():
+    # a batch of many waves gives each element its curve's terms, padded with zeros to the longest series:
+    # the same numbers as the curve's own
+    import dataclasses
+
+    from hdopt.engine.batch import Shared
+    from hdopt.model.design import Numerics
+
+    designs = [dataclasses.replace(seed_base(), w0=w0) for w0 in (0.05, 0.32, 1.5)]
+    shared = Shared(Numerics(), designs[0].z_f)
+    idx = [shared.wave_index(d) for d in designs]
+    terms = shared.phi_terms()
+    assert terms.shape == (3, max(len(shared.waves[i].phi_terms) for i in idx))
+    assert len({len(shared.waves[i].phi_terms) for i in idx}) == 3           # series of different lengths
+    phi1 = np.linspace(-1.5, 1.5, 7)
+    for i in idx:
+        own = shared.waves[i].phi_of_phi1(phi1)
+        assert np.max(np.abs(shared.waves[i].phi_of_phi1(phi1, terms[i]) - own)) <= 4e-16
