@@ -30,7 +30,9 @@ def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
     e = np.nonzero(engaged)[0]
     R, th = R_all[e], np.arctan2(x2[e], y2[e])
     lo, hi = lo_all[e], hi_all[e]
-    d = theta_at(R, e) - th
+    # theta_CS at the samples' radii and at the span's two ends, in one call
+    th_cs = theta_at(np.concatenate([R, lo[:, None], hi[:, None]], axis=1), e)
+    d = th_cs[:, :n_u] - th
     inside = (R >= lo[:, None]) & (R <= hi[:, None])
     dm = np.where(inside, d, np.inf)
     k = np.argmin(dm, axis=1) if len(e) else np.zeros(0, int)
@@ -48,8 +50,8 @@ def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
         return out
 
     out = [("sample", full(dm), None), ("vertex", full(np.where(ok, vertex, np.inf))[:, None], full(kk, 1))]
-    for name, edge in (("edge_lo", lo), ("edge_hi", hi)):
-        val, ke = _edge_value(R, th, edge, theta_at(edge, e))
+    for name, edge, th_edge in (("edge_lo", lo, th_cs[:, n_u]), ("edge_hi", hi, th_cs[:, n_u + 1])):
+        val, ke = _edge_value(R, th, edge, th_edge)
         out.append((name, full(val)[:, None], full(ke, 1)))
     return out, engaged
 

@@ -61,3 +61,4 @@ def lexsort_small_groups(minor, major, most: int = 8):
         order[swap], order[swap + 1] = order[swap + 1], order[swap]
         w[swap], w[swap + 1] = w[swap + 1], w[swap]
     return order
+
