@@ -1000,7 +1000,7 @@ class Batch:
             sl = slice(b0, b0 + SAMPLED_BLOCK)
             r = rd[sl]
             x2, y2 = self.sampled_xy(r, phi1[sl])
-            kind[sl], idx[sl] = active_candidate(gap_candidates(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r))[0])
+            kind[sl], idx[sl] = active_candidate(*gap_candidates(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r)))
             R[sl] = np.hypot(x2, y2)
         return kind, idx, R
 

@@ -12,29 +12,30 @@ from ..numerics.indexing import nonzero2, take2
 
 def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
     """The values the gap is the least of, for the FS flank samples x2, y2 (n_pose, n_u) in S2 against a CS
-    flank spanning [lo_cs, hi_cs] (scalars, or one per pose), as (kind, values (n_pose, m), index):
+    flank spanning [lo_cs, hi_cs] (scalars, or one per pose), as (kind, values (n_engaged, m), index):
 
     - "sample": theta_CS(R) - theta_FS at each FS sample inside the common span (index: the sample);
     - "vertex": the parabola through the least sample and its neighbours (index: the middle sample);
     - "edge_lo", "edge_hi": the ends of the common span, the FS flank interpolated between the
       samples k-1 and k (index: k).
     Values are +inf where a candidate does not apply; the gap is r_c times the least of them. Only
-    the poses where the flanks share radii are worked out (the others have no gap). theta_at(R, rows):
-    theta_CS at radii R (an array whose first axis is the poses `rows`). Returns (candidates, engaged).
-    """
+    the poses where the flanks share radii (engaged) have a gap: the candidates are theirs, a row each
+    (np.nonzero(engaged)). theta_at(R, rows): theta_CS at radii R (n_rows, m) of the poses `rows`.
+    Returns (candidates, engaged)."""
     n, n_u = x2.shape
     R_all = np.hypot(x2, y2)
     lo_all = np.maximum(R_all.min(axis=1), lo_cs)
     hi_all = np.minimum(R_all.max(axis=1), hi_cs)
     engaged = hi_all >= lo_all
     e = np.nonzero(engaged)[0]
-    R, th = R_all[e], np.arctan2(x2[e], y2[e])
-    lo, hi = lo_all[e], hi_all[e]
+    if len(e) == n:                                    # all engaged: no copies of the samples
+        R, th, lo, hi = R_all, np.arctan2(x2, y2), lo_all, hi_all
+    else:
+        R, th, lo, hi = R_all[e], np.arctan2(x2[e], y2[e]), lo_all[e], hi_all[e]
     # theta_CS at the samples' radii and at the span's two ends, in one call
     th_cs = theta_at(np.concatenate([R, lo[:, None], hi[:, None]], axis=1), e)
-    d = th_cs[:, :n_u] - th
     inside = (R >= lo[:, None]) & (R <= hi[:, None])
-    dm = np.where(inside, d, np.inf)
+    dm = np.where(inside, th_cs[:, :n_u] - th, np.inf)
     k = np.argmin(dm, axis=1) if len(e) else np.zeros(0, int)
     rows = np.arange(len(e))
     kk = np.clip(k, 1, n_u - 2)
@@ -43,39 +44,39 @@ def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
         curv = y0 - 2.0 * y1 + y2
         vertex = y1 - (y2 - y0) ** 2 / (8.0 * curv)
     ok = (k == kk) & np.isfinite(y0) & np.isfinite(y2) & (curv > 0.0)
-
-    def full(values, fill=np.inf):
-        out = np.full((n, *values.shape[1:]), fill, dtype=values.dtype)
-        out[e] = values
-        return out
-
-    out = [("sample", full(dm), None), ("vertex", full(np.where(ok, vertex, np.inf))[:, None], full(kk, 1))]
+    out = [("sample", dm, None), ("vertex", np.where(ok, vertex, np.inf)[:, None], kk)]
     for name, edge, th_edge in (("edge_lo", lo, th_cs[:, n_u]), ("edge_hi", hi, th_cs[:, n_u + 1])):
         val, ke = _edge_value(R, th, edge, th_edge)
-        out.append((name, full(val)[:, None], full(ke, 1)))
+        out.append((name, val[:, None], ke))
     return out, engaged
 
 
-def active_candidate(cands):
+def active_candidate(cands, engaged):
     """(kind, index) of the least of each pose's `gap_candidates`, each (n_pose,): kind 0 a sample, 1 the
     vertex, 2 and 3 the span's lo and hi end; index the candidate's (the sample's, the middle sample's,
-    the edge's k)."""
+    the edge's k); (0, 0) where the flanks are not engaged."""
     j = np.argmin(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
     n_s = cands[0][1].shape[1]
-    kind = np.where(j < n_s, 0, j - n_s + 1)
-    idx = j.copy()
+    kind_e = np.where(j < n_s, 0, j - n_s + 1)
+    idx_e = j.copy()
     for c in (1, 2, 3):
-        idx = np.where(kind == c, cands[c][2], idx)
+        idx_e = np.where(kind_e == c, cands[c][2], idx_e)
+    kind, idx = np.zeros(len(engaged), dtype=int), np.zeros(len(engaged), dtype=int)
+    kind[engaged], idx[engaged] = kind_e, idx_e
     return kind, idx
 
 
-def sampled_gap(x2, y2, lo_cs, hi_cs, theta_at, r_c: float):
+def sampled_gap(x2, y2, lo_cs, hi_cs, theta_at, r_c):
     """gap_R (mm) from the FS flank samples x2, y2 (n_pose, n_u) in S2 against a tabulated CS flank
-    spanning [lo_cs, hi_cs] (`gap_candidates`: the least of its candidates times r_c), NaN where the
-    flanks share no radius."""
+    spanning [lo_cs, hi_cs] (`gap_candidates`: the least of its candidates times r_c, a scalar or one a
+    pose), NaN where the flanks share no radius."""
     cands, engaged = gap_candidates(x2, y2, lo_cs, hi_cs, theta_at)
-    best = np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
-    return np.where(engaged, r_c * best, np.nan)
+    best = cands[0][1].min(axis=1) if cands[0][1].shape[1] else np.full(len(cands[0][1]), np.inf)
+    for _, v, _ in cands[1:]:
+        best = np.minimum(best, v[:, 0])
+    out = np.full(len(engaged), np.nan)
+    out[engaged] = np.broadcast_to(r_c, engaged.shape)[engaged] * best
+    return out
 
 
 def sampled_overlap(x2, y2, lo_cs, hi_cs):

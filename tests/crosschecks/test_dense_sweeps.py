@@ -44,7 +44,8 @@ def test_exact_gap_is_the_least_over_a_dense_sweep_of_the_flank(name):
     x1, y1 = a.tooth.point(u)
     x2, y2 = to_s2(a.wave.kinematics(phi1[:, None]), x1[None, :], y1[None, :])
     cands, engaged = gap_candidates(x2, y2, *table.span, lambda R, rows: table.theta_at(R))
-    dense = np.where(engaged, a.design.r_c * np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1), np.nan)
+    dense = np.full(len(phi1), np.nan)                      # the candidates are the engaged poses'
+    dense[engaged] = a.design.r_c * np.min(np.concatenate([v for _, v, _ in cands], axis=1), axis=1)
     assert np.array_equal(np.isfinite(exact), np.isfinite(dense))
     both = np.isfinite(exact)
     assert both.sum() > 50

@@ -72,6 +72,6 @@ class GapModel:
     def active(self, phi1):
         """For each pose: (kind, index) of the candidate that is the gap (see `candidates`; the sampled
         gap only)."""
-        cands, _ = self.candidates(phi1)
-        kind, idx = active_candidate(cands)
+        cands, engaged = self.candidates(phi1)
+        kind, idx = active_candidate(cands, engaged)
         return [(cands[k][0], int(i)) for k, i in zip(kind, idx)]
