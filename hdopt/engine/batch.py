@@ -981,14 +981,17 @@ class Batch:
 
     def sampled_gap(self, rd, phi1):
         """gap_R (mm) of design rd[i] at pose phi1[i] against its conjugate CS, from the flank samples
-        (`gap.gap_candidates`; NaN: not engaged), in blocks of rows."""
+        (`gap.gap_candidates`; NaN: not engaged), in blocks of rows. The samples lie on the flank, within
+        its radial span (`gap.fitted_overlap`, closed form): the poses where that misses the CS's span by
+        more than rounding are not engaged, and their samples are not worked out."""
         phi1 = np.asarray(phi1, dtype=float)
+        near = np.nonzero(fitted_overlap(self.tooth(rd), self.kin(phi1, rd), self.s_lo[rd], self.s_hi[rd]) >= -1e-9)[0]
         out = np.full(len(rd), np.nan)
-        for b0 in range(0, len(rd), SAMPLED_BLOCK):
-            sl = slice(b0, b0 + SAMPLED_BLOCK)
-            r = rd[sl]
-            x2, y2 = self.sampled_xy(r, phi1[sl])
-            out[sl] = sampled_gap(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r), self.r_c[r])
+        for b0 in range(0, len(near), SAMPLED_BLOCK):
+            at = near[b0:b0 + SAMPLED_BLOCK]
+            r = rd[at]
+            x2, y2 = self.sampled_xy(r, phi1[at])
+            out[at] = sampled_gap(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r), self.r_c[r])
         return out
 
     def sampled_active(self, rd, phi1):
