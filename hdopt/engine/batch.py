@@ -240,6 +240,7 @@ class Batch:
             arr[f] = tuple(np.array([getattr(t, f)[i] for t in teeth]) for i in (0, 1))
         self.T = arr
         self.mid = {0: 0.5 * (arr["gamma"] + arr["psi_a"]), 2: 0.5 * (arr["gamma"] + arr["psi_d"])}
+        self.mid_cs = {k: np.stack([v, np.cos(v), np.sin(v)]) for k, v in self.mid.items()}   # for the root finders
         self.bounds = {0: (np.zeros(self.nd), arr["l1"]), 1: (arr["l1"], arr["l2"]), 2: (arr["l2"], arr["l3"])}
         self.invalid: dict[int, str] = {}                  # designs without a result, and why
         self.fitted_error: dict[int, InvalidDesign] = {}   # designs without a fitted CS, and why
@@ -301,7 +302,7 @@ class Batch:
     def contact_u(self, seg, gid, kin, point: bool = True):
         """(u, x1, y1) of segment seg's contact at the poses of kin (`contact.segment_contact`; without point,
         u alone: (u, None, None))."""
-        mid = self.mid[seg][gid] if seg != 1 else None
+        mid = tuple(self.mid_cs[seg][:, gid]) if seg != 1 else None
         with np.errstate(divide="ignore", invalid="ignore"):
             return segment_contact(seg, self.tooth(gid, SEGMENT_FIELDS[seg]), kin, mid, point=point)
 
@@ -512,9 +513,10 @@ class Batch:
             order = merged_order(len(G), new, gn[new] * npose + np.searchsorted(sh.grid, pn[new], side="right"))
             G, ph = np.r_[G, gn], np.r_[ph, pn]
             U = np.r_[U, np.concatenate(new_U)]
-            T = np.concatenate([T, *new_T], axis=1)
-            G, ph, U, T = G[order], ph[order], U[order], np.take(T, order, axis=1)   # np.take: ~4x T[:, order]
-        H = T.min(axis=0)
+            H = np.concatenate([T.min(axis=0), *(t.min(axis=0) for t in new_T)])    # the least condition
+            G, ph, U, H = G[order], ph[order], U[order], H[order]
+        else:
+            H = T.min(axis=0)
         inside = np.nan_to_num(H, nan=-1.0) >= 0.0
         first = np.r_[True, G[1:] != G[:-1]]
         last = np.r_[G[1:] != G[:-1], True]

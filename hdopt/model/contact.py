@@ -68,8 +68,9 @@ def segment_contact(seg: int, t, kin, mid, xp=np, point: bool = True):
     point: (u, None, None), for the root finders, which read u only).
 
     Arcs: the root psi of A cos psi + B sin psi = 0 within pi/2 of the arc's middle angle `mid` (a
-    constant that only selects the root); the line: linear in its parameter. u may lie outside the
-    segment, and x1, y1 continue the segment's circle or line there. Any namespace `xp`.
+    constant that only selects the root; or (mid, cos mid, sin mid), where they are worked out already);
+    the line: linear in its parameter. u may lie outside the segment, and x1, y1 continue the segment's
+    circle or line there. Any namespace `xp`.
     """
     vx, vy = velocity_s1(kin, xp)
     if seg == 1:
@@ -78,7 +79,7 @@ def segment_contact(seg: int, t, kin, mid, xp=np, point: bool = True):
         return (t.l1 + s, t.B[0] + s * sg, t.B[1] - s * cg) if point else (t.l1 + s, None, None)
     centre = t.O_a if seg == 0 else t.O_f
     A, B = centre_velocity(seg, t, kin, xp, (vx, vy))
-    cm, sm = xp.cos(mid), xp.sin(mid)
+    mid, cm, sm = mid if isinstance(mid, tuple) else (mid, xp.cos(mid), xp.sin(mid))
     P = A * cm + B * sm
     Q = B * cm - A * sm
     psi = mid + xp.arctan2(-P * xp.sign(Q), xp.abs(Q))
