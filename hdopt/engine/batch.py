@@ -73,6 +73,8 @@ FITTED_KEYS = {name: short for short, name in SUMMARY_METRICS.items()}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
 GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
 SAMPLED_BLOCK = 1024       # rows of the sampled gap per block: 1024 x n_gap_flank samples
+SAMPLED_SCREEN = 256       # rows from which the sampled gap screens out the poses not engaged (its fixed cost
+                           # is some 100 vectorised calls; a row not worked out saves n_gap_flank samples)
 CHUNK = 1000               # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
 
 KNOT_TURN = 5              # knot kinds: 0 a grid pose (a run's end: the pose range's), 1-4 END_KINDS + 1, 5 a turn
@@ -985,9 +987,10 @@ class Batch:
         """gap_R (mm) of design rd[i] at pose phi1[i] against its conjugate CS, from the flank samples
         (`gap.gap_candidates`; NaN: not engaged), in blocks of rows. The samples lie on the flank, within
         its radial span (`gap.fitted_overlap`, closed form): the poses where that misses the CS's span by
-        more than rounding are not engaged, and their samples are not worked out."""
+        more than rounding are not engaged, and their samples are not worked out (from SAMPLED_SCREEN rows)."""
         phi1 = np.asarray(phi1, dtype=float)
-        near = np.nonzero(fitted_overlap(self.tooth(rd), self.kin(phi1, rd), self.s_lo[rd], self.s_hi[rd]) >= -1e-9)[0]
+        near = (np.nonzero(fitted_overlap(self.tooth(rd), self.kin(phi1, rd), self.s_lo[rd], self.s_hi[rd]) >= -1e-9)[0]
+                if len(rd) >= SAMPLED_SCREEN else np.arange(len(rd)))
         out = np.full(len(rd), np.nan)
         for b0 in range(0, len(near), SAMPLED_BLOCK):
             at = near[b0:b0 + SAMPLED_BLOCK]
