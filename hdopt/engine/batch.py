@@ -36,12 +36,14 @@ from ..model.contact import (
     segment_contact,
 )
 from ..model.gap import (
+    TOOTH_CONSTANTS,
     active_candidate,
     fitted_gap,
     fitted_overlap,
     gap_candidates,
     sampled_gap,
     sampled_overlap,
+    tooth_constants,
 )
 from ..model.profile import SEGMENT_FIELDS, FlexsplineTooth, by_segment, flank_rules, segment_point
 from ..model.spline import (
@@ -240,6 +242,7 @@ class Batch:
         arr = {f: np.array([getattr(t, f) for t in teeth]) for f in TOOTH_FIELDS}
         for f in ("O_a", "O_f", "B"):
             arr[f] = tuple(np.array([getattr(t, f)[i] for t in teeth]) for i in (0, 1))
+        arr.update(tooth_constants(SimpleNamespace(**arr)))      # for the exact gap, once a design
         self.T = arr
         self.mid = {0: 0.5 * (arr["gamma"] + arr["psi_a"]), 2: 0.5 * (arr["gamma"] + arr["psi_d"])}
         self.mid_cs = {k: np.stack([v, np.cos(v), np.sin(v)]) for k, v in self.mid.items()}   # for the root finders
@@ -297,8 +300,8 @@ class Batch:
         """The tooth fields of the designs gid (any shape), as the model's formula functions read them
         (fields: only those)."""
         T = self.T
-        want = TOOTH_FIELDS + ("O_a", "O_f", "B") if fields is None else fields
-        return SimpleNamespace(**{f: (T[f][0][gid], T[f][1][gid]) if isinstance(T[f], tuple) else T[f][gid]
+        want = TOOTH_FIELDS + ("O_a", "O_f", "B") + TOOTH_CONSTANTS if fields is None else fields
+        return SimpleNamespace(**{f: (T[f][0][gid], T[f][1][gid]) if isinstance(T[f], tuple) else T[f][..., gid]
                                   for f in want})
 
     def contact_u(self, seg, gid, kin, point: bool = True):
@@ -319,7 +322,7 @@ class Batch:
         terms = np.stack([u - lo, hi - u, r - self.band_lo[gid], self.band_hi[gid] - r])
         if not turn:
             return u, terms
-        return u, terms, (None if seg == 1 else np.arctan2(*centre_velocity(seg, self.tooth(gid), kin)[::-1]))
+        return u, terms, (None if seg == 1 else np.arctan2(*centre_velocity(seg, self.tooth(gid, ("O_a", "O_f")), kin)[::-1]))
 
     def on_segment(self, seg, gid, u):
         lo_b, hi_b = self.bounds[seg][0][gid], self.bounds[seg][1][gid]

@@ -123,13 +123,37 @@ EXTREME_ROWS = np.array([12, 13, 32, 33, 56, 57, 58, 59, 60])   # nearest, farth
 
 
 def _rows(t, n):
-    """The tooth fields the exact gap reads, one row per pose (n,)."""
+    """The tooth fields the exact gap reads, one row per pose (n,), with its `tooth_constants` (t's own
+    where it has them: a batch works them out once a design)."""
     def b(v):
         v = np.asarray(v, dtype=float)
         return v if v.shape == (n,) else np.broadcast_to(v, (n,))
+
+    def b4(v):                                         # the ends: (4,) for one tooth, (4, n) a row each
+        v = np.asarray(v, dtype=float)
+        return v if v.shape == (4, n) else np.broadcast_to(v.reshape(4, -1), (4, n))
     ns = {f: b(getattr(t, f)) for f in ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")}
     ns.update({f: tuple(b(c) for c in getattr(t, f)) for f in ("O_a", "O_f", "B")})
+    const = ({f: getattr(t, f) for f in TOOTH_CONSTANTS} if hasattr(t, TOOTH_CONSTANTS[0])
+             else tooth_constants(t))
+    ns.update({f: (b4(v) if f.startswith("ends") else b(v)) for f, v in const.items()})
     return SimpleNamespace(**ns)
+
+
+TOOTH_CONSTANTS = ("sin_gamma", "cos_gamma", "sin_psi_a", "cos_psi_a", "sin_psi_d", "cos_psi_d", "ends_x", "ends_y")
+
+
+def tooth_constants(t) -> dict:
+    """What the exact gap reads of a tooth beside its fields, the same at every pose: the sines and
+    cosines of gamma, psi_a, psi_d, and the flank segments' ends A, B, C, D in S1 (ends_x, ends_y: (4, ...)).
+    t's fields may be arrays (a tooth an element)."""
+    ends_r = np.stack([t.rho_a, t.rho_a, -t.rho_f, -t.rho_f])
+    ends_psi = np.stack([t.psi_a, t.gamma, t.gamma, t.psi_d])
+    ends_cx = np.stack([t.O_a[0], t.O_a[0], t.O_f[0], t.O_f[0]])
+    ends_cy = np.stack([t.O_a[1], t.O_a[1], t.O_f[1], t.O_f[1]])
+    return {"sin_gamma": np.sin(t.gamma), "cos_gamma": np.cos(t.gamma), "sin_psi_a": np.sin(t.psi_a),
+            "cos_psi_a": np.cos(t.psi_a), "sin_psi_d": np.sin(t.psi_d), "cos_psi_d": np.cos(t.psi_d),
+            "ends_x": ends_cx + ends_r * np.cos(ends_psi), "ends_y": ends_cy + ends_r * np.sin(ends_psi)}
 
 
 def _o2_in_s1(kin):
@@ -140,17 +164,17 @@ def _o2_in_s1(kin):
     return cb, sb, -(cb * tx - sb * ty), -(sb * tx + cb * ty)
 
 
-def _on_arc(dx, dy, sg, cg, psi_end):
+def _on_arc(dx, dy, sg, cg, s_end, c_end):
     """Whether the direction (dx, dy) ~ (cos psi, sin psi) lies within the arc's range psi in [gamma, psi_end]
-    (shorter than pi)."""
-    return (cg * dy - sg * dx >= 0.0) & (dx * np.sin(psi_end) - dy * np.cos(psi_end) >= 0.0)
+    (shorter than pi; sg, cg, s_end, c_end: the sines and cosines of gamma and psi_end)."""
+    return (cg * dy - sg * dx >= 0.0) & (dx * s_end - dy * c_end >= 0.0)
 
 
 def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
     """Candidate points of the exact gap, relative to O2 in S1: (px, py, valid, seg, kind), each (m, n)
     but seg and kind (m,); kind indexes EXACT_KINDS (1, 2: where the flank crosses an end of the span).
     The candidates of a kind are worked out together, a row of the (m, n) arrays each."""
-    sg, cg = np.sin(t.gamma), np.cos(t.gamma)
+    sg, cg = t.sin_gamma, t.cos_gamma
     kc = np.stack([c[0] for c in circles])                 # (2, n): the CS arcs' centre distances, radii
     rc = np.stack([c[1] for c in circles])
     blocks = []
@@ -174,12 +198,7 @@ def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
     s_all = np.concatenate([s_t, -b + q, -b - q, -b[None]])
     blocks.append((wx + s_all * sg, wy - s_all * cg, (s_all >= 0.0) & (s_all <= t.l2 - t.l1)))
     # the ends of the segments: A, B, C, D
-    ends_r = np.stack([t.rho_a, t.rho_a, -t.rho_f, -t.rho_f])
-    ends_psi = np.stack([t.psi_a, t.gamma, t.gamma, t.psi_d])
-    ends_cx = np.stack([t.O_a[0], t.O_a[0], t.O_f[0], t.O_f[0]])
-    ends_cy = np.stack([t.O_a[1], t.O_a[1], t.O_f[1], t.O_f[1]])
-    blocks.append((ends_cx + ends_r * np.cos(ends_psi) - o2x, ends_cy + ends_r * np.sin(ends_psi) - o2y,
-                   np.ones(ends_r.shape, dtype=bool)))
+    blocks.append((t.ends_x - o2x, t.ends_y - o2y, np.ones(t.ends_x.shape, dtype=bool)))
     px = np.concatenate([bk[0] for bk in blocks])
     py = np.concatenate([bk[1] for bk in blocks])
     valid = np.concatenate([bk[2] for bk in blocks])
@@ -192,7 +211,8 @@ def _arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi):
     (m, n), in the order of ARC_KINDS. Each is K + lam e(theta_K -+ a) (K: the centre, from O2; e(theta): the unit vector
     at theta, clockwise from +y), or, for a tangency to a CS arc, on the line of the two centres."""
     cx, cy = (t.O_a if seg == 0 else t.O_f)
-    rho, sgn, psi_end = (t.rho_a, 1.0, t.psi_a) if seg == 0 else (t.rho_f, -1.0, t.psi_d)
+    rho, sgn, s_end, c_end = ((t.rho_a, 1.0, t.sin_psi_a, t.cos_psi_a) if seg == 0 else
+                              (t.rho_f, -1.0, t.sin_psi_d, t.cos_psi_d))
     kx, ky = cx - o2x, cy - o2y
     kn = np.hypot(kx, ky)
     ux, uy = kx / kn, ky / kn                              # e(theta_K)
@@ -217,7 +237,7 @@ def _arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi):
         px_b = (kx + lam * (ux * c - uy * s)).reshape(12, -1)
         py_b = (ky + lam * (uy * c + ux * s)).reshape(12, -1)
     px, py = np.concatenate([px_a, px_b]), np.concatenate([py_a, py_b])
-    return px, py, _on_arc(sgn * (px - kx), sgn * (py - ky), sg, cg, psi_end)
+    return px, py, _on_arc(sgn * (px - kx), sgn * (py - ky), sg, cg, s_end, c_end)
 
 
 def _u_of(t, seg, px, py):
@@ -227,7 +247,7 @@ def _u_of(t, seg, px, py):
     two_pi = 2.0 * math.pi
     u0 = t.rho_a * (t.psi_a - (t.gamma + (psi_a - t.gamma) % two_pi))
     u2 = t.l2 + t.rho_f * ((psi_f - t.gamma + math.pi) % two_pi - math.pi)
-    u1 = t.l1 + (px - t.B[0]) * np.sin(t.gamma) - (py - t.B[1]) * np.cos(t.gamma)
+    u1 = t.l1 + (px - t.B[0]) * t.sin_gamma - (py - t.B[1]) * t.cos_gamma
     u = np.where(seg == 0, u0, np.where(seg == 1, u1, u2))
     return np.clip(u, 0.0, t.l3)
 
@@ -258,7 +278,7 @@ def fitted_gap(t, kin, K, rt, lo, hi, keys=None):
            for k in keys if k not in ("engaged", "overlap")}
     out.update(engaged=np.zeros(n, dtype=bool), overlap=ov.copy())
     if len(work):
-        sub = _fitted_gap(SimpleNamespace(**{f: (tuple(c[work] for c in v) if isinstance(v, tuple) else v[work])
+        sub = _fitted_gap(SimpleNamespace(**{f: (tuple(c[work] for c in v) if isinstance(v, tuple) else v[..., work])
                                              for f, v in vars(t).items()}),
                           type(kin)(*(None if f is None else np.asarray(f)[work] for f in kin)),
                           K[work], rt[work], lo[work], hi[work], tuple(v[work] for v in o2), keys)
@@ -322,17 +342,17 @@ def fitted_overlap(t, kin, lo, hi, o2=None):
     line's foot), for the end-of-engagement roots. o2: the poses' `_o2_in_s1`, where worked out already."""
     t = _rows(t, np.asarray(kin.beta).shape[0])
     _, _, o2x, o2y = _o2_in_s1(kin) if o2 is None else o2
-    sg, cg = np.sin(t.gamma), np.cos(t.gamma)
+    sg, cg = t.sin_gamma, t.cos_gamma
     r2 = []
-    for cx, cy, rho, sgn, psi_end in ((t.O_a[0], t.O_a[1], t.rho_a, 1.0, t.psi_a),
-                                      (t.O_f[0], t.O_f[1], t.rho_f, -1.0, t.psi_d)):
+    for cx, cy, rho, sgn, s_end, c_end in ((t.O_a[0], t.O_a[1], t.rho_a, 1.0, t.sin_psi_a, t.cos_psi_a),
+                                           (t.O_f[0], t.O_f[1], t.rho_f, -1.0, t.sin_psi_d, t.cos_psi_d)):
         kx, ky = cx - o2x, cy - o2y
         kn = np.hypot(kx, ky)
         for s in (1.0, -1.0):                          # along the line through O2 and the centre
-            on = _on_arc(sgn * s * kx / kn, sgn * s * ky / kn, sg, cg, psi_end)
+            on = _on_arc(sgn * s * kx / kn, sgn * s * ky / kn, sg, cg, s_end, c_end)
             r2.append(np.where(on, (kn + sgn * s * rho) ** 2, np.nan))
-        for psi in (psi_end, t.gamma):                 # the arc's ends
-            px, py = kx + sgn * rho * np.cos(psi), ky + sgn * rho * np.sin(psi)
+        for s_psi, c_psi in ((s_end, c_end), (sg, cg)):   # the arc's ends
+            px, py = kx + sgn * rho * c_psi, ky + sgn * rho * s_psi
             r2.append(px * px + py * py)
     wx, wy = t.B[0] - o2x, t.B[1] - o2y
     s_foot = -(wx * sg - wy * cg)
@@ -361,8 +381,8 @@ def _gap_slope(t, kin, cb, sb, px, py, o2x, o2y, seg, kind, Kf, rt):
     cx = np.where(seg == 0, t.O_a[0], t.O_f[0])
     cy = np.where(seg == 0, t.O_a[1], t.O_f[1])
     rho = np.where(seg == 0, t.rho_a, -t.rho_f)
-    ux = np.where(seg == 1, np.sin(t.gamma), (ay - cy) / rho)
-    uy = np.where(seg == 1, -np.cos(t.gamma), -(ax - cx) / rho)
+    ux = np.where(seg == 1, t.sin_gamma, (ay - cy) / rho)
+    uy = np.where(seg == 1, -t.cos_gamma, -(ax - cx) / rho)
     tx2, ty2 = cb * ux + sb * uy, -sb * ux + cb * uy
     R_u = (x2 * tx2 + y2 * ty2) / R
     th_u = (y2 * tx2 - x2 * ty2) / R2
