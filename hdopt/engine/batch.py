@@ -52,7 +52,7 @@ from ..model.spline import (
     conjugate_profiles,
     fitted_flanks,
     given_flanks,
-    with_deviations,
+    many_with_deviations,
 )
 from ..model.wave import Kinematics, build_wave, to_s2
 from ..numerics.circles import fit_circles
@@ -818,8 +818,19 @@ class Batch:
             if isinstance(f, InvalidDesign):
                 self.fitted_error[d] = f
             else:
-                fitted[d] = with_deviations(f, cs[d]) if self.full else f
-        return fitted
+                fitted[d] = f
+        return self.deviations(fitted, cs)
+
+    def deviations(self, flanks, cs) -> list:
+        """The double-arc flanks with, in full mode, their deviations from the designs' conjugate CS (all at
+        once: `spline.many_with_deviations`)."""
+        if not self.full:
+            return flanks
+        dd = [d for d, f in enumerate(flanks) if f is not None]
+        out = list(flanks)
+        for d, f in zip(dd, many_with_deviations([flanks[d] for d in dd], [cs[d] for d in dd])):
+            out[d] = f
+        return out
 
     def given(self, cs) -> list:
         """The given CS of every design (MODEL.md §10: `Design.given_cs`, offset by its cs_offset), None where
@@ -836,8 +847,8 @@ class Batch:
             if isinstance(f, InvalidDesign):
                 self.given_error[d] = f
             else:
-                out[d] = with_deviations(f, cs[d]) if self.full else f
-        return out
+                out[d] = f
+        return self.deviations(out, cs)
 
     def basin(self, c):
         """(nd, 2): phi1 of each design's first and last primary contact (NaN: none)."""

@@ -270,21 +270,35 @@ class FittedCS:
         return flank_polyline(self.circles, self.xi, n_arc)
 
     def distance(self, x, y, signed: bool = False):
-        """Distance of S2 points to the fitted flank (arcs, tangent segment); signed: + into the CS material."""
-        P = np.c_[x, y]
-        xi0, xi_top, xi_bot = self.xi
-        d_cc = _dist_to_arc(P, self.concave_centre, self.concave_radius, +1.0, xi0, xi_top)
-        d_cv = _dist_to_arc(P, self.convex_centre, self.convex_radius, -1.0, xi0, xi_bot)
-        (ax, ay), (bx, by) = self.tangent_points
-        ab = np.array([bx - ax, by - ay])
-        t = np.clip(((P - (ax, ay)) @ ab) / (ab @ ab), 0.0, 1.0)
-        d_ln = np.hypot(*(P - (ax, ay) - t[:, None] * ab).T)
-        d = np.minimum(np.minimum(d_cc, d_cv), d_ln)
-        if not signed:
-            return d
-        th_p = np.arctan2(x, y)
-        side = np.sign(th_p - self.table.theta_at(np.hypot(x, y)))
-        return side * d
+        """Distance of S2 points to the fitted flank (arcs, tangent segment); signed: + into the CS material
+        (`flank_distances` on one flank)."""
+        x = np.asarray(x, dtype=float)
+        return flank_distances([self], x, y, np.zeros(x.shape, dtype=int), signed)
+
+
+def flank_distances(flanks: list, x, y, owner, signed: bool = False):
+    """Distance of the S2 points (x, y) each to its double-arc flank flanks[owner[i]] (`FittedCS`: the two
+    arcs and the tangent segment between them), all at once; signed: + into the CS material."""
+    x, y, owner = np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(owner, dtype=int)
+
+    def per_point(get):
+        return np.array([get(f) for f in flanks], dtype=float)[owner]
+
+    xi0, xi_top, xi_bot = (per_point(lambda f, i=i: f.xi[i]) for i in range(3))
+    d_cc = _dist_to_arc(x, y, per_point(lambda f: f.concave_centre[0]), per_point(lambda f: f.concave_centre[1]),
+                        per_point(lambda f: f.concave_radius), +1.0, xi0, xi_top)
+    d_cv = _dist_to_arc(x, y, per_point(lambda f: f.convex_centre[0]), per_point(lambda f: f.convex_centre[1]),
+                        per_point(lambda f: f.convex_radius), -1.0, xi0, xi_bot)
+    ax, ay, bx, by = (per_point(lambda f, i=i: np.ravel(f.tangent_points)[i]) for i in range(4))
+    abx, aby = bx - ax, by - ay
+    t = np.clip(((x - ax) * abx + (y - ay) * aby) / (abx * abx + aby * aby), 0.0, 1.0)
+    d_ln = np.hypot(x - ax - t * abx, y - ay - t * aby)
+    d = np.minimum(np.minimum(d_cc, d_cv), d_ln)
+    if not signed:
+        return d
+    K = np.array([f.table.constants for f in flanks], dtype=float)[owner]
+    rt = np.array([f.table.r_tangent for f in flanks], dtype=float)[owner]
+    return np.sign(np.arctan2(x, y) - pieces_theta(K, rt, np.hypot(x, y))) * d
 
 
 def flank_polyline(c, xi, n_arc: int = 400):
@@ -299,17 +313,16 @@ def flank_polyline(c, xi, n_arc: int = 400):
             np.concatenate([K1y + R1 * np.sin(a), K2y - R2 * np.sin(b)], axis=-1))
 
 
-def _dist_to_arc(P, centre, radius, sign, xi_a, xi_b):
-    """Distance to the arc centre + sign*radius*e(xi), xi between xi_a and xi_b."""
-    lo, hi = min(xi_a, xi_b), max(xi_a, xi_b)
-    v = (P - centre) * sign
-    ang = np.arctan2(v[:, 1], v[:, 0])
-    ang = lo + np.mod(ang - lo, 2 * np.pi)
-    on = ang <= hi
-    d_on = np.abs(np.hypot(v[:, 0], v[:, 1]) - radius)
-    ends = [np.asarray(centre) + sign * radius * np.array([math.cos(a), math.sin(a)]) for a in (lo, hi)]
-    d_end = np.minimum(np.hypot(*(P - ends[0]).T), np.hypot(*(P - ends[1]).T))
-    return np.where(on, d_on, d_end)
+def _dist_to_arc(x, y, cx, cy, radius, sign, xi_a, xi_b):
+    """Distance of the points (x, y) to the arcs centre + sign*radius*e(xi), xi between xi_a and xi_b (each
+    a point's own)."""
+    lo, hi = np.minimum(xi_a, xi_b), np.maximum(xi_a, xi_b)
+    vx, vy = (x - cx) * sign, (y - cy) * sign
+    ang = lo + np.mod(np.arctan2(vy, vx) - lo, 2 * np.pi)
+    d_on = np.abs(np.hypot(vx, vy) - radius)
+    d_end = np.minimum(*(np.hypot(x - (cx + sign * radius * np.cos(a)), y - (cy + sign * radius * np.sin(a)))
+                         for a in (lo, hi)))
+    return np.where(ang <= hi, d_on, d_end)
 
 
 def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> FittedCS:
@@ -353,10 +366,25 @@ def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R
 
 
 def with_deviations(f: FittedCS, cs: ConjugateCS) -> FittedCS:
-    """f with its deviations from the conjugate CS cs (signed: + into the CS material)."""
-    dev = f.distance(cs.x2, cs.y2, signed=True)
-    return replace(f, max_dev=float(np.abs(dev).max()), rms_dev=float(np.sqrt(np.mean(dev ** 2))),
-                   max_dev_signed=(float(dev.min()), float(dev.max())))
+    """f with its deviations from the conjugate CS cs (signed: + into the CS material): `many_with_deviations`
+    on one."""
+    return many_with_deviations([f], [cs])[0]
+
+
+def many_with_deviations(flanks: list, profiles: list) -> list:
+    """Each flank (`FittedCS`) with its deviations from its conjugate CS (signed: + into the CS material): the
+    largest, the rms and the signed extremes, the points of every profile at once (`flank_distances`)."""
+    if not flanks:
+        return []
+    n = np.array([len(c.x2) for c in profiles])
+    owner = np.repeat(np.arange(len(flanks)), n)
+    dev = flank_distances(flanks, np.concatenate([c.x2 for c in profiles]), np.concatenate([c.y2 for c in profiles]),
+                          owner, signed=True)
+    at = np.cumsum(n) - n
+    lo, hi = np.minimum.reduceat(dev, at), np.maximum.reduceat(dev, at)
+    rms = np.sqrt(np.bincount(owner, dev * dev, minlength=len(flanks)) / n)
+    return [replace(f, max_dev=float(max(-a, b)), rms_dev=float(r), max_dev_signed=(float(a), float(b)))
+            for f, a, b, r in zip(flanks, lo.tolist(), hi.tolist(), rms.tolist())]
 
 
 def fitted_flanks(circles, band, n_fit, offset, name: str = "fitted", n_arc: int = 400) -> list:

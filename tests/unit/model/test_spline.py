@@ -136,3 +136,44 @@ def test_the_conjugate_profiles_of_many_designs_are_those_of_each():
         for f in ("x2", "y2", "u", "phi", "segment", "joined"):
             assert np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True), f
         assert np.array_equal(a.table.R, b.table.R) and np.array_equal(a.table.theta, b.table.theta)
+
+
+def _dense_distance(f, x, y, n=4001):
+    """Brute force: the distance of each point to a dense polyline of the double-arc flank f (its arcs, n
+    points each, and the tangent segment between them): the segments' sagitta is below 3e-8 mm."""
+    px, py = f.polyline(n_arc=n)
+    (ax, ay), (bx, by) = f.tangent_points
+    k = len(px) // 2
+    px, py = np.r_[px[:k], ax, bx, px[k:]], np.r_[py[:k], ay, by, py[k:]]
+    sx, sy, dx, dy = px[:-1], py[:-1], np.diff(px), np.diff(py)
+    out = np.empty(len(x))
+    for i, (xi, yi) in enumerate(zip(x, y)):
+        t = np.clip(((xi - sx) * dx + (yi - sy) * dy) / np.maximum(dx * dx + dy * dy, 1e-300), 0.0, 1.0)
+        out[i] = np.min(np.hypot(xi - sx - t * dx, yi - sy - t * dy))
+    return out
+
+
+def test_deviations_of_many_flanks_at_once_are_each_flanks_distances():
+    """flank_distances of the conjugate points of several designs at once (each to its own fitted flank)
+    against a brute-force distance to a dense polyline of that flank (within its chords' sagitta), and the
+    deviations' summary of each."""
+    from hdopt.model.spline import flank_distances, many_with_deviations
+
+    names = list(DESIGNS)[:3]
+    flanks = [cached_analysis(n).fitted_cs for n in names]
+    conj = [cached_analysis(n).conjugate_cs for n in names]
+    # the conjugate points, and points 5 um off them either way: every piece and both signs of the distance
+    x = np.concatenate([np.r_[c.x2, c.x2 * (1 + 2e-4), c.x2 * (1 - 2e-4)] for c in conj])
+    y = np.concatenate([np.r_[c.y2, c.y2, c.y2] for c in conj])
+    owner = np.repeat(np.arange(3), [3 * len(c.x2) for c in conj])
+    d = flank_distances(flanks, x, y, owner, signed=True)
+    brute = np.concatenate([_dense_distance(f, x[owner == i], y[owner == i]) for i, f in enumerate(flanks)])
+    assert np.max(np.abs(np.abs(d) - brute)) < 1e-7                      # mm
+    assert (d > 1e-6).any() and (d < -1e-6).any()
+    for i, (f, c) in enumerate(zip(flanks, conj)):
+        own = d[owner == i][:len(c.x2)]
+        assert np.array_equal(flank_distances([f], c.x2, c.y2, np.zeros(len(c.x2), int), signed=True), own)
+        g = many_with_deviations(flanks, conj)[i]
+        assert g.max_dev == np.abs(own).max() == f.max_dev
+        assert g.max_dev_signed == (own.min(), own.max())
+        assert g.rms_dev == pytest.approx(np.sqrt(np.mean(own ** 2)), rel=1e-14)
