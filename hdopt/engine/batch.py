@@ -47,12 +47,12 @@ from ..model.gap import (
 )
 from ..model.profile import SEGMENT_FIELDS, FlexsplineTooth, by_segment, flank_rules, segment_point
 from ..model.spline import (
-    ConjugateCS,
     check_fit_points,
     conjugate_profiles,
     fitted_flanks,
     given_flanks,
     many_with_deviations,
+    profile_distances,
 )
 from ..model.wave import Kinematics, build_wave, to_s2
 from ..numerics.circles import fit_circles
@@ -1045,6 +1045,7 @@ class Batch:
         per = {prof: (self.phi(least_gap_phi1(r["lg"]), r["dd"][:, None]),
                       self.phi(np.broadcast_to(self.sh.gap_grid, (len(r["dd"]), ng)), r["dd"][:, None]),
                       candidates_by_row(r["lg"], len(r["dd"]))) for prof, r in results.items() if r is not None}
+        dc_length, dc_dist, dc_gid = double_contacts(C, cs, tol)
         for d in range(self.nd):
             if cs[d] is None:
                 continue
@@ -1053,7 +1054,7 @@ class Batch:
                                  (KIND_NAMES[KK[P["start"][p]]], KIND_NAMES[KK[P["end"][p]]]), int(P["curve"][p]))
                            for p in order[bounds[d]:bounds[d + 1]])
             contacts = self.design_contacts(C, d)
-            double, dist = double_contact(contacts, cs[d], tol)
+            lo, hi = np.searchsorted(dc_gid, [d, d + 1])
             backlash = {}
             for prof in PROFILES:
                 i = rows.get(prof, {}).get(d)
@@ -1065,7 +1066,8 @@ class Batch:
                 backlash[prof] = backlash_result(phi_j, r["g_r"][i], r["g_l"][i], r["stats"][i], r["lg"], i, own[i],
                                                  phis[i], curve_phi[i], r["curve"][i])
             out[d] = {"tooth": self.teeth[d], "pieces": pieces, "contacts": contacts, "zones": zones["zones"][d],
-                      "double_contact_length": double, "secondary_distance": dist, "conjugate_cs": cs[d],
+                      "double_contact_length": float(dc_length[d]), "secondary_distance": dc_dist[lo:hi],
+                      "conjugate_cs": cs[d],
                       "fitted_cs": fitted[d], "fitted_error": self.fitted_error.get(d), "given_cs": given[d],
                       "given_error": self.given_error.get(d), "backlash": backlash}
         return out
@@ -1083,18 +1085,22 @@ def pair_stats(backlash, engaged) -> np.ndarray:
     return np.where((n > 0)[:, None], np.c_[top, mean, std], np.nan)
 
 
-def double_contact(c: Contacts, conj: ConjugateCS, tol: float):
-    """Arc length of flank whose secondary contact lies within tol of the conjugate CS (trapezoid in u),
-    and each secondary contact's distance (mm) to it."""
-    sec = c.branch == 2
-    dist = conj.distance(c.x2[sec], c.y2[sec]) if sec.any() else np.zeros(0)
-    us = c.u[sec]
+def double_contacts(C, cs, tol: float):
+    """The double contact of every design (MODEL.md §6): the arc length of flank whose secondary contact
+    (branch 2) lies within tol of the design's conjugate CS, trapezoid in u over neighbouring flank points
+    (no flank point without a secondary contact between them), and each secondary contact's distance (mm)
+    to it; all designs at once (`spline.profile_distances`). C: the contacts, flat in (design, u, pose)
+    order. Returns (length (nd,), dist, gid: the secondary contacts' designs, in C's order); designs
+    without a conjugate CS have none."""
+    nd = len(cs)
+    has = np.array([c is not None for c in cs] + [False])
+    g, u = C["gid"], C["u"]
+    rank = np.cumsum(np.r_[True, (g[1:] != g[:-1]) | (u[1:] != u[:-1])]) - 1    # the (design, u) pairs' order
+    sec = np.flatnonzero((C["branch"] == 2) & has[g])
+    gs, us = g[sec], u[sec]
+    dist = profile_distances([c for c in cs if c is not None], C["x2"][sec], C["y2"][sec],
+                             (np.cumsum(has[:nd]) - 1)[gs])
     close = (dist <= tol).astype(float)
-    if len(us) < 2:
-        return 0.0, dist
-    # neighbouring secondary points are one stretch when no flank point without one lies between them
-    all_u = np.unique(c.u)
-    pos = np.searchsorted(all_u, us)
-    adjacent = np.diff(pos) == 1
-    length = float(np.sum(np.diff(us) * 0.5 * (close[:-1] + close[1:]) * adjacent))
-    return length, dist
+    pair = (gs[1:] == gs[:-1]) & (np.diff(rank[sec]) == 1)
+    length = np.bincount(gs[:-1], np.diff(us) * 0.5 * (close[:-1] + close[1:]) * pair, minlength=nd)[:nd]
+    return length, dist, gs

@@ -9,7 +9,6 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import InvalidDesign
 from ..numerics.circles import fit_circle
@@ -167,15 +166,51 @@ class ConjugateCS:
                                   c.phi[m], c.segment[m], same)[0]
 
     def distance(self, x, y):
-        """Unsigned distance of S2 points to the curve (its pieces as polylines, isolated points as points)."""
-        P = np.c_[x, y]
-        V = np.c_[self.x2, self.y2]
-        cuts = np.nonzero(~self.joined)[0] + 1
-        best = np.full(len(P), np.inf)
-        for piece in np.split(np.arange(len(V)), cuts):
-            if len(piece):
-                best = np.minimum(best, _dist_to_polyline(P, V[piece]))
-        return best
+        """Unsigned distance of S2 points to the curve (its pieces as polylines, isolated points as points):
+        `profile_distances` on one."""
+        x = np.asarray(x, dtype=float)
+        return profile_distances([self], x, y, np.zeros(x.shape, dtype=int))
+
+
+def profile_distances(profiles: list, x, y, owner):
+    """Unsigned distance of the S2 points (x, y) each to its conjugate CS profiles[owner[i]], all at once: to
+    each of its pieces, the distance to the two segments at the piece's vertex nearest the point (an
+    isolated point: to it), and the least of those."""
+    x, y, owner = np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(owner, dtype=int)
+    if x.size == 0:
+        return np.zeros(0)
+    nv = np.array([len(p.x2) for p in profiles])
+    vstart = np.cumsum(nv) - nv
+    vx, vy = np.concatenate([p.x2 for p in profiles]), np.concatenate([p.y2 for p in profiles])
+    # each vertex's piece (numbered over every profile), and each piece's first vertex and length
+    breaks = np.concatenate([np.r_[True, ~np.asarray(p.joined, dtype=bool)[:len(p.x2) - 1]] for p in profiles])
+    piece = np.cumsum(breaks) - 1
+    p_start = np.flatnonzero(breaks)
+    p_len = np.diff(np.r_[p_start, len(vx)])
+    # every (point, vertex of its profile) pair, and the nearest vertex of each (point, piece)
+    cnt = nv[owner]
+    pp = np.repeat(np.arange(len(x)), cnt)
+    vv = np.repeat(vstart[owner], cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    dx, dy = x[pp] - vx[vv], y[pp] - vy[vv]
+    d2 = dx * dx + dy * dy
+    gp = piece[vv]
+    run0 = np.flatnonzero(np.r_[True, (pp[1:] != pp[:-1]) | (gp[1:] != gp[:-1])])
+    run = np.repeat(np.arange(len(run0)), np.diff(np.r_[run0, len(pp)]))
+    at_min = np.flatnonzero(d2 == np.minimum.reduceat(d2, run0)[run])
+    nearest = vv[at_min[np.r_[True, run[at_min][1:] != run[at_min][:-1]]]]
+    rp, rg = pp[run0], gp[run0]
+    px, py, s, n = x[rp], y[rp], p_start[rg], p_len[rg]
+    best = np.hypot(px - vx[s], py - vy[s])                 # an isolated point
+    two = n > 1
+    dist = np.full(len(rp), np.inf)
+    for off in (-1, 0):
+        i0 = np.clip(nearest - s + off, 0, np.maximum(n - 2, 0)) + s
+        i1 = np.minimum(i0 + 1, s + n - 1)
+        ax, ay, abx, aby = vx[i0], vy[i0], vx[i1] - vx[i0], vy[i1] - vy[i0]
+        t = np.clip(((px - ax) * abx + (py - ay) * aby) / np.maximum(abx * abx + aby * aby, 1e-300), 0, 1)
+        dist = np.minimum(dist, np.hypot(px - ax - t * abx, py - ay - t * aby))
+    best = np.where(two, dist, best)
+    return np.minimum.reduceat(best, np.flatnonzero(np.r_[True, rp[1:] != rp[:-1]]))
 
 
 def conjugate_profiles(g, nd: int, u, k, x2, y2, phi, seg, same) -> list[ConjugateCS]:
@@ -228,19 +263,6 @@ def _upper_envelope(R, th, joined):
         env[inside] = np.maximum(env[inside], th[i] + w * (th[i + 1] - th[i]))
     # an isolated point, or a piece's end, hides what lies behind it at the same radius only
     return env
-
-
-def _dist_to_polyline(P, V):
-    if len(V) == 1:
-        return np.hypot(*(P - V[0]).T)
-    _, idx = cKDTree(V).query(P)
-    best = np.full(len(P), np.inf)
-    for off in (-1, 0):
-        i0 = np.clip(idx + off, 0, len(V) - 2)
-        a, ab = V[i0], V[i0 + 1] - V[i0]
-        t = np.clip(np.einsum("ij,ij->i", P - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
-        best = np.minimum(best, np.hypot(*(P - a - t[:, None] * ab).T))
-    return best
 
 
 # ----------------------------------------------------------------------------------- fitted profile

@@ -177,3 +177,49 @@ def test_deviations_of_many_flanks_at_once_are_each_flanks_distances():
         assert g.max_dev == np.abs(own).max() == f.max_dev
         assert g.max_dev_signed == (own.min(), own.max())
         assert g.rms_dev == pytest.approx(np.sqrt(np.mean(own ** 2)), rel=1e-14)
+
+
+def _polyline_distance(conj, x, y):
+    """Brute force: the distance of each point to every segment of every piece of the conjugate profile (and
+    to its isolated points)."""
+    cut = np.flatnonzero(~conj.joined) + 1
+    out = np.full(len(x), np.inf)
+    for piece in np.split(np.arange(len(conj.x2)), cut):
+        vx, vy = conj.x2[piece], conj.y2[piece]
+        if len(piece) == 1:
+            out = np.minimum(out, np.hypot(x - vx[0], y - vy[0]))
+            continue
+        sx, sy, dx, dy = vx[:-1, None], vy[:-1, None], np.diff(vx)[:, None], np.diff(vy)[:, None]
+        t = np.clip(((x - sx) * dx + (y - sy) * dy) / (dx * dx + dy * dy), 0.0, 1.0)
+        out = np.minimum(out, np.hypot(x - sx - t * dx, y - sy - t * dy).min(axis=0))
+    return out
+
+
+def test_distances_to_many_conjugate_profiles_at_once_are_each_profiles():
+    """profile_distances of the secondary contacts of several designs (each to its own conjugate CS, in
+    pieces) and of points beside the profiles: the brute-force distance to every segment of the pieces."""
+    from hdopt.model.spline import profile_distances
+
+    import dataclasses
+
+    names = [n for n in DESIGNS if (cached_analysis(n).contacts.branch == 2).any()][:3]
+    conj = [cached_analysis(n).conjugate_cs for n in names]
+    # the first in pieces: cut after points 10 and 20, and after 21 (point 21 alone)
+    joined = conj[0].joined.copy()
+    joined[[10, 20, 21]] = False
+    conj[0] = dataclasses.replace(conj[0], joined=joined)
+    xs, ys, owner = [], [], []
+    for i, n in enumerate(names):
+        c, a = conj[i], cached_analysis(n).contacts
+        sec = a.branch == 2
+        mid_x, mid_y = 0.5 * (c.x2[:-1] + c.x2[1:]), 0.5 * (c.y2[:-1] + c.y2[1:])
+        xs += [a.x2[sec], mid_x + 3e-3, c.x2 - 2e-3]
+        ys += [a.y2[sec], mid_y, c.y2 + 1e-3]
+        owner.append(np.full(sum(len(v) for v in xs[-3:]), i))
+    x, y, owner = np.concatenate(xs), np.concatenate(ys), np.concatenate(owner)
+    d = profile_distances(conj, x, y, owner)
+    brute = np.concatenate([_polyline_distance(c, x[owner == i], y[owner == i]) for i, c in enumerate(conj)])
+    assert len(names) >= 2 and (~np.concatenate([c.joined for c in conj])).any()     # profiles in pieces
+    assert np.max(np.abs(d - brute)) < 1e-12
+    for i, c in enumerate(conj):                                     # one profile: the same numbers
+        assert np.array_equal(c.distance(x[owner == i], y[owner == i]), d[owner == i])
