@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..errors import InvalidDesign
 from ..numerics.circles import fit_circle
@@ -175,33 +176,28 @@ class ConjugateCS:
 def profile_distances(profiles: list, x, y, owner):
     """Unsigned distance of the S2 points (x, y) each to its conjugate CS profiles[owner[i]], all at once: to
     each of its pieces, the distance to the two segments at the piece's vertex nearest the point (an
-    isolated point: to it), and the least of those."""
+    isolated point: to it), and the least of those. The nearest vertices come from one k-d tree of every
+    piece, each piece lifted PIECE_LIFT mm apart from the others in a third coordinate (0 within a piece:
+    the distances within a piece are the plane's)."""
     x, y, owner = np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(owner, dtype=int)
     if x.size == 0:
         return np.zeros(0)
-    nv = np.array([len(p.x2) for p in profiles])
-    vstart = np.cumsum(nv) - nv
     vx, vy = np.concatenate([p.x2 for p in profiles]), np.concatenate([p.y2 for p in profiles])
-    # each vertex's piece (numbered over every profile), and each piece's first vertex and length
+    # each vertex's piece (numbered over every profile), each piece's first vertex and length, and each
+    # profile's first piece and number of pieces
     breaks = np.concatenate([np.r_[True, ~np.asarray(p.joined, dtype=bool)[:len(p.x2) - 1]] for p in profiles])
     piece = np.cumsum(breaks) - 1
     p_start = np.flatnonzero(breaks)
     p_len = np.diff(np.r_[p_start, len(vx)])
-    # every (point, vertex of its profile) pair, and the nearest vertex of each (point, piece)
-    cnt = nv[owner]
-    pp = np.repeat(np.arange(len(x)), cnt)
-    vv = np.repeat(vstart[owner], cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    dx, dy = x[pp] - vx[vv], y[pp] - vy[vv]
-    d2 = dx * dx + dy * dy
-    gp = piece[vv]
-    run0 = np.flatnonzero(np.r_[True, (pp[1:] != pp[:-1]) | (gp[1:] != gp[:-1])])
-    run = np.repeat(np.arange(len(run0)), np.diff(np.r_[run0, len(pp)]))
-    at_min = np.flatnonzero(d2 == np.minimum.reduceat(d2, run0)[run])
-    nearest = vv[at_min[np.r_[True, run[at_min][1:] != run[at_min][:-1]]]]
-    rp, rg = pp[run0], gp[run0]
+    n_pieces = np.array([1 + np.count_nonzero(~np.asarray(p.joined, dtype=bool)[:len(p.x2) - 1]) for p in profiles])
+    first = np.cumsum(n_pieces) - n_pieces
+    # every (point, piece of its profile) pair, and the piece's vertex nearest the point
+    cnt = n_pieces[owner]
+    rp = np.repeat(np.arange(len(x)), cnt)
+    rg = np.repeat(first[owner], cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    lift = PIECE_LIFT * piece.astype(float)
+    _, nearest = cKDTree(np.c_[vx, vy, lift]).query(np.c_[x[rp], y[rp], lift[p_start[rg]]])
     px, py, s, n = x[rp], y[rp], p_start[rg], p_len[rg]
-    best = np.hypot(px - vx[s], py - vy[s])                 # an isolated point
-    two = n > 1
     dist = np.full(len(rp), np.inf)
     for off in (-1, 0):
         i0 = np.clip(nearest - s + off, 0, np.maximum(n - 2, 0)) + s
@@ -209,8 +205,11 @@ def profile_distances(profiles: list, x, y, owner):
         ax, ay, abx, aby = vx[i0], vy[i0], vx[i1] - vx[i0], vy[i1] - vy[i0]
         t = np.clip(((px - ax) * abx + (py - ay) * aby) / np.maximum(abx * abx + aby * aby, 1e-300), 0, 1)
         dist = np.minimum(dist, np.hypot(px - ax - t * abx, py - ay - t * aby))
-    best = np.where(two, dist, best)
+    best = np.where(n > 1, dist, np.hypot(px - vx[s], py - vy[s]))      # an isolated point: to it
     return np.minimum.reduceat(best, np.flatnonzero(np.r_[True, rp[1:] != rp[:-1]]))
+
+
+PIECE_LIFT = 1e6     # mm: far beyond any distance within a drive, exact to add (the lift of one piece is one number)
 
 
 def conjugate_profiles(g, nd: int, u, k, x2, y2, phi, seg, same) -> list[ConjugateCS]:
