@@ -244,6 +244,7 @@ class Batch:
             arr[f] = tuple(np.array([getattr(t, f)[i] for t in teeth]) for i in (0, 1))
         arr.update(tooth_constants(SimpleNamespace(**arr)))      # for the exact gap, once a design
         self.T = arr
+        self._tooth_rows: dict = {}                        # `tooth_rows`, by tuple of fields
         self.mid = {0: 0.5 * (arr["gamma"] + arr["psi_a"]), 2: 0.5 * (arr["gamma"] + arr["psi_d"])}
         self.mid_cs = {k: np.stack([v, np.cos(v), np.sin(v)]) for k, v in self.mid.items()}   # for the root finders
         self.bounds = {0: (np.zeros(self.nd), arr["l1"]), 1: (arr["l1"], arr["l2"]), 2: (arr["l2"], arr["l3"])}
@@ -296,13 +297,30 @@ class Batch:
     def pair_phi1(self, rows, pose):
         """phi1 of the tooth pairs' poses (j, then -j) of designs rows at pair indices pose."""
         return self.sh.stacked("pair_phi1")[self.widx[rows], pose]
+
     def tooth(self, gid, fields=None):
         """The tooth fields of the designs gid (any shape), as the model's formula functions read them
-        (fields: only those)."""
-        T = self.T
-        want = TOOTH_FIELDS + ("O_a", "O_f", "B") + TOOTH_CONSTANTS if fields is None else fields
-        return SimpleNamespace(**{f: (T[f][0][gid], T[f][1][gid]) if isinstance(T[f], tuple) else T[f][..., gid]
-                                  for f in want})
+        (fields: only those): one gather of the fields' rows of the designs' table (`tooth_rows`)."""
+        fields = TOOTH_FIELDS + ("O_a", "O_f", "B") + TOOTH_CONSTANTS if fields is None else tuple(fields)
+        table, spans = self.tooth_rows(fields)
+        G = table[:, gid]
+        return SimpleNamespace(**{f: G[a] if n == 0 else (tuple(G[a:a + n]) if point else G[a:a + n])
+                                  for f, (a, n, point) in spans.items()})
+
+    def tooth_rows(self, fields):
+        """The designs' table of the tooth fields `fields` (a row a number: a point's two, the ends' four)
+        and each field's (first row, rows (0: a number), whether a point), made once a batch for each tuple
+        of fields."""
+        if fields not in self._tooth_rows:
+            rows, spans = [], {}
+            for f in fields:
+                v = self.T[f]
+                point = isinstance(v, tuple)
+                v = np.stack(v) if point else v
+                spans[f] = (len(rows), 0 if v.ndim == 1 else len(v), point)
+                rows.extend([v] if v.ndim == 1 else list(v))
+            self._tooth_rows[fields] = (np.array(rows, dtype=float).reshape(len(rows), self.nd), spans)
+        return self._tooth_rows[fields]
 
     def contact_u(self, seg, gid, kin, point: bool = True):
         """(u, x1, y1) of segment seg's contact at the poses of kin (`contact.segment_contact`; without point,

@@ -51,11 +51,14 @@ class NeutralCurve:
         waves); None: the curve's own."""
         phi1 = np.asarray(phi1, dtype=float)
         terms = self.phi_terms if terms is None else terms
+        K = terms.shape[-1] - 1
+        if K == 0:
+            return terms[..., 0] * phi1
         x2 = 2.0 * phi1
         t = 2.0 * np.cos(x2)
-        y1 = y2 = 0.0
-        for k in range(terms.shape[-1] - 1, 0, -1):
-            y1, y2 = terms[..., k] + t * y1 - y2, y1
+        y1, y2 = terms[..., K], None          # y_K = b_K; y_k = b_k + t y_(k+1) - y_(k+2), down to y_1
+        for k in range(K - 1, 0, -1):
+            y1, y2 = (terms[..., k] + t * y1 if y2 is None else terms[..., k] + t * y1 - y2), y1
         return terms[..., 0] * phi1 + y1 * np.sin(x2)
 
     @functools.cached_property

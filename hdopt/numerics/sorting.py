@@ -37,11 +37,16 @@ def merged_order(n_base: int, new, before):
     return order
 
 
+SMALL = 4096        # elements below which a sort of small groups is np.lexsort's own
+
+
 def lexsort_small_groups(minor, major, most: int = 8):
     """np.lexsort((minor, major)) (stable) where the groups of equal major are small: a stable sort of the
     integers major, then an odd-even transposition sort within each group (a pass per element of the
-    largest group). Groups larger than `most`: np.lexsort itself."""
+    largest group). Fewer than SMALL elements, or groups larger than `most`: np.lexsort itself."""
     minor, major = np.asarray(minor), np.asarray(major)
+    if len(major) < SMALL:                                  # a few vectorised calls more than it saves
+        return np.lexsort((minor, major))
     order = np.argsort(major, kind="stable")
     m = major[order]
     inner = np.flatnonzero(m[1:] == m[:-1])                 # order[i], order[i + 1] in one group

@@ -39,7 +39,7 @@ def test_merged_order_is_the_lexsort_of_the_concatenation():
 def test_lexsort_small_groups_is_lexsort():
     rng = np.random.default_rng(9)
     for size in (1, 2, 4, 8, 9):                                  # 9: larger than `most`, numpy's own
-        n = 6000 // size                                           # groups of 1 to `size` elements
+        n = 12000 // size                                          # groups of 1 to `size` elements
         major = rng.permutation(10 ** 6)[:n].repeat(rng.integers(1, size + 1, n))
         rng.shuffle(major)
         minor = rng.integers(0, 5, len(major)) * 0.25               # many exact ties within groups
@@ -47,3 +47,4 @@ def test_lexsort_small_groups_is_lexsort():
     minor[3] = np.nan
     assert np.array_equal(lexsort_small_groups(minor, major), np.lexsort((minor, major)))
     assert lexsort_small_groups(np.zeros(0), np.zeros(0, dtype=int)).size == 0
+    assert np.array_equal(lexsort_small_groups(minor[:100], major[:100]), np.lexsort((minor[:100], major[:100])))
