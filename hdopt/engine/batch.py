@@ -789,7 +789,7 @@ class Batch:
         None where it has fewer than two points (the design is invalid: rule no_conjugate_profile); and
         the primary contacts that make the profiles, flat (those the fit and its derivatives read)."""
         g = prim["gid"]
-        # phi(phi1) is an elliptic integral an element: worked out where an Analysis reports it (full) only
+        # phi(phi1) is a Fourier series an element: worked out where an Analysis reports it (full) only
         phi = self.phi(prim["phi1"], g) if self.full else np.full(len(g), np.nan)
         profiles = conjugate_profiles(g, self.nd, prim["u"], prim["k"], prim["x2"], prim["y2"], phi, prim["seg"],
                                       np.diff(prim["curve"]) == 0)
@@ -1111,13 +1111,13 @@ def double_contacts(C, cs, tol: float):
     order. Returns (length (nd,), dist, gid: the secondary contacts' designs, in C's order); designs
     without a conjugate CS have none."""
     nd = len(cs)
-    has = np.array([c is not None for c in cs] + [False])
+    has = np.array([c is not None for c in cs], dtype=bool)
     g, u = C["gid"], C["u"]
     rank = np.cumsum(np.r_[True, (g[1:] != g[:-1]) | (u[1:] != u[:-1])]) - 1    # the (design, u) pairs' order
     sec = np.flatnonzero((C["branch"] == 2) & has[g])
     gs, us = g[sec], u[sec]
     dist = profile_distances([c for c in cs if c is not None], C["x2"][sec], C["y2"][sec],
-                             (np.cumsum(has[:nd]) - 1)[gs])
+                             (np.cumsum(has) - 1)[gs])
     close = (dist <= tol).astype(float)
     pair = (gs[1:] == gs[:-1]) & (np.diff(rank[sec]) == 1)
     length = np.bincount(gs[:-1], np.diff(us) * 0.5 * (close[:-1] + close[1:]) * pair, minlength=nd)[:nd]
