@@ -1006,12 +1006,20 @@ class Batch:
         return to_s2(kin, self.sx1[rd], self.sy1[rd])
 
     def sampled_theta(self, r):
-        """theta_at(R, rows) of `gap.gap_candidates`: the conjugate CS of design r[rows[i]] at radii R[i]."""
+        """theta_at(R, rows) of `gap.gap_candidates`: the conjugate CS of design r[rows[i]] at radii R[i], a
+        design's rows at a time (a slice of them where they come design after design, as they do here)."""
         def theta_at(R, rows):
             th = np.empty_like(R)
-            for d in np.unique(r[rows]):
-                m = r[rows] == d
-                th[m] = self.s_tab[d].theta_at(R[m])
+            rr = r[rows]
+            if rr.size == 0:
+                return th
+            ordered = bool(np.all(rr[1:] >= rr[:-1]))
+            order = None if ordered else np.argsort(rr, kind="stable")
+            key = rr if ordered else rr[order]
+            cuts = np.r_[0, np.flatnonzero(key[1:] != key[:-1]) + 1, len(key)]
+            for a, b in zip(cuts[:-1], cuts[1:]):
+                at = slice(a, b) if ordered else order[a:b]
+                th[at] = self.s_tab[key[a]].theta_at(R[at])
             return th
         return theta_at
 
