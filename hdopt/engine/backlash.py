@@ -84,7 +84,7 @@ def backlash_result(phi_j, g_r, g_l, stats, lg: "LeastGaps", row: int, own, phis
 def least_gap_phi1(lg: "LeastGaps") -> np.ndarray:
     """(nd, 6): phi1 of each design's least gap, margin, basin (2) and walls (2), the poses `backlash_result`
     reports in phi (NaN: none)."""
-    return np.c_[lg.least_phi1, lg.margin_phi1, lg.basin, lg.walls]
+    return np.column_stack((lg.least_phi1, lg.margin_phi1, lg.basin, lg.walls))
 
 
 def candidates_by_row(lg: "LeastGaps", nd: int) -> list:
@@ -146,9 +146,9 @@ def contact_walls(grid, curve, edge_rows, edge_slot, edge_x, edge_g, basin, g0, 
     run = np.cumsum(~point & (np.arange(L) % 2 == 0), axis=1)
     slots = np.arange(L)
     prev = np.maximum.accumulate(np.where(point, slots, -1), axis=1)
-    prev = np.c_[np.full(nd, -1), prev[:, :-1]]
+    prev = np.column_stack((np.full(nd, -1), prev[:, :-1]))
     nxt = np.minimum.accumulate(np.where(point, slots, L)[:, ::-1], axis=1)[:, ::-1]
-    nxt = np.c_[nxt[:, 1:], np.full(nd, L)]
+    nxt = np.column_stack((nxt[:, 1:], np.full(nd, L)))
     rows = np.arange(nd)[:, None]
 
     def neighbour(j):
@@ -188,7 +188,7 @@ def least_gaps(grid, curve, basin, tol, gap, overlap, zoom_gap, n_local: int = 3
     roots = bracketed_roots(lambda x, idx: overlap(er[idx], x), grid[ei], grid[ei + 1], subset=True)
     inner = np.where(finite[er, ei], roots - 1e-12, roots + 1e-12)
     bd = np.nonzero(np.all(np.isfinite(basin), axis=1))[0]
-    g_all = _nonempty(gap, np.r_[er, er, bd, bd], np.r_[roots, inner, basin[bd, 0], basin[bd, 1]])
+    g_all = _nonempty(gap, np.concatenate((er, er, bd, bd)), np.concatenate((roots, inner, basin[bd, 0], basin[bd, 1])))
     n_e = er.size
     g_root, g_inner, g_b = g_all[:n_e], g_all[n_e:2 * n_e], g_all[2 * n_e:].reshape(2, -1)
     ge = np.where(np.isfinite(g_root), g_root, g_inner)
@@ -227,10 +227,10 @@ def least_gaps(grid, curve, basin, tol, gap, overlap, zoom_gap, n_local: int = 3
     fz = np.isfinite(zg)
     # the candidates: every engaged grid pose, the ends of engagement, the zoomed minima
     gr, gi = np.nonzero(finite)
-    rows = np.r_[gr, er, zr[fz]]
-    value = np.r_[curve[gr, gi], ge, zg[fz]]
-    x = np.r_[grid[gi], xe, zx[fz]]
-    kind = np.r_[np.zeros(gr.size, int), np.ones(er.size, int), np.full(int(fz.sum()), 2)]
+    rows = np.concatenate((gr, er, zr[fz]))
+    value = np.concatenate((curve[gr, gi], ge, zg[fz]))
+    x = np.concatenate((grid[gi], xe, zx[fz]))
+    kind = np.concatenate((np.zeros(gr.size, int), np.ones(er.size, int), np.full(int(fz.sum()), 2)))
     cand = {"rows": rows, "value": value, "phi1": x, "kind": kind, "counted": counted(rows, x)}
     least = _least_of(rows, value, x, kind, np.ones(rows.size, dtype=bool), nd)
     margin = _least_of(rows, value, x, kind, cand["counted"], nd)
@@ -247,7 +247,7 @@ def _least_of(rows, value, x, kind, use, nd):
     order grid, edge, zoom); NaN and -1 for a design with none."""
     r, v, xx, k = rows[use], value[use], x[use], kind[use]
     order = np.lexsort((v, r))
-    first = order[np.r_[True, r[order][1:] != r[order][:-1]]] if order.size else order
+    first = order[np.concatenate(([True], r[order][1:] != r[order][:-1]))] if order.size else order
     out_v, out_x, out_k = np.full(nd, np.nan), np.full(nd, np.nan), np.full(nd, -1)
     out_v[r[first]], out_x[r[first]], out_k[r[first]] = v[first], xx[first], k[first]
     return out_v, out_x, out_k
@@ -319,8 +319,8 @@ def zoom_minima(gap, lo, hi, mid=None, xatol: float = 1e-9, probe: float = 1e-6,
     nb = b_i.size
     if c.size + nb == 0:
         return best_g, best_x
-    t_side = np.r_[np.clip(t - probe, 0.0, 1.0), np.clip(t + probe, 0.0, 1.0)]
-    g_fin, _ = call(np.r_[x_c, np.tile(lo_b, 2) + t_side * np.tile(w_b, 2)], np.r_[c, b_i, b_i])
+    t_side = np.concatenate((np.clip(t - probe, 0.0, 1.0), np.clip(t + probe, 0.0, 1.0)))
+    g_fin, _ = call(np.concatenate((x_c, np.tile(lo_b, 2) + t_side * np.tile(w_b, 2))), np.concatenate((c, b_i, b_i)))
     if c.size:
         g_c = g_fin[:c.size]
         best_g[c], best_x[c] = np.where(np.isfinite(g_c), g_c, np.inf), x_c

@@ -345,7 +345,7 @@ class Batch:
     def on_segment(self, seg, gid, u):
         lo_b, hi_b = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
         eps = 1e-12 * self.T["l3"][gid]
-        u = np.clip(u, lo_b, hi_b)
+        u = np.minimum(np.maximum(u, lo_b), hi_b)                  # np.clip's
         return np.where(u - lo_b < eps, lo_b, np.where(hi_b - u < eps, hi_b, u))
 
     # -- the pipeline ------------------------------------------------------------------------------------------
@@ -496,7 +496,7 @@ class Batch:
             hid = hidden_intervals(Tl.reshape(4, -1), Hl.ravel(), phl.ravel(), jump[g_flat[:-1]],
                                    None if Al is None else Al.ravel())
             # intervals within a row (a sequence) and of one design
-            hid = np.r_[hid, False].reshape(rows, m)[:, :-1] & (Gl[:, :-1] == Gl[:, 1:]) & active[Gl[:, :-1]]
+            hid = np.concatenate((hid, [False])).reshape(rows, m)[:, :-1] & (Gl[:, :-1] == Gl[:, 1:]) & active[Gl[:, :-1]]
             if not hid.any():
                 break
             ri, ci = np.nonzero(hid)
@@ -524,35 +524,35 @@ class Batch:
             new_T.append(Tnew)
             k = len(gi)
             Gl = np.repeat(gi, split + 1).reshape(k, split + 1)
-            phl = np.c_[a0, new, a1]
+            phl = np.column_stack((a0, new, a1))
             Tl = np.concatenate([Tl[:, ri, ci][:, :, None], Tnew.reshape(4, k, len(w)), Tl[:, ri, ci + 1][:, :, None]],
                                 axis=2)
             if Al is not None:
-                Al = np.c_[Al[ri, ci], Anew.reshape(k, len(w)), Al[ri, ci + 1]]
+                Al = np.column_stack((Al[ri, ci], Anew.reshape(k, len(w)), Al[ri, ci + 1]))
         if new_G:
             # the new poses sorted by (design, pose), then merged into the grid (the same for every design)
             gn, pn = np.concatenate(new_G), np.concatenate(new_ph)
             new = np.lexsort((pn, gn))
             order = merged_order(len(G), new, gn[new] * npose + np.searchsorted(sh.grid, pn[new], side="right"))
-            G, ph = np.r_[G, gn], np.r_[ph, pn]
-            U = np.r_[U, np.concatenate(new_U)]
+            G, ph = np.concatenate((G, gn)), np.concatenate((ph, pn))
+            U = np.concatenate((U, *new_U))
             H = np.concatenate([T.min(axis=0), *(t.min(axis=0) for t in new_T)])    # the least condition
             G, ph, U, H = G[order], ph[order], U[order], H[order]
         else:
             H = T.min(axis=0)
         inside = np.nan_to_num(H, nan=-1.0) >= 0.0
-        first = np.r_[True, G[1:] != G[:-1]]
-        last = np.r_[G[1:] != G[:-1], True]
-        start = np.nonzero(inside & ~(np.r_[False, inside[:-1]] & ~first))[0]
-        end = np.nonzero(inside & ~(np.r_[inside[1:], False] & ~last))[0]
+        step = G[1:] != G[:-1]
+        first, last = np.concatenate(([True], step)), np.concatenate((step, [True]))
+        start = np.nonzero(inside & ~(np.concatenate(([False], inside[:-1])) & ~first))[0]
+        end = np.nonzero(inside & ~(np.concatenate((inside[1:], [False])) & ~last))[0]
         if start.size == 0:                            # no design has a contact on this segment
             return None
         # the ends of the runs that are not the ends of the pose range, refined
         has_lo, has_hi = ~first[start], ~last[end]
         s_in, e_in = start[has_lo], end[has_hi]
-        a = np.r_[ph[s_in - 1], ph[e_in]]
-        b = np.r_[ph[s_in], ph[e_in + 1]]
-        gr = np.r_[G[s_in], G[e_in]]
+        a = np.concatenate((ph[s_in - 1], ph[e_in]))
+        b = np.concatenate((ph[s_in], ph[e_in + 1]))
+        gr = np.concatenate((G[s_in], G[e_in]))
         return {"seg": seg, "G": G, "ph": ph, "U": U, "first": first, "last": last, "start": start, "end": end,
                 "has_lo": has_lo, "has_hi": has_hi, "a": a, "b": b, "gr": gr}
 
@@ -566,18 +566,18 @@ class Batch:
         # what ends each refined run end: the condition that is zero there
         root_kind = 1 + np.argmin(np.abs(self.terms(seg, gr, self.kin(roots, gr))[1]), axis=0)
         nrun = len(start)
-        run_of_root = np.r_[np.nonzero(has_lo)[0], np.nonzero(has_hi)[0]]
+        run_of_root = np.concatenate((np.nonzero(has_lo)[0], np.nonzero(has_hi)[0]))
         # knots: the run's grid poses and its refined ends, sorted, duplicates removed (np.unique)
         lens = end - start + 1
         run_of_grid = np.repeat(np.arange(nrun), lens)
         gidx = np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens) + np.repeat(start, lens)
-        kr = np.r_[run_of_grid, run_of_root]
-        kph = np.r_[ph[gidx], roots]
-        ku = np.r_[U[gidx], u_roots]
-        kk = np.r_[np.zeros(len(gidx), dtype=int), root_kind]
+        kr = np.concatenate((run_of_grid, run_of_root))
+        kph = np.concatenate((ph[gidx], roots))
+        ku = np.concatenate((U[gidx], u_roots))
+        kk = np.concatenate((np.zeros(len(gidx), dtype=int), root_kind))
         order = np.lexsort((kph, kr))
         kr, kph, ku, kk = kr[order], kph[order], ku[order], kk[order]
-        keep = np.r_[True, (np.diff(kph) != 0.0) | (np.diff(kr) != 0)]
+        keep = np.concatenate(([True], (np.diff(kph) != 0.0) | (np.diff(kr) != 0)))
         kind = np.zeros(int(keep.sum()), dtype=int)              # a refined end coinciding with a grid pose
         np.maximum.at(kind, np.cumsum(keep) - 1, kk)             # is still that end
         kr, kph, ku = kr[keep], kph[keep], ku[keep]
@@ -635,7 +635,8 @@ class Batch:
         is_turn[turn] = True
         kind[is_turn] = KNOT_TURN
         # pieces: between consecutive cuts (a run's ends and its turns)
-        cut = is_turn | np.r_[True, kr[1:] != kr[:-1]] | np.r_[kr[1:] != kr[:-1], True]
+        new_run = kr[1:] != kr[:-1]
+        cut = is_turn | np.concatenate(([True], new_run)) | np.concatenate((new_run, [True]))
         c = np.nonzero(cut)[0]
         pair = kr[c[1:]] == kr[c[:-1]]
         p_start, p_end = c[:-1][pair], c[1:][pair]
@@ -830,7 +831,7 @@ class Batch:
                 ok.append(d)
             except InvalidDesign as exc:
                 self.fitted_error[d] = exc
-        flanks = fitted_flanks(circles[ok], np.c_[self.band_lo, self.band_hi][ok], np.c_[n1, n2][ok],
+        flanks = fitted_flanks(circles[ok], np.column_stack((self.band_lo, self.band_hi))[ok], np.column_stack((n1, n2))[ok],
                                np.array([self.designs[d].cs_offset for d in ok], dtype=float))
         for d, f in zip(ok, flanks):
             if isinstance(f, InvalidDesign):
@@ -1016,7 +1017,7 @@ class Batch:
             ordered = bool(np.all(rr[1:] >= rr[:-1]))
             order = None if ordered else np.argsort(rr, kind="stable")
             key = rr if ordered else rr[order]
-            cuts = np.r_[0, np.flatnonzero(key[1:] != key[:-1]) + 1, len(key)]
+            cuts = np.concatenate(([0], np.flatnonzero(key[1:] != key[:-1]) + 1, [len(key)]))
             for a, b in zip(cuts[:-1], cuts[1:]):
                 at = slice(a, b) if ordered else order[a:b]
                 th[at] = self.s_tab[key[a]].theta_at(R[at])
@@ -1108,7 +1109,7 @@ def pair_stats(backlash, engaged) -> np.ndarray:
         mean = np.sum(np.where(engaged, backlash, 0.0), axis=1) / n
         dev = np.where(engaged, backlash - mean[:, None], 0.0)
         std = np.sqrt(np.sum(dev * dev, axis=1) / n)
-    return np.where((n > 0)[:, None], np.c_[top, mean, std], np.nan)
+    return np.where((n > 0)[:, None], np.column_stack((top, mean, std)), np.nan)
 
 
 def double_contacts(C, cs, tol: float):

@@ -38,8 +38,8 @@ def gap_candidates(x2, y2, lo_cs, hi_cs, theta_at):
     dm = np.where(inside, th_cs[:, :n_u] - th, np.inf)
     k = np.argmin(dm, axis=1) if len(e) else np.zeros(0, int)
     rows = np.arange(len(e))
-    kk = np.clip(k, 1, n_u - 2)
-    y0, y1, y2 = take2(dm, rows, kk - 1), take2(dm, rows, kk), take2(dm, rows, kk + 1)
+    kk = np.minimum(np.maximum(k, 1), n_u - 2)
+    y0, y1, y2 = take2(dm, rows, kk + AROUND)
     with np.errstate(invalid="ignore"):
         curv = y0 - 2.0 * y1 + y2
         vertex = y1 - (y2 - y0) ** 2 / (8.0 * curv)
@@ -88,13 +88,13 @@ def sampled_overlap(x2, y2, lo_cs, hi_cs):
 
 def _edge_value(R, th, edge, theta_cs_edge):
     n = R.shape[1]
-    k = np.clip((R > edge[:, None]).sum(axis=1), 1, n - 1)   # R[k-1] > edge >= R[k] where monotone
+    k = np.minimum(np.maximum((R > edge[:, None]).sum(axis=1), 1), n - 1)   # R[k-1] > edge >= R[k] where monotone
     rows = np.arange(R.shape[0])
-    Ra, Rb = take2(R, rows, k - 1), take2(R, rows, k)
+    Ra, Rb = take2(R, rows, k + BEFORE)
     with np.errstate(invalid="ignore", divide="ignore"):
-        w = np.clip((Ra - edge) / (Ra - Rb), 0.0, 1.0)
-    th_a = take2(th, rows, k - 1)
-    th_fs = th_a + w * (take2(th, rows, k) - th_a)
+        w = np.minimum(np.maximum((Ra - edge) / (Ra - Rb), 0.0), 1.0)     # np.clip's, in two calls less
+    th_a, th_b = take2(th, rows, k + BEFORE)
+    th_fs = th_a + w * (th_b - th_a)
     val = theta_cs_edge - th_fs
     valid = (Ra >= edge) & (Rb <= edge) & np.isfinite(val)
     return np.where(valid, val, np.inf), k
@@ -120,6 +120,9 @@ LINE_KINDS = np.r_[np.zeros(8, int), [1, 2, 0, 0, 1, 2, 0, 0], [0]]
 CAND_SEG = np.r_[np.zeros(20, int), np.full(20, 2), np.full(17, 1), [0, 0, 2, 2]]
 CAND_KIND = np.r_[ARC_KINDS, ARC_KINDS, LINE_KINDS, np.zeros(4, int)]
 EXTREME_ROWS = np.array([12, 13, 32, 33, 56, 57, 58, 59, 60])   # nearest, farthest of each arc; the line's foot; A-D
+# column offsets that gather several columns of each row in one call (`take2`, a row of offsets each)
+AROUND, BEFORE = np.arange(-1, 2)[:, None], np.arange(-1, 1)[:, None]    # k - 1, k, k + 1; k - 1, k
+PIECE_FIELDS = np.arange(5)[:, None]                                      # a fitted piece's A, S, P, Q, W
 
 
 def _rows(t, n):
@@ -311,9 +314,10 @@ def _fitted_gap(t, kin, K, rt, lo, hi, o2, keys):
         inside = valid & (R2 >= ((lo - SPAN_TOL) ** 2)[None]) & (R2 <= ((hi + SPAN_TOL) ** 2)[None])
     c_i, r_i = nonzero2(inside)
     Ri = np.sqrt(take2(R2, c_i, r_i))
-    piece = (Ri < take2(rt, r_i, 0)).astype(int) + (Ri < take2(rt, r_i, 1))
+    rt_0, rt_1 = take2(rt, r_i, PIECE_FIELDS[:2])
+    piece = (Ri < rt_0).astype(int) + (Ri < rt_1)
     Kf = K.reshape(n, 15)
-    A, S, Pc, Q, W = (take2(Kf, r_i, 5 * piece + j) for j in range(5))
+    A, S, Pc, Q, W = take2(Kf, r_i, 5 * piece + PIECE_FIELDS)
     with np.errstate(invalid="ignore"):
         h_i = A + S * np.arccos((Pc * Ri * Ri + Q) / (W * Ri)) - (np.arctan2(take2(px, c_i, r_i), take2(py, c_i, r_i))
                                                                   + beta[r_i])
@@ -389,7 +393,7 @@ def _gap_slope(t, kin, cb, sb, px, py, o2x, o2y, seg, kind, Kf, rt):
     # theta_CS'(R) of the piece at R: theta = A + S arccos(z), z = (P R^2 + Q) / (W R)
     rows = np.arange(len(R))
     piece = (R < rt[:, 0]).astype(int) + (R < rt[:, 1])
-    S, P, Q, W = (take2(Kf, rows, 5 * piece + j) for j in (1, 2, 3, 4))
+    S, P, Q, W = take2(Kf, rows, 5 * piece + PIECE_FIELDS[1:])
     z = (P * R2 + Q) / (W * R)
     with np.errstate(invalid="ignore", divide="ignore"):
         dcs = -S * (P * R2 - Q) / (W * R2) / np.sqrt(1.0 - z * z)
