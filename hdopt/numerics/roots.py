@@ -44,10 +44,15 @@ def lockstep(fun, *steps):
     while requests:
         order = list(requests)
         sizes = [len(requests[i][0]) for i in order]
-        x = np.concatenate([np.asarray(requests[i][0], dtype=float) for i in order])
-        idx = np.concatenate([np.asarray(requests[i][1], dtype=int) for i in order])
+        if len(order) == 1:                            # one method asks: its request as it is
+            x, idx = (np.asarray(v, dtype=t) for v, t in zip(requests[order[0]], (float, int)))
+        else:
+            x = np.concatenate([np.asarray(requests[i][0], dtype=float) for i in order])
+            idx = np.concatenate([np.asarray(requests[i][1], dtype=int) for i in order])
         out = fun(x, idx)
-        cuts = np.cumsum([0, *sizes])
+        cuts = [0]
+        for n in sizes:
+            cuts.append(cuts[-1] + n)
         nxt = {}
         for i, c0, c1 in zip(order, cuts[:-1], cuts[1:]):
             part = (tuple(None if o is None else o[c0:c1] for o in out) if isinstance(out, tuple)
