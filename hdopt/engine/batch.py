@@ -337,7 +337,7 @@ class Batch:
         x2, y2 = to_s2(kin, x, y)
         r = np.hypot(x2, y2)
         lo, hi = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
-        terms = np.stack([u - lo, hi - u, r - self.band_lo[gid], self.band_hi[gid] - r])
+        terms = np.array([u - lo, hi - u, r - self.band_lo[gid], self.band_hi[gid] - r])   # np.stack's
         if not turn:
             return u, terms
         return u, terms, (None if seg == 1 else np.arctan2(*centre_velocity(seg, self.tooth(gid, ("O_a", "O_f")), kin)[::-1]))

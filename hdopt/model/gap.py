@@ -120,7 +120,8 @@ LINE_KINDS = np.r_[np.zeros(8, int), [1, 2, 0, 0, 1, 2, 0, 0], [0]]
 CAND_SEG = np.r_[np.zeros(20, int), np.full(20, 2), np.full(17, 1), [0, 0, 2, 2]]
 CAND_KIND = np.r_[ARC_KINDS, ARC_KINDS, LINE_KINDS, np.zeros(4, int)]
 EXTREME_ROWS = np.array([12, 13, 32, 33, 56, 57, 58, 59, 60])   # nearest, farthest of each arc; the line's foot; A-D
-# column offsets that gather several columns of each row in one call (`take2`, a row of offsets each)
+# The formulas here stack equal arrays with np.array (np.stack's result, in a quarter of its time on the
+# few poses of a root finder's round). Column offsets that gather several columns of each row in one call (`take2`, a row of offsets each)
 AROUND, BEFORE = np.arange(-1, 2)[:, None], np.arange(-1, 1)[:, None]    # k - 1, k, k + 1; k - 1, k
 PIECE_FIELDS = np.arange(5)[:, None]                                      # a fitted piece's A, S, P, Q, W
 
@@ -178,8 +179,8 @@ def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
     but seg and kind (m,); kind indexes EXACT_KINDS (1, 2: where the flank crosses an end of the span).
     The candidates of a kind are worked out together, a row of the (m, n) arrays each."""
     sg, cg = t.sin_gamma, t.cos_gamma
-    kc = np.stack([c[0] for c in circles])                 # (2, n): the CS arcs' centre distances, radii
-    rc = np.stack([c[1] for c in circles])
+    kc = np.array([c[0] for c in circles])                 # (2, n): the CS arcs' centre distances, radii
+    rc = np.array([c[1] for c in circles])
     blocks = []
     for seg in (0, 2):
         blocks.append(_arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi))
@@ -196,7 +197,7 @@ def _fitted_candidates(t, o2x, o2y, circles, d_line, lo, hi, rt):
         py_t = kc * (sg * c - cg * s_) - tr * sg
         s_t = ((px_t - wx) * sg - (py_t - wy) * cg).reshape(8, -1)
         # at a radius (the span's ends, the CS tangent radii), and nearest to O2
-        Rb = np.stack([lo, hi, rt[:, 0], rt[:, 1]])
+        Rb = np.array([lo, hi, rt[:, 0], rt[:, 1]])
         q = np.sqrt(b * b - wx * wx - wy * wy + Rb * Rb)
     s_all = np.concatenate([s_t, -b + q, -b - q, -b[None]])
     blocks.append((wx + s_all * sg, wy - s_all * cg, (s_all >= 0.0) & (s_all <= t.l2 - t.l1)))
@@ -221,8 +222,8 @@ def _arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi):
     ux, uy = kx / kn, ky / kn                              # e(theta_K)
     with np.errstate(invalid="ignore", divide="ignore"):
         # tangent to a CS arc: the turned centres |rho + r| or |rho - r| apart; the point on their line
-        D = np.stack([rho + rc, np.abs(rho - rc)])         # (2, 2, n): external, internal; CS arc
-        sig = np.stack([np.ones_like(rc), np.where(rho >= rc, 1.0, -1.0)])
+        D = np.array([rho + rc, np.abs(rho - rc)])         # (2, 2, n): external, internal; CS arc
+        sig = np.array([np.ones_like(rc), np.where(rho >= rc, 1.0, -1.0)])
         c = (kn * kn + kc * kc - D * D) / (2.0 * kn * kc)
         s = SIGNS * np.sqrt(1.0 - c * c)                   # (2, 2, 2, n): and the side
         vx = kc * (ux * c - uy * s) - kx                   # (2, 2, 2, n)
@@ -232,8 +233,8 @@ def _arc_candidates(seg, t, o2x, o2y, sg, cg, kc, rc, d_line, lo, hi):
         px_a, py_a = kx + f * vx, ky + f * vy
         # K + lam e(theta_K -+ a): tangent to the CS line (the centre at d +- rho from O2 along its
         # normal), crossing an end of the span (|p| = lo, hi), nearest to and farthest from O2 (a = 0)
-        lam = np.stack([-rho, rho, sgn * rho, sgn * rho, rho, -rho])
-        c = np.stack([(d_line + rho) / kn, (d_line - rho) / kn,
+        lam = np.array([-rho, rho, sgn * rho, sgn * rho, rho, -rho])
+        c = np.array([(d_line + rho) / kn, (d_line - rho) / kn,
                       sgn * (lo * lo - kn * kn - rho * rho) / (2.0 * rho * kn),
                       sgn * (hi * hi - kn * kn - rho * rho) / (2.0 * rho * kn), np.ones_like(kn), np.ones_like(kn)])
         s = SIGNS[:, 0] * np.sqrt(1.0 - c * c)             # (2, 6, n)
@@ -330,7 +331,7 @@ def _fitted_gap(t, kin, K, rt, lo, hi, o2, keys):
     out = {"gap": np.where(engaged, take2(h, k, cols), np.nan), "seg": seg[k], "kind": ka, "engaged": engaged,
            "overlap": overlap, "seg_rmin": seg[kmin], "seg_rmax": seg[kmax]}
     if {"u", "u_rmin", "u_rmax"} & set(keys):
-        pick = np.stack([k, kmin, kmax])
+        pick = np.array([k, kmin, kmax])
         u = _u_of(t, seg[pick], take2(px, pick, cols) + o2x, take2(py, pick, cols) + o2y)
         out.update(u=u[0], u_rmin=u[1], u_rmax=u[2])
     if "slope" in keys:
@@ -362,7 +363,7 @@ def fitted_overlap(t, kin, lo, hi, o2=None):
     s_foot = -(wx * sg - wy * cg)
     fx, fy = wx + s_foot * sg, wy - s_foot * cg
     r2.append(np.where((s_foot >= 0.0) & (s_foot <= t.l2 - t.l1), fx * fx + fy * fy, np.nan))
-    R2 = np.stack(r2)
+    R2 = np.array(r2)
     return (np.minimum(np.sqrt(np.fmax.reduce(R2, axis=0)), hi) - np.maximum(np.sqrt(np.fmin.reduce(R2, axis=0)), lo))
 
 
