@@ -75,7 +75,7 @@ def sampled_gap(x2, y2, lo_cs, hi_cs, theta_at, r_c):
     for _, v, _ in cands[1:]:
         best = np.minimum(best, v[:, 0])
     out = np.full(len(engaged), np.nan)
-    out[engaged] = np.broadcast_to(r_c, engaged.shape)[engaged] * best
+    out[engaged] = (r_c[engaged] if np.ndim(r_c) else r_c) * best
     return out
 
 
@@ -121,17 +121,23 @@ CAND_SEG = np.r_[np.zeros(20, int), np.full(20, 2), np.full(17, 1), [0, 0, 2, 2]
 CAND_KIND = np.r_[ARC_KINDS, ARC_KINDS, LINE_KINDS, np.zeros(4, int)]
 EXTREME_ROWS = np.array([12, 13, 32, 33, 56, 57, 58, 59, 60])   # nearest, farthest of each arc; the line's foot; A-D
 # The formulas here stack equal arrays with np.array (np.stack's result, in a quarter of its time on the
-# few poses of a root finder's round). Column offsets that gather several columns of each row in one call (`take2`, a row of offsets each)
+# few poses of a root finder's round). Column offsets that gather several columns of each row in one call
+# (`take2`, a row of offsets each):
 AROUND, BEFORE = np.arange(-1, 2)[:, None], np.arange(-1, 1)[:, None]    # k - 1, k, k + 1; k - 1, k
 PIECE_FIELDS = np.arange(5)[:, None]                                      # a fitted piece's A, S, P, Q, W
+
+
+def _as_rows(v, shape):
+    """v as a float array of `shape` (broadcast where it is not one already)."""
+    v = np.asarray(v, dtype=float)
+    return v if v.shape == shape else np.broadcast_to(v, shape)
 
 
 def _rows(t, n):
     """The tooth fields the exact gap reads, one row per pose (n,), with its `tooth_constants` (t's own
     where it has them: a batch works them out once a design)."""
     def b(v):
-        v = np.asarray(v, dtype=float)
-        return v if v.shape == (n,) else np.broadcast_to(v, (n,))
+        return _as_rows(v, (n,))
 
     def b4(v):                                         # the ends: (4,) for one tooth, (4, n) a row each
         v = np.asarray(v, dtype=float)
@@ -268,9 +274,7 @@ def fitted_gap(t, kin, K, rt, lo, hi, keys=None):
     n = np.asarray(kin.beta).shape[0]
     keys = FITTED_GAP_KEYS if keys is None else tuple(keys)
     t = _rows(t, n)
-    K = np.broadcast_to(np.asarray(K, dtype=float), (n, 3, 5))
-    rt = np.broadcast_to(np.asarray(rt, dtype=float), (n, 2))
-    lo, hi = np.broadcast_to(np.asarray(lo, float), (n,)), np.broadcast_to(np.asarray(hi, float), (n,))
+    K, rt, lo, hi = _as_rows(K, (n, 3, 5)), _as_rows(rt, (n, 2)), _as_rows(lo, (n,)), _as_rows(hi, (n,))
     o2 = _o2_in_s1(kin)
     # the poses where the flank clearly shares no radius with the CS (fitted_overlap, the cheap span,
     # below -1e-9 mm: far beyond its difference from the span worked out here) are not engaged
