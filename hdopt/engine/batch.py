@@ -976,7 +976,7 @@ class Batch:
             r = rd[sl]
             out.append(fitted_gap(self.tooth(r), _take(kin, sl), cs["K"][r], cs["rt"][r], cs["lo"][r], cs["hi"][r],
                                   keys))
-        return {k: np.concatenate([o[k] for o in out]) for k in keys}
+        return {k: out[0][k] if len(out) == 1 else np.concatenate([o[k] for o in out]) for k in keys}
 
     def gap(self, rd, kin, prof="fitted"):
         """gap_R (mm) of design rd[i] at the pose of kin[i] against its CS of profile prof (NaN: not engaged)."""
