@@ -166,12 +166,17 @@ class EllipticWave(NeutralCurve):
             return math.sqrt(e2)
         return np.sqrt(e2) if isinstance(e2, np.ndarray) else e2 ** 0.5
 
+    @functools.cached_property
+    def eps2(self):
+        """eps^2 as `radius` reads it (eps squared), worked out once a curve."""
+        return self.eps ** 2
+
     def axes(self) -> dict:
         return {"a": self.a, "b": self.b, "eps": self.eps}
 
     def radius(self, phi1, xp=np):
         """rho, rho', rho'' at phi1."""
-        e2 = self.eps ** 2
+        e2 = self.eps2
         s, c = xp.sin(phi1), xp.cos(phi1)
         w = 1.0 + e2 * s * s
         rho = self.a / xp.sqrt(w)
