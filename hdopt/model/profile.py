@@ -34,15 +34,10 @@ def first_crossing(centre, radius: float, sign: float, target: float, psi0: floa
     """First psi > psi0 at which centre + sign*radius*(cos psi, sin psi) is at |p| = target.
 
     The caller starts on the inner side (d.e(psi0) < K, see crossing_angle); None where the circle
-    never reaches that radius.
+    never reaches that radius (`first_crossings` on one).
     """
-    dx, dy = float(centre[0]), float(centre[1])
-    dn = math.hypot(dx, dy)
-    k = sign * (target ** 2 - dn ** 2 - radius ** 2) / (2.0 * radius)
-    if dn == 0.0 or abs(k) > dn or dx * math.cos(psi0) + dy * math.sin(psi0) >= k:
-        return None
-    psi = crossing_angle(dx, dy, radius, sign, target, xp=math_ns)
-    return psi0 + (psi - psi0) % (2.0 * math.pi)
+    psi = float(first_crossings(float(centre[0]), float(centre[1]), radius, sign, target, psi0))
+    return None if math.isnan(psi) else psi
 
 
 def first_crossings(dx, dy, radius, sign: float, target, psi0) -> np.ndarray:
