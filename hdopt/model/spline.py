@@ -189,7 +189,8 @@ def profile_distances(profiles: list, x, y, owner):
     piece = np.cumsum(breaks) - 1
     p_start = np.flatnonzero(breaks)
     p_len = np.diff(np.r_[p_start, len(vx)])
-    n_pieces = np.array([1 + np.count_nonzero(~np.asarray(p.joined, dtype=bool)[:len(p.x2) - 1]) for p in profiles])
+    n_pieces = np.bincount(np.repeat(np.arange(len(profiles)), [len(p.x2) for p in profiles])[p_start],
+                           minlength=len(profiles))
     first = np.cumsum(n_pieces) - n_pieces
     # every (point, piece of its profile) pair, and the piece's vertex nearest the point
     cnt = n_pieces[owner]
@@ -302,15 +303,11 @@ def flank_distances(flanks: list, x, y, owner, signed: bool = False):
     arcs and the tangent segment between them), all at once; signed: + into the CS material."""
     x, y, owner = np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(owner, dtype=int)
 
-    def per_point(get):
-        return np.array([get(f) for f in flanks], dtype=float)[owner]
-
-    xi0, xi_top, xi_bot = (per_point(lambda f, i=i: f.xi[i]) for i in range(3))
-    d_cc = _dist_to_arc(x, y, per_point(lambda f: f.concave_centre[0]), per_point(lambda f: f.concave_centre[1]),
-                        per_point(lambda f: f.concave_radius), +1.0, xi0, xi_top)
-    d_cv = _dist_to_arc(x, y, per_point(lambda f: f.convex_centre[0]), per_point(lambda f: f.convex_centre[1]),
-                        per_point(lambda f: f.convex_radius), -1.0, xi0, xi_bot)
-    ax, ay, bx, by = (per_point(lambda f, i=i: np.ravel(f.tangent_points)[i]) for i in range(4))
+    # each point's flank: xi (3), the concave and the convex circle (3 each), the tangent points (4)
+    xi0, xi_top, xi_bot, c1x, c1y, r1, c2x, c2y, r2, ax, ay, bx, by = np.array(
+        [[*f.xi, *f.circles, *np.ravel(f.tangent_points)] for f in flanks], dtype=float)[owner].T
+    d_cc = _dist_to_arc(x, y, c1x, c1y, r1, +1.0, xi0, xi_top)
+    d_cv = _dist_to_arc(x, y, c2x, c2y, r2, -1.0, xi0, xi_bot)
     abx, aby = bx - ax, by - ay
     t = np.clip(((x - ax) * abx + (y - ay) * aby) / (abx * abx + aby * aby), 0.0, 1.0)
     d_ln = np.hypot(x - ax - t * abx, y - ay - t * aby)
