@@ -833,22 +833,21 @@ class Batch:
                 self.fitted_error[d] = exc
         flanks = fitted_flanks(circles[ok], np.column_stack((self.band_lo, self.band_hi))[ok], np.column_stack((n1, n2))[ok],
                                np.array([self.designs[d].cs_offset for d in ok], dtype=float))
+        return self.placed(ok, flanks, cs, fitted, self.fitted_error)
+
+    def placed(self, ok, flanks, cs, out, errors) -> list:
+        """out (a flank or None per design) with the flanks of the designs ok in their places, and their
+        InvalidDesigns in errors; in full mode, each flank with its deviations from the design's conjugate CS
+        (all at once: `spline.many_with_deviations`)."""
         for d, f in zip(ok, flanks):
             if isinstance(f, InvalidDesign):
-                self.fitted_error[d] = f
+                errors[d] = f
             else:
-                fitted[d] = f
-        return self.deviations(fitted, cs)
-
-    def deviations(self, flanks, cs) -> list:
-        """The double-arc flanks with, in full mode, their deviations from the designs' conjugate CS (all at
-        once: `spline.many_with_deviations`)."""
-        if not self.full:
-            return flanks
-        dd = [d for d, f in enumerate(flanks) if f is not None]
-        out = list(flanks)
-        for d, f in zip(dd, many_with_deviations([flanks[d] for d in dd], [cs[d] for d in dd])):
-            out[d] = f
+                out[d] = f
+        if self.full:
+            dd = [d for d, f in enumerate(out) if f is not None]
+            for d, f in zip(dd, many_with_deviations([out[d] for d in dd], [cs[d] for d in dd])):
+                out[d] = f
         return out
 
     def given(self, cs) -> list:
@@ -862,12 +861,7 @@ class Batch:
                 self.given_error[d] = InvalidDesign("no_given_cs", "analysis against a given CS needs circular.given")
             elif cs[d] is not None:
                 ok.append(d)
-        for d, f in zip(ok, given_flanks([self.designs[d] for d in ok])):
-            if isinstance(f, InvalidDesign):
-                self.given_error[d] = f
-            else:
-                out[d] = f
-        return self.deviations(out, cs)
+        return self.placed(ok, given_flanks([self.designs[d] for d in ok]), cs, out, self.given_error)
 
     def basin(self, c):
         """(nd, 2): phi1 of each design's first and last primary contact (NaN: none)."""
@@ -1129,5 +1123,5 @@ def double_contacts(C, cs, tol: float):
                              (np.cumsum(has) - 1)[gs])
     close = (dist <= tol).astype(float)
     pair = (gs[1:] == gs[:-1]) & (np.diff(rank[sec]) == 1)
-    length = np.bincount(gs[:-1], np.diff(us) * 0.5 * (close[:-1] + close[1:]) * pair, minlength=nd)[:nd]
+    length = np.bincount(gs[:-1], np.diff(us) * 0.5 * (close[:-1] + close[1:]) * pair, minlength=nd)
     return length, dist, gs
