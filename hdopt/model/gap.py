@@ -269,13 +269,16 @@ def fitted_gap(t, kin, K, rt, lo, hi, keys=None):
     Returns dict(gap, u, seg, kind (index of EXACT_KINDS): the active flank point; engaged; overlap (the
     common radial span's length, negative: none); u_rmin, seg_rmin, u_rmax, seg_rmax: the FS flank's
     points nearest to and farthest from O2; at the poses clearly not engaged, NaN, and the overlap of
-    `fitted_overlap`). keys: only those (None: all; the flank points' u are worked out only where asked
+    `fitted_overlap` - screened out first, unless fewer than EXACT_SCREEN poses ask for the gap and slope
+    alone). keys: only those (None: all; the flank points' u are worked out only where asked
     for, and the slope)."""
     n = np.asarray(kin.beta).shape[0]
     keys = FITTED_GAP_KEYS if keys is None else tuple(keys)
     t = _rows(t, n)
     K, rt, lo, hi = _as_rows(K, (n, 3, 5)), _as_rows(rt, (n, 2)), _as_rows(lo, (n,)), _as_rows(hi, (n,))
     o2 = _o2_in_s1(kin)
+    if n < EXACT_SCREEN and set(keys) <= {"gap", "slope"}:
+        return _fitted_gap(t, kin, K, rt, lo, hi, o2, keys)       # a root finder's few poses: all worked out
     # the poses where the flank clearly shares no radius with the CS (fitted_overlap, the cheap span,
     # below -1e-9 mm: far beyond its difference from the span worked out here) are not engaged
     ov = fitted_overlap(t, kin, lo, hi, o2)
@@ -295,6 +298,10 @@ def fitted_gap(t, kin, K, rt, lo, hi, keys=None):
     return out
 
 
+# from this many poses, fitted_gap screens out those clearly not engaged before it works out their candidates
+# (the screen costs about what ~60 poses' candidates do); below it, where only the gap and its slope are
+# asked for (a root finder's round), every pose is worked out: the same values, NaN where not engaged
+EXACT_SCREEN = 128
 FITTED_GAP_KEYS = ("gap", "slope", "u", "seg", "kind", "engaged", "overlap", "u_rmin", "seg_rmin", "u_rmax", "seg_rmax")
 
 
