@@ -48,9 +48,12 @@ def test_a_second_optimise_on_a_running_folder_exits_2_and_a_killed_run_releases
         while not ((out / LOCK).exists() and (out / LOCK).read_text() and (out / "checkpoint.pkl").exists()):
             assert first.poll() is None and time.time() < deadline, "the first run ended before it was seen running"
             time.sleep(0.05)
+        # held still while it holds the lock (a stopped process keeps it): the second run cannot outlast
+        # the first however fast the first runs
+        first.send_signal(signal.SIGSTOP)
         second = subprocess.run(command("optimise", CONFIG, "--out", out, "--resume", *QUIET, *sets(over)),
                                 capture_output=True, text=True, timeout=120)
-        assert first.poll() is None, "the first run ended before the second was refused: make it longer"
+        assert first.poll() is None, "the first run ended before it was stopped"
         assert second.returncode == 2, second.stderr + second.stdout
         assert f"process {first.pid} (hdopt optimise" in second.stderr, second.stderr
         assert "Traceback" not in second.stderr
