@@ -148,6 +148,29 @@ def test_exact_gap_slope_and_overlap(name):
     assert np.max(np.abs(ov - r0["overlap"])) < 1e-12
 
 
+@pytest.mark.parametrize("name", DESIGNS)
+def test_exact_gap_of_a_few_poses_is_that_of_the_screened_many(name):
+    """A root finder's round - fewer than EXACT_SCREEN poses, the gap and its slope only - works out every
+    pose without the screen; each pose's gap and slope are bit for bit those of the same pose among many
+    (screened), NaN at the same poses (not engaged)."""
+    from hdopt.model.gap import EXACT_SCREEN, fitted_gap
+
+    a, table = _fitted(name)
+
+    def f(p):
+        return fitted_gap(a.tooth, a.wave.kinematics(p), table.constants, table.r_tangent, *table.span,
+                          keys=("gap", "slope"))
+
+    phi1 = np.linspace(-1.5, 1.5, 4 * EXACT_SCREEN + 1)
+    many = f(phi1)
+    engaged = np.isfinite(many["gap"])
+    assert 0 < engaged.sum() < len(phi1)                  # both kinds of pose among them
+    for part in np.array_split(np.arange(len(phi1)), 4 * EXACT_SCREEN // 7):
+        few = f(phi1[part])
+        for k in ("gap", "slope"):
+            np.testing.assert_array_equal(few[k], many[k][part])
+
+
 def test_pair_statistics_are_those_of_the_engaged_pairs():
     """`batch.pair_stats`: each row's max, mean and (population) std over its engaged pairs only, as numpy
     gives them for those pairs; NaN for a row with none."""
