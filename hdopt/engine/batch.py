@@ -159,32 +159,34 @@ class Shared:
         """The per-wave kinematics `name` (kin_grid, kin_pairs, kin_gap) as one Kinematics of (wave, poses)
         arrays, or "pair_phi1": the pairs' phi1 (j, then -j) as (wave, 2 pairs); stacked once for the waves
         there are (a batch of many waves indexes them, chunk after chunk)."""
+        if name == "pair_phi1":
+            return self.over_waves(name, lambda: np.array([np.r_[p, -p] for p in self.phi1_j]))
+        kins = getattr(self, name)
+        return self.over_waves(name, lambda: Kinematics(*(None if kins[0][f] is None else np.stack([k[f] for k in kins])
+                                                          for f in range(len(Kinematics._fields)))))
+
+    def over_waves(self, name: str, build):
+        """build(): an array over the wave generators there are, made once for as many as there are (a
+        batch of many waves adds them chunk after chunk)."""
         key = (name, len(self.waves))
         if key not in self._stacked:
-            if name == "pair_phi1":
-                self._stacked[key] = np.array([np.r_[p, -p] for p in self.phi1_j])
-            else:
-                kins = getattr(self, name)
-                self._stacked[key] = Kinematics(*(None if kins[0][f] is None else np.stack([k[f] for k in kins])
-                                                  for f in range(len(Kinematics._fields))))
+            self._stacked[key] = build()
         return self._stacked[key]
 
     def wave_parameters(self) -> dict[str, np.ndarray]:
         """Each parameter of the wave generators as an array over them (their dataclass fields)."""
-        if getattr(self, "_params", (None, -1))[1] != len(self.waves):
-            self._params = ({f.name: np.array([getattr(v, f.name) for v in self.waves])
-                             for f in dataclasses.fields(self.waves[0])}, len(self.waves))
-        return self._params[0]
+        return self.over_waves("parameters", lambda: {f.name: np.array([getattr(v, f.name) for v in self.waves])
+                                                      for f in dataclasses.fields(self.waves[0])})
 
     def phi_terms(self) -> np.ndarray:
         """The waves' `phi_terms` as one array (wave, K + 1): the shorter series end in zeros."""
-        if getattr(self, "_terms", (None, -1))[1] != len(self.waves):
+        def build():
             terms = [w.phi_terms for w in self.waves]
             out = np.zeros((len(terms), max(len(t) for t in terms)))
             for i, t in enumerate(terms):
                 out[i, :len(t)] = t
-            self._terms = (out, len(self.waves))
-        return self._terms[0]
+            return out
+        return self.over_waves("phi_terms", build)
 
     def wave_index(self, d) -> int:
         """The index of design d's wave generator among the batch's (built on first use; InvalidDesign
@@ -996,9 +998,9 @@ class Batch:
         self.s_lo = np.array([t.span[0] if t is not None else np.nan for t in tables])
         self.s_hi = np.array([t.span[1] if t is not None else np.nan for t in tables])
 
-    def sampled_xy(self, rd, phi1):
-        kin = self.kin(np.asarray(phi1, dtype=float)[:, None], np.asarray(rd)[:, None])
-        return to_s2(kin, self.sx1[rd], self.sy1[rd])
+    def sampled_xy(self, rd, kin):
+        """The flank samples of designs rd in S2 at the poses of kin (one a row: `kin` of rd's poses)."""
+        return to_s2(_col(kin), self.sx1[rd], self.sy1[rd])
 
     def sampled_theta(self, r):
         """theta_at(R, rows) of `gap.gap_candidates`: the conjugate CS of design r[rows[i]] at radii R[i], a
@@ -1023,33 +1025,33 @@ class Batch:
         (`gap.gap_candidates`; NaN: not engaged), in blocks of rows. The samples lie on the flank, within
         its radial span (`gap.fitted_overlap`, closed form): the poses where that misses the CS's span by
         more than rounding are not engaged, and their samples are not worked out (from SAMPLED_SCREEN rows)."""
-        phi1 = np.asarray(phi1, dtype=float)
-        near = (np.nonzero(fitted_overlap(self.tooth(rd), self.kin(phi1, rd), self.s_lo[rd], self.s_hi[rd]) >= -1e-9)[0]
+        kin = self.kin(phi1, rd)
+        near = (np.nonzero(fitted_overlap(self.tooth(rd), kin, self.s_lo[rd], self.s_hi[rd]) >= -1e-9)[0]
                 if len(rd) >= SAMPLED_SCREEN else np.arange(len(rd)))
         out = np.full(len(rd), np.nan)
         for b0 in range(0, len(near), SAMPLED_BLOCK):
             at = near[b0:b0 + SAMPLED_BLOCK]
             r = rd[at]
-            x2, y2 = self.sampled_xy(r, phi1[at])
+            x2, y2 = self.sampled_xy(r, _take(kin, at))
             out[at] = sampled_gap(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r), self.r_c[r])
         return out
 
     def sampled_active(self, rd, phi1):
         """(kind, index) of the candidate that is the sampled gap of design rd[i] at pose phi1[i]
         (`gap.active_candidate`), and the samples' radii R (n, n_gap_flank) there."""
-        phi1 = np.asarray(phi1, dtype=float)
+        kin = self.kin(phi1, rd)
         kind, idx, R = np.zeros(len(rd), int), np.zeros(len(rd), int), np.zeros((len(rd), self.sx1.shape[1]))
         for b0 in range(0, len(rd), SAMPLED_BLOCK):
             sl = slice(b0, b0 + SAMPLED_BLOCK)
             r = rd[sl]
-            x2, y2 = self.sampled_xy(r, phi1[sl])
+            x2, y2 = self.sampled_xy(r, _take(kin, sl))
             kind[sl], idx[sl] = active_candidate(*gap_candidates(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r)))
             R[sl] = np.hypot(x2, y2)
         return kind, idx, R
 
     def sampled_overlap(self, rd, phi1):
         """The common radial span of the flank samples and the conjugate CS of designs rd at poses phi1."""
-        return sampled_overlap(*self.sampled_xy(rd, phi1), self.s_lo[rd], self.s_hi[rd])
+        return sampled_overlap(*self.sampled_xy(rd, self.kin(phi1, rd)), self.s_lo[rd], self.s_hi[rd])
 
     # -- the parts of an Analysis -------------------------------------------------------------------------
     def parts(self, P, KPH, KU, KK, zones, C, cs, fitted, given, results) -> list:
