@@ -203,9 +203,7 @@ def profile_distances(profiles: list, x, y, owner):
     for off in (-1, 0):
         i0 = np.clip(nearest - s + off, 0, np.maximum(n - 2, 0)) + s
         i1 = np.minimum(i0 + 1, s + n - 1)
-        ax, ay, abx, aby = vx[i0], vy[i0], vx[i1] - vx[i0], vy[i1] - vy[i0]
-        t = np.clip(((px - ax) * abx + (py - ay) * aby) / np.maximum(abx * abx + aby * aby, 1e-300), 0, 1)
-        dist = np.minimum(dist, np.hypot(px - ax - t * abx, py - ay - t * aby))
+        dist = np.minimum(dist, _dist_to_segment(px, py, vx[i0], vy[i0], vx[i1] - vx[i0], vy[i1] - vy[i0]))
     best = np.where(n > 1, dist, np.hypot(px - vx[s], py - vy[s]))      # an isolated point: to it
     return np.minimum.reduceat(best, np.flatnonzero(np.r_[True, rp[1:] != rp[:-1]]))
 
@@ -308,10 +306,7 @@ def flank_distances(flanks: list, x, y, owner, signed: bool = False):
         [[*f.xi, *f.circles, *np.ravel(f.tangent_points)] for f in flanks], dtype=float)[owner].T
     d_cc = _dist_to_arc(x, y, c1x, c1y, r1, +1.0, xi0, xi_top)
     d_cv = _dist_to_arc(x, y, c2x, c2y, r2, -1.0, xi0, xi_bot)
-    abx, aby = bx - ax, by - ay
-    t = np.clip(((x - ax) * abx + (y - ay) * aby) / (abx * abx + aby * aby), 0.0, 1.0)
-    d_ln = np.hypot(x - ax - t * abx, y - ay - t * aby)
-    d = np.minimum(np.minimum(d_cc, d_cv), d_ln)
+    d = np.minimum(np.minimum(d_cc, d_cv), _dist_to_segment(x, y, ax, ay, bx - ax, by - ay))
     if not signed:
         return d
     K = np.array([f.table.constants for f in flanks], dtype=float)[owner]
@@ -329,6 +324,13 @@ def flank_polyline(c, xi, n_arc: int = 400):
     b = np.linspace(xi0, xi_bot, n_arc, axis=-1)
     return (np.concatenate([K1x + R1 * np.cos(a), K2x - R2 * np.cos(b)], axis=-1),
             np.concatenate([K1y + R1 * np.sin(a), K2y - R2 * np.sin(b)], axis=-1))
+
+
+def _dist_to_segment(x, y, ax, ay, abx, aby):
+    """Distance of the points (x, y) to the segments a + t ab, 0 <= t <= 1 (each a point's own; one of no
+    length: to a)."""
+    t = np.clip(((x - ax) * abx + (y - ay) * aby) / np.maximum(abx * abx + aby * aby, 1e-300), 0.0, 1.0)
+    return np.hypot(x - ax - t * abx, y - ay - t * aby)
 
 
 def _dist_to_arc(x, y, cx, cy, radius, sign, xi_a, xi_b):

@@ -187,7 +187,6 @@ class EllipticWave(NeutralCurve):
         return rho, drho, d2rho
 
 
-
 @dataclass(frozen=True)
 class CosineWave(NeutralCurve):
     """Inextensible cosine neutral curve rho(phi1) = r0 + e cos 2 phi1, r0 + e = r_m + w0 (MODEL.md §9)."""
