@@ -6,15 +6,22 @@ flexspline: {rho_a: 0.62, rho_f: 0.62, gamma_deg: 11.8}
 analysis: {cs_profile: fitted}
 
 optimise:
+  # the box: every design in it is a valid tooth (ρa, ρf down to 0.45 mm keep the tip land and the root
+  # space; γ 7-16° keeps the conjugate zone inside the band); the root constraint below, not the box,
+  # keeps ρf off its lower bound
   variables: {rho_a: [0.45, 0.85], rho_f: [0.45, 0.85], gamma_deg: [7, 16]}   # mm, mm, deg
-  objectives: [backlash_mean_um, backlash_std_um, interference_margin_um, conjugate_length_mm]  # MODEL.md §8
-  # metric >= value for "max" metrics (<= for "min"): no interference outside the designed contact
-  # (MODEL.md §7, §8: the margin is the least gap beyond the contact basin's walls)
-  constraints: {interference_margin_um: 0.0}
+  objectives:                  # MODEL.md §8: four that trade (pairwise |Spearman| < 0.9 on the front)
+    - backlash_working_mean_um # min: the play a user feels, pairs within analysis.working_zone_deg (20°)
+    - backlash_cv              # min: uniformity, std/mean (the std alone only repeats the mean)
+    - interference_margin_um   # max: the clearance the tooth keeps outside its designed contact
+    - teeth_in_contact         # max: load sharing, 2·Zf·contact_poses/360 (the flank length hardly moves)
+  constraints:
+    interference_margin_um: 0.0   # >= 0: no interference outside the designed contact (MODEL.md §7)
+    root_stress_index: 2.06       # <= the seed's tooth (2.0555): no weaker root, what keeps ρf up (§7a)
   algorithm: nsga2            # nsga2 | nsga3 | agemoea (pymoo)
   pop_size: 100
   generations: 100            # the initial population included: 10,000 evaluations
   seed: 1
   parallel: {backend: serial} # serial | processes | dask (+ workers, scheduler_address, batch_size, retries)
   refine: {points: 0}         # > 0: gradient refinement of that many front points (hdopt.refine; + max_iter)
-  select: {weights: [0.4, 0.2, 0.2, 0.2]}   # ASF choice; a larger weight, a more important objective
+  select: {weights: [0.4, 0.2, 0.2, 0.2]}   # ASF choice; a larger weight, a more important objective (the play)

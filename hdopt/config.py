@@ -96,6 +96,9 @@ class AnalysisConfig(_Section):
     contact_tolerance_um: float = Field(1.0, gt=0.0, le=1000.0,
                                         description="a secondary contact this close to the conjugate CS carries load; "
                                                     "a gap this far above the contact's is a wall of the contact basin")
+    working_zone_deg: float = Field(20.0, gt=0.0, le=90.0,
+                                    description="the tooth pairs at phi_j <= this share the load: the working zone's "
+                                                "backlash (backlash_working_mean_um, _max_um), deg")
     pose_samples: int = Field(361, ge=181, le=200001, description="poses over [-90, 90] deg bracketing contacts")
     flank_samples: int = Field(161, ge=41, le=100001, description="flank points at which contacts are reported")
     gap_flank_samples: int = Field(241, ge=41, le=100001, description="flank samples for the gaps against the conjugate CS")
@@ -283,7 +286,8 @@ class Config(_Section):
 
         a = self.analysis
         return Numerics(n_pose=a.pose_samples, n_flank=a.flank_samples, n_gap_flank=a.gap_flank_samples,
-                        n_gap_pose=a.gap_pose_samples, contact_tolerance=a.contact_tolerance_um * 1e-3)
+                        n_gap_pose=a.gap_pose_samples, contact_tolerance=a.contact_tolerance_um * 1e-3,
+                        working_zone=math.radians(a.working_zone_deg))
 
     def as_dict(self) -> dict:
         return self.model_dump(mode="json")

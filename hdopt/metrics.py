@@ -49,12 +49,22 @@ METRICS: tuple[Metric, ...] = (
            description="the widest interval of poses without contact between the first and the last"),
     Metric("contact_poses_deg", "deg", DEG_PER_RAD, "max", differentiable=True,
            description="the measure of the poses with a contact"),
+    Metric("teeth_in_contact", "", 1.0, "max", differentiable=True,
+           description="2 Zf contact_poses / 360 deg: the mean number of teeth in conjugate contact (load sharing)"),
+    Metric("root_stress_index", "", 1.0, "min", differentiable=True,
+           description="Y_F Y_S at the 30-deg tangent of the root fillet (a ranking index, MODEL.md §7a)"),
     Metric("backlash_max_um", "um", UM_PER_MM, "min", True, True, summary="max",
            description="the largest backlash of the engaged tooth pairs"),
     Metric("backlash_mean_um", "um", UM_PER_MM, "min", True, True, summary="mean",
            description="the mean backlash of the engaged tooth pairs"),
     Metric("backlash_std_um", "um", UM_PER_MM, "min", True, True, summary="std",
-           description="the population standard deviation of the engaged pairs' backlash (uniformity)"),
+           description="the population standard deviation of the engaged pairs' backlash"),
+    Metric("backlash_cv", "", 1.0, "min", True, True, summary="cv",
+           description="std / mean of the engaged pairs' backlash: uniformity independent of magnitude"),
+    Metric("backlash_working_mean_um", "um", UM_PER_MM, "min", True, True, summary="working_mean",
+           description="the mean backlash of the engaged pairs in the working zone (phi_j <= working_zone_deg)"),
+    Metric("backlash_working_max_um", "um", UM_PER_MM, "min", True, True, summary="working_max",
+           description="the largest backlash of the engaged pairs in the working zone"),
     Metric("interference_margin_um", "um", UM_PER_MM, "max", True, True, summary="margin",
            description="the least gap beyond the walls of the contact basin (< 0: interference)"),
     Metric("least_gap_um", "um", UM_PER_MM, "max", True, True, summary="least_gap",
@@ -84,8 +94,13 @@ FULL_ONLY = frozenset(m.name for m in METRICS if m.full)
 SUMMARY_METRICS = {m.summary: m.name for m in METRICS if m.summary}
 POSES = {"interference_margin_um": "interference_at_phi_deg", "least_gap_um": "least_gap_at_phi_deg"}
 
-DEFAULT_OBJECTIVES = ("backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm")
-DEFAULT_CONSTRAINTS = {"interference_margin_um": 0.0}      # MODEL.md §8: no interference outside the contact
+# MODEL.md §8: the play a user feels (the working zone), its uniformity, the clearance outside the designed
+# contact and the load sharing; no interference outside the contact, no weaker root than the seed's tooth
+DEFAULT_OBJECTIVES = ("backlash_working_mean_um", "backlash_cv", "interference_margin_um", "teeth_in_contact")
+DEFAULT_CONSTRAINTS = {"interference_margin_um": 0.0, "root_stress_index": 2.06}
+# the rule of a design whose metric is undefined where an objective or a constraint reads it
+UNDEFINED_RULES = {"backlash_working_mean_um": "working_zone_not_engaged",
+                   "backlash_working_max_um": "working_zone_not_engaged"}
 # a tolerance run's headline metrics (MODEL.md §11), and those its tornado charts split by key
 TOLERANCE_SUMMARY = ("backlash_mean_um", "backlash_std_um", "backlash_max_um", "least_gap_um", "interference_margin_um")
 TORNADO_METRICS = ("backlash_mean_um", "least_gap_um", "interference_margin_um")
@@ -125,7 +140,7 @@ def flat_metrics(a) -> dict[str, float]:
     """Every scalar metric of an Analysis under its flat name (NaN where it does not exist)."""
     m = a.metrics()
     out = {k: float(m[k]) for k in ("conjugate_length_mm", "secondary_length_mm", "double_contact_length_mm",
-                                    "blank_zone_deg", "contact_poses_deg")}
+                                    "blank_zone_deg", "contact_poses_deg", "teeth_in_contact", "root_stress_index")}
     for seg, v in m["conjugate_length_by_segment_mm"].items():
         out[f"conjugate_length_{seg}_mm"] = float(v)
     for p in PROFILES:

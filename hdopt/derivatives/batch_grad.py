@@ -23,6 +23,7 @@ import numpy as np
 
 from ..engine.backlash import soft_extreme
 from ..engine.batch import KNOT_TURN, ZONE_KEYS, Batch
+from ..engine.conjugate import teeth_in_contact
 from ..metrics import EXACT_PROFILES, METRIC, SUMMARY_METRICS
 from ..numerics.intervals import measure_covered
 from ..model.spline import FlankTable
@@ -144,7 +145,8 @@ class BatchGradients:
         b, rec, nd, n = self.b, self.b.rec, self.b.nd, self.n
         P, KPH = rec["P"], rec["KPH"]
         names = ("conjugate_length_convex_mm", "conjugate_length_tangent_mm", "conjugate_length_concave_mm")
-        out = {k: (np.zeros(nd), np.zeros((nd, n))) for k in (*ZONE_KEYS, "blank_zone_deg", "contact_poses_deg")}
+        out = {k: (np.zeros(nd), np.zeros((nd, n))) for k in (*ZONE_KEYS, "blank_zone_deg", "contact_poses_deg",
+                                                                "teeth_in_contact")}
         ph = np.c_[KPH[P["start"]], KPH[P["end"]]]
         g2 = np.repeat(P["gid"], 2)
         dphi = self.phi_grads(g2, ph.ravel(), dphi1.reshape(-1, n)).reshape(-1, 2, n)
@@ -173,6 +175,8 @@ class BatchGradients:
             z = rec["zones"][d]
             out["contact_poses_deg"][0][d] = z.contact_poses
             out["contact_poses_deg"][1][d] = measure_grad(pivs, pgrads, 1, POSE_TOL, n)
+            for k in (0, 1):
+                out["teeth_in_contact"][k][d] = teeth_in_contact(b.sh.z_f, out["contact_poses_deg"][k][d])
             out["blank_zone_deg"][0][d] = z.blank_zone
             if z.blank_between is not None:
                 lo, hi = z.blank_between
@@ -436,12 +440,14 @@ class BatchGradients:
         """{short name: (values (nd,), d/dp (nd, n))} (mm) of backlash max, mean, std, the margin and the least
         gap against CS profile prof (with the engine's smoothing: the smooth max and margin)."""
         b, n, nd = self.b, self.n, self.b.nd
-        out = {k: (np.full(nd, np.nan), np.full((nd, n), np.nan)) for k in ("max", "mean", "std", "margin", "least_gap")}
+        out = {k: (np.full(nd, np.nan), np.full((nd, n), np.nan))
+               for k in ("max", "mean", "std", "cv", "working_mean", "working_max", "margin", "least_gap")}
         r = b.rec.get("backlash", {}).get(prof)
         if r is None:
             return out
         dd, rows, pose = r["dd"], r["rows"], r["pose"]
         nj = len(b.sh.phi_j)
+        working = b.sh.working
         phi1 = b.pair_phi1(rows, pose)
         v, g = np.full(len(rows), np.nan), np.full((len(rows), n), np.nan)
         f = np.nonzero(np.isfinite(r["gap"]))[0]
@@ -463,12 +469,18 @@ class BatchGradients:
             out["mean"][0][d], out["mean"][1][d] = mean, d_mean
             out["std"][0][d] = std
             out["std"][1][d] = ((Bv - mean)[:, None] * (dBv - d_mean)).mean(axis=0) / std if std > 0 else np.zeros(n)
+            out["cv"][0][d], out["cv"][1][d] = std / mean, (out["std"][1][d] * mean - std * d_mean) / mean ** 2
             if b.tau > 0.0:
                 out["max"][0][d], w = soft_extreme(Bv, b.tau, "max")
                 out["max"][1][d] = w @ dBv
             else:
                 i = int(np.argmax(Bv))
                 out["max"][0][d], out["max"][1][d] = Bv[i], dBv[i]
+            ew = e & working
+            if ew.any():                        # the working zone's pairs: their mean and the active max
+                out["working_mean"][0][d], out["working_mean"][1][d] = B[row][ew].mean(), dB[row][ew].mean(axis=0)
+                i = int(np.argmax(np.where(ew, B[row], -np.inf)))
+                out["working_max"][0][d], out["working_max"][1][d] = B[row, i], dB[row, i]
         for key in ("margin", "least_gap"):
             x, kind = r[key]
             ok = np.nonzero(np.isfinite(x))[0]
@@ -490,7 +502,7 @@ class BatchGradients:
         profile) pairs (and what they need: no zones without a zone metric, no conjugate CS points where the
         CS is held and double-arc)."""
         want = None if keys is None else set(keys)
-        zones = want is None or any(prof is None for _, prof in want)
+        zones = want is None or any(prof is None and name != "root_stress_index" for name, prof in want)
         profiles = [p for p in self.b.profiles if want is None or any(q == p for _, q in want)]
         points = "conjugate" in profiles or ("fitted" in profiles and not self.fixed_cs)
         out = {}
@@ -500,6 +512,9 @@ class BatchGradients:
             for k, (v, g) in self.zone_grads(u, du, dphi1).items():
                 s = METRIC[k].scale
                 out[(k, None)] = (v * s, g * s)
+        if want is None or ("root_stress_index", None) in want:
+            r = self.m.call(self.m.root, self.p.T, self.turns.T)
+            out[("root_stress_index", None)] = (np.ravel(r["index"]), blocks(r["dindex_dp"], self.n)[:, 0])
         pts = self.cs_points(du) if points else None
         held = np.zeros((self.b.nd, 6, self.n))
         ctx = {}

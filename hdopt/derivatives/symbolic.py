@@ -22,6 +22,7 @@ from ..model.contact import segment_contact
 from ..model.design import Design
 from ..model.profile import segment_point, tooth_formulas
 from ..model.spline import fitted_theta_piece
+from ..model.strength import root_strength
 from ..model.wave import Kinematics, build_wave, to_s2, wave_formulas
 from .backend import casadi_ns
 
@@ -66,6 +67,8 @@ class SymbolicModel:
         kin = swave.kinematics(phi1, xp)
         self.lengths = _jac_function("lengths", [p, turns], ["p", "turns"],
                                      [ca.vertcat(t.l1, t.l2, t.l3)], ["l"], ["p"])
+        self.root = _jac_function("root", [p, turns], ["p", "turns"], [root_strength(t, ds.m, xp).index],
+                                  ["index"], ["p"])
         # w moves only with the gear set: without it, no derivative in w (its quadrature costs)
         wrt = ["p", "w", "phi1"] if self.extra else ["p", "phi1"]
         self.contact, self.contact_u, self.point = [], [], []

@@ -17,10 +17,11 @@ from ..model.contact import Contacts
 from ..model.design import Design, Numerics
 from ..model.profile import SEGMENTS, FlexsplineTooth
 from ..model.spline import ConjugateCS, FittedCS
+from ..model.strength import RootStrength
 from ..model.wave import NeutralCurve
 from .backlash import BacklashResult
 from .batch import Batch, Shared
-from .conjugate import Piece, Zones
+from .conjugate import Piece, Zones, teeth_in_contact
 
 CS_PROFILES = PROFILES          # conjugate, fitted, given (MODEL.md §6, §10)
 
@@ -42,6 +43,7 @@ class Analysis:
     backlash: dict[str, BacklashResult | None]
     given_cs: FittedCS | None = None          # the given CS (circular.profile: given), offset
     given_error: InvalidDesign | None = None
+    root: RootStrength | None = None          # the tooth root strength index and its parts (MODEL.md §7a)
 
     def metrics(self) -> dict:
         """The metrics of OUTPUTS.md (summary.json's `metrics`), in reported units."""
@@ -53,7 +55,10 @@ class Analysis:
             "double_contact_length_mm": self.double_contact_length,
             "blank_zone_deg": math.degrees(z.blank_zone),
             "contact_poses_deg": math.degrees(z.contact_poses),
+            "teeth_in_contact": teeth_in_contact(self.design.z_f, z.contact_poses),
             "cs_undercut": self.conjugate_cs.undercut,
+            "root_stress_index": self.root.index,
+            "root_stress": self.root.summary(),
         }
         for name in self.profiles():
             b = self.backlash.get(name)
@@ -63,7 +68,8 @@ class Analysis:
             model = {"backlash_max_um": b.max, "backlash_mean_um": b.mean, "backlash_std_um": b.std,
                      "interference_margin_um": b.margin.value, "interference_at_phi_deg": b.margin.phi,
                      "least_gap_um": b.least_gap.value, "least_gap_at_phi_deg": b.least_gap.phi,
-                     "engaged_pairs": b.engaged_pairs}
+                     "engaged_pairs": b.engaged_pairs, "backlash_cv": b.cv,
+                     "backlash_working_mean_um": b.working_mean, "backlash_working_max_um": b.working_max}
             out[name] = {k: METRIC[k].reported(v) for k, v in model.items()}
             out[name].update(contact_basin_deg=[math.degrees(v) for v in b.basin],
                              walls_deg=[_deg_or_none(v) for v in b.walls])

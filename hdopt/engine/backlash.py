@@ -48,6 +48,9 @@ class BacklashResult:
     max: float
     mean: float
     std: float
+    cv: float                # std / mean
+    working_mean: float      # the mean and the max of the engaged pairs in the working zone (NaN: none)
+    working_max: float
     least_gap: LocalGap      # the least gap of either flank over every engaged pose
     margin: LocalGap         # the interference margin: the least gap beyond the contact basin's walls
     g0: float                # the basin's least gap (mm)
@@ -60,10 +63,11 @@ class BacklashResult:
 
 
 def backlash_result(phi_j, g_r, g_l, stats, lg: "LeastGaps", row: int, own, phis, curve_phi, curve) -> BacklashResult:
-    """The BacklashResult of one design: its pairs' gaps g_r, g_l at the pair poses phi_j, (max, mean,
-    std) of the engaged pairs' backlash, and row `row` of the least gaps lg over the pose grid: own, the
+    """The BacklashResult of one design: its pairs' gaps g_r, g_l at the pair poses phi_j, the stats of
+    the engaged pairs' backlash, and row `row` of the least gaps lg over the pose grid: own, the
     indices of its candidates (lg.cand) in their order; phis, phi (rad) of its least gap, margin, basin
-    (2) and walls (2) (`least_gap_phis`); curve, its gap at the grid poses curve_phi (phi, rad)."""
+    (2) and walls (2) (`least_gap_phis`); curve, its gap at the grid poses curve_phi (phi, rad). stats:
+    the row of `batch.pair_stats` (max, mean, std, cv, working mean, working max)."""
     engaged = np.isfinite(g_r) & np.isfinite(g_l)
     pairs = PairBacklash(phi_j, g_l, g_r, np.where(engaged, g_r + g_l, np.nan), engaged)
     cd = lg.cand
@@ -74,7 +78,7 @@ def backlash_result(phi_j, g_r, g_l, stats, lg: "LeastGaps", row: int, own, phis
     def local(v, x, k, ph):
         return LocalGap(float(v[row]), float(x[row]), ph, GAP_KINDS[k[row]] if k[row] >= 0 else "none")
 
-    return BacklashResult(pairs, float(stats[0]), float(stats[1]), float(stats[2]),
+    return BacklashResult(pairs, *(float(v) for v in stats),
                           local(lg.least, lg.least_phi1, lg.least_kind, phis[0]),
                           local(lg.margin, lg.margin_phi1, lg.margin_kind, phis[1]),
                           float(lg.g0[row]), tuple(phis[2:4]), tuple(phis[4:6]), int(engaged.sum()), curve_phi, curve,

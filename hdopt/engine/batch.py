@@ -46,6 +46,7 @@ from ..model.gap import (
     tooth_constants,
 )
 from ..model.profile import SEGMENT_FIELDS, FlexsplineTooth, by_segment, flank_rules, segment_point
+from ..model.strength import root_strengths
 from ..model.spline import (
     check_fit_points,
     conjugate_profiles,
@@ -67,7 +68,7 @@ from .backlash import (
     smooth_margin_elements,
     soft_extremes,
 )
-from .conjugate import Piece, Zones
+from .conjugate import Piece, Zones, teeth_in_contact
 
 ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
              "conjugate_length_concave_mm": 2, "secondary_length_mm": "sec"}
@@ -151,6 +152,7 @@ class Shared:
         self.grid = np.linspace(-HALF_PI, HALF_PI, nm.n_pose)
         self.gap_grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, nm.n_gap_pose)
         self.phi_j = np.arange(z_f // 4 + 1) * 2.0 * math.pi / z_f
+        self.working = self.phi_j <= nm.working_zone * (1.0 + 1e-12)   # the pairs of the working zone (MODEL.md §7)
         self.waves, self.kin_grid, self.phi1_j, self.kin_pairs, self.kin_gap = [], [], [], [], []
         self._index: dict[tuple, int] = {}
         self._stacked: dict[tuple, object] = {}
@@ -376,13 +378,15 @@ class Batch:
         if self.with_curves:
             out["curves"] = {prof: self.design_curves(r) for prof, r in results.items()}
         out[("cs_undercut", None)] = np.array([float(c.undercut) if c is not None else np.nan for c in cs])
+        roots = root_strengths(SimpleNamespace(**self.T), np.array([d.m for d in self.designs]))
+        out[("root_stress_index", None)] = np.array([r.index for r in roots])
         for k, arc in enumerate(("concave", "convex")):
             out[(f"fitted_cs_{arc}_radius", None)] = np.array(
                 [(f.concave_radius, f.convex_radius)[k] if f is not None else np.nan for f in fitted])
         if self.full:
             out[("fitted_cs_max_dev_um", None)] = np.array(
                 [f.max_dev * METRIC["fitted_cs_max_dev_um"].scale if f is not None else np.nan for f in fitted])
-            out["parts"] = self.parts(P, KPH, KU, KK, zones, C, cs, fitted, given, results)
+            out["parts"] = self.parts(P, KPH, KU, KK, zones, C, cs, fitted, given, results, roots)
             out[("double_contact_length_mm", None)] = np.array(
                 [p["double_contact_length"] if p is not None else np.nan for p in out["parts"]])
         if self.record:
@@ -651,7 +655,7 @@ class Batch:
         Returns {"metrics": {(name, None): (nd,)}, "zones": [Zones] a design}."""
         nd = self.nd
         names = ("conjugate_length_convex_mm", "conjugate_length_tangent_mm", "conjugate_length_concave_mm")
-        out = {k: np.zeros(nd) for k in (*ZONE_KEYS, "blank_zone_deg", "contact_poses_deg")}
+        out = {k: np.zeros(nd) for k in (*ZONE_KEYS, "blank_zone_deg", "contact_poses_deg", "teeth_in_contact")}
         order = np.argsort(P["gid"], kind="stable")
         bounds = np.searchsorted(P["gid"][order], np.arange(nd + 1))
         lo, hi, seg = P["lo"].tolist(), P["hi"].tolist(), P["seg"].tolist()
@@ -674,6 +678,7 @@ class Batch:
             out["secondary_length_mm"][d] = secondary
             out["blank_zone_deg"][d] = math.degrees(z.blank_zone)
             out["contact_poses_deg"][d] = math.degrees(z.contact_poses)
+            out["teeth_in_contact"][d] = teeth_in_contact(self.sh.z_f, z.contact_poses)
         return {"metrics": {(k, None): v for k, v in out.items()}, "zones": zones}
 
     def flank_points(self, P):
@@ -911,8 +916,8 @@ class Batch:
         g_r, g_l = gp[:, :nj], gp[:, nj:]
         engaged = np.isfinite(g_r) & np.isfinite(g_l)
         blash = np.where(engaged, g_r + g_l, np.nan)
-        stats = pair_stats(blash, engaged)
-        for k, name in enumerate(("backlash_max_um", "backlash_mean_um", "backlash_std_um")):
+        stats = pair_stats(blash, engaged, sh.working)
+        for k, name in enumerate(PAIR_STATS):
             out[(name, prof)][dd] = stats[:, k] * METRIC[name].scale
         out[("engaged_pairs", prof)][dd] = engaged.sum(axis=1)
         if self.record:
@@ -1054,7 +1059,7 @@ class Batch:
         return sampled_overlap(*self.sampled_xy(rd, self.kin(phi1, rd)), self.s_lo[rd], self.s_hi[rd])
 
     # -- the parts of an Analysis -------------------------------------------------------------------------
-    def parts(self, P, KPH, KU, KK, zones, C, cs, fitted, given, results) -> list:
+    def parts(self, P, KPH, KU, KK, zones, C, cs, fitted, given, results, roots) -> list:
         """Per design: the parts of `analysis.Analysis` (None for an invalid design)."""
         tol = self.sh.numerics.contact_tolerance
         out = [None] * self.nd
@@ -1092,20 +1097,32 @@ class Batch:
                       "double_contact_length": float(dc_length[d]), "secondary_distance": dc_dist[lo:hi],
                       "conjugate_cs": cs[d],
                       "fitted_cs": fitted[d], "fitted_error": self.fitted_error.get(d), "given_cs": given[d],
-                      "given_error": self.given_error.get(d), "backlash": backlash}
+                      "given_error": self.given_error.get(d), "backlash": backlash, "root": roots[d]}
         return out
 
 
-def pair_stats(backlash, engaged) -> np.ndarray:
-    """(max, mean, std) of each row's engaged tooth pairs' backlash (rows, pairs), NaN for a row without
-    one: the population std, about the mean, as numpy's."""
-    n = engaged.sum(axis=1)
+PAIR_STATS = ("backlash_max_um", "backlash_mean_um", "backlash_std_um", "backlash_cv", "backlash_working_mean_um",
+              "backlash_working_max_um")     # `pair_stats`' columns
+
+
+def pair_stats(backlash, engaged, working) -> np.ndarray:
+    """(rows, 6): `PAIR_STATS` of each row's engaged tooth pairs' backlash (rows, pairs) - max, mean, the
+    population std about the mean (as numpy's), cv = std / mean - and the mean and max of the engaged pairs
+    in the working zone (working (pairs,): MODEL.md §7); NaN where a row has no such pair."""
+    def top_mean(use):
+        n = use.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            top = np.max(np.where(use, backlash, -np.inf), axis=1)
+            mean = np.sum(np.where(use, backlash, 0.0), axis=1) / n
+        return np.where(n > 0, top, np.nan), np.where(n > 0, mean, np.nan), n
+
+    top, mean, n = top_mean(engaged)
+    w_top, w_mean, _ = top_mean(engaged & working[None, :])
     with np.errstate(invalid="ignore", divide="ignore"):
-        top = np.max(np.where(engaged, backlash, -np.inf), axis=1)
-        mean = np.sum(np.where(engaged, backlash, 0.0), axis=1) / n
         dev = np.where(engaged, backlash - mean[:, None], 0.0)
-        std = np.sqrt(np.sum(dev * dev, axis=1) / n)
-    return np.where((n > 0)[:, None], np.column_stack((top, mean, std)), np.nan)
+        std = np.where(n > 0, np.sqrt(np.sum(dev * dev, axis=1) / n), np.nan)
+        cv = std / mean
+    return np.column_stack((top, mean, std, cv, w_mean, w_top))
 
 
 def double_contacts(C, cs, tol: float):

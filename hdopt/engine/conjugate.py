@@ -16,9 +16,16 @@ of the pieces' u-intervals.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+
+def teeth_in_contact(z_f, contact_poses):
+    """The mean number of teeth in conjugate contact at a time, both waves, one torque direction (MODEL.md
+    §5): 2 Zf contact_poses / (2 pi), contact_poses the measure (rad) of the poses with a contact."""
+    return z_f * contact_poses / math.pi
 
 
 @dataclass(frozen=True)

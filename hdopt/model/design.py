@@ -98,3 +98,4 @@ class Numerics:
     n_gap_pose: int = 121             # poses over [-90, 90] deg for the least gap, refined between
     contact_tolerance: float = 1e-3   # mm: a secondary contact this close to the conjugate CS touches it; a
                                       # gap this far above the contact basin's least is a wall (MODEL.md §7)
+    working_zone: float = math.radians(20.0)   # rad: the tooth pairs at phi_j <= this share the load (MODEL.md §7)

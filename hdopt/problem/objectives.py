@@ -46,6 +46,7 @@ from ..metrics import (
     METRIC,
     SUMMARY_METRICS,
     UM_PER_MM,
+    UNDEFINED_RULES,
     flat_metrics,
     resolve,
     split_percentile,
@@ -230,7 +231,9 @@ class Objectives:
         f = np.array([at(key, z) for key, z in zip(self._keys, self._z)])
         g = np.array([self._constraint(at(key, z), bound, key[2]) for (key, bound), z in zip(self._bounds, self._bz)])
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
-            rule[i] = "metric_undefined"
+            undefined = [key[0] for key, v in zip(self._keys + [key for key, _ in self._bounds], np.r_[f, g])
+                         if not np.isfinite(v)]
+            rule[i] = next((UNDEFINED_RULES[n] for n in undefined if n in UNDEFINED_RULES), "metric_undefined")
             return
         F[i], G[i], valid[i] = f, g, True
 

@@ -142,7 +142,7 @@ def test_the_public_api_of_the_readme_works():
     assert a.zones.conjugate_length == pytest.approx(0.404599, abs=1e-6)
     assert isinstance(a, hdopt.Analysis) and isinstance(a.design, hdopt.Design)
     assert hdopt.analyse(a.design, hdopt.Numerics()).zones.conjugate_length == a.zones.conjugate_length
-    assert hdopt.Objectives(hdopt.load_config({})).names[0] == "backlash_mean_um"
+    assert hdopt.Objectives(hdopt.load_config({})).names[0] == "backlash_working_mean_um"
     with pytest.raises(AttributeError):
         hdopt.no_such_name  # noqa: B018
 

@@ -44,7 +44,7 @@ def test_seed_pareto_config_loads():
     ("optimise.refine.max_iter=0", "optimise.refine.max_iter", "greater than or equal to 1"),
     ("optimise.select.weights=[1, 1]", "optimise.select.weights", "one weight per objective (4"),
     ("optimise.select.weights=[1, 0, 1, 1]", "optimise.select.weights", "greater than 0"),
-    ("optimise.hv_reference={backlash_mean_um: 100}", "optimise.hv_reference", "missing: backlash_std_um"),
+    ("optimise.hv_reference={backlash_mean_um: 100}", "optimise.hv_reference", "missing: backlash_cv, backlash_working_mean_um"),
 ])
 def test_bad_optimise_keys(override, key, rule):
     with pytest.raises(hdopt.ConfigError) as e:

@@ -172,9 +172,10 @@ def test_exact_gap_of_a_few_poses_is_that_of_the_screened_many(name):
 
 
 def test_pair_statistics_are_those_of_the_engaged_pairs():
-    """`batch.pair_stats`: each row's max, mean and (population) std over its engaged pairs only, as numpy
-    gives them for those pairs; NaN for a row with none."""
-    from hdopt.engine.batch import pair_stats
+    """`batch.pair_stats`: each row's max, mean, (population) std and cv over its engaged pairs only, and the
+    mean and max of its engaged pairs in the working zone, as numpy gives them for those pairs; NaN for a
+    row with none (a row with engaged pairs but none in the working zone: NaN for those two only)."""
+    from hdopt.engine.batch import PAIR_STATS, pair_stats
 
     rng = np.random.default_rng(2)
     B = rng.normal(70.0, 3.0, (50, 41)) * 1e-3
@@ -182,12 +183,21 @@ def test_pair_statistics_are_those_of_the_engaged_pairs():
     engaged[3] = False
     engaged[4] = False
     engaged[4, 7] = True
+    engaged[5, :9] = False
     B = np.where(engaged, B, np.nan)
-    got = pair_stats(B, engaged)
+    working = np.arange(41) <= 8
+    got = pair_stats(B, engaged, working)
+    assert got.shape == (50, len(PAIR_STATS))
     for r in range(50):
         e = B[r][engaged[r]]
         if e.size == 0:
             assert np.all(np.isnan(got[r]))
             continue
-        assert got[r] == pytest.approx([e.max(), e.mean(), e.std()], rel=1e-13, abs=1e-18)
-    assert got[4, 2] == 0.0
+        w = B[r][engaged[r] & working]
+        assert got[r, :4] == pytest.approx([e.max(), e.mean(), e.std(), e.std() / e.mean()], rel=1e-13, abs=1e-18)
+        if w.size:
+            assert got[r, 4:] == pytest.approx([w.mean(), w.max()], rel=1e-13)
+        else:
+            assert np.all(np.isnan(got[r, 4:]))
+    assert got[4, 2] == 0.0 and got[4, 3] == 0.0 and got[4, 4] == got[4, 5] == got[4, 1]   # one pair, pair 7
+    assert np.all(np.isnan(got[5, 4:])) and np.all(np.isfinite(got[5, :4]))

@@ -132,8 +132,8 @@ def test_an_invalid_start_and_the_edge_of_the_valid_designs():
 
 
 # -- the real objectives ----------------------------------------------------------------------------------------
-# The default bound, margin >= 0 (no interference beyond the contact): of the 12 designs below, the 5 with
-# clearance (+5 to +34 µm) are feasible.
+# The default bounds, margin >= 0 (no interference beyond the contact) and the root index <= 2.06: of the 12
+# designs below, those with clearance and a root no weaker than the seed's are feasible.
 @pytest.fixture(scope="module")
 def real_front():
     obj = hdopt.Objectives(hdopt.load_config("configs/seed_base.yaml"))
@@ -150,7 +150,7 @@ def real_front():
 def test_refined_points_of_a_real_front(real_front):
     obj, X, F = real_front
     res = refine_front(obj, X, F, BOUNDS, points=2, seed=1, max_iter=15)
-    assert res.X.shape == (2, 3) and res.F.shape == (2, 4) and res.G.shape == (2, 1)
+    assert res.X.shape == (2, 3) and res.F.shape == (2, 4) and res.G.shape == (2, len(obj.constraint_names))
     assert res.added.any(), res.status
     for n, row in enumerate(res.start):
         if res.added[n]:

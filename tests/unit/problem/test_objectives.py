@@ -12,22 +12,24 @@ from hdopt.problem.objectives import Objectives
 
 
 def test_names_and_senses_follow_model_section_8(obj):
-    assert obj.names == ["backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm"]
+    assert obj.names == ["backlash_working_mean_um", "backlash_cv", "interference_margin_um", "teeth_in_contact"]
     assert obj.senses == ["min", "min", "max", "max"]
-    assert obj.constraint_names == ["interference_margin_um"]
+    assert obj.constraint_names == ["interference_margin_um", "root_stress_index"]
+    assert obj.cfg.optimise.constraints == {"interference_margin_um": 0.0, "root_stress_index": 2.06}
 
 
 def test_values_equal_analyse(obj):
     X = random_designs(4)
     ev = obj.evaluate(X)
-    assert ev.F.shape == (4, 4) and ev.G.shape == (4, 1) and ev.valid.all()
+    assert ev.F.shape == (4, 4) and ev.G.shape == (4, 2) and ev.valid.all()
     for x, f, g in zip(X, ev.F, ev.G):
         m = flat_metrics(analyse(obj._design(x), obj.numerics))
-        want = [m["fitted_backlash_mean_um"], m["fitted_backlash_std_um"], m["fitted_interference_margin_um"],
-                m["conjugate_length_mm"]]
+        want = [m["fitted_backlash_working_mean_um"], m["fitted_backlash_cv"], m["fitted_interference_margin_um"],
+                m["teeth_in_contact"]]
         assert np.allclose(f, want, rtol=1e-12, atol=0)
-        bound = obj.cfg.optimise.constraints["interference_margin_um"]
-        assert g[0] == pytest.approx(bound - m["fitted_interference_margin_um"], rel=1e-12)
+        bounds = obj.cfg.optimise.constraints
+        assert g[0] == pytest.approx(bounds["interference_margin_um"] - m["fitted_interference_margin_um"], rel=1e-12)
+        assert g[1] == pytest.approx(m["root_stress_index"] - bounds["root_stress_index"], rel=1e-12)
 
 
 def test_default_margin_bound_is_no_interference_beyond_the_contact(obj):
@@ -104,8 +106,8 @@ def test_objectives_over_any_continuous_key():
                                          "flexspline.gamma_deg": x[2], "gear.w0_coefficient": x[3]})
         assert d.w0 == pytest.approx(x[3] * 0.32)
         m = flat_metrics(analyse(d, o.numerics))
-        assert np.array_equal(f, [m["fitted_backlash_mean_um"], m["fitted_backlash_std_um"],
-                                  m["fitted_interference_margin_um"], m["conjugate_length_mm"]])
+        assert np.array_equal(f, [m["fitted_backlash_working_mean_um"], m["fitted_backlash_cv"],
+                                  m["fitted_interference_margin_um"], m["teeth_in_contact"]])
     assert np.array_equal(ev.F[2], Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml")).evaluate(X[2, :3]).F[0])
 
 
