@@ -199,6 +199,21 @@ def tolerance(config: Path = ConfigArg,
         _tolerance(cfg, out, no_report)
 
 
+def tolerance_probability_lines(s: dict) -> list[str]:
+    """The two probabilities of MODEL.md §11 from tolerance.json, each with its threshold, its count over
+    the valid samples and what it means (rich markup)."""
+    def share(p, k):
+        return (f"[bold]{p:.1%}[/] ({k} of {s['probability_samples']} valid samples)"
+                if isinstance(p, float) and math.isfinite(p) else "— (no valid sample)")
+
+    return [f"interference probability P(margin < {s['interference_threshold_um']:.4g} µm): "
+            f"{share(s['interference_probability'], s['interfering_samples'])} — the tooth runs into the CS outside "
+            "its designed contact (the one to constrain)",
+            f"overlap probability P(least gap < −the nominal fitted CS's max deviation = {s['overlap_threshold_um']:.4g} "
+            f"µm): {share(s['overlap_probability'], s['overlapping_samples'])} — any overlap, the designed contact "
+            "pushed deeper included (a preload)"]
+
+
 def _tolerance(cfg, out: Path, no_report: bool) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -222,8 +237,8 @@ def _tolerance(cfg, out: Path, no_report: bool) -> None:
         t.add_row(escape(metric_label(name)), _fmt(s["nominal"][name], 3), _fmt(st.get("p5"), 3), _fmt(st.get("p95"), 3),
                   _fmt(st.get("sd"), 3), _fmt(st.get("sd_linear"), 3))
     out_console.print(t)
-    out_console.print(f"interference probability (least gap < {s['interference_threshold_um']:.4g} µm): "
-                      f"[bold]{s['interference_probability']:.1%}[/]")
+    for line in tolerance_probability_lines(s):
+        out_console.print(line)
     out_console.print(f"wrote {len(files)} files to {out}")
     if not no_report:
         _write_report(out)

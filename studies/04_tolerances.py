@@ -61,7 +61,7 @@ from hdopt.model.profile import FlexsplineTooth
 from hdopt.model.wave import to_s2
 from hdopt.optimise.run import run_optimise
 from hdopt.workflows.study import NEAR_MAJOR_AXIS, SYMBOL, margin_statements, run_study, trends_markdown
-from hdopt.workflows.tolerance import run_tolerance
+from hdopt.workflows.tolerance import INTERFERENCE_THRESHOLD_UM, run_tolerance
 
 HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 REPO = HERE.parent
@@ -70,7 +70,7 @@ OUT.mkdir(parents=True, exist_ok=True)
 SMALL = os.environ.get("HDOPT_NOTEBOOK_SMALL", "") not in ("", "0")
 SAMPLES = 150 if SMALL else None                      # None: the config's tolerance.samples
 BUDGET = {"pop_size": 16, "generations": 6} if SMALL else {}   # {}: the config's own pop_size, generations
-TARGET_P = 0.01            # the interference probability the clearance allowance of section 1 aims at
+TARGET_P = 0.01            # the overlap probability the clearance allowance of section 1 aims at
 MOVED_DEG = 1.0            # a sample's minimum "moved" when it lies this far (pose) from the nominal's
 pd.set_option("display.width", 170)
 pd.set_option("display.max_columns", 24)
@@ -181,12 +181,14 @@ for key in ("robust", "knee"):
 
 # %% [markdown]
 # **The Monte Carlo.** For each design the samples of the tolerance model mesh with *that design's* fitted
-# CS held fixed (`tolerance.cs: nominal` with the design's ρa, ρf, γ). The interference probability of
-# MODEL.md §11 counts a sample as interfering when its least gap anywhere on the path is below −(the
-# nominal fitted CS's deviation); it does not ask *where*. So two more shares are printed: the samples
-# whose least gap lies near the major axis — within the designed contact, where the nominal gap is zero
-# and a thicker tooth overlaps at once — and the samples with a negative interference margin (the least
-# gap beyond the contact basin's walls, what the robust constraint bounds).
+# CS held fixed (`tolerance.cs: nominal` with the design's ρa, ρf, γ). MODEL.md §11 gives two
+# probabilities. The **interference probability** is the share of samples whose interference margin (the
+# least gap beyond the contact basin's walls, what the robust constraint bounds) is below 0: the tooth runs
+# into the CS outside its designed contact. The **overlap probability** is the share whose least gap
+# anywhere on the path is below −(the nominal fitted CS's deviation): any overlap, the designed contact
+# pushed deeper included; it does not ask *where*. So the overlap is split in two: the samples whose least
+# gap lies near the major axis — within the designed contact, where the nominal gap is zero and a thicker
+# tooth overlaps at once (a preload) — and those whose least gap lies beyond.
 
 # %%
 SECONDS = {}                      # id(result): wall time of its Monte Carlo
@@ -204,11 +206,13 @@ mc = {k: monte_carlo(x) for k, x in designs.items()}
 
 
 def where_interfering(r):
+    """P(interference) (margin < 0) and P(overlap) of tolerance.json, the overlap split by where the least
+    gap lies (near the major axis, or beyond)."""
     s, S = r.summary, r.samples[r.samples.valid.astype(bool)]
-    hit = S.least_gap_um < s["interference_threshold_um"]
+    over = S.least_gap_um < s["overlap_threshold_um"]
     near = S.least_gap_at_phi_deg.abs() <= NEAR_DEG
-    return {"P(interference)": s["interference_probability"], "… near the major axis": float((hit & near).mean()),
-            "… beyond": float((hit & ~near).mean()), "P(margin < 0)": float((S.interference_margin_um < 0).mean())}
+    return {"P(interference)": s["interference_probability"], "P(overlap)": s["overlap_probability"],
+            "… near the major axis": float((over & near).mean()), "… beyond": float((over & ~near).mean())}
 
 
 def stats_table(r, metrics=("backlash_mean_um", "least_gap_um", "interference_margin_um")):
@@ -229,14 +233,15 @@ for k in ("seed base", "robust"):
           f"{SECONDS[id(r)]:.1f} s")
     print(stats_table(r).to_string(float_format=lambda v: f"{v:+.3f}"))
     print("  " + "; ".join(f"{n} {v:.1%}" for n, v in where_interfering(r).items())
-          + f" (threshold {r.summary['interference_threshold_um']:+.4f} µm)")
+          + f" (interference: margin < {r.summary['interference_threshold_um']:g} µm; overlap: least gap < "
+            f"{r.summary['overlap_threshold_um']:+.4f} µm)")
 rb = mc["robust"].summary
 p5_opt = float(pick[robust_name])
 p5_here = rb["nominal"]["interference_margin_um"] + Z5 * rb["metrics"]["interference_margin_um"]["sd_linear"]
 print(f"\nthe optimiser's {robust_name} of the robust design {p5_opt:+.4f} µm; nominal + z5·σ_lin of its Monte Carlo "
       f"run {p5_here:+.4f} µm (difference {abs(p5_opt - p5_here):.1e}); the Monte Carlo's own p5 "
-      f"{rb['metrics']['interference_margin_um']['p5']:+.4f} µm, and P(margin < 0) "
-      f"{where_interfering(mc['robust'])['P(margin < 0)']:.1%} where first order promises at most {Q_ROBUST:g} %")
+      f"{rb['metrics']['interference_margin_um']['p5']:+.4f} µm, and P(interference) (margin < 0) "
+      f"{rb['interference_probability']:.1%} where first order promises at most {Q_ROBUST:g} %")
 
 # %% [markdown]
 # **The backlash band and the tornado, base against robust.** The band is the 5–95 % range of each tooth
@@ -281,34 +286,36 @@ for k in ("seed base", "robust"):
 print(pd.DataFrame(rows, columns=["design", "metric", "largest tolerance", "(∂m/∂p)·σ_p", "share of σ_lin²"])
       .to_string(index=False))
 wb, wr = where_interfering(mc["seed base"]), where_interfering(mc["robust"])
-print(f"\nP(margin < 0): seed base {wb['P(margin < 0)']:.1%} → robust {wr['P(margin < 0)']:.1%}; "
+print(f"\nP(interference) (margin < 0): seed base {wb['P(interference)']:.1%} → robust {wr['P(interference)']:.1%}; "
       f"backlash mean p50 {mc['seed base'].summary['metrics']['backlash_mean_um']['p50']:.2f} → "
       f"{rb['metrics']['backlash_mean_um']['p50']:.2f} µm")
-print(f"P(interference anywhere): seed base {wb['P(interference)']:.1%} → robust {wr['P(interference)']:.1%}, of which "
+print(f"P(overlap) (anywhere): seed base {wb['P(overlap)']:.1%} → robust {wr['P(overlap)']:.1%}, of which "
       f"near the major axis {wb['… near the major axis']:.1%} → {wr['… near the major axis']:.1%}")
 
 # %% [markdown]
 # **A clearance allowance.** The designed contact has zero backlash by construction, so a flexspline tooth
-# thicker than the circular spline's space overlaps there at once, whatever the exit margin — the share
-# "near the major axis" printed above; no choice of ρa, ρf, γ removes that. What does remove it is a deliberate relief of the CS flank
-# (`circular.flank_offset_um`, material taken off the CS tooth). The first-order rate of the least gap per
-# µm of that offset (from the sensitivities) gives the offset that lifts the Monte Carlo's `TARGET_P`
-# quantile of the least gap to the threshold; the Monte Carlo is then run again with that nominal offset
-# to see what it achieves and what backlash it costs.
+# thicker than the circular spline's space overlaps there at once, whatever the exit margin — the share of
+# the overlap "near the major axis" printed above; no choice of ρa, ρf, γ removes that. What does remove it
+# is a deliberate relief of the CS flank (`circular.flank_offset_um`, material taken off the CS tooth). The
+# first-order rate of the least gap per µm of that offset (from the sensitivities) gives the offset that
+# lifts the Monte Carlo's `TARGET_P` quantile of the least gap to the overlap threshold; the Monte Carlo is
+# then run again with that nominal offset to see what it achieves for both probabilities and what backlash
+# it costs.
 
 # %%
 s0 = mc["robust"].summary
 rate = s0["sensitivities"]["least_gap_um"]["circular.flank_offset_um"]
 S0 = mc["robust"].samples
 q = float(np.quantile(S0.least_gap_um[S0.valid.astype(bool)], TARGET_P))
-allowance = max(0.0, (s0["interference_threshold_um"] - q) / rate) if rate > 0 else math.nan
+allowance = max(0.0, (s0["overlap_threshold_um"] - q) / rate) if rate > 0 else math.nan
 print(f"least gap of the robust design: {TARGET_P:.0%} quantile {q:+.3f} µm; rate {rate:.4f} µm per µm of CS flank "
       f"relief → allowance {allowance:.2f} µm")
 if math.isfinite(allowance) and allowance > 0:
     mc_allow = monte_carlo(designs["robust"], {"flank_offset_um": allowance})
     w_allow, s_allow = where_interfering(mc_allow), mc_allow.summary
-    print(f"with {allowance:.2f} µm of CS flank relief: P(interference) {wr['P(interference)']:.1%} → "
-          f"{w_allow['P(interference)']:.1%} (target {TARGET_P:.0%}); P(margin < 0) {w_allow['P(margin < 0)']:.1%}; "
+    print(f"with {allowance:.2f} µm of CS flank relief: P(overlap) {wr['P(overlap)']:.1%} → "
+          f"{w_allow['P(overlap)']:.1%} (target {TARGET_P:.0%}); P(interference) (margin < 0) "
+          f"{wr['P(interference)']:.1%} → {w_allow['P(interference)']:.1%}; "
           f"backlash mean p5/p50/p95 {s_allow['metrics']['backlash_mean_um']['p5']:.2f} / "
           f"{s_allow['metrics']['backlash_mean_um']['p50']:.2f} / {s_allow['metrics']['backlash_mean_um']['p95']:.2f} µm (without: "
           f"{rb['metrics']['backlash_mean_um']['p5']:.2f} / {rb['metrics']['backlash_mean_um']['p50']:.2f} / "
@@ -351,7 +358,9 @@ nominal = flat_metrics(analyse(gcfg.design(), gcfg.numerics()))
 print(f"base design against the given CS: margin {nominal['given_interference_margin_um']:+.4f} µm, against its "
       f"fitted CS {nominal['fitted_interference_margin_um']:+.4f} µm (the given CS is its fitted one: difference "
       f"{abs(nominal['given_interference_margin_um'] - nominal['fitted_interference_margin_um']):.1e} µm)")
-THR = -a.fitted_summary()["max_dev_um"]       # µm: below this the least gap is interference (MODEL.md §11)
+# MODEL.md §11: a margin below INTERFERENCE_THRESHOLD_UM (0) is interference; a least gap below OVERLAP_THR
+# (µm, minus the fit's deviation) overlaps the CS, the designed contact pushed deeper included
+OVERLAP_THR = -a.fitted_summary()["max_dev_um"]
 
 
 def interference_fragments(md: str) -> list[tuple]:
@@ -409,15 +418,16 @@ print("verdicts that change when the CS is held: "
                    for _, r in flip.iterrows()) or "none"))
 
 # %% [markdown]
-# **Where the interference lies.** `margin_statements` judges "near the major axis" by the pose of the
+# **Where the interference and the overlap lie.** `margin_statements` judges "near the major axis" by the pose of the
 # least *margin* of the ρa sweep only, and the margin looks beyond the contact basin's walls by
 # definition. Held against a fixed CS the flexspline may also overlap *inside* its contact basin, which
 # lies at the major axis. So each design of the sweeps is analysed again for the least gap inside the
 # basin (`g0`, the designed contact: zero up to the fit with its own CS) besides the margin, and the
 # table takes, for every sweep and both CS, the worst of each with its pose (for the basin: its middle) and
-# whether it lies within the same `NEAR_MAJOR_AXIS` of the major axis; a value below the threshold of
-# MODEL.md §11 is interference. The seed's "especially near the major axis" is then judged again, by
-# where the interference of the larger ρa and ρf lies.
+# whether it lies within the same `NEAR_MAJOR_AXIS` of the major axis. By MODEL.md §11 a margin below 0
+# is interference, a gap in the basin below −(the fit's deviation) an overlap of the designed contact (the
+# contact pushed deeper). The seed's "especially near the major axis" — the seed has the one word
+# interference for both — is then judged again, by where the larger ρa and ρf overlap the CS.
 
 # %%
 SEG = ("convex", "tangent", "concave")
@@ -466,28 +476,30 @@ rows = []
 for var in sweeps:
     for prof, label in (("fitted", "regenerated"), ("given", "fixed")):
         s = per[(per.sweep == var) & (per.CS == prof)].sort_values("value")
-        for what, col, at in (("in the basin", "basin_gap_um", None), ("margin", "margin_um", "margin_at_deg")):
+        for what, col, at, below in (("in the basin", "basin_gap_um", None, ("overlap", OVERLAP_THR)),
+                                     ("margin", "margin_um", "margin_at_deg", ("interference", INTERFERENCE_THRESHOLD_UM))):
             w = s.loc[s[col].idxmin()]
             phi = (w.basin_lo_deg + w.basin_hi_deg) / 2 if at is None else w[at]
-            bad = s[s[col] < THR]
+            bad = s[s[col] < below[1]]
             rows.append((SYMBOL[var], label, what, float(w[col]), float(w.value), float(phi), yes(abs(phi) <= NEAR_DEG),
-                         runs(list(bad.value), list(s.value))))
+                         f"{below[0]} < {below[1]:.4g}", runs(list(bad.value), list(s.value))))
 where = pd.DataFrame(rows, columns=["sweep", "CS", "least gap", "worst [µm]", "at value", "at φ [deg]",
-                                    "near axis", "values with interference"])
+                                    "near axis", "threshold [µm]", "values below it"])
 print(where.to_string(index=False, float_format=lambda v: f"{v:+.3f}"))
 for var in sweeps:
     s = per[(per.sweep == var) & (per.CS == "given")].sort_values("value")
-    bad = s[s.basin_gap_um < THR]
+    bad = s[s.basin_gap_um < OVERLAP_THR]
     if len(bad):
         side_ = ("below" if bad.value.max() < base[var] else "above" if bad.value.min() > base[var]
                  else "on both sides of")
         regen = per[(per.sweep == var) & (per.CS == "fitted")].basin_gap_um
-        print(f"→ CS fixed, {SYMBOL[var]} sweep: the flexspline runs into the CS *inside its contact basin, at the major "
-              f"axis*, for {SYMBOL[var]} = {runs(list(bad.value), list(s.value))} ({side_} the base value "
+        print(f"→ CS fixed, {SYMBOL[var]} sweep: the flexspline overlaps the CS *inside its contact basin, at the major "
+              f"axis* (the designed contact pushed deeper), for {SYMBOL[var]} = {runs(list(bad.value), list(s.value))} "
+              f"({side_} the base value "
               f"{base[var]:g}; worst {bad.basin_gap_um.min():+.3f} µm); regenerated, the basin's gap stays within "
               f"{regen.abs().max():.4f} µm of zero — the contact the CS was generated for")
     else:
-        print(f"→ CS fixed, {SYMBOL[var]} sweep: no interference inside the contact basin")
+        print(f"→ CS fixed, {SYMBOL[var]} sweep: no overlap inside the contact basin")
 
 # the seed: increasing ρa (and, "again", ρf) raises the risk of interference, "especially near the major axis"
 major_axis = []
@@ -495,13 +507,13 @@ print("\nthe seed's 'increasing ρa / ρf → interference, especially near the 
 for var in ("rho_a", "rho_f"):
     for prof, label in (("fitted", "regenerated"), ("given", "fixed")):
         s = per[(per.sweep == var) & (per.CS == prof) & (per.value > base[var])].sort_values("value")
-        near = s[s.basin_gap_um < THR]
-        far = s[s.margin_um < THR]
-        text = (f"near the major axis (in the basin) at {SYMBOL[var]} = {runs(list(near.value), list(s.value))}, "
-                f"worst {near.basin_gap_um.min():+.3f} µm" if len(near) else "none near the major axis")
-        text += (f"; at the exit (margin) at {SYMBOL[var]} = {runs(list(far.value), list(s.value))}, worst "
-                 f"{far.margin_um.min():+.3f} µm" if len(far) else "; none at the exit")
-        print(f"  {SYMBOL[var]} up, CS {label:11s}: interference {text} — "
+        near = s[s.basin_gap_um < OVERLAP_THR]
+        far = s[s.margin_um < INTERFERENCE_THRESHOLD_UM]
+        text = (f"overlap near the major axis (in the basin) at {SYMBOL[var]} = {runs(list(near.value), list(s.value))}, "
+                f"worst {near.basin_gap_um.min():+.3f} µm" if len(near) else "no overlap near the major axis")
+        text += (f"; interference at the exit (margin < 0) at {SYMBOL[var]} = {runs(list(far.value), list(s.value))}, "
+                 f"worst {far.margin_um.min():+.3f} µm" if len(far) else "; no interference at the exit")
+        print(f"  {SYMBOL[var]} up, CS {label:11s}: {text} — "
               f"{'agrees' if len(near) else 'disagrees'}")
         major_axis.append((SYMBOL[var], label, bool(len(near))))
 
@@ -737,22 +749,22 @@ def band3(s):
     return f"{m_['p5']:.2f} / {m_['p50']:.2f} / {m_['p95']:.2f} µm"
 
 
-print(f"- seed base: backlash mean p5/p50/p95 {band3(b0)}; P(interference) {wb['P(interference)']:.1%} "
-      f"(near the major axis {wb['… near the major axis']:.1%}), P(margin < 0) {wb['P(margin < 0)']:.1%}")
+print(f"- seed base: backlash mean p5/p50/p95 {band3(b0)}; P(interference) (margin < 0) {wb['P(interference)']:.1%}; "
+      f"P(overlap) {wb['P(overlap)']:.1%} (near the major axis {wb['… near the major axis']:.1%})")
 print(f"- robust (least backlash on the robust front): ρa {designs['robust']['rho_a']:.4f}, ρf "
       f"{designs['robust']['rho_f']:.4f} mm, γ {designs['robust']['gamma_deg']:.3f}°; backlash mean p5/p50/p95 "
-      f"{band3(r0)}; P(interference) {wr['P(interference)']:.1%} (near the major axis "
-      f"{wr['… near the major axis']:.1%}), P(margin < 0) {wr['P(margin < 0)']:.1%}")
+      f"{band3(r0)}; P(interference) (margin < 0) {wr['P(interference)']:.1%}; P(overlap) {wr['P(overlap)']:.1%} "
+      f"(near the major axis {wr['… near the major axis']:.1%})")
 if math.isfinite(allowance) and allowance > 0:
-    print(f"- the robust design's remaining interference lies in the designed contact at the major axis: "
-          f"{allowance:.2f} µm of CS flank relief brings P(interference) to {w_allow['P(interference)']:.1%} for "
-          f"backlash mean p5/p50/p95 {band3(s_allow)}")
+    print(f"- the robust design's remaining overlap lies in the designed contact at the major axis: "
+          f"{allowance:.2f} µm of CS flank relief brings P(overlap) to {w_allow['P(overlap)']:.1%} (P(interference) "
+          f"{w_allow['P(interference)']:.1%}) for backlash mean p5/p50/p95 {band3(s_allow)}")
 print(f"- the seed's interference statements: regenerated CS {int((side['regenerated CS'] == 'agrees').sum())} agree, "
       f"{int((side['regenerated CS'] == 'disagrees').sum())} disagree; CS held fixed "
       f"{int((side['fixed CS'] == 'agrees').sum())} agree, {int((side['fixed CS'] == 'disagrees').sum())} disagree")
-held = where[(where.CS == "fixed") & (where["least gap"] == "in the basin") & (where["values with interference"] != "—")]
-print("- with the CS fixed, interference at the major axis (inside the contact basin) appears for "
-      + ("; ".join(f"{r['sweep']} = {r['values with interference']}" for _, r in held.iterrows())
+held = where[(where.CS == "fixed") & (where["least gap"] == "in the basin") & (where["values below it"] != "—")]
+print("- with the CS fixed, overlap at the major axis (inside the contact basin: the designed contact pushed deeper) "
+      "appears for " + ("; ".join(f"{r['sweep']} = {r['values below it']}" for _, r in held.iterrows())
          or "no value of the sweeps"))
 print("- the seed's 'especially near the major axis' for a larger ρa, ρf: "
       + "; ".join(f"{v} up, CS {lab}: {'agrees' if hit else 'disagrees'}" for v, lab, hit in major_axis))

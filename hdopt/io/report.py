@@ -495,9 +495,26 @@ def _nominal_value(summary: dict, key: str):
     return float(v) if _finite(v) else None
 
 
+PROBABILITIES = (("interference", "interfering", "margin"), ("overlap", "overlapping", "least gap"))
+OLD_JSON = "not in this tolerance.json, written before MODEL.md §11 had two probabilities (run hdopt tolerance again)"
+
+
+def _probabilities(summary: dict) -> dict:
+    """MODEL.md §11's two probabilities in tolerance.json: {"interference" | "overlap": (P, threshold µm,
+    samples counted)}, None where the file does not say. A tolerance.json from before the two (no
+    overlap_probability) called the least gap's share the interference probability: that is the overlap
+    one, and its interference probability (the margin's) is unknown."""
+    if "overlap_probability" not in summary and "interference_probability" in summary:
+        return {"interference": (None, None, None),
+                "overlap": (summary["interference_probability"], summary.get("interference_threshold_um"), None)}
+    return {kind: (summary.get(f"{kind}_probability"), summary.get(f"{kind}_threshold_um"), summary.get(f"{count}_samples"))
+            for kind, count, _ in PROBABILITIES}
+
+
 def _tolerance_histograms(ok: pd.DataFrame, summary: dict) -> dict:
     """Each summary metric's Monte Carlo histogram (density), its nominal value, the first order normal
-    (mean nominal, sd_linear) over it; the least gap's panel marks the interference threshold."""
+    (mean nominal, sd_linear) over it; the margin's panel marks the interference threshold (0), the least
+    gap's the overlap threshold (MODEL.md §11)."""
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
@@ -511,7 +528,8 @@ def _tolerance_histograms(ok: pd.DataFrame, summary: dict) -> dict:
 
     fig = make_subplots(rows=2, cols=3, subplot_titles=[title(n) for n in names], horizontal_spacing=0.08,
                         vertical_spacing=0.2)
-    thr, prob = summary.get("interference_threshold_um"), summary.get("interference_probability")
+    probs = _probabilities(summary)
+    marks = {"interference_margin_um": ("interference", "margin", "black"), "least_gap_um": ("overlap", "least gap", "#8e44ad")}
     add = _legend_once(fig)
 
     for i, n in enumerate(names):
@@ -545,11 +563,12 @@ def _tolerance_histograms(ok: pd.DataFrame, summary: dict) -> dict:
             add(go.Scatter(x=[nom, nom], y=[0.0, height], mode="lines", line=dict(color="#c0392b", width=2),
                            name="nominal", hovertemplate=f"nominal {label(n)} %{{x:.5g}}<extra></extra>"),
                 "nominal", r, c)
-        if n == "least_gap_um" and _finite(thr):
-            add(go.Scatter(x=[thr, thr], y=[0.0, height], mode="lines", line=dict(color="black", width=1.5, dash="dot"),
-                           name=f"interference threshold ({thr:.3g} µm)"
-                                + (f": P = {prob:.1%}" if _finite(prob) else ""),
-                           hovertemplate="threshold %{x:.4g} µm<extra></extra>"), "threshold", r, c)
+        kind, what, colour = marks.get(n, (None, None, None))
+        prob, thr, _ = probs[kind] if kind else (None, None, None)
+        if _finite(thr):
+            add(go.Scatter(x=[thr, thr], y=[0.0, height], mode="lines", line=dict(color=colour, width=1.5, dash="dot"),
+                           name=f"{kind} threshold ({what} < {thr:.3g} µm)" + (f": P = {prob:.1%}" if _finite(prob) else ""),
+                           hovertemplate=f"{kind} threshold %{{x:.4g}} µm<extra></extra>"), kind, r, c)
         _axis(fig, label(n), row=r, col=c)
         _axis(fig, f"density [1/{display_unit(n)}]" if display_unit(n) else "density", row=r, col=c, which="y")
     fig.update_annotations(font_size=12)
@@ -635,20 +654,23 @@ def _tolerance_tornado(summary: dict) -> dict:
 
 
 def _tolerance_scatter(ok: pd.DataFrame, summary: dict) -> dict:
-    """The least gap of every valid sample against each toleranced key's sampled value (small multiples),
-    the interfering samples in red, the threshold, and the first order line through the nominal design."""
+    """The interference margin of every valid sample against each toleranced key's sampled value (small
+    multiples), the interfering samples (margin below the interference threshold, 0: MODEL.md §11) in red,
+    the threshold, and the first order line through the nominal design."""
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
-    metric = "least_gap_um"
+    metric = "interference_margin_um"
     keys = [m["key"] for m in summary["model"].values() if m["key"] in ok]
     if metric not in ok or not keys:
         return {}
     y = ok[metric].to_numpy(dtype=float)
     sample = ok["sample"].to_numpy() if "sample" in ok else np.arange(len(ok))
-    thr, nom = summary.get("interference_threshold_um"), summary["nominal"].get(metric)
+    thr, nom = _probabilities(summary)["interference"][1], summary["nominal"].get(metric)
     slope = (summary.get("sensitivities") or {}).get(metric) or {}
     hits = y < thr if _finite(thr) else np.zeros(len(y), bool)
+    groups = ((~hits, CLEAR, f"no interference (margin ≥ {thr:.3g} µm)"), (hits, INTERFERES, f"interference (margin < "
+              f"{thr:.3g} µm)")) if _finite(thr) else ((~hits, CLEAR, "samples (no interference threshold in the file)"),)
 
     def title(key):
         x = ok[key].to_numpy(dtype=float)
@@ -666,10 +688,9 @@ def _tolerance_scatter(ok: pd.DataFrame, summary: dict) -> dict:
         r, c = i // cols + 1, i % cols + 1
         x = ok[key].to_numpy(dtype=float)
         unit = _key_unit(summary, key)
-        hover = (f"sample %{{customdata}}<br>{key} = %{{x:.6g}} {unit}<br>least gap %{{y:.4g}} µm"
+        hover = (f"sample %{{customdata}}<br>{key} = %{{x:.6g}} {unit}<br>margin %{{y:.4g}} µm"
                  "<extra>%{fullData.name}</extra>")
-        for sel, colour, name in ((~hits, CLEAR, "no interference"),
-                                  (hits, INTERFERES, "interference (least gap < threshold)")):
+        for sel, colour, name in groups:
             if sel.any():
                 add(go.Scattergl(x=x[sel], y=y[sel], mode="markers", marker=dict(size=4, color=colour, opacity=0.6),
                                  name=name, customdata=sample[sel], hovertemplate=hover), name, r, c)
@@ -690,15 +711,15 @@ def _tolerance_scatter(ok: pd.DataFrame, summary: dict) -> dict:
                 # WebGL as the samples: drawn over them (an SVG marker would be under their canvas)
                 add(go.Scattergl(x=[x0], y=[nom], mode="markers", name="nominal",
                                marker=dict(size=12, symbol="star", color="#ff7f0e", line=dict(width=1, color="black")),
-                               hovertemplate=f"nominal: {key} = %{{x:.6g}} {unit}<br>least gap %{{y:.4g}} µm"
+                               hovertemplate=f"nominal: {key} = %{{x:.6g}} {unit}<br>margin %{{y:.4g}} µm"
                                              "<extra></extra>"), "nominal", r, c)
         _axis(fig, _key_label(key), row=r, col=c)
         if c == 1:
             _axis(fig, label(metric), row=r, col=c, which="y")
     fig.update_annotations(font_size=12)
     fig.update_layout(height=330 * nrows + 150, margin=dict(l=70, r=20, t=120, b=50), hovermode="closest",
-                      title=dict(text="Which key drives interference: the least gap of each sample against each key "
-                                      "(r: their correlation)", y=0.98, yanchor="top"),
+                      title=dict(text="Which key drives interference: the interference margin of each sample against "
+                                      "each key (r: their correlation)", y=0.98, yanchor="top"),
                       legend=dict(orientation="h", yanchor="bottom", y=1.04 + 0.02 * (nrows == 1), x=0.0,
                                   xanchor="left"))
     return _figure(fig)
@@ -739,12 +760,17 @@ def tolerance_page(folder: Path, progress) -> dict:
     figures["tol-scatter"] = _tolerance_scatter(ok, summary)
     figures = {k: v for k, v in figures.items() if v}
     n, valid = summary.get("samples", len(samples)), summary.get("valid_samples", len(ok))
-    prob, thr = summary.get("interference_probability"), summary.get("interference_threshold_um")
+    probs = _probabilities(summary)
     cs = summary.get("cs") or {}
-    p_text = f"{prob:.1%}" if _finite(prob) else "—"
-    t_text = f"{thr:.4g} µm" if _finite(thr) else "—"
+    text = {}                                           # kind: (P, threshold, the fact)
+    for kind, _, what in PROBABILITIES:
+        p, t, k = probs[kind]
+        pt, tt = f"{p:.1%}" if _finite(p) else "—", f"{t:.4g} µm" if _finite(t) else "—"
+        count = f": {k} of {valid} valid samples" if isinstance(k, int) else ""
+        text[kind] = (pt, tt, f"{pt} ({what} < {tt}{count})" if p is not None else f"— ({OLD_JSON})")
     facts = [("samples", n), ("valid samples", valid), ("seed", summary.get("seed")),
-             ("fixed CS", cs.get("source")), ("interference probability", f"{p_text} (least gap < {t_text})")]
+             ("fixed CS", cs.get("source")), ("interference probability", text["interference"][2]),
+             ("overlap probability", text["overlap"][2])]
     if summary.get("invalid_rules"):
         facts.append(("invalid samples by rule", ", ".join(f"{k}: {v}" for k, v in summary["invalid_rules"].items())))
     if band is None:
@@ -753,14 +779,20 @@ def tolerance_page(folder: Path, progress) -> dict:
         f"{m['key']} (" + (f"σ {m['sd']:g}" if "sd" in m else f"± {m.get('plus_minus', m.get('sigma')):g}")
         + (f" {_key_unit(summary, m['key'])}" if _key_unit(summary, m['key']) else "") + ")"
         for m in summary["model"].values())))
-    headline = (f"Interference probability {p_text}: the share of the {valid} valid samples whose least gap is "
-                f"below the threshold {t_text} (minus the largest deviation of the nominal design's fitted CS from "
-                "its conjugate).")
+    headline = ((f"Interference probability {text['interference'][0]}: the share of the {valid} valid samples whose "
+                 f"interference margin is below {text['interference'][1]}" if probs["interference"][0] is not None else
+                 f"Interference probability (the share of the {valid} valid samples whose interference margin is "
+                 f"below 0): {OLD_JSON}")
+                + " — the tooth runs into the CS outside its designed contact (the one to constrain). Overlap "
+                f"probability {text['overlap'][0]}: the share whose least gap is below {text['overlap'][1]} (minus the "
+                "largest deviation of the nominal design's fitted CS from its conjugate) — any overlap, the designed "
+                "contact pushed deeper included (a preload).")
     rows = _stats_rows(summary)
     return {"kind": "tolerance", "title": f"hdopt tolerance — {folder.name}", "facts": facts, "figures": figures,
             "headline": headline,
             "tolerance": {"samples": n, "valid_samples": valid, "seed": summary.get("seed"), "cs_source": cs.get("source"),
-                          "interference_probability": prob, "interference_threshold_um": thr},
+                          **{name: v for kind, count, _ in PROBABILITIES for name, v in
+                             zip((f"{kind}_probability", f"{kind}_threshold_um", f"{count}_samples"), probs[kind])}},
             "band": None if band is None else {c: band[c].tolist() for c in band.columns},
             "table": {"columns": list(STAT_COLUMNS), "labels": list(STAT_LABELS), "rows": rows}}
 

@@ -8,6 +8,13 @@ The fixed CS is the nominal design's fitted CS (`tolerance.cs: nominal`) or the 
 (`tolerance.cs: given`); a sample perturbs the toleranced keys (any continuous key), and only the
 `circular.*` ones move the CS (its flank offset). Every sample and the nominal design are one run of
 the engine (`engine.batch.drive`) against that CS as a given profile.
+
+The two probabilities of MODEL.md §11, over the valid samples: of interference (the margin below 0: the
+tooth runs into the CS outside its designed contact; the one to constrain) and of overlap (the least gap
+below minus the nominal fitted CS's max deviation: any overlap, the designed contact pushed deeper
+included). A sample whose flank never engages the fixed CS has neither a least gap nor a margin: it is
+no mesh (the flexspline would not drive the CS), so it is invalid (rule `flank_not_engaged`), counted in
+`invalid_rules` and in none of the statistics, rather than counted silently as free of interference.
 """
 from __future__ import annotations
 
@@ -32,6 +39,7 @@ GAP_METRICS = tuple(m.name for m in METRICS if m.per_profile)
 # the ones with a sense have exact derivatives: their sensitivities and sigma_lin
 SENSITIVE = tuple(n for n in ZONE_METRICS + GAP_METRICS if METRIC[n].sense is not None)
 CHUNK = 500                      # samples a step of the progress bar (a batch of the engine)
+INTERFERENCE_THRESHOLD_UM = 0.0  # MODEL.md §11: a margin below it runs into the CS outside the designed contact
 
 
 @dataclass(frozen=True)
@@ -44,7 +52,7 @@ class ToleranceResult:
 
 def fixed_cs(cfg: Config) -> tuple[tuple[float, ...], float]:
     """The circles (K1x, K1y, R1, K2x, K2y, R2; S2, mm, before any CS flank offset) of the CS the samples
-    mesh with, and the max deviation (mm) of the nominal design's fitted CS (the interference threshold)."""
+    mesh with, and the max deviation (mm) of the nominal design's fitted CS (minus it: the overlap threshold)."""
     d = cfg.design()
     try:
         a = analyse(replace(d, given_cs=None, cs_offset=0.0), cfg.numerics(), profiles=("fitted",))
@@ -75,6 +83,38 @@ def draw(cfg: Config) -> dict[str, np.ndarray]:
         else:
             out[key] = nominal + spread.plus_minus * rng.uniform(-1.0, 1.0, t.samples)
     return out
+
+
+def mesh_rule(least_gap_um: float, margin_um: float) -> str | None:
+    """The rule of a sample the engine analysed that still does not mesh with the fixed CS, None where it
+    does: `flank_not_engaged` where its flank never engages (no least gap: no radius both flanks span at
+    any pose), `margin_undefined` where it engages but has no margin (no pose at or beyond the contact
+    basin's walls, MODEL.md §7)."""
+    if not math.isfinite(least_gap_um):
+        return "flank_not_engaged"
+    if not math.isfinite(margin_um):
+        return "margin_undefined"
+    return None
+
+
+def probabilities(margin_um, least_gap_um, overlap_threshold_um: float) -> dict:
+    """MODEL.md §11's two probabilities over the samples given (the valid ones, each with a margin and a
+    least gap, µm): `interference_probability` = P(margin < INTERFERENCE_THRESHOLD_UM) and
+    `overlap_probability` = P(least gap < overlap_threshold_um), with their thresholds (µm), the samples
+    they count (`interfering_samples`, `overlapping_samples`) and over how many (`probability_samples`);
+    NaN probabilities without samples. ValueError for a value that is not finite: it would count as no
+    interference without saying so (`mesh_rule` makes such a sample invalid first)."""
+    margin, least = np.asarray(margin_um, dtype=float), np.asarray(least_gap_um, dtype=float)
+    if margin.shape != least.shape or not (np.isfinite(margin).all() and np.isfinite(least).all()):
+        raise ValueError("the probabilities count valid samples only, each with a finite margin and least gap")
+    n = margin.size
+    hits = int(np.sum(margin < INTERFERENCE_THRESHOLD_UM))
+    over = int(np.sum(least < overlap_threshold_um))
+    return {"interference_probability": hits / n if n else math.nan,
+            "interference_threshold_um": INTERFERENCE_THRESHOLD_UM,
+            "overlap_probability": over / n if n else math.nan,
+            "overlap_threshold_um": float(overlap_threshold_um),
+            "interfering_samples": hits, "overlapping_samples": over, "probability_samples": n}
 
 
 def sensitivity_config(cfg: Config, circles) -> Config:
@@ -130,6 +170,10 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
         pairs[i] = res["curves"]["given"][j]["backlash"] * UM_PER_MM
 
     drive(cfg.numerics(), designs, CHUNK, rule, prepare, put, profiles=("given",), curves=True, require_fitted=True)
+    least_col, margin_col = names.index("least_gap_um"), names.index("interference_margin_um")
+    for i in range(n + 1):
+        if rule[i] is None:
+            rule[i] = mesh_rule(M[i, least_col], M[i, margin_col])
     valid = np.array([r is None for r in rule])
     if not valid[-1]:
         raise ConfigError("tolerance.cs", t.cs, f"the nominal design does not mesh with the fixed CS ({rule[-1]})")
@@ -156,8 +200,6 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
             s = J[SENSITIVE.index(name)]
             row["sd_linear"] = sigma_linear(s, sigma)
         stats[name] = row
-    threshold = -max_dev * UM_PER_MM
-    least = M[:n, names.index("least_gap_um")]
     band = pd.DataFrame({"j": np.arange(nj), "phi_deg": np.arange(nj) * 360.0 / cfg.gear.z_flexspline,
                          "nominal_um": pairs[n]})
     with warnings.catch_warnings():
@@ -173,8 +215,7 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
         "cs": {"source": t.cs, **given_arcs(circles), "flank_offset_um": cfg.circular.flank_offset_um},
         "nominal": nominal,
         "metrics": stats,
-        "interference_probability": float(np.mean(least[ok] < threshold)) if ok.any() else math.nan,
-        "interference_threshold_um": threshold,
+        **probabilities(M[:n, margin_col][ok], M[:n, least_col][ok], -max_dev * UM_PER_MM),
         "sensitivities": {name: dict(zip(keys, J[q])) for q, name in enumerate(SENSITIVE)},
         "sensitivity_units": {name: {key: f"{METRIC[name].unit or '1'} per {_unit(key)}" for key in keys}
                               for name in SENSITIVE},

@@ -145,15 +145,27 @@ def test_the_tolerance_page_holds_the_folder_files(folders):
     ok = samples[samples["valid"].astype(bool)]
     band = pd.read_csv(folder / "backlash_band.csv")
     assert data["kind"] == "tolerance" and len(samples) == TOL_SAMPLES
-    # the header
+    # the header: MODEL.md §11's two probabilities, each with its threshold and count, as the samples give them
     t = data["tolerance"]
-    assert t["interference_probability"] == summary["interference_probability"]
-    assert t["interference_threshold_um"] == summary["interference_threshold_um"]
+    interfering = int((ok["interference_margin_um"] < 0.0).sum())
+    overlapping = int((ok["least_gap_um"] < summary["overlap_threshold_um"]).sum())
+    for key, want in (("interference_probability", interfering / len(ok)), ("interference_threshold_um", 0.0),
+                      ("interfering_samples", interfering), ("overlap_probability", overlapping / len(ok)),
+                      ("overlap_threshold_um", summary["overlap_threshold_um"]), ("overlapping_samples", overlapping)):
+        assert t[key] == summary[key] == want, key
     assert (t["samples"], t["valid_samples"], t["seed"], t["cs_source"]) == (
         summary["samples"], summary["valid_samples"], summary["seed"], summary["cs"]["source"])
     facts = dict(data["facts"])
     assert facts["samples"] == TOL_SAMPLES and facts["seed"] == summary["seed"] and facts["fixed CS"] == "nominal"
-    assert facts["interference probability"].startswith(f"{summary['interference_probability']:.1%}")
+    assert facts["interference probability"] == (f"{interfering / len(ok):.1%} (margin < 0 µm: {interfering} of "
+                                                 f"{len(ok)} valid samples)")
+    assert facts["overlap probability"] == (f"{overlapping / len(ok):.1%} (least gap < "
+                                            f"{summary['overlap_threshold_um']:.4g} µm: {overlapping} of {len(ok)} valid "
+                                            "samples)")
+    assert data["headline"].startswith(f"Interference probability {interfering / len(ok):.1%}: the share of the "
+                                       f"{len(ok)} valid samples whose interference margin is below 0 µm")
+    assert (f"Overlap probability {overlapping / len(ok):.1%}: the share whose least gap is below "
+            f"{summary['overlap_threshold_um']:.4g} µm") in data["headline"]
     # the band: backlash_band.csv, every column
     assert set(data["band"]) == set(band.columns)
     for c in band.columns:
@@ -176,17 +188,28 @@ def test_the_tolerance_page_holds_the_folder_files(folders):
         sd = summary["metrics"][name]["sd_linear"]
         assert x[np.argmax(y)] == pytest.approx(summary["nominal"][name])
         assert y.max() == pytest.approx(1 / (sd * np.sqrt(2 * np.pi)))
-    # the scatter: each key's samples against the least gap; the interfering ones those below the threshold
+    # ... the margin's panel marks the interference threshold (0), the least gap's the overlap threshold
+    axis = {name: h["xaxis"] for h, name in zip(hist, names)}
+    othr = summary["overlap_threshold_um"]
+    marks = [tr for tr in fig["data"] if "threshold" in tr.get("name", "")]
+    assert {(tr["name"], tr["xaxis"], *values(tr["x"])) for tr in marks} == {
+        (f"interference threshold (margin < 0 µm): P = {interfering / len(ok):.1%}", axis["interference_margin_um"], 0.0, 0.0),
+        (f"overlap threshold (least gap < {othr:.3g} µm): P = {overlapping / len(ok):.1%}", axis["least_gap_um"], othr, othr)}
+    # the scatter: each key's samples against the margin; the interfering ones those with a margin below 0
     fig = data["figures"]["tol-scatter"]
     keys = [m["key"] for m in summary["model"].values()]
-    clear, hits = traces(fig, "no interference"), traces(fig, "interference (least gap < threshold)")
-    thr = summary["interference_threshold_um"]
-    below = ok["least_gap_um"].to_numpy() < thr
+    clear, hits = traces(fig, "no interference (margin ≥ 0 µm)"), traces(fig, "interference (margin < 0 µm)")
+    assert len(clear) == len(hits) == len(keys)
+    below = ok["interference_margin_um"].to_numpy() < 0.0
     for key, c, h in zip(keys, clear, hits):
         assert np.array_equal(values(c["x"]), ok[key].to_numpy()[~below]), key
         assert np.array_equal(values(h["x"]), ok[key].to_numpy()[below]), key
-        assert np.array_equal(values(h["y"]), ok["least_gap_um"].to_numpy()[below])
-    assert len(values(hits[0]["x"])) / len(ok) == pytest.approx(summary["interference_probability"])
+        assert np.array_equal(values(h["y"]), ok["interference_margin_um"].to_numpy()[below])
+        assert np.array_equal(values(c["y"]), ok["interference_margin_um"].to_numpy()[~below])
+    assert len(values(hits[0]["x"])) == summary["interfering_samples"]
+    line = traces(fig, "interference threshold (0 µm)")
+    assert len(line) == len(keys) and all(values(tr["y"]).tolist() == [0.0, 0.0] for tr in line)
+    assert "interference margin" in fig["layout"]["title"]["text"]
     # the tornado: |dm/dp| sigma of each key, sorted, the sign as the colour
     fig = data["figures"]["tol-tornado"]
     for i, name in enumerate(["backlash_mean_um", "least_gap_um", "interference_margin_um"]):
@@ -233,6 +256,33 @@ def test_the_folder_kind_follows_from_its_files(folders, tmp_path):
     data = embedded(part / "report.html")
     assert data["band"] is None and "tol-band" not in data["figures"]
     assert {"tol-histograms", "tol-tornado", "tol-scatter"} <= set(data["figures"])
+
+
+def test_a_tolerance_json_of_one_probability_shows_it_as_the_overlap(folders, tmp_path):
+    """A tolerance.json written before MODEL.md §11 had two probabilities: its interference_probability was
+    the least gap's share below minus the fit's deviation, the overlap one today; the page shows it as such,
+    and the margin's as not in the file (the report counts no sample itself)."""
+    import shutil
+
+    folder = tmp_path / "one-probability"
+    shutil.copytree(folders["tolerance"], folder)
+    summary = json.loads((folder / "tolerance.json").read_text())
+    p, thr = summary["overlap_probability"], summary["overlap_threshold_um"]
+    for key in ("overlap_probability", "overlap_threshold_um", "overlapping_samples", "interfering_samples",
+                "probability_samples"):
+        del summary[key]
+    summary["interference_probability"], summary["interference_threshold_um"] = p, thr
+    (folder / "tolerance.json").write_text(json.dumps(summary))
+    code, out = cli("report", folder)
+    assert code == 0, out
+    data = embedded(folder / "report.html")
+    facts = dict(data["facts"])
+    assert facts["overlap probability"] == f"{p:.1%} (least gap < {thr:.4g} µm)"
+    assert facts["interference probability"].startswith("— (not in this tolerance.json")
+    assert data["tolerance"]["overlap_probability"] == p and data["tolerance"]["interference_probability"] is None
+    marks = [t["name"] for t in data["figures"]["tol-histograms"]["data"] if "threshold" in t.get("name", "")]
+    assert marks == [f"overlap threshold (least gap < {thr:.3g} µm): P = {p:.1%}"]
+    assert not traces(data["figures"]["tol-scatter"], "interference (margin < 0 µm)")
 
 
 def test_no_report_skips_it_and_a_folder_of_nothing_is_exit_2(tmp_path):
@@ -310,6 +360,34 @@ def test_in_a_browser_every_plot_is_drawn_without_errors(folders, kind, tmp_path
         shot = page.screenshot(full_page=True)
         (tmp_path / f"{kind}.png").write_bytes(shot)
         assert _not_blank(shot) > 0.05
+        assert errors == []
+
+
+def test_in_a_browser_the_tolerance_page_shows_both_probabilities(folders):
+    """The headline and the facts as drawn say both probabilities with their thresholds; the histograms'
+    legend shows both threshold marks and the scatter's legend the samples split by their margin."""
+    summary = json.loads((folders["tolerance"] / "tolerance.json").read_text())
+    pi, po = f"{summary['interference_probability']:.1%}", f"{summary['overlap_probability']:.1%}"
+    othr = summary["overlap_threshold_um"]
+    with browser_page() as (page, errors):
+        _open(page, folders["tolerance"] / "report.html")
+        headline = page.inner_text("p.headline")
+        assert f"Interference probability {pi}" in headline and "interference margin is below 0 µm" in headline
+        assert f"Overlap probability {po}" in headline and f"least gap is below {othr:.4g} µm" in headline
+        facts = dict(page.evaluate("Array.from(document.querySelectorAll('table.facts tr')).map("
+                                   "r => [r.cells[0].innerText, r.cells[1].innerText])"))
+        assert facts["interference probability"].startswith(f"{pi} (margin < 0 µm: {summary['interfering_samples']} of")
+        assert facts["overlap probability"].startswith(f"{po} (least gap < {othr:.4g} µm: "
+                                                       f"{summary['overlapping_samples']} of")
+
+        def legend(fid):
+            return page.evaluate(f"Array.from(document.querySelectorAll('#{fid} .legendtext')).map(t => t.textContent)")
+
+        shown = legend("tol-histograms")
+        assert f"interference threshold (margin < 0 µm): P = {pi}" in shown
+        assert f"overlap threshold (least gap < {othr:.3g} µm): P = {po}" in shown
+        shown = legend("tol-scatter")
+        assert {"interference (margin < 0 µm)", "no interference (margin ≥ 0 µm)", "interference threshold (0 µm)"} <= set(shown)
         assert errors == []
 
 

@@ -67,14 +67,29 @@ def test_the_files_of_outputs_md(folder):
         assert st["mean"] == pytest.approx(v.mean(), rel=1e-12) and st["p5"] == pytest.approx(np.percentile(v, 5))
         assert st["p1"] <= st["p5"] <= st["p50"] <= st["p95"] <= st["p99"]
     assert set(t["sensitivities"]["least_gap_um"]) == set(keys)
-    assert t["interference_probability"] == pytest.approx(np.mean(s["least_gap_um"] < t["interference_threshold_um"]))
+    # MODEL.md §11's two probabilities, counted again from the samples' margin and least gap columns
+    ok = s[s["valid"]]
+    assert t["valid_samples"] == t["probability_samples"] == len(ok) == 300
+    assert t["interference_threshold_um"] == 0.0
+    interfering = int((ok["interference_margin_um"] < 0.0).sum())
+    overlapping = int((ok["least_gap_um"] < t["overlap_threshold_um"]).sum())
+    assert t["interfering_samples"] == interfering and t["interference_probability"] == interfering / len(ok)
+    assert t["overlapping_samples"] == overlapping and t["overlap_probability"] == overlapping / len(ok)
+    # the seed's two differ (its nominal margin is its least gap, at the exit, but the samples' least gap is often
+    # in the designed contact): a swap of the two would not pass
+    assert interfering != overlapping
     band = pd.read_csv(out / "backlash_band.csv")
     assert list(band.columns) == ["j", "phi_deg", "nominal_um", "p5_um", "p50_um", "p95_um"]
     assert len(band) == 160 // 4 + 1
     ok = band.dropna()
     assert (ok["p5_um"] <= ok["p50_um"]).all() and (ok["p50_um"] <= ok["p95_um"]).all()
-    # the CLI's table: nominal, p5, p95 and the interference probability
-    assert "backlash mean" in stdout and "p95" in stdout and "interference probability" in stdout
+    # the CLI's table: nominal, p5, p95; both probabilities with their thresholds, counts and meanings
+    assert "backlash mean" in stdout and "p95" in stdout
+    assert (f"interference probability P(margin < 0 µm): {interfering / 300:.1%} ({interfering} of 300 valid samples) "
+            "— the tooth runs into the CS outside its designed contact") in stdout
+    assert (f"overlap probability P(least gap < −the nominal fitted CS's max deviation = {t['overlap_threshold_um']:.4g} "
+            f"µm): {overlapping / 300:.1%} ({overlapping} of 300 valid samples) — any overlap, the designed contact "
+            "pushed deeper included") in stdout
 
 
 def test_the_nominal_against_its_own_fitted_cs_is_the_analysis():
@@ -84,7 +99,43 @@ def test_the_nominal_against_its_own_fitted_cs_is_the_analysis():
     m = a.metrics()["fitted"]
     for name in ("backlash_mean_um", "backlash_max_um", "backlash_std_um", "least_gap_um", "interference_margin_um"):
         assert r.summary["nominal"][name] == pytest.approx(m[name], abs=1e-9), name
-    assert r.summary["interference_threshold_um"] == pytest.approx(-a.fitted_cs.max_dev * 1e3, abs=1e-12)
+    assert r.summary["overlap_threshold_um"] == pytest.approx(-a.fitted_cs.max_dev * 1e3, abs=1e-12)
+    assert r.summary["interference_threshold_um"] == 0.0
+
+
+def test_a_sample_that_does_not_mesh_is_invalid_and_counted_in_no_probability(monkeypatch):
+    """A sample without a least gap (its flank never engages the fixed CS) or without a margin is no mesh:
+    invalid with its rule, in none of the statistics, never counted as free of interference; the
+    probabilities count the other samples. The engine's results for two samples are blanked to get them."""
+    import hdopt.workflows.tolerance as tol
+
+    real = tol.drive
+    blank = {3: ("least_gap_um", "interference_margin_um"), 5: ("interference_margin_um",)}
+
+    def drive(numerics, designs, chunk, rule, prepare, put, **kw):
+        def put_blanked(i, j, res):
+            if i in blank:
+                res = dict(res)
+                for name in blank[i]:
+                    v = np.array(res[(name, "given")], dtype=float)
+                    v[j] = np.nan
+                    res[(name, "given")] = v
+            put(i, j, res)
+
+        return real(numerics, designs, chunk, rule, prepare, put_blanked, **kw)
+
+    monkeypatch.setattr(tol, "drive", drive)
+    r = tol.run_tolerance(cfg_of(samples=20))
+    S, s = r.samples, r.summary
+    assert (S.loc[3, "rule"], S.loc[5, "rule"]) == ("flank_not_engaged", "margin_undefined")
+    assert not S.loc[[3, 5], "valid"].any() and S.drop(index=[3, 5])["valid"].all()
+    assert s["valid_samples"] == s["probability_samples"] == 18
+    assert s["invalid_rules"] == {"flank_not_engaged": 1, "margin_undefined": 1}
+    ok = S[S["valid"]]
+    assert s["interfering_samples"] == int((ok["interference_margin_um"] < 0).sum())
+    assert s["interference_probability"] == s["interfering_samples"] / 18
+    assert s["overlapping_samples"] == int((ok["least_gap_um"] < s["overlap_threshold_um"]).sum())
+    assert s["metrics"]["backlash_mean_um"]["mean"] == pytest.approx(ok["backlash_mean_um"].mean(), rel=1e-12)
 
 
 def test_sigma_to_zero_collapses_onto_the_nominal():
