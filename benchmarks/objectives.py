@@ -8,8 +8,12 @@ after evaluate (as an optimiser calls it) and on its own (the per-design analysi
 serves designs the batch hands to `analyse`), their ratios, the plain `analyse` path (both CS profiles)
 per design and the speed-up of evaluate over it, all from this run; and evaluate of every metric of
 summary.json (both CS profiles, the engine's full mode). Targets (the one-engine issue): evaluate <= 1.5 ms
-a design at batch 1000, every metric <= 4 ms, jacobian <= 2.5 x evaluate.
+a design at batch 1000, every metric <= 4 ms, jacobian <= 2.5 x evaluate. And evaluate of the default
+objectives and constraints (MODEL.md §8: working backlash, cv, margin, teeth in contact; margin and root
+index bounded) against the four objectives they replaced (backlash mean, std, margin, conjugate length;
+margin bounded), in alternating rounds (target of the objectives issue: <= 1.15 x a design).
 """
+import statistics  # noqa: E402
 from __future__ import annotations
 
 import os
@@ -69,6 +73,17 @@ def main() -> None:
 
     _, t_an, c_an = timed(analyse_all)
 
+    before = Objectives(hdopt.load_config(args.config, [
+        "optimise.objectives=[backlash_mean_um, backlash_std_um, interference_margin_um, conjugate_length_mm]",
+        "optimise.constraints={interference_margin_um: 0}", "optimise.select.weights=null"]))
+    before.evaluate(X[:2])
+    rounds = []
+    for _ in range(3):                                    # alternating: both see the machine's drift
+        t_new = timed(lambda: obj.evaluate(X))[1]
+        t_old = timed(lambda: before.evaluate(X))[1]
+        rounds.append((t_new, t_old))
+    ratio = statistics.median(a / b for a, b in rounds)
+
     print(f"batch of {args.n} designs ({int(ev.valid.sum())} valid), one core; ms per design, wall (CPU)")
     print(f"evaluate            : {t_eval * 1e3:8.2f} ({c_eval * 1e3:.2f})   target <= 1.5 ms: "
           f"{'met' if t_eval <= 1.5e-3 else 'NOT met'}")
@@ -79,6 +94,9 @@ def main() -> None:
           f"(target <= 2.5: {'met' if t_cold <= 2.5 * t_eval else 'NOT met'})")
     print(f"analyse (both CS)   : {t_an * 1e3:8.2f} ({c_an * 1e3:.2f})   speed-up of evaluate over analyse "
           f"{t_an / t_eval:5.2f} x")
+    print(f"default objectives  : {statistics.median(a for a, _ in rounds) * 1e3:8.2f} against the old four "
+          f"{statistics.median(b for _, b in rounds) * 1e3:.2f}: ratio {ratio:5.3f} (median of 3 rounds; target "
+          f"<= 1.15: {'met' if ratio <= 1.15 else 'NOT met'})")
 
 
 if __name__ == "__main__":

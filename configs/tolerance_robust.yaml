@@ -10,9 +10,11 @@ analysis: {cs_profile: fitted}
 
 optimise:
   variables: {rho_a: [0.45, 0.85], rho_f: [0.45, 0.85], gamma_deg: [7, 16]}   # mm, mm, deg (seed_pareto.yaml's)
-  objectives: [backlash_mean_um, backlash_std_um, interference_margin_um@p5, conjugate_length_mm]
-  # no interference outside the designed contact in 95 % of the manufactured gears (first order)
-  constraints: {interference_margin_um@p5: 0.0}
+  # seed_pareto.yaml's objectives (MODEL.md §8), the margin at its 5th percentile
+  objectives: [backlash_working_mean_um, backlash_cv, interference_margin_um@p5, teeth_in_contact]
+  # no interference outside the designed contact in 95 % of the manufactured gears (first order), and no
+  # weaker root than the seed's tooth (seed_pareto.yaml's)
+  constraints: {interference_margin_um@p5: 0.0, root_stress_index: 2.06}
   algorithm: nsga2
   pop_size: 40
   generations: 25

@@ -370,7 +370,8 @@ TOLERANCE_FIGURES = ("tolerance_histograms.png", "backlash_band.png", "tornado.p
 
 def tolerance_histograms(samples, summary: dict, metrics=TOLERANCE_SUMMARY):
     """Monte Carlo histogram of each summary metric, with the nominal value and the first-order normal
-    (mean nominal, sd_linear) over it; the least gap's panel marks the interference threshold."""
+    (mean nominal, sd_linear) over it; the margin's panel marks the interference threshold (0), the least
+    gap's the overlap threshold."""
     ok = samples[samples["valid"].astype(bool)]
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.4))
@@ -387,10 +388,12 @@ def tolerance_histograms(samples, summary: dict, metrics=TOLERANCE_SUMMARY):
                         lw=1.2, label=f"first order, σ = {sd:.3g}")
             if nominal is not None:
                 ax.axvline(nominal, color="#c0392b", lw=1.2, label=f"nominal {nominal:.3g}")
-            if name == "least_gap_um":
-                thr = summary["interference_threshold_um"]
+            kind, what = {"interference_margin_um": ("interference", "margin"),
+                          "least_gap_um": ("overlap", "least gap")}.get(name, (None, None))
+            if kind and f"{kind}_threshold_um" in summary:       # MODEL.md §11: margin < 0, least gap < -max dev
+                thr = summary[f"{kind}_threshold_um"]
                 ax.axvline(thr, color="k", ls=":", lw=1.0,
-                           label=f"interference: P = {summary['interference_probability']:.1%}")
+                           label=f"{kind} ({what} < {thr:.3g}): P = {summary[f'{kind}_probability']:.1%}")
             if "sd" in st:
                 ax.set_title(f"σ_MC {st['sd']:.3g}, p5 {st['p5']:.3g}, p95 {st['p95']:.3g}", fontsize=8.5)
             ax.set_xlabel(metric_label(name))

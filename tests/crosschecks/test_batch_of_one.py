@@ -3,8 +3,8 @@ valid, rule of its own batch of one (`analyse`, backend="analyse"): no design's 
 others in its batch.
 
 Strict: 1e-9 relative per element (no absolute floor), on 240 random designs across the optimisation bounds
-plus designs outside them (invalid ones included), for the default objectives and the least gap and the
-backlash maximum besides. The least gap of a design touching its CS (~ -0.0003 um, a difference of nearly
+plus designs outside them (invalid ones included), for the old and the new default objectives (MODEL.md §8),
+the least gap, the backlash maximum and the working zone's maximum besides. The least gap of a design touching its CS (~ -0.0003 um, a difference of nearly
 equal angles) shows any difference of arithmetic, so this holds only because every stage, the circle fit
 included, is elementwise the per-design arithmetic.
 """
@@ -21,7 +21,8 @@ RTOL = 1e-9
 def obj():
     return hdopt.Objectives(hdopt.load_config(REPO / "configs" / "seed_base.yaml", [
         "optimise.objectives=[backlash_mean_um, backlash_std_um, interference_margin_um, conjugate_length_mm, "
-        "least_gap_um, backlash_max_um]"]))
+        "least_gap_um, backlash_max_um, backlash_working_mean_um, backlash_working_max_um, backlash_cv, "
+        "teeth_in_contact, root_stress_index, conjugate_backlash_working_mean_um, conjugate_backlash_cv]"]))
 
 
 def designs():

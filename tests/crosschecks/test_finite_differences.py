@@ -11,7 +11,23 @@ import hdopt
 from hdopt.model.contact import conjugate_residual
 from hdopt.model.design import seed_base
 from hdopt.model.wave import EllipticWave, to_s2
+from hdopt.metrics import resolve
 from hdopt.problem.objectives import Objectives
+
+
+def assert_objectives_gradient(o, x, J):
+    """assert_gradient of the objectives o at x, each objective with its steps and tolerance
+    (`fitted_working`); (worst relative error over its tolerance, share of the entries judged)."""
+    worst, judged = 0.0, []
+    groups = {}
+    for i, name in enumerate(o.names):
+        groups.setdefault(difference_steps(name, o.cfg.analysis.cs_profile), []).append(i)
+    for (steps, rtol), rows in groups.items():
+        w, share = assert_gradient(lambda P: o.evaluate(P).F[:, rows], J[rows], x, rtol=rtol, steps=steps,
+                                   noise=roundoff([o.names[i] for i in rows]), batched=True, min_checked=0.0)
+        worst = max(worst, w / rtol)
+        judged += [share] * len(rows)
+    return worst, float(np.mean(judged))
 
 
 def test_exact_jacobian_against_central_differences(obj):
@@ -19,11 +35,10 @@ def test_exact_jacobian_against_central_differences(obj):
     worst, judged = [], []
     for x in random_designs(20, seed=21):
         J = obj.jacobian(x)[0]
-        w, share = assert_gradient(lambda P: obj.evaluate(P).F, J, x, rtol=1e-5, noise=roundoff(obj.names),
-                                   batched=True)
+        w, share = assert_objectives_gradient(obj, x, J)
         worst.append(w)
         judged.append(share)
-    assert max(worst) <= 1e-5
+    assert max(worst) <= 1.0
     # the margin and the backlash are minima over poses, samples and pairs: where the active element
     # switches within the steps an entry is not smooth at the 1e-5 level and is not judged
     assert np.mean(judged) >= 0.85
@@ -46,14 +61,54 @@ def test_the_gradient_check_catches_a_wrong_derivative(obj):
 @pytest.mark.parametrize("name", ["secondary_length_mm", "blank_zone_deg", "contact_poses_deg",
                                   "conjugate_backlash_max_um", "conjugate_interference_margin_um",
                                   "fitted_backlash_max_um", "conjugate_length_concave_mm", "least_gap_um",
-                                  "conjugate_least_gap_um"])
+                                  "conjugate_least_gap_um", "backlash_working_mean_um", "backlash_working_max_um",
+                                  "backlash_cv", "conjugate_backlash_working_mean_um",
+                                  "conjugate_backlash_working_max_um", "conjugate_backlash_cv", "teeth_in_contact",
+                                  "root_stress_index"])
 def test_other_metrics_have_exact_jacobians(name):
     o = Objectives(hdopt.load_config({"optimise": {"objectives": [name]}}))
+    steps, rtol = difference_steps(name)
     # designs whose least gap is an end of engagement (a clear interference), so every metric is smooth
     for x in ([0.62, 0.62, 11.8], [0.5, 0.75, 9.0], [0.76, 0.63, 7.1]):
         J = o.jacobian(x)[0]
-        worst, share = assert_gradient(lambda P: o.evaluate(P).F, J, np.array(x), rtol=1e-5, batched=True)
-        assert share == 1.0 and worst <= 1e-5
+        worst, share = assert_gradient(lambda P: o.evaluate(P).F, J, np.array(x), rtol=rtol, steps=steps,
+                                       batched=True)
+        assert share == 1.0 and worst <= rtol
+
+
+def difference_steps(name, cs_profile: str = "fitted"):
+    """The steps and the tolerance of a metric's central differences. The pairs near the major axis hold
+    the contacting flank, whose gap against the fitted CS is the fit's noise (~5e-11 um a value: the fitted
+    circles follow the design); the working zone's backlash and the cv (its mean and std) weigh those pairs
+    enough that their differences need larger steps, whose truncation and noise leave ~1e-5 relative."""
+    base, prof, _ = resolve(name, cs_profile)
+    if prof == "fitted" and (base.startswith("backlash_working") or base == "backlash_cv"):
+        return (1e-3, 1e-4, 1e-5), 3e-5
+    return (1e-4, 1e-5, 1e-6), 1e-5
+
+
+@pytest.mark.parametrize("name", ["root_stress_index", "backlash_cv", "teeth_in_contact", "backlash_working_mean_um"])
+def test_new_metrics_have_exact_jacobians_in_the_gear_set_keys(name):
+    """The new metrics' Jacobian columns in the module, w0*, the heights and the tangent (the chain rule
+    through the gear set's motion) against central differences, and the root index where its critical
+    point sits at the root end D (a large, flat fillet: psi_D < 30 deg)."""
+    keys = {"gear.module": [0.25, 0.4], "gear.w0_coefficient": [0.8, 1.2], "flexspline.addendum": [0.5, 0.7],
+            "flexspline.dedendum": [0.6, 1.0], "flexspline.tangent_above": [0.0, 0.3]}
+    cfg = hdopt.load_config({"optimise": {"objectives": [name], "variables": keys}})
+    o = Objectives(cfg)
+    steps, rtol = difference_steps(name)
+    points = [[0.62, 0.62, 11.8, 0.32, 1.0, 0.6, 0.8, 0.15], [0.55, 0.9, 13.0, 0.3, 1.1, 0.65, 0.85, 0.1]]
+    for x in points:
+        J = o.jacobian(x)[0]
+        worst, share = assert_gradient(lambda P: o.evaluate(P).F, J, np.array(x), rtol=rtol, steps=steps,
+                                       batched=True)
+        assert share == 1.0 and worst <= rtol
+    if name == "root_stress_index":
+        from hdopt.config import design_from
+        from hdopt.model.profile import FlexsplineTooth
+        from hdopt.model.strength import root_rules
+        values = dict(zip([k for k, _ in cfg.variables().values()], points[1]))
+        assert root_rules(FlexsplineTooth.from_design(design_from(cfg.sections(), values))) == 1   # T = D
 
 
 @pytest.mark.parametrize("x, sign, kind", [([0.5, 0.62, 11.8], +1, "edge"),      # clearance at the exit end
@@ -115,7 +170,7 @@ def test_jacobian_columns_of_every_continuous_key(wave):
     J = o.jacobian(X)
     assert J.shape == (2, 4, 15) and np.isfinite(J).all()
     for x, j in zip(X, J):
-        worst, judged = assert_gradient(lambda P: o.evaluate(P).F, j, x, noise=roundoff(o.names), batched=True)
+        worst, judged = assert_objectives_gradient(o, x, j)
         assert judged >= 0.85
 
 

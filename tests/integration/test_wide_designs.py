@@ -217,7 +217,8 @@ def test_an_optimisation_over_wide_bounds_records_the_invalid_designs_as_infeasi
                         "--out", str(tmp_path), *args], capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert r.returncode == 0, r.stderr + r.stdout
     ev = pd.read_parquet(tmp_path / "evaluations.parquet")
-    names = ["backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm"]
+    names = ["backlash_working_mean_um", "backlash_cv", "interference_margin_um", "teeth_in_contact",
+             "root_stress_index"]
     assert len(ev) == 24 and set(ev.status) <= {"ok", "invalid"}
     bad = ev[~ev.valid]
     assert len(bad) >= 3                                   # the wide box is mostly impossible teeth

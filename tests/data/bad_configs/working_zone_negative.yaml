@@ -1,0 +1,2 @@
+analysis:
+  working_zone_deg: -5
