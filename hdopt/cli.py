@@ -365,8 +365,21 @@ def _optimise(cfg, out: Path, resume: bool, no_report: bool, no_figures: bool = 
                           f"{_fmt(r['hv_after_run_map'])} ({r['added']} added, {r['kept_on_front']} on the front)")
     if selected.get("knee") is None and selected.get("knee_note"):
         out_console.print(f"[yellow]no knee point:[/] {escape(selected['knee_note'])}")
+    for line in diagnostics_lines(run.get("front_diagnostics")):
+        out_console.print(line)
     if not no_report and run["front_size"] > 0:
         _write_report(out)
+
+
+def diagnostics_lines(d: dict | None) -> list[str]:
+    """run.json's front diagnostics in plain words (rich markup): its warnings, or that the objectives trade."""
+    if not d:
+        return []
+    if not d["warnings"]:
+        return [f"front diagnostics: the objectives trade ({escape(d['summary'])}); no variable is held at a bound "
+                "of the box"]
+    return [f"[yellow]front diagnostics[/] ({escape(d['summary'])}):",
+            *(f"  [yellow]![/] {escape(w)}" for w in d["warnings"])]
 
 
 @app.command()
@@ -435,10 +448,11 @@ def _write_report(folder: Path) -> Path:
     import time
 
     from .io.report import write_report
+    from .optimise.diagnostics import from_run
 
     t0 = time.perf_counter()
     with out_console.status("report: starting…") as status:
-        path = write_report(folder, progress=lambda message: status.update(f"report: {message}"))
+        path = write_report(folder, progress=lambda message: status.update(f"report: {message}"), diagnose=from_run)
     size = path.stat().st_size / 1e6
     out_console.print(f"wrote {path} ({size:.1f} MB, {time.perf_counter() - t0:.1f} s): open it in a browser")
     return path

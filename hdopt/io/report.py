@@ -8,7 +8,11 @@ file: it opens from disk with no network) and the data they show, embedded as on
 (`<script id="hdopt-data">`); a little script draws them and, for a front, shows the design a click
 points at. Only Parquet, CSV and JSON are read: a folder received from someone else is never unpickled.
 For a front, each design's backlash per tooth pair and gap over the path come from the batched engine,
-which analyses the front designs again (the run's config, from run.json).
+which analyses the front designs again (the run's config, from run.json): all of them up to
+`report_front.CURVES_CAP`, past it the marked designs and an even spread (`report_front.spread_rows`); a
+click on another design says how to get its curves (`hdopt analyse` with its values). The front
+diagnostics (MODEL.md §8) are run.json's, or, for a run.json from before them, computed by the `diagnose`
+the caller passes (the CLI: `optimise.diagnostics.from_run`, a layer above this one).
 """
 from __future__ import annotations
 
@@ -24,6 +28,7 @@ import pandas as pd
 from ..errors import ConfigError
 from ..metrics import METRIC, PROFILES, TOLERANCE_SUMMARY, TORNADO_METRICS, VARIABLE_LABELS, display_unit
 from ..metrics import axis_label as label
+from .report_front import CURVES_CAP, LINES_CAP, diagnostics_figures, diagnostics_html, spread_rows
 
 KINDS = ("optimise", "analyse", "study", "tolerance")
 REPORT = "report.html"
@@ -105,30 +110,38 @@ def _titled(fig, title: str, x: str, y: str, height: int = 380) -> dict:
 
 
 # -- optimise ------------------------------------------------------------------------------------------------
-def _front_curves(run: dict, front: pd.DataFrame, progress) -> tuple[str, dict]:
-    """{eval_id: {backlash, gap_phi, gap}} (um, deg) of the front designs, from the batched engine on the run's
-    config, against the CS profile its objectives read."""
-    from ..config import load_config
-    from ..engine.batch import CHUNK, drive
-    from ..problem.objectives import Objectives
+CURVE_DECIMALS = 4                   # um and deg: 0.1 nm, 1e-4 deg
 
-    obj = Objectives(load_config(run["config"]))
+
+def _front_curves(obj, front: pd.DataFrame, ids: np.ndarray, of: int, progress) -> tuple[str, dict, list | None]:
+    """(CS profile, {eval_id: {backlash, gap[, gap_phi]}} (um, deg), the gap's poses where every design has the
+    same, else None) of the designs of front (their ids), from the batched engine on the run's config
+    (Objectives obj), against the CS profile its objectives read; `of`: the front's size, for the message."""
+    from ..engine.batch import CHUNK, drive
+
     prof = obj.cfg.analysis.cs_profile
     designs = [obj.design(x) for x in front[obj.variables].to_numpy()]
-    out, ids = {}, front_ids(front)
-    progress(f"analysing the {len(front)} front designs again (batched engine)…")
+    out, phis = {}, {}
+    some = "" if len(front) == of else f" of its {of}"
+    progress(f"analysing {len(front)} front designs{some} again (batched engine)…")
 
     def put(i, j, curves):
         c = curves[prof][j]
         if c is not None:
-            out[int(ids[i])] = {"backlash": np.round(c["backlash"] * 1e3, 5),
-                                "gap_phi": np.round(np.degrees(c["gap_phi"]), 5), "gap": np.round(c["gap"] * 1e3, 5)}
+            out[int(ids[i])] = {"backlash": np.round(c["backlash"] * 1e3, CURVE_DECIMALS),
+                                "gap": np.round(c["gap"] * 1e3, CURVE_DECIMALS)}
+            phis[int(ids[i])] = np.round(np.degrees(c["gap_phi"]), CURVE_DECIMALS)
 
     errors = drive(obj.numerics, designs, CHUNK, [None] * len(designs), lambda b, res: res["curves"], put,
                    profiles=(prof,), curves=True)
     if errors:
         progress(f"the engine failed on {len(errors)} front designs (no backlash for them): {next(iter(errors.values()))}")
-    return prof, out
+    first = next(iter(phis.values()), None)
+    if first is not None and all(np.array_equal(p, first) for p in phis.values()):
+        return prof, out, first.tolist()                    # one gear set, one pose grid: once for all
+    for i, p in phis.items():
+        out[i]["gap_phi"] = p
+    return prof, out, None
 
 
 def front_ids(front: pd.DataFrame) -> np.ndarray:
@@ -158,8 +171,24 @@ def _hover(names: list[str], variables: list[str]) -> str:
     return "<br>".join(lines) + "<extra>%{fullData.name}</extra>"
 
 
-def optimise_page(folder: Path, progress) -> dict:
+def _diagnostics(run: dict, front: pd.DataFrame, diagnose) -> tuple[dict | None, str]:
+    """(run.json's front diagnostics, or diagnose(run, front)'s for a run.json without them; where they come
+    from, or why there are none)."""
+    if run.get("front_diagnostics"):
+        return run["front_diagnostics"], "run.json"
+    if diagnose is None:
+        return None, "not in run.json (written by an hdopt before them): `hdopt report DIR` computes them"
+    try:
+        return diagnose(run, front), "computed from pareto.csv and run.json's config (run.json has none)"
+    except (KeyError, ValueError, ConfigError) as exc:
+        return None, f"not in run.json, and pareto.csv does not give them ({str(exc).strip(chr(39))})"
+
+
+def optimise_page(folder: Path, progress, diagnose=None) -> dict:
     import plotly.graph_objects as go
+
+    from ..config import load_config
+    from ..problem.objectives import Objectives
 
     run = _read_json(folder / "run.json")
     front = pd.read_csv(folder / "pareto.csv")
@@ -169,31 +198,41 @@ def optimise_page(folder: Path, progress) -> dict:
     variables = list(run.get("variables") or ("rho_a", "rho_f", "gamma_deg"))
     if front.empty:
         raise ConfigError("pareto.csv", str(folder / "pareto.csv"), "holds no feasible design: there is no front to show")
-    prof, curves = _front_curves(run, front, progress)
-    progress("drawing…")
+    obj = Objectives(load_config(run["config"]))
     ids = front_ids(front)
-    custom = np.c_[ids, front[variables].to_numpy(), front[names].to_numpy()]
     marks = _marks(selected, front, reps)
+    first = marks.get("knee", marks.get("asf", [0]))[0]
+    F = front[names].to_numpy(dtype=float)
+    marked = [first, *(r for rows in marks.values() for r in rows)]
+    with_curves = spread_rows(F, marked, CURVES_CAP)
+    prof, curves, gap_phi = _front_curves(obj, front.iloc[with_curves], ids[with_curves], len(front), progress)
+    progress("drawing…")
+    diag, diag_source = _diagnostics(run, front, diagnose)
+    custom = np.c_[ids, front[variables].to_numpy(), front[names].to_numpy()]
     hover = _hover(names, variables)
+    some = len(with_curves) < len(front)            # the curves of some designs only: those circled
     colour_by = names[3] if len(names) > 3 else names[-1]
     k = len(names)
     # the scatter matrix of the objectives (WebGL: thousands of points), the marked designs on top
     mat = go.Figure()
     trace_ids = []
     dims_of = lambda r: [dict(label=label(n), values=front[n].to_numpy()[r]) for n in names]  # noqa: E731
-    for role, rows in [("front", list(range(len(front)))), *marks.items()]:
+    circled = [("with curves", with_curves.tolist())] if some else []
+    for role, rows in [("front", list(range(len(front)))), *circled, *marks.items()]:
         if not rows:
             continue
         r = np.asarray(rows)
         marker = (dict(size=4, color=front[colour_by].to_numpy()[r], colorscale="Viridis", showscale=True,
-                       colorbar=dict(title=dict(text=label(colour_by)), len=0.6))
-                  if role == "front" else dict(size=12, symbol=SYMBOLS[role], color=MARK_COLOURS[role],
-                                               line=dict(width=1, color="black")))
+                       colorbar=dict(title=dict(text=label(colour_by)), len=0.6)) if role == "front"
+                  else dict(size=7, symbol="circle-open", color="#333333", line=dict(width=1)) if role == "with curves"
+                  else dict(size=12, symbol=SYMBOLS[role], color=MARK_COLOURS[role], line=dict(width=1, color="black")))
         mat.add_trace(go.Splom(dimensions=dims_of(r), marker=marker, customdata=custom[r], hovertemplate=hover,
                                name=role, showupperhalf=False, diagonal=dict(visible=False)))
         trace_ids.append(ids[r].tolist())
+    click = (f"click a circled one for its backlash: the page carries the curves of {len(with_curves)}" if some
+             else "click one for its backlash")
     mat.update_layout(height=230 * (k - 1) + 140, margin=dict(l=70, r=20, t=90, b=60), hovermode="closest",
-                      dragmode="select", title=dict(text=f"Pareto front: {len(front)} designs (click one for its backlash)",
+                      dragmode="select", title=dict(text=f"Pareto front: {len(front)} designs ({click})",
                                                     y=0.98, yanchor="top"),
                       legend=dict(orientation="h", yanchor="bottom", y=1.0, x=0.0, xanchor="left"))
     figures = {"front-matrix": _figure(mat)}
@@ -219,13 +258,17 @@ def optimise_page(folder: Path, progress) -> dict:
                          scene=dict(xaxis_title=label(names[0]), yaxis_title=label(names[1]),
                                     zaxis_title=label(names[2])))
         figures["front-3d"], ids_of["front-3d"] = _figure(s3), ids3
-    # parallel coordinates over the variables and the objectives (drag along an axis to brush)
-    dims = [dict(label=label(c), values=front[c].to_numpy(), range=[float(front[c].min()), float(front[c].max())])
+    # parallel coordinates over the variables and the objectives (drag along an axis to brush); past
+    # LINES_CAP designs an even spread of them (WebGL lines: their cost grows with their number)
+    lines = spread_rows(F, [*marked, *with_curves], LINES_CAP)
+    dims = [dict(label=label(c), values=front[c].to_numpy()[lines], range=[float(front[c].min()), float(front[c].max())])
             for c in (*variables, *names)]
-    pc = go.Figure(go.Parcoords(dimensions=dims, line=dict(color=front[colour_by].to_numpy(), colorscale="Viridis",
+    pc = go.Figure(go.Parcoords(dimensions=dims, line=dict(color=front[colour_by].to_numpy()[lines], colorscale="Viridis",
                                                            showscale=True, colorbar=dict(title=dict(text=label(colour_by))))))
+    which = ("" if len(lines) == len(front) else
+             f": {len(lines)} of the {len(front)} designs, the marked ones and an even spread over each objective")
     pc.update_layout(height=420, margin=dict(l=80, r=80, t=70, b=30),
-                     title_text="Variables and objectives (drag along an axis to brush)")
+                     title_text=f"Variables and objectives{which} (drag along an axis to brush)")
     figures["parallel"] = _figure(pc)
     # the hypervolume per generation
     per_gen = (run.get("hypervolume") or {}).get("per_generation") or []
@@ -234,6 +277,9 @@ def optimise_page(folder: Path, progress) -> dict:
     hv.update_layout(showlegend=False)
     figures["hypervolume"] = _titled(hv, "Hypervolume per generation", "generation",
                                      "hypervolume (normalised objectives)", 320)
+    # the front diagnostics: the rank correlations, the shares at the bounds
+    if diag:
+        figures.update({key: _figure(f) for key, f in diagnostics_figures(diag, names, dict(zip(names, senses))).items()})
     # the detail panel's two figures (filled by the page with the design clicked)
     pair_phi = [j * 360.0 / int(run["config"]["gear"]["z_flexspline"]) for j in
                 range(int(run["config"]["gear"]["z_flexspline"]) // 4 + 1)]
@@ -251,12 +297,18 @@ def optimise_page(folder: Path, progress) -> dict:
         for r in rows:
             table_rows.append({"role": role, "eval_id": int(ids[r]), **{v: float(front[v].iloc[r]) for v in variables},
                                **{n: float(front[n].iloc[r]) for n in names}})
-    first = marks.get("knee", marks.get("asf", [0]))[0]
     hv_final = (run.get("hypervolume") or {}).get("final")
     facts = [("evaluations", run.get("evaluations")), ("front designs", len(front)), ("algorithm", run.get("algorithm")),
              ("seed", run.get("seed")), ("hypervolume", hv_final), ("wall time [s]", run.get("wall_time_s"))]
+    if some:
+        facts.append(("designs with their curves in this page", f"{len(with_curves)} (the marked ones and an even "
+                                                                 "spread over each objective; circled)"))
+    keys = {name: key for name, (key, _) in obj.cfg.variables().items()}
     return {"kind": "optimise", "title": f"hdopt optimise — {folder.name}", "facts": facts, "figures": figures,
-            "ids": ids_of, "curves": curves, "pair_phi": pair_phi, "first": int(ids[first]), "cs_profile": prof,
+            "ids": ids_of, "curves": curves, "gap_phi": gap_phi, "analysed": ids[with_curves].tolist(),
+            "analyse_keys": [keys.get(v, v) for v in variables],
+            "diagnostics": diag, "diagnostics_source": diag_source, "lazy": ["front-3d", "parallel"],
+            "pair_phi": pair_phi, "first": int(ids[first]), "cs_profile": prof,
             "table": {"columns": ["role", "eval_id", *variables, *names],
                       "labels": ["role", "eval_id", *(label(c) for c in (*variables, *names))], "rows": table_rows},
             "front": {"eval_id": ids.tolist(), **{c: front[c].tolist() for c in (*variables, *names)}},
@@ -798,15 +850,16 @@ def tolerance_page(folder: Path, progress) -> dict:
 
 
 # -- the page ---------------------------------------------------------------------------------------------------
-def write_report(folder: str | Path, progress=lambda message: None) -> Path:
+def write_report(folder: str | Path, progress=lambda message: None, diagnose=None) -> Path:
     """Write folder/report.html for the folder of `hdopt optimise`, `analyse`, `study` or `tolerance`;
-    ConfigError for a folder that holds none of them."""
+    ConfigError for a folder that holds none of them. diagnose(run, front): the front diagnostics of an
+    optimise folder whose run.json has none (`optimise.diagnostics.from_run`; None: the page says so)."""
     import plotly.offline
 
     folder = Path(folder)
     kind = report_kind(folder)
     progress(f"reading the {kind} folder…")
-    page = {"optimise": optimise_page, "analyse": analyse_page, "study": study_page,
+    page = {"optimise": lambda f, p: optimise_page(f, p, diagnose), "analyse": analyse_page, "study": study_page,
             "tolerance": tolerance_page}[kind](folder, progress)
     progress("writing report.html…")
     data = json.dumps(_clean(page), separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
@@ -837,8 +890,14 @@ BODIES = {
         "<div class='row'><div class='main'>" + _divs(p, ["front-matrix"]) + "</div>"
         "<div class='side' id='detail'><h2>Design <span id='detail-id'>—</span></h2>"
         "<p id='detail-note'>Click a design in the scatter matrix, the 3-D view or the table (negative eval_id: a "
-        "point the gradient refinement added).</p>"
+        "point the gradient refinement added).</p><pre id='detail-command' hidden></pre>"
         + _divs(p, ["detail-backlash", "detail-gap"]) + "</div></div>"
+        + "<h2>Front diagnostics</h2><div id='diagnostics'>"
+        + diagnostics_html(p["diagnostics"], p["diagnostics_source"])
+        + (f"<p class='note'>({html.escape(p['diagnostics_source'])})</p>" if p["diagnostics"]
+           and p["diagnostics_source"] != "run.json" else "")
+        + "<div class='row'><div class='half'>" + _divs(p, ["diag-spearman"]) + "</div><div class='half'>"
+        + _divs(p, ["diag-bounds"]) + "</div></div></div>"
         + _divs(p, ["front-3d", "parallel", "hypervolume"])
         + "<h2>Selected designs</h2><p>The knee, the ASF choice and the representatives (click a header to sort, "
           "a row to show the design).</p><table id='selected' class='sortable'></table>"),
@@ -861,7 +920,9 @@ h1 { font-size: 1.5em; margin-bottom: 0.3em; } h2 { font-size: 1.15em; }
 table.facts th { text-align: left; padding-right: 1.5em; font-weight: 600; }
 .row { display: flex; gap: 1.5em; align-items: flex-start; flex-wrap: wrap; }
 .main { flex: 3 1 600px; min-width: 0; } .side { flex: 2 1 380px; min-width: 0; position: sticky; top: 0; }
-.fig { width: 100%; margin: 0.6em 0; }
+.fig { width: 100%; margin: 0.6em 0; } .half { flex: 1 1 460px; min-width: 0; }
+#detail-command { white-space: pre-wrap; word-break: break-all; background: #f6f6f6; padding: 0.5em; font-size: 0.85em; }
+#diag-warnings li { margin: 0.2em 0; } p.note { color: #666; font-size: 0.9em; }
 table.sortable, table.trend { border-collapse: collapse; font-size: 0.9em; margin: 0.5em 0 1.5em; }
 table.sortable th, table.sortable td, table.trend th, table.trend td { border: 1px solid #ccc; padding: 0.25em 0.6em; }
 table.sortable th { cursor: pointer; background: #f3f3f3; } table.sortable tr:hover td { background: #fff6d6; cursor: pointer; }
@@ -884,31 +945,64 @@ SCRIPT = r"""
   const data = JSON.parse(document.getElementById('hdopt-data').textContent);
   window.hdoptData = data;
   const config = {responsive: true, displaylogo: false};
-  for (const [id, fig] of Object.entries(data.figures)) {
-    if (!id.startsWith('detail-')) Plotly.newPlot(id, fig.data, fig.layout, config);
+  // each figure's div says data-drawn="yes" once drawn; the WebGL figures below the first screen (data.lazy)
+  // are drawn as they come near the view: without a GPU each takes seconds
+  function draw(id) {
+    const el = document.getElementById(id), fig = data.figures[id];
+    if (el.dataset.drawn) return;
+    el.dataset.drawn = 'drawing';
+    Plotly.newPlot(id, fig.data, fig.layout, config).then(() => {
+      if (data.kind === 'optimise' && data.ids[id]) onClick(id);
+      el.dataset.drawn = 'yes';
+    });
+  }
+  const near = ('IntersectionObserver' in window) ? new IntersectionObserver(entries => entries.forEach(e => {
+    if (e.isIntersecting) { near.unobserve(e.target); draw(e.target.id); }
+  }), {rootMargin: '300px'}) : null;
+  const lazy = new Set(data.lazy || []);
+  for (const id of Object.keys(data.figures)) {
+    if (id.startsWith('detail-')) continue;
+    if (lazy.has(id) && near) near.observe(document.getElementById(id)); else draw(id);
+  }
+  window.hdoptDraw = draw;
+  function onClick(id) {
+    document.getElementById(id).on('plotly_click', ev => {
+      const p = ev.points[0];
+      showDesign(data.ids[id][p.curveNumber][p.pointNumber]);
+    });
   }
   if (data.kind !== 'optimise') return;
   const fmt = v => (typeof v === 'number') ? (Number.isInteger(v) ? String(v) : v.toPrecision(6)) : String(v);
+  const analysed = new Set(data.analysed);
+  const nVars = data.analyse_keys.length;
   function showDesign(id) {
     const c = data.curves[String(id)];
     const b = data.figures['detail-backlash'], g = data.figures['detail-gap'];
     const role = data.table.rows.filter(r => r.eval_id === id).map(r => r.role).join(', ');
     document.getElementById('detail-id').textContent = 'eval_id ' + id + (role ? ' (' + role + ')' : '');
     const i = data.front.eval_id.indexOf(id);
-    const vals = Object.keys(data.front).filter(k => k !== 'eval_id').map(k => k + ' = ' + fmt(data.front[k][i]));
-    document.getElementById('detail-note').textContent = c ? vals.join(', ') : 'no analysis of this design';
+    const cols = Object.keys(data.front).filter(k => k !== 'eval_id');
+    const vals = cols.map(k => k + ' = ' + fmt(data.front[k][i]));
+    const command = document.getElementById('detail-command');
+    command.hidden = !!c || !(i >= 0);
+    if (c) {
+      document.getElementById('detail-note').textContent = vals.join(', ');
+    } else if (analysed.has(id)) {
+      document.getElementById('detail-note').textContent = vals.join(', ') + ': the engine gave no curves for this design';
+    } else {
+      document.getElementById('detail-note').textContent = vals.join(', ') + '. This page carries the curves of ' +
+        data.analysed.length + ' of the ' + data.front.eval_id.length + ' front designs (circled in the scatter ' +
+        'matrix); for this one\'s backlash per pair and gap over the path, analyse it (CONFIG: the YAML the run ' +
+        'was started with, run.json\'s "config"):';
+      command.textContent = 'hdopt analyse CONFIG --out design_' + id + ' ' +
+        cols.slice(0, nVars).map((k, j) => '--set ' + data.analyse_keys[j] + '=' + String(data.front[k][i])).join(' ');
+    }
     const bd = [Object.assign({}, b.data[0], {x: data.pair_phi, y: c ? c.backlash : []})];
-    const gd = [Object.assign({}, g.data[0], {x: c ? c.gap_phi : [], y: c ? c.gap : []})];
+    const gd = [Object.assign({}, g.data[0], {x: c ? (c.gap_phi || data.gap_phi) : [], y: c ? c.gap : []})];
     Plotly.react('detail-backlash', bd, b.layout, config);
     Plotly.react('detail-gap', gd, g.layout, config);
   }
   window.hdoptShowDesign = showDesign;
-  for (const id of Object.keys(data.ids)) {
-    document.getElementById(id).on('plotly_click', ev => {
-      const p = ev.points[0];
-      showDesign(data.ids[id][p.curveNumber][p.pointNumber]);
-    });
-  }
   // the table of the selected designs, sortable
   const table = document.getElementById('selected');
   const cols = data.table.columns;

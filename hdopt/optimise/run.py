@@ -25,6 +25,8 @@ imports pymoo).
   1/weight: a larger weight, a more important objective), each with its full `analyse` metrics
   (selected.json); `optimise.select.representatives` designs spread over the front (representatives.csv:
   greedy farthest-point in the normalised objective space, from the knee and the ASF choice); optional gradient refinement (hdopt.refine) of `optimise.refine.points` front points.
+- Last, the front diagnostics of pareto.csv's designs (hdopt.optimise.diagnostics, MODEL.md §8: their rank
+  correlations, effective dimension, shares at the bounds and warnings) in run.json's `front_diagnostics`.
 """
 from __future__ import annotations
 
@@ -46,6 +48,7 @@ from pymoo.core.problem import Problem
 from .. import __version__
 from ..errors import ConfigError, HdoptError
 from . import run_store as store
+from .diagnostics import front_diagnostics
 from .evaluator import OK, BatchResult, make_evaluator
 from .front import (
     archive_update,
@@ -501,7 +504,10 @@ def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_sen
                             "rule": "z = (F * s - offset) / scale, s = +1 for min and -1 for max objectives; "
                                     "pymoo HV with the normalised reference point"},
                         "of": "the feasible non-dominated designs of all evaluations so far"},
-        "front_size": len(front), "refine": refine_info,
+        "front_size": len(front),
+        "front_diagnostics": front_diagnostics(F, names, front[obj.variables].to_numpy(dtype=float),
+                                               dict(zip(obj.variables, bounds)), senses),
+        "refine": refine_info,
         "infeasible": infeasible_summary(state, dict(o.constraints), metric_senses),
         "files": ["evaluations.parquet", "evaluations.csv", "pareto.csv", "representatives.csv", "selected.json",
                   *[p.name for p in drawn], "run.json", store.CHECKPOINT,

@@ -76,6 +76,7 @@ def assert_same_run(a, b):
     ha = [h["hv"] for h in run_json(a)["hypervolume"]["per_generation"]]
     hb = [h["hv"] for h in run_json(b)["hypervolume"]["per_generation"]]
     assert ha == hb
+    assert run_json(a)["front_diagnostics"] == run_json(b)["front_diagnostics"]
 
 
 def senses():
@@ -150,6 +151,48 @@ def test_files_present_and_consistent(serial_run):
     assert len(merged) == len(front)
     for c in ("rho_a", "rho_f", "gamma_deg", *names):
         np.testing.assert_allclose(merged[c], merged[c + "_ev"], rtol=1e-11)
+
+
+OLD_FOUR = "optimise.objectives=[backlash_mean_um, backlash_std_um, interference_margin_um, conjugate_length_mm]"
+
+
+def test_run_json_carries_the_front_diagnostics_of_pareto_csv(serial_run):
+    """MODEL.md §8: run.json's front_diagnostics are those of pareto.csv's designs and the run's box."""
+    from hdopt.optimise.diagnostics import from_run
+
+    run = run_json(serial_run)
+    d = run["front_diagnostics"]
+    front = pd.read_csv(serial_run / "pareto.csv")
+    assert d["designs"] == len(front) == run["front_size"] >= 3
+    assert set(d) >= {"spearman", "effective_dimension", "eigen_shares", "at_bounds", "warnings"}
+    assert list(d["spearman"]) == run["objectives"] and list(d["at_bounds"]) == list(run["variables"])
+    again = from_run(run, front)                                 # from the file (12 digits): the same ranks
+    assert again["warnings"] == d["warnings"] and again["at_bounds"] == d["at_bounds"]
+    assert again["effective_dimension"] == d["effective_dimension"]
+    for a, row in d["spearman"].items():
+        for b, rho in row.items():
+            assert rho == pytest.approx(again["spearman"][a][b], abs=1e-9)
+            assert rho == pytest.approx(front[a].rank().corr(front[b].rank()), abs=1e-9)
+    assert sum(d["eigen_shares"]) == pytest.approx(1.0)
+
+
+def test_the_old_four_objectives_rank_the_front_alike_and_the_cli_says_so(tmp_path):
+    """The four objectives of before MODEL.md §8's change rank the front alike (Spearman 0.99+ on the full
+    default run): even a run of 48 designs shows it, in run.json and in the command's output."""
+    out = tmp_path / "old"
+    r = cli("optimise", CONFIG, "--out", out, *sets([OLD_FOUR, "optimise.pop_size=12", "optimise.generations=4",
+                                                     *FAST]), "--no-report", "--no-figures")
+    assert r.returncode == 0, r.stderr + r.stdout
+    d = run_json(out)["front_diagnostics"]
+    assert d["effective_dimension"] == 1
+    alike = [w for w in d["warnings"] if "rank the front" in w]
+    assert len(alike) >= 5                                          # of the 6 pairs
+    assert "backlash_mean_um and backlash_std_um rank the front alike (ρ = " in alike[0]
+    assert alike[0].endswith("one of them adds nothing")
+    said = " ".join(r.stdout.split())                               # rich wraps lines
+    assert "front diagnostics (effective dimension 1 of 4 objectives" in said
+    for w in d["warnings"]:
+        assert " ".join(w.split()) in said, w
 
 
 def test_selected_designs_carry_their_analysis(serial_run):

@@ -118,7 +118,7 @@ def test_the_front_designs_curves_are_those_of_analyse(folders):
         assert np.allclose(got, b.pairs.backlash * 1e3, atol=1e-4, equal_nan=True)
         gap = np.array([np.nan if v is None else v for v in c["gap"]], dtype=float)
         assert np.allclose(gap, b.curve_gap * 1e3, atol=1e-4, equal_nan=True)
-        assert np.allclose(c["gap_phi"], np.degrees(b.curve_phi), atol=1e-4)
+        assert np.allclose(c.get("gap_phi", data["gap_phi"]), np.degrees(b.curve_phi), atol=1e-4)
 
 
 def test_analyse_and_study_pages_hold_the_folder_files(folders):
@@ -330,6 +330,10 @@ def test_the_report_command_as_a_subprocess(folders):
 def _open(page, path: Path):
     page.goto(path.as_uri())
     page.wait_for_function("window.hdoptData !== undefined", timeout=120_000)
+    for fid in page.evaluate("window.hdoptData.lazy || []"):       # drawn as they come near the view
+        page.locator(f"#{fid}").scroll_into_view_if_needed()
+        page.wait_for_function(f"document.getElementById('{fid}').dataset.drawn === 'yes'", timeout=120_000)
+    page.evaluate("window.scrollTo(0, 0)")
     page.wait_for_timeout(300)
 
 
