@@ -13,7 +13,6 @@ objectives and constraints (MODEL.md §8: working backlash, cv, margin, teeth in
 index bounded) against the four objectives they replaced (backlash mean, std, margin, conjugate length;
 margin bounded), in alternating rounds (target of the objectives issue: <= 1.15 x a design).
 """
-import statistics  # noqa: E402
 from __future__ import annotations
 
 import os
@@ -22,6 +21,7 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(var, "1")
 
 import argparse  # noqa: E402
+import statistics  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 

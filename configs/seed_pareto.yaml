@@ -6,9 +6,10 @@ flexspline: {rho_a: 0.62, rho_f: 0.62, gamma_deg: 11.8}
 analysis: {cs_profile: fitted}
 
 optimise:
-  # the box: every design in it is a valid tooth (ρa, ρf down to 0.45 mm keep the tip land and the root
-  # space; γ 7-16° keeps the conjugate zone inside the band); the root constraint below, not the box,
-  # keeps ρf off its lower bound
+  # the box: every design in it is a valid tooth (4,000 random ones checked). The root constraint below,
+  # not the box, keeps ρf off its lower bound. A sharper tip than ρa 0.45 mm is valid too, and about a
+  # quarter of the front leans on that bound (the run's diagnostics say so): nothing in the model weighs
+  # the tip's contact stress or wear, so the box stands for it here - widen it knowingly
   variables: {rho_a: [0.45, 0.85], rho_f: [0.45, 0.85], gamma_deg: [7, 16]}   # mm, mm, deg
   objectives:                  # MODEL.md §8: four that trade (pairwise |Spearman| < 0.9 on the front)
     - backlash_working_mean_um # min: the play a user feels, pairs within analysis.working_zone_deg (20°)

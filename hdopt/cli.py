@@ -88,6 +88,10 @@ def headline_table(metrics: dict) -> Table:
     t.add_row("double-contact length [mm]", _fmt(metrics["double_contact_length_mm"]))
     t.add_row("blank zone [deg]", _fmt(metrics["blank_zone_deg"], 3))
     t.add_row("contact poses [deg]", _fmt(metrics["contact_poses_deg"], 3))
+    t.add_row("teeth in contact (both waves)", _fmt(metrics["teeth_in_contact"], 2))
+    r = metrics["root_stress"]
+    t.add_row("root stress index Y_F·Y_S", f"{_fmt(metrics['root_stress_index'])} at {r['rule']}")
+    t.add_row("  Y_F / Y_S", f"{_fmt(r['Y_F'])} / {_fmt(r['Y_S'])}")
     t.add_row("CS undercut", str(metrics["cs_undercut"]))
     for name in ("conjugate", "fitted", *(("given",) if "given" in metrics else ())):
         m = metrics.get(name)
@@ -96,6 +100,9 @@ def headline_table(metrics: dict) -> Table:
             continue
         t.add_row(f"{name} CS: backlash mean / std / max [µm]",
                   " / ".join(_fmt(m[k], 3) for k in ("backlash_mean_um", "backlash_std_um", "backlash_max_um")))
+        t.add_row(f"{name} CS: working backlash mean / max [µm]",
+                  " / ".join(_fmt(m[k], 3) for k in ("backlash_working_mean_um", "backlash_working_max_um")))
+        t.add_row(f"{name} CS: backlash cv (std / mean)", _fmt(m["backlash_cv"], 4))
         t.add_row(f"{name} CS: margin beyond the contact [µm] at φ [deg]",
                   f"{_fmt(m['interference_margin_um'], 3)} at {_fmt(m['interference_at_phi_deg'], 2)}")
         t.add_row(f"{name} CS: least gap [µm] at φ [deg]",

@@ -102,7 +102,8 @@ DEFAULT_CONSTRAINTS = {"interference_margin_um": 0.0, "root_stress_index": 2.06}
 UNDEFINED_RULES = {"backlash_working_mean_um": "working_zone_not_engaged",
                    "backlash_working_max_um": "working_zone_not_engaged"}
 # a tolerance run's headline metrics (MODEL.md §11), and those its tornado charts split by key
-TOLERANCE_SUMMARY = ("backlash_mean_um", "backlash_std_um", "backlash_max_um", "least_gap_um", "interference_margin_um")
+TOLERANCE_SUMMARY = ("backlash_working_mean_um", "backlash_cv", "backlash_mean_um", "backlash_max_um", "least_gap_um",
+                     "interference_margin_um")
 TORNADO_METRICS = ("backlash_mean_um", "least_gap_um", "interference_margin_um")
 UNIT_SUFFIXES = {"_um": "µm", "_mm": "mm", "_deg": "deg"}
 

@@ -391,6 +391,9 @@ def analyse_page(folder: Path, progress) -> dict:
         if len(b):
             bf.add_trace(go.Scatter(x=b["phi_deg"], y=b["backlash_um"], mode="lines+markers", name=f"{prof} CS",
                                     hovertemplate="pair j at φ %{x:.2f}°<br>backlash %{y:.3f} µm<extra></extra>"))
+    zone = cfg.analysis.working_zone_deg
+    bf.add_vrect(x0=0.0, x1=zone, fillcolor="rgba(46,204,113,0.12)", line_width=0,
+                 annotation_text=f"working zone (φ ≤ {zone:g}°)", annotation_position="top left")
     figures["backlash"] = _titled(bf, "Backlash per tooth pair", "tooth pair position φ [deg]", "backlash [µm]")
     if gc is not None:
         gf = go.Figure()
@@ -409,9 +412,18 @@ def analyse_page(folder: Path, progress) -> dict:
     facts = [("ρa [mm]", summary["design"]["rho_a"]), ("ρf [mm]", summary["design"]["rho_f"]),
              ("γ [deg]", summary["design"]["gamma_deg"]), ("conjugate length [mm]", m["conjugate_length_mm"]),
              ("secondary length [mm]", m["secondary_length_mm"]), ("blank zone [deg]", m["blank_zone_deg"])]
+    if "teeth_in_contact" in m:             # (a summary.json written before these metrics has none)
+        root = m["root_stress"]
+        facts += [("teeth in contact", m["teeth_in_contact"]),
+                  ("root stress index Y_F·Y_S", f"{m['root_stress_index']:.4f} (Y_F {root['Y_F']:.4f}, "
+                                                f"Y_S {root['Y_S']:.4f}, T at {root['rule']})")]
     for prof in PROFILES:
         mp = m.get(prof)
         if mp:
+            if "backlash_cv" in mp:
+                facts += [(f"{prof}: working backlash mean / max [µm], cv",
+                           f"{mp['backlash_working_mean_um']:.3f} / {mp['backlash_working_max_um']:.3f}, "
+                           f"{mp['backlash_cv']:.4f}")]
             facts += [(f"{prof}: backlash mean / std / max [µm]",
                        " / ".join(f"{mp[k]:.3f}" for k in ("backlash_mean_um", "backlash_std_um", "backlash_max_um"))),
                       (f"{prof}: margin [µm] at φ [deg]",
@@ -422,8 +434,10 @@ def analyse_page(folder: Path, progress) -> dict:
 
 
 # -- study ---------------------------------------------------------------------------------------------------
-STUDY_METRICS = ("backlash_mean_um", "backlash_std_um", "interference_margin_um", "conjugate_length_mm",
-                 "blank_zone_deg", "least_gap_um")
+STUDY_METRICS = ("backlash_working_mean_um", "backlash_cv", "interference_margin_um", "teeth_in_contact",
+                 "root_stress_index", "backlash_mean_um", "backlash_std_um", "conjugate_length_mm", "blank_zone_deg",
+                 "least_gap_um")        # the default objectives and constraint (MODEL.md §8) first, then the old four
+STUDY_COLUMNS = 4
 
 
 def _inline(text: str) -> str:
@@ -471,8 +485,9 @@ def study_page(folder: Path, progress) -> dict:
     metrics = [n for n in STUDY_METRICS if (f"{prof}_{n}" if METRIC[n].per_profile else n) in df]
     for sweep in dict.fromkeys(df["sweep"]):
         s = df[(df["sweep"] == sweep) & df["valid"].astype(bool)].sort_values(sweep)
-        fig = make_subplots(rows=2, cols=3, subplot_titles=[label(n) for n in metrics], horizontal_spacing=0.08,
-                            vertical_spacing=0.16)
+        rows = max(1, -(-len(metrics) // STUDY_COLUMNS))
+        fig = make_subplots(rows=rows, cols=STUDY_COLUMNS, subplot_titles=[label(n) for n in metrics],
+                            horizontal_spacing=0.07, vertical_spacing=0.3 / rows)
         for i, n in enumerate(metrics):
             names = [f"{p}_{n}" for p in PROFILES] if METRIC[n].per_profile else [n]
             for col, colour in zip(names, ("#d62728", "#1f77b4")):
@@ -480,9 +495,9 @@ def study_page(folder: Path, progress) -> dict:
                                          if METRIC[n].per_profile else "", line=dict(color=colour),
                                          legendgroup=col.split("_")[0], showlegend=i == 0 and METRIC[n].per_profile,
                                          hovertemplate=f"{label(sweep)} %{{x:.4g}}<br>{label(col)} %{{y:.4g}}<extra></extra>"),
-                              row=i // 3 + 1, col=i % 3 + 1)
-            _axis(fig, label(sweep), row=i // 3 + 1, col=i % 3 + 1)
-        fig.update_layout(height=620, margin=dict(l=60, r=20, t=80, b=50), title_text=f"Sweep of {label(sweep)}",
+                              row=i // STUDY_COLUMNS + 1, col=i % STUDY_COLUMNS + 1)
+            _axis(fig, label(sweep), row=i // STUDY_COLUMNS + 1, col=i % STUDY_COLUMNS + 1)
+        fig.update_layout(height=300 * rows + 80, margin=dict(l=60, r=20, t=80, b=50), title_text=f"Sweep of {label(sweep)}",
                           legend=dict(orientation="h", y=1.08, x=1.0, xanchor="right"))
         figures[f"sweep-{sweep}"] = _figure(fig)
     trends = (folder / "trends.md").read_text(encoding="utf-8") if (folder / "trends.md").exists() else ""

@@ -515,10 +515,15 @@ def test_dask_batch_lost_more_often_than_retries_fails_its_designs_only(faulty_s
 
 # ----------------------------------------------------------------------------------------- quality
 def test_nsga2_front_beats_random_search_with_the_same_budget(tmp_path):
+    """On two of the default objectives (the working backlash against the margin, the default constraints),
+    168 evaluations of NSGA-II give a front of larger hypervolume than three random samples of the box. (With
+    all four default objectives in this three-variable box, random sampling is as good at such budgets: 0.28
+    against 0.29-0.33 at 168 evaluations, 0.44 against 0.42-0.43 at 1,000 - a front that trades fills its box.)"""
     from hdopt.optimise.front import hypervolume, nondominated
     from hdopt.optimise.run import signs
 
-    overrides = ["optimise.pop_size=12", "optimise.generations=14", *FAST]
+    overrides = ["optimise.objectives=[backlash_working_mean_um, interference_margin_um]",
+                 "optimise.select.weights=null", "optimise.pop_size=12", "optimise.generations=14", *FAST]
     from hdopt.optimise.run import run_optimise
 
     run = run_optimise(hdopt.load_config(CONFIG, overrides), tmp_path / "nsga2", figures=False)

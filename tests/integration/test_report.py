@@ -178,7 +178,8 @@ def test_the_tolerance_page_holds_the_folder_files(folders):
     # the histograms: each summary metric's valid samples, its nominal, the first order normal
     fig = data["figures"]["tol-histograms"]
     hist = traces(fig, "Monte Carlo")
-    names = ["backlash_mean_um", "backlash_std_um", "backlash_max_um", "least_gap_um", "interference_margin_um"]
+    names = ["backlash_working_mean_um", "backlash_cv", "backlash_mean_um", "backlash_max_um", "least_gap_um",
+             "interference_margin_um"]
     assert len(hist) == len(names)
     normal = traces(fig, "first order: normal (nominal, σ first order)")
     for h, nominal, curve, name in zip(hist, traces(fig, "nominal"), normal, names):
@@ -228,7 +229,7 @@ def test_the_tolerance_page_holds_the_folder_files(folders):
     # the table: every metric of tolerance.json, nominal, Monte Carlo and first order
     rows = {r["metric"]: r for r in data["table"]["rows"]}
     assert set(rows) == set(summary["metrics"])
-    assert [r["metric"] for r in data["table"]["rows"]][:5] == names
+    assert [r["metric"] for r in data["table"]["rows"]][:len(names)] == names
     for name, st in summary["metrics"].items():
         assert rows[name]["nominal"] == summary["nominal"][name]
         for c in ("mean", "sd", "sd_linear", "p1", "p5", "p50", "p95", "p99"):
@@ -413,7 +414,7 @@ def test_in_a_browser_a_front_point_tells_its_design_and_a_click_shows_its_backl
         page.wait_for_selector("#front-matrix .hoverlayer .hovertext", timeout=10_000)
         tip = page.text_content("#front-matrix .hoverlayer .hovertext")
         m = re.search(r"eval_id (\d+)", tip)
-        assert m and "backlash mean [µm]" in tip and "ρa [mm]" in tip, tip
+        assert m and "backlash working mean [µm]" in tip and "teeth in contact" in tip and "ρa [mm]" in tip, tip
         eid = int(m.group(1))
         assert eid in data["front"]["eval_id"]
         page.mouse.click(at["x"], at["y"])

@@ -97,8 +97,11 @@ def test_the_nominal_against_its_own_fitted_cs_is_the_analysis():
     r = run_tolerance(cfg)
     a = analyse(cfg.design())
     m = a.metrics()["fitted"]
-    for name in ("backlash_mean_um", "backlash_max_um", "backlash_std_um", "least_gap_um", "interference_margin_um"):
+    for name in ("backlash_mean_um", "backlash_max_um", "backlash_std_um", "least_gap_um", "interference_margin_um",
+                 "backlash_cv", "backlash_working_mean_um", "backlash_working_max_um"):
         assert r.summary["nominal"][name] == pytest.approx(m[name], abs=1e-9), name
+    for name in ("teeth_in_contact", "root_stress_index"):
+        assert r.summary["nominal"][name] == pytest.approx(a.metrics()[name], rel=1e-12), name
     assert r.summary["overlap_threshold_um"] == pytest.approx(-a.fitted_cs.max_dev * 1e3, abs=1e-12)
     assert r.summary["interference_threshold_um"] == 0.0
 
