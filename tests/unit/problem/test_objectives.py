@@ -136,3 +136,26 @@ def test_a_fixed_default_variable_leaves_the_jacobian_its_other_columns():
     full = Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml"))
     x = np.array([0.62, 0.62, 11.8])
     assert np.array_equal(o.jacobian(x[1:])[0], full.jacobian(x)[0][:, 1:])
+
+
+def test_a_design_without_an_engaged_pair_in_its_working_zone_is_an_invalid_point(monkeypatch):
+    """MODEL.md §7: the working zone's backlash of a design none of whose engaged pairs lies in the zone is
+    null; where an objective reads it the design is invalid with that rule, never a crash (the zone is made
+    empty here: pair 0 at the major axis is engaged in every design of the box)."""
+    from hdopt.engine import batch
+
+    init = batch.Shared.__init__
+
+    def no_working_pairs(self, nm, z_f):
+        init(self, nm, z_f)
+        self.working = np.zeros_like(self.working)
+
+    monkeypatch.setattr(batch.Shared, "__init__", no_working_pairs)
+    o = Objectives(hdopt.load_config({}))
+    ev = o.evaluate(np.array([[0.62, 0.62, 11.8], [0.5, 0.8, 14.0]]))
+    assert not ev.valid.any() and ev.rule == ["working_zone_not_engaged"] * 2 and np.isnan(ev.F).all()
+    m = analyse(o.design([0.62, 0.62, 11.8]), o.numerics).metrics()["fitted"]
+    assert np.isnan(m["backlash_working_mean_um"]) and np.isnan(m["backlash_working_max_um"])
+    assert np.isfinite(m["backlash_mean_um"]) and np.isfinite(m["backlash_cv"])
+    plain = Objectives(hdopt.load_config({"optimise": {"objectives": ["backlash_mean_um"], "constraints": {}}}))
+    assert plain.evaluate(np.array([[0.62, 0.62, 11.8]])).valid.all()       # only where an objective reads it
