@@ -56,7 +56,7 @@ import pandas as pd  # noqa: E402
 import hdopt  # noqa: E402
 from hdopt.engine.analysis import analyse
 from hdopt.io import plots
-from hdopt.metrics import TOLERANCE_SUMMARY as SUMMARY, axis_label, flat_metrics, metric_label, split_percentile
+from hdopt.metrics import TOLERANCE_SUMMARY, axis_label, flat_metrics, metric_label, split_percentile
 from hdopt.model.profile import FlexsplineTooth
 from hdopt.model.wave import to_s2
 from hdopt.optimise.run import run_optimise
@@ -68,6 +68,7 @@ REPO = HERE.parent
 OUT = Path(os.environ.get("HDOPT_STUDY_OUT", HERE / "figures"))
 OUT.mkdir(parents=True, exist_ok=True)
 SMALL = os.environ.get("HDOPT_NOTEBOOK_SMALL", "") not in ("", "0")
+SUMMARY = (*TOLERANCE_SUMMARY, "backlash_std_um")   # the summary metrics, and the std whose curvature section 3 reads
 SAMPLES = 150 if SMALL else None                      # None: the config's tolerance.samples
 BUDGET = {"pop_size": 16, "generations": 6} if SMALL else {}   # {}: the config's own pop_size, generations
 TARGET_P = 0.01            # the overlap probability the clearance allowance of section 1 aims at
@@ -133,8 +134,9 @@ def tolerance_config(x: dict | None = None, circular: dict | None = None):
 # (same bounds and objectives) with the interference margin replaced by its 5th percentile under the
 # tolerance model, as objective and as constraint (≥ 0: no interference outside the designed contact in
 # 95 % of the gears, to first order; checked below against the two files). Each candidate's σ_lin is computed with the candidate's own fitted CS
-# held fixed — the CS one would cut for it. From the front we take the design with the **least mean
-# backlash** — the robust counterpart of the seed's base design; it lies where the constraint binds — and,
+# held fixed — the CS one would cut for it. From the front we take the design with the **least working
+# backlash** (`backlash_working_mean_um`, the play of the pairs near the major axis) — the robust counterpart
+# of the seed's base design — and,
 # for comparison, the front's **knee** and the ASF choice of the weights in the file. The run's folder is written below OUT.
 
 # %%
@@ -162,7 +164,7 @@ print("objectives: " + ", ".join(names) + "; constraints: "
 if not len(front):
     raise RuntimeError("the robust optimisation found no feasible design: widen the bounds or the budget")
 VARS = ["rho_a", "rho_f", "gamma_deg"]
-pick = front.loc[front["backlash_mean_um"].idxmin()]
+pick = front.loc[front["backlash_working_mean_um"].idxmin()]
 designs = {"seed base": {v: float(TOL_CFG.study_base()[v]) for v in VARS},
            "robust": {v: float(pick[v]) for v in VARS}}
 if selected.get("knee") is not None:

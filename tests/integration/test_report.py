@@ -3,7 +3,6 @@ its numbers are the folder's; in a real browser (headless Chromium): no console 
 a front point's tooltip, a click showing that design's backlash, a screenshot that is not blank."""
 from __future__ import annotations
 
-import base64
 import io
 import json
 import os
@@ -16,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from browser import browser_page
+from browser import browser_page, embedded, values
 from conftest import REPO
 from typer.testing import CliRunner
 
@@ -41,18 +40,7 @@ def sets(overrides):
     return [a for o in overrides for a in ("--set", o)]
 
 
-def embedded(path: Path) -> dict:
-    """The page's data block, as the page reads it."""
-    text = path.read_text(encoding="utf-8")
-    m = re.search(r'<script type="application/json" id="hdopt-data">(.*?)</script>', text, re.S)
-    return json.loads(m.group(1).replace("<\\/", "</"))
 
-
-def values(v) -> np.ndarray:
-    """A plotly figure's array as floats (None: NaN): a plain list, or plotly's typed array {dtype, bdata}."""
-    if isinstance(v, dict) and "bdata" in v:
-        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=v["dtype"]).astype(float)
-    return np.array([np.nan if x is None else x for x in v], dtype=float)
 
 
 def traces(fig: dict, name: str) -> list[dict]:

@@ -5,7 +5,6 @@ diagnostics (MODEL.md §8) on the page: run.json's, or computed for a run.json t
 heatmap and the shares at the bounds drawn, the warnings as text."""
 from __future__ import annotations
 
-import base64
 import json
 import re
 import shlex
@@ -15,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from browser import browser_page
+from browser import browser_page, embedded, values
 from conftest import REPO
 from typer.testing import CliRunner
 
@@ -36,17 +35,7 @@ def cli(*args):
     return r.exit_code, r.output
 
 
-def embedded(path: Path) -> dict:
-    text = path.read_text(encoding="utf-8")
-    m = re.search(r'<script type="application/json" id="hdopt-data">(.*?)</script>', text, re.S)
-    return json.loads(m.group(1).replace("<\\/", "</"))
 
-
-def values(v) -> np.ndarray:
-    """A plotly figure's array: a plain list, or plotly's typed array {dtype, bdata}."""
-    if isinstance(v, dict) and "bdata" in v:
-        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=v["dtype"])
-    return np.asarray(v)
 
 
 def synthetic_front(folder: Path, n: int = N, seed: int = 0) -> dict:

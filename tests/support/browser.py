@@ -1,13 +1,18 @@
 """Headless Chromium (Debian's `chromium` package) driven by playwright for the report's browser tests.
 
 Where Chromium is missing, the tests skip and say so (locally); in CI (CI set) they fail: CI must run them
-(`.ci/run` installs the package)."""
+(`.ci/run` installs the package). Also what the tests read of a page: its data block and plotly's arrays."""
 from __future__ import annotations
 
+import base64
+import json
 import os
+import re
 import shutil
 from contextlib import contextmanager
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 CHROMIUM = next((p for p in (os.environ.get("HDOPT_CHROMIUM"), shutil.which("chromium"), "/usr/bin/chromium")
@@ -48,3 +53,17 @@ def browser_page(width: int = 1400, height: int = 1000):
             yield page, errors
         finally:
             browser.close()
+
+
+def embedded(path) -> dict:
+    """A report page's data block, as the page reads it."""
+    text = Path(path).read_text(encoding="utf-8")
+    m = re.search(r'<script type="application/json" id="hdopt-data">(.*?)</script>', text, re.S)
+    return json.loads(m.group(1).replace("<\\/", "</"))
+
+
+def values(v) -> np.ndarray:
+    """A plotly figure's array as floats (None: NaN): a plain list, or plotly's typed array {dtype, bdata}."""
+    if isinstance(v, dict) and "bdata" in v:
+        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=v["dtype"]).astype(float)
+    return np.array([np.nan if x is None else x for x in v], dtype=float)
