@@ -46,7 +46,7 @@ from ..model.gap import (
     tooth_constants,
 )
 from ..model.profile import SEGMENT_FIELDS, FlexsplineTooth, by_segment, flank_rules, segment_point
-from ..model.strength import root_strengths
+from ..model.strength import root_index, root_strengths
 from ..model.spline import (
     check_fit_points,
     conjugate_profiles,
@@ -378,15 +378,16 @@ class Batch:
         if self.with_curves:
             out["curves"] = {prof: self.design_curves(r) for prof, r in results.items()}
         out[("cs_undercut", None)] = np.array([float(c.undercut) if c is not None else np.nan for c in cs])
-        roots = root_strengths(SimpleNamespace(**self.T), np.array([d.m for d in self.designs]))
-        out[("root_stress_index", None)] = np.array([r.index for r in roots])
+        modules = np.array([d.m for d in self.designs])
+        out[("root_stress_index", None)] = root_index(SimpleNamespace(**self.T), modules)
         for k, arc in enumerate(("concave", "convex")):
             out[(f"fitted_cs_{arc}_radius", None)] = np.array(
                 [(f.concave_radius, f.convex_radius)[k] if f is not None else np.nan for f in fitted])
         if self.full:
             out[("fitted_cs_max_dev_um", None)] = np.array(
                 [f.max_dev * METRIC["fitted_cs_max_dev_um"].scale if f is not None else np.nan for f in fitted])
-            out["parts"] = self.parts(P, KPH, KU, KK, zones, C, cs, fitted, given, results, roots)
+            out["parts"] = self.parts(P, KPH, KU, KK, zones, C, cs, fitted, given, results,
+                                      root_strengths(SimpleNamespace(**self.T), modules))
             out[("double_contact_length_mm", None)] = np.array(
                 [p["double_contact_length"] if p is not None else np.nan for p in out["parts"]])
         if self.record:

@@ -34,6 +34,12 @@ def root_strength(t, m, xp=np) -> SimpleNamespace:
     return SimpleNamespace(psi=psi, T=T, s_F=s_F, h_F=h_F, Y_F=y_f, Y_S=y_s, index=y_f * y_s)
 
 
+def root_index(t, m) -> np.ndarray:
+    """The root stress index of the teeth t (numpy arrays of their fields) with modules m (NaN: s_F <= 0)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(root_strength(t, m).index, dtype=float)
+
+
 def root_rules(t) -> np.ndarray:
     """The index in ROOT_RULES of what placed T for teeth t (numpy arrays): 0 the 30-deg point, 1 D, 2 C."""
     gamma, psi_d = np.asarray(t.gamma, dtype=float), np.asarray(t.psi_d, dtype=float)
@@ -60,8 +66,11 @@ class RootStrength:
 
 
 def root_strengths(t, m) -> list[RootStrength]:
-    """`root_strength` of the teeth t (numpy arrays of their fields) with modules m, one RootStrength each."""
-    r, rules = root_strength(t, m), root_rules(t)
+    """`root_strength` of the teeth t (numpy arrays of their fields) with modules m, one RootStrength each (NaN
+    parts where the critical section has no thickness: s_F <= 0)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = root_strength(t, m)
+    rules = root_rules(t)
     cols = [np.broadcast_to(np.asarray(v, dtype=float), rules.shape)
             for v in (r.index, r.s_F, r.h_F, r.Y_F, r.Y_S, r.T[0], r.T[1])]
     return [RootStrength(*(float(c[i]) for c in cols[:5]), (float(cols[5][i]), float(cols[6][i])), ROOT_RULES[k])
