@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 
 import hdopt
 from hdopt.cli import app
-from hdopt.io.report_front import CURVES_CAP, LINES_CAP, spread_rows
+from hdopt.io.report.optimise import CURVES_CAP, LINES_CAP, spread_rows
 from hdopt.optimise.diagnostics import front_diagnostics
 
 CONFIG = REPO / "configs" / "seed_pareto.yaml"
