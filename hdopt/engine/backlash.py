@@ -352,21 +352,11 @@ def soft_extreme(values, tau: float, sense: str):
     return float(s * tau * (top + np.log(total))), e / total
 
 
-def smooth_elements(result: BacklashResult) -> list[tuple[float, float, str]]:
-    """The local least gaps the smooth margin is made of: each refined local minimum and end of
-    engagement beyond the walls (continuous in the design while it exists, unlike grid poses, which enter
-    and leave the engaged range), and the margin itself where it is a grid value."""
-    els = [(v, x, k) for v, x, k, counted in result.minima if counted]
-    m = result.margin
-    if m.kind == "grid" or not els:
-        els.append((m.value, m.phi1, m.kind))
-    return els
-
-
 def smooth_margin_elements(lg: "LeastGaps"):
-    """(rows, values, phi1, kinds) of the elements of every design's smooth margin (`smooth_elements` on
-    arrays): its refined local minima and ends of engagement beyond the walls, and the margin itself
-    where it is a grid value or there are none."""
+    """(rows, values, phi1, kinds) of the elements of every design's smooth margin: its refined local
+    minima and ends of engagement beyond the walls (continuous in the design while they exist, unlike grid
+    poses, which enter and leave the engaged range), and the margin itself where it is a grid value or there
+    are none."""
     cd = lg.cand
     use = cd["counted"] & (cd["kind"] != 0)
     rows = cd["rows"][use]
@@ -388,12 +378,3 @@ def soft_extremes(rows, values, n: int, tau: float, sense: str) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         out = s * tau * (top + np.log(total))
     return np.where(np.isfinite(top), out, np.nan)
-
-
-def smooth_metrics(result: BacklashResult, tau: float) -> dict[str, float]:
-    """The smooth variants (mm; tau in mm) of the backlash maximum (log-sum-exp over the engaged pairs)
-    and of the interference margin (log-sum-exp minimum over `smooth_elements`).
-    `derivatives.batch_grad` differentiates the same."""
-    p = result.pairs
-    return {"max": soft_extreme(p.backlash[p.engaged], tau, "max")[0],
-            "margin": soft_extreme([v for v, _, _ in smooth_elements(result)], tau, "min")[0]}

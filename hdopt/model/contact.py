@@ -98,11 +98,3 @@ def conjugate_residual(tooth, wave, u, phi1):
     kin = wave.kinematics(np.asarray(phi1, dtype=float))
     vx, vy = velocity_s1(kin)
     return nx * (kin.dbeta * y + vx) + ny * (vy - kin.dbeta * x)
-
-
-def contact_on_segment(tooth, wave, seg: int, phi1):
-    """(u, x1, y1) of the contact of segment seg of tooth at poses phi1 (`segment_contact`)."""
-    mid = (0.5 * (tooth.gamma + tooth.psi_a), None, 0.5 * (tooth.gamma + tooth.psi_d))[seg]
-    kin = wave.kinematics(np.asarray(phi1, dtype=float), pose=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return segment_contact(seg, tooth, kin, mid)

@@ -12,7 +12,6 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InvalidDesign
-from ..numerics.circles import fit_circle
 from .contact import Contacts
 from .profile import first_crossings
 
@@ -345,17 +344,6 @@ def _dist_to_arc(x, y, cx, cy, radius, sign, xi_a, xi_b):
     return np.where(ang <= hi, d_on, d_end)
 
 
-def fit_cs(cs: ConjugateCS, band: tuple[float, float], min_points: int = 5) -> FittedCS:
-    """The fitted double circular arc; raises InvalidDesign (rule fitted_*) where it does not exist."""
-    g1 = cs.segment == 0          # FS convex arc -> CS concave arc
-    g2 = cs.segment == 2          # FS concave arc -> CS convex arc
-    n1, n2 = int(g1.sum()), int(g2.sum())
-    check_fit_points(n1, n2, min_points)
-    K1, R1 = fit_circle(cs.x2[g1], cs.y2[g1])
-    K2, R2 = fit_circle(cs.x2[g2], cs.y2[g2])
-    return fitted_from_circles(cs, band, K1, R1, K2, R2, (n1, n2))
-
-
 def check_fit_points(n1: int, n2: int, min_points: int = 5) -> None:
     """InvalidDesign (fitted_too_few_points) unless both arcs have min_points conjugate points to fit."""
     if n1 < min_points or n2 < min_points:
@@ -374,8 +362,8 @@ def offset_circles(c, offset):
 
 def fitted_from_circles(cs: ConjugateCS | None, band: tuple[float, float], K1, R1, K2, R2, n_fit,
                         offset: float = 0.0, name: str = "fitted") -> FittedCS:
-    """The flank of the two circles, offset by `offset` (mm, `offset_circles`): the rest of `fit_cs`, or a
-    given CS; cs None: without the deviations from the conjugate CS (NaN). Where the circles make no flank
+    """The flank of the two circles, offset by `offset` (mm, `offset_circles`): a fitted CS's, or a
+    given CS's; cs None: without the deviations from the conjugate CS (NaN). Where the circles make no flank
     in the band, InvalidDesign with a rule of the CS's name ("fitted" or "given": {name}_circles_overlap,
     {name}_not_monotonic, {name}_radius_not_positive). `fitted_flanks` on one."""
     out = fitted_flanks(np.array([[K1[0], K1[1], R1, K2[0], K2[1], R2]], dtype=float), np.array([band], dtype=float),

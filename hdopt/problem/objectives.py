@@ -11,14 +11,13 @@ config key: the chain rule through `config.design_partials`): the
 implicit function theorem at the numeric solution with the model's partial derivatives from CasADi;
 a minimum or maximum (over radii, poses, pairs) takes the derivative of its active element, so the
 Jacobian is exact where the metric is smooth and one-sided at a switch of the active element.
-`backend="casadi"` recomputes the values from the CasADi graphs instead (a cross-check).
 An invalid design is `valid == False` with its rule; it never raises and its F, G are NaN.
 
 Smooth variant (`optimise.smoothing_um` = tau > 0, or `Objectives(cfg, smoothing_um=tau)`), for
 gradient-based refinement: backlash_max_um becomes the log-sum-exp maximum over the engaged pairs and
 interference_margin_um the log-sum-exp minimum over the local least gaps beyond the contact basin's
-walls (each refined local minimum and end of engagement there: `backlash.smooth_elements`), both with
-temperature tau (um), so their gradients no longer jump where the active pair or local minimum
+walls (each refined local minimum and end of engagement there: `backlash.smooth_margin_elements`), both
+with temperature tau (um), so their gradients no longer jump where the active pair or local minimum
 switches. They differ from `analyse`'s values by
 at most tau ln(n) (n the pairs or local minima), on the conservative side. The other metrics are unchanged; 0 (the default) is the exact model.
 
@@ -31,28 +30,21 @@ derivatives); `jacobian` says so.
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 from statistics import NormalDist
 
 import numpy as np
 
-from ..engine.analysis import analyse
-from ..errors import ConfigError, InvalidDesign
+from ..errors import ConfigError
 from ..metrics import (
     DIFFERENTIABLE,
     EXACT_PROFILES,
     FULL_ONLY,
-    METRIC,
-    SUMMARY_METRICS,
     UM_PER_MM,
     UNDEFINED_RULES,
-    flat_metrics,
     resolve,
     split_percentile,
 )
-
-CACHE_SIZE = 512                # ~100 kB an analysis
 
 
 def sigma_linear(dm_dp, sigma) -> float:
@@ -61,10 +53,32 @@ def sigma_linear(dm_dp, sigma) -> float:
     return float(np.sqrt(np.sum((np.asarray(dm_dp) * sigma) ** 2)))
 
 
-def _z_score(name: str) -> float | None:
-    """The standard normal quantile of a metric's percentile (`least_gap_um@p1` -> -2.326), None without."""
-    q = split_percentile(name)[1]
-    return None if q is None else NormalDist().inv_cdf(q / 100.0)
+@dataclass(frozen=True)
+class ObjectiveSpec:
+    """An objective's or a constraint's name resolved once: `backlash_max_um@p5` read against the config's
+    CS profile is metric backlash_max_um of profile fitted, sense min, at percentile 5 (z = -1.645)."""
+    name: str                   # as the config writes it
+    metric: str                 # the registry name (`metrics.METRIC`)
+    profile: str | None         # its CS profile (a per-profile metric), None for the others
+    sense: str                  # "min" or "max"
+    percentile: float | None    # of the tolerance model (`x@pN`), None for the plain metric
+    z: float | None             # the standard normal quantile of the percentile (p1 -> -2.326)
+    bound: float | None = None  # a constraint's bound (G <= 0 feasible), None for an objective
+
+    @classmethod
+    def of(cls, name: str, cs_profile: str, bound: float | None = None) -> ObjectiveSpec:
+        metric, profile, sense = resolve(name, cs_profile)
+        q = split_percentile(name)[1]
+        return cls(name, metric, profile, sense, q, None if q is None else NormalDist().inv_cdf(q / 100.0), bound)
+
+    @property
+    def key(self) -> tuple[str, str | None]:
+        """(metric, profile): the engine's and `derivatives.batch_grad`'s key of its values."""
+        return self.metric, self.profile
+
+    def constraint(self, value):
+        """G of the value: bound - value for a 'max' metric, value - bound for a 'min' one (<= 0 feasible)."""
+        return self.bound - value if self.sense == "max" else value - self.bound
 
 
 @dataclass(frozen=True)
@@ -96,27 +110,24 @@ class Objectives:
         self.variables = list(var)                     # their names: X's columns
         self._var_keys = [key for key, _ in var.values()]
         self.bounds = [list(b) for _, b in var.values()]
+        # each objective and constraint resolved once (metric, profile, sense, percentile)
         prof = self.cfg.analysis.cs_profile
-        self.names = list(self.cfg.optimise.objectives)
-        self._keys = [resolve(n, prof) for n in self.names]
-        self.senses = [k[2] for k in self._keys]
-        self.constraint_names = list(self.cfg.optimise.constraints)
-        self._bounds = [(resolve(n, prof), v) for n, v in self.cfg.optimise.constraints.items()]
+        self.specs = [ObjectiveSpec.of(n, prof) for n in self.cfg.optimise.objectives]
+        self.constraint_specs = [ObjectiveSpec.of(n, prof, v) for n, v in self.cfg.optimise.constraints.items()]
+        self.names = [s.name for s in self.specs]
+        self.senses = [s.sense for s in self.specs]
+        self.constraint_names = [s.name for s in self.constraint_specs]
         # robust metrics (`x@p5`): the percentile of the tolerance model by first-order propagation
-        self._z = [_z_score(n) for n in self.names]
-        self._bz = [_z_score(n) for n in self.constraint_names]
-        self.robust = any(z is not None for z in self._z + self._bz)
+        self.robust = any(s.z is not None for s in self.specs + self.constraint_specs)
         tol = self.cfg.tolerances()
         self._tol_keys = [key for key, _ in tol.values()]
         self._tol_sigma = np.array([s for _, s in tol.values()], dtype=float)
         # the CS profiles the objectives and constraints read: the only ones analysed and differentiated
-        self._profiles = tuple(sorted({p for _, p, _ in self._keys if p} | {p for (_, p, _), _ in self._bounds if p}))
+        self._profiles = tuple(sorted({s.profile for s in self.specs + self.constraint_specs if s.profile}))
         self._model = None
-        self._cache: OrderedDict = OrderedDict()   # the latest analyses (evaluate with backend="analyse")
-        self.last_errors: dict = {}                # designs of the last batched call the engine failed on, why
 
     def __getstate__(self):
-        # what a worker needs is the config; the CasADi graphs and the cache are rebuilt there
+        # what a worker needs is the config; the CasADi graphs are rebuilt there
         return {"cfg": self.cfg, "smoothing_um": self.smoothing_um}
 
     def __setstate__(self, state):
@@ -131,128 +142,64 @@ class Objectives:
 
     _design = design
 
-    def _analyse(self, x):
-        """(analysis, None) or (None, rule); never raises for a bad design. The latest CACHE_SIZE results
-        are kept, so that designs evaluated with backend="analyse" again are not analysed again."""
-        key = tuple(float(v) for v in x)
-        hit = self._cache.get(key)
-        if hit is not None:
-            self._cache.move_to_end(key)
-            return hit
-        out = self._analyse_uncached(x)
-        self._cache[key] = out
-        while len(self._cache) > CACHE_SIZE:
-            self._cache.popitem(last=False)
-        return out
+    def evaluate(self, X, chunk: int | None = None) -> Evaluation:
+        """F, G, valid, rule of the designs X (n, v): the engine on all designs at once (`engine.batch`, in
+        batches of chunk designs, default `engine.batch.CHUNK`); with robust metrics through a recorded run
+        (their sigma_lin from the exact derivatives)."""
+        from ..engine.batch import CHUNK, drive
 
-    def _analyse_uncached(self, x):
-        if not np.all(np.isfinite(x)):
-            return None, "not_finite"
-        try:
-            a = analyse(self._design(x), self.numerics, profiles=self._profiles)
-        except InvalidDesign as exc:
-            return None, exc.rule
-        if "fitted" in self._profiles and a.fitted_cs is None:
-            return None, a.fitted_error.rule if a.fitted_error else "fitted_missing"
-        if "given" in self._profiles and a.given_cs is None:
-            return None, a.given_error.rule if a.given_error else "given_missing"
-        return a, None
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if self.robust:                  # the values with the derivatives that propagate the tolerances
+            return self._evaluate_recorded(X, chunk)
+        F, G, valid, rule = self._empty(len(X))
+        drive(self.numerics, self._designs(X), chunk or CHUNK, rule, lambda b, res: res,
+              lambda i, j, res: self._put_row(i, lambda s: res[s.key][j], F, G, valid, rule), **self._engine())
+        return Evaluation(F, G, valid, rule)
 
-    @staticmethod
-    def _value(flat: dict, key) -> float:
-        name, prof, _ = key
-        return flat[f"{prof}_{name}" if prof else name]
-
-    def evaluate(self, X, backend: str = "numpy") -> Evaluation:
-        """F, G, valid, rule of the designs X (n, 3). backend "numpy": the engine on all designs at once
-        (`engine.batch`); "analyse": `analyse` design by design (the same engine, a batch of one each);
-        "casadi": the values recomputed from the CasADi graphs."""
-        if backend not in ("numpy", "analyse", "casadi"):
-            raise ConfigError("backend", backend, "must be numpy, analyse or casadi")
-        if backend == "numpy":
-            return self._evaluate_batched(X)
-        if backend == "casadi":
-            return self._evaluate_casadi(X)
-        return self._evaluate_each(X)
+    def _empty(self, n: int):
+        """F, G (NaN), valid (False), rule (None) of n designs."""
+        return (np.full((n, len(self.specs)), np.nan), np.full((n, len(self.constraint_specs)), np.nan),
+                np.zeros(n, dtype=bool), [None] * n)
 
     def _designs(self, X) -> list:
         return [self._design(x) if np.all(np.isfinite(x)) else None for x in X]
 
     def _engine(self, record: bool = False) -> dict:
         """The options of `engine.batch.drive` these objectives need."""
-        names = {name for name, _, _ in self._keys} | {name for (name, _, _), _ in self._bounds}
+        names = {s.metric for s in self.specs + self.constraint_specs}
         return {"profiles": self._profiles, "full": bool(names & FULL_ONLY), "record": record,
                 "smoothing": self.smoothing_um / UM_PER_MM,
                 "require_fitted": bool(set(self._profiles) & set(EXACT_PROFILES))}
 
-    def _evaluate_batched(self, X, chunk: int | None = None) -> Evaluation:
-        """evaluate through the engine (`engine.batch`), many designs at once."""
-        from ..engine.batch import CHUNK, drive
-
-        X = np.atleast_2d(np.asarray(X, dtype=float))
-        n, k, c = len(X), len(self.names), len(self._bounds)
-        F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
-        valid, rule = np.zeros(n, dtype=bool), [None] * n
-        if self.robust:                  # the values with the derivatives that propagate the tolerances
-            return self._evaluate_recorded(X, numpy_values=True, chunk=chunk)
-        self.last_errors = drive(self.numerics, self._designs(X), chunk or CHUNK, rule,
-                                 lambda b, res: res,
-                                 lambda i, j, res: self._put_row(i, lambda key: res[key[:2]][j], F, G, valid, rule),
-                                 **self._engine())
-        return Evaluation(F, G, valid, rule)
-
-    def _evaluate_each(self, X) -> Evaluation:
-        """evaluate, one `analyse` per design (cached for the jacobian); with robust metrics, each design a
-        batch of one of the engine."""
-        X = np.atleast_2d(np.asarray(X, dtype=float))
-        if self.robust:
-            parts = [self._evaluate_batched(x[None, :]) for x in X]
-            return Evaluation(np.concatenate([p.F for p in parts]).reshape(len(X), len(self.names)),
-                              np.concatenate([p.G for p in parts]).reshape(len(X), len(self._bounds)),
-                              np.concatenate([p.valid for p in parts]).astype(bool), [r for p in parts for r in p.rule])
-        n, k, c = len(X), len(self.names), len(self._bounds)
-        F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
-        valid, rule = np.zeros(n, dtype=bool), [None] * n
-        for i, x in enumerate(X):
-            a, why = self._analyse(x)
-            if a is None:
-                rule[i] = why
-                continue
-            flat = self._numpy_values(a)
-            self._put_row(i, lambda key: self._value(flat, key), F, G, valid, rule)
-        return Evaluation(F, G, valid, rule)
-
     def _put_row(self, i, value, F, G, valid, rule, spread=None) -> None:
-        """Row i of F and G from value(metric key), valid; or rule "metric_undefined" if one is not finite.
-        spread(metric key): its sigma_lin, for the robust metrics (value + z sigma_lin)."""
-        def at(key, z):
-            return value(key) if z is None else value(key) + z * spread(key)
+        """Row i of F and G from value(spec), valid; or rule "metric_undefined" if one is not finite.
+        spread(spec): its sigma_lin, for the robust metrics (value + z sigma_lin)."""
+        def at(s):
+            return value(s) if s.z is None else value(s) + s.z * spread(s)
 
-        f = np.array([at(key, z) for key, z in zip(self._keys, self._z)])
-        g = np.array([self._constraint(at(key, z), bound, key[2]) for (key, bound), z in zip(self._bounds, self._bz)])
+        f = np.array([at(s) for s in self.specs])
+        g = np.array([s.constraint(at(s)) for s in self.constraint_specs])
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(g))):
-            undefined = [key[0] for key, v in zip(self._keys + [key for key, _ in self._bounds], np.r_[f, g])
+            undefined = [s.metric for s, v in zip(self.specs + self.constraint_specs, np.r_[f, g])
                          if not np.isfinite(v)]
             rule[i] = next((UNDEFINED_RULES[n] for n in undefined if n in UNDEFINED_RULES), "metric_undefined")
             return
         F[i], G[i], valid[i] = f, g, True
 
-    def _numpy_values(self, a) -> dict:
-        """flat_metrics, with the smooth variants of backlash_max and the margin where smoothing is on."""
-        flat = flat_metrics(a)
-        if self.smoothing_um > 0.0:
-            from ..engine.backlash import smooth_metrics
+    def _evaluate_recorded(self, X, chunk: int | None = None) -> Evaluation:
+        """evaluate through a recorded engine run: the engine's values, and the robust metrics' sigma_lin
+        from the exact derivatives with the CS held where it is (each design's own CS: MODEL.md §11)."""
+        F, G, valid, rule = self._empty(len(X))
 
-            for prof in self._profiles:
-                sm = smooth_metrics(a.backlash[prof], self.smoothing_um / UM_PER_MM)
-                for short, v in sm.items():
-                    name = SUMMARY_METRICS[short]
-                    flat[f"{prof}_{name}"] = v * METRIC[name].scale
-        return flat
+        def put(i, j, out):
+            res, m = out
+            rates = self._field_rates(X[i], self._tol_keys)          # once a design
+            self._put_row(i, lambda s: res[s.key][j], F, G, valid, rule,
+                          lambda s: self.spread(m[s.key][1][j], rates))
 
-    @staticmethod
-    def _constraint(value, bound, sense):
-        return bound - value if sense == "max" else value - bound
+        keys = [s.key for s in self.specs + self.constraint_specs if s.z is not None]
+        self._recorded(X, put, rule, fixed_cs=True, with_values=True, chunk=chunk, keys=keys)
+        return Evaluation(F, G, valid, rule)
 
     # -- derivatives ------------------------------------------------------------------------------------
     @property
@@ -267,35 +214,28 @@ class Objectives:
             self._model = SymbolicModel(self.base, tuple(f for f in EXTRA_FIELDS if f in moved))
         return self._model
 
-    def jacobian(self, X, backend: str = "batch") -> np.ndarray:
+    def jacobian(self, X) -> np.ndarray:
         """(n, k, v): dF/d(variables) in their config units (rho_a [mm], rho_f [mm], gamma_deg [deg], and any
-        other continuous key's: a coefficient, mm); NaN rows for invalid designs.
-        backend "batch": all designs at once (`derivatives.batch_grad`); "analyse": each design a batch of
-        one (the same derivatives: no design's depend on the others in its batch)."""
-        return self._jacobian(X, self._keys, [1.0] * len(self._keys), backend)
+        other continuous key's: a coefficient, mm), all designs at once (`derivatives.batch_grad`); NaN rows
+        for invalid designs."""
+        return self._jacobian(X, self.specs, [1.0] * len(self.specs))
 
-    def constraint_jacobian(self, X, backend: str = "batch") -> np.ndarray:
+    def constraint_jacobian(self, X) -> np.ndarray:
         """(n, c, v): dG/d(variables) (G = bound - metric for 'max' metrics, metric - bound for 'min')."""
-        keys = [key for key, _ in self._bounds]
-        return self._jacobian(X, keys, [-1.0 if key[2] == "max" else 1.0 for key in keys], backend)
+        specs = self.constraint_specs
+        return self._jacobian(X, specs, [-1.0 if s.sense == "max" else 1.0 for s in specs])
 
-    def _jacobian(self, X, keys, signs, backend: str = "batch") -> np.ndarray:
+    def _jacobian(self, X, specs, signs) -> np.ndarray:
         if self.robust:
-            raise ConfigError("optimise.objectives", [n for n, z in zip(self.names + self.constraint_names,
-                                                                        self._z + self._bz) if z is not None],
+            raise ConfigError("optimise.objectives", [s.name for s in self.specs + self.constraint_specs
+                                                      if s.z is not None],
                               "a percentile (x@pN) has no exact derivative in hdopt: its sigma_lin is made of first "
                               "derivatives, so its gradient needs second ones; refine plain metrics only")
-        for (name, _, _) in keys:
-            if name not in DIFFERENTIABLE:
-                raise ConfigError("optimise.objectives", name, "has no exact derivative in hdopt (yet)")
-        if backend not in ("batch", "analyse"):
-            raise ConfigError("backend", backend, "must be batch or analyse")
+        for s in specs:
+            if s.metric not in DIFFERENTIABLE:
+                raise ConfigError("optimise.objectives", s.metric, "has no exact derivative in hdopt (yet)")
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        if backend == "batch":
-            J = self._jacobian_batched(X, keys)                        # (n, k, len(fields))
-        else:                                                           # each design a batch of one
-            J = np.concatenate([self._jacobian_batched(x[None, :], keys) for x in X]) if len(X) else \
-                np.zeros((0, len(keys), self.model.n))
+        J = self._jacobian_batched(X, specs)                            # (n, k, len(fields))
         D = np.stack([self._field_rates(x, self._var_keys) for x in X]) if len(X) else \
             np.zeros((0, self.model.n, len(self.variables)))
         return np.einsum("nkf,nfv->nkv", J, D) * np.asarray(signs, dtype=float)[None, :, None]
@@ -318,17 +258,17 @@ class Objectives:
         config units, with the CS held where it is (fixed_cs: MODEL.md §11's sensitivities; only a CS flank
         offset moves it). keys: any continuous config keys of the tolerance model or the variables."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        V = np.full((len(X), len(self._keys)), np.nan)
-        J = np.full((len(X), len(self._keys), len(keys)), np.nan)
+        V = np.full((len(X), len(self.specs)), np.nan)
+        J = np.full((len(X), len(self.specs), len(keys)), np.nan)
 
         def put(i, j, out):
             res, m = out
             D = self._field_rates(X[i], keys)
-            for q, key in enumerate(self._keys):
-                V[i, q] = res[key[:2]][j]
-                J[i, q] = m[key[:2]][1][j] @ D
+            for q, s in enumerate(self.specs):
+                V[i, q] = res[s.key][j]
+                J[i, q] = m[s.key][1][j] @ D
 
-        self._recorded(X, put, fixed_cs=fixed_cs, with_values=True, keys=[key[:2] for key in self._keys])
+        self._recorded(X, put, fixed_cs=fixed_cs, with_values=True, keys=[s.key for s in self.specs])
         return V, J
 
     def spread(self, grad, rates) -> float:
@@ -338,8 +278,7 @@ class Objectives:
 
     def differentiable_variables(self) -> bool:
         """Whether every objective and constraint has exact derivatives (in every variable)."""
-        keys = self._keys + [key for key, _ in self._bounds]
-        return not self.robust and all(name in DIFFERENTIABLE for name, _, _ in keys)
+        return not self.robust and all(s.metric in DIFFERENTIABLE for s in self.specs + self.constraint_specs)
 
     def _recorded(self, X, put, rule=None, fixed_cs: bool = False, with_values: bool = False,
                   chunk: int | None = None, keys=None) -> None:
@@ -354,40 +293,16 @@ class Objectives:
             grads = BatchGradients(b, self.model, fixed_cs=fixed_cs).metrics(keys)
             return (res, grads) if with_values else grads
 
-        self.last_errors = drive(self.numerics, self._designs(X), chunk or CHUNK,
-                                 [None] * len(X) if rule is None else rule, prepare, put, **self._engine(record=True))
+        drive(self.numerics, self._designs(X), chunk or CHUNK, [None] * len(X) if rule is None else rule,
+              prepare, put, **self._engine(record=True))
 
-    def _jacobian_batched(self, X, keys) -> np.ndarray:
-        """(n, len(keys), np) d metric/dp (p: `SymbolicModel.fields`, mm and rad), many designs at once."""
-        J = np.full((len(X), len(keys), self.model.n), np.nan)
+    def _jacobian_batched(self, X, specs) -> np.ndarray:
+        """(n, len(specs), np) d metric/dp (p: `SymbolicModel.fields`, mm and rad), many designs at once."""
+        J = np.full((len(X), len(specs), self.model.n), np.nan)
 
         def put(i, j, grads):
-            for q, (name, prof, _) in enumerate(keys):
-                J[i, q] = grads[(name, prof)][1][j]
+            for q, s in enumerate(specs):
+                J[i, q] = grads[s.key][1][j]
 
         self._recorded(X, put)
         return J
-
-    def _evaluate_casadi(self, X) -> Evaluation:
-        """evaluate with the values of the CasADi graphs (`derivatives.batch_grad`): the second backend."""
-        return self._evaluate_recorded(X, numpy_values=False)
-
-    def _evaluate_recorded(self, X, numpy_values: bool, chunk: int | None = None) -> Evaluation:
-        """evaluate through a recorded engine run: the values of the engine (numpy_values) or of the CasADi
-        graphs, and the robust metrics' sigma_lin from the exact derivatives with the CS held where it is
-        (each design's own CS: MODEL.md §11)."""
-        X = np.atleast_2d(np.asarray(X, dtype=float))
-        n, k, c = len(X), len(self.names), len(self._bounds)
-        F, G = np.full((n, k), np.nan), np.full((n, c), np.nan)
-        valid, rule = np.zeros(n, dtype=bool), [None] * n
-
-        def put(i, j, out):
-            res, m = out
-            value = (lambda key: res[key[:2]][j]) if numpy_values else (lambda key: m[key[:2]][0][j])
-            rates = self._field_rates(X[i], self._tol_keys) if self.robust else None     # once a design
-            self._put_row(i, value, F, G, valid, rule, lambda key: self.spread(m[key[:2]][1][j], rates))
-
-        pairs = list(zip(self._keys, self._z)) + [(key, z) for (key, _), z in zip(self._bounds, self._bz)]
-        keys = [key[:2] for key, z in pairs if z is not None or not numpy_values]
-        self._recorded(X, put, rule, fixed_cs=True, with_values=True, chunk=chunk, keys=keys)
-        return Evaluation(F, G, valid, rule)

@@ -1,5 +1,5 @@
 """The engine run on many designs at once (Objectives.evaluate's default path) gives each design the F, G,
-valid, rule of its own batch of one (`analyse`, backend="analyse"): no design's numbers depend on the
+valid, rule of its own batch of one (`analyse`: `oracles.evaluate_each`): no design's numbers depend on the
 others in its batch.
 
 Strict: 1e-9 relative per element (no absolute floor), on 240 random designs across the optimisation bounds
@@ -11,6 +11,7 @@ included, is elementwise the per-design arithmetic.
 import numpy as np
 import pytest
 from conftest import REPO
+from oracles import engine_errors, evaluate_each, jacobian_each
 
 import hdopt
 
@@ -38,8 +39,7 @@ def designs():
 @pytest.fixture(scope="module")
 def reference(obj):
     X = designs()
-    obj._cache.clear()
-    return X, obj.evaluate(X, backend="analyse")
+    return X, evaluate_each(obj, X)
 
 
 def rel_diff(a, b):
@@ -51,7 +51,7 @@ def test_batch_equals_per_design_evaluate(obj, reference):
     X, ev = reference
     e = obj.evaluate(X)                                 # the default path: batched
     F, G, valid, rule = e.F, e.G, e.valid, e.rule
-    assert np.array_equal(F, obj._evaluate_batched(X).F, equal_nan=True) and obj.last_errors == {}
+    assert not engine_errors(e)
     assert list(valid) == list(ev.valid) and rule == ev.rule
     assert ev.valid.sum() >= 200
     assert np.all(rel_diff(F, ev.F) <= RTOL), np.nanmax(rel_diff(F, ev.F), axis=0)
@@ -60,7 +60,7 @@ def test_batch_equals_per_design_evaluate(obj, reference):
 
 def test_small_chunks_give_the_same_numbers(obj, reference):
     X, ev = reference
-    e = obj._evaluate_batched(X[:30], chunk=7)
+    e = obj.evaluate(X[:30], chunk=7)
     F1, v1, r1 = e.F, e.valid, e.rule
     assert list(v1) == list(ev.valid[:30]) and r1 == ev.rule[:30]
     assert np.all(rel_diff(F1, ev.F[:30]) <= RTOL)
@@ -75,22 +75,22 @@ def test_every_metric_and_the_smooth_variant_in_the_batch_equal_the_per_design_o
     X = designs()[:40]
     for tau in (0.0, 0.05):
         obj = hdopt.Objectives(cfg, smoothing_um=tau)
-        F = obj.evaluate(X).F
-        assert obj.last_errors == {}
-        ev = obj.evaluate(X, backend="analyse")
+        e = obj.evaluate(X)
+        F = e.F
+        assert not engine_errors(e)
+        ev = evaluate_each(obj, X)
         assert np.all(rel_diff(F, ev.F) <= 1e-12), np.nanmax(rel_diff(F, ev.F), axis=0)
         assert np.isfinite(F[ev.valid]).all() and ev.valid.sum() >= 30
 
 
 def test_batched_jacobian_equals_the_per_design_derivatives(obj):
-    """Objectives.jacobian of all designs at once against each design's batch of one (backend="analyse"):
+    """Objectives.jacobian of all designs at once against each design's batch of one (`jacobian_each`):
     no design's derivatives depend on the others in its batch - 1e-6 relative (1e-3 of the
     objective's largest derivative as the floor: a vanishing entry is a difference of large terms)."""
 
     X = designs()[::4]
-    J, J_each = obj.jacobian(X), obj.jacobian(X, backend="analyse")
-    assert obj.last_errors == {}
-    assert np.array_equal(np.isnan(J), np.isnan(J_each))
+    J, J_each = obj.jacobian(X), jacobian_each(obj, X)
+    assert np.array_equal(np.isnan(J), np.isnan(J_each))          # an engine error fails its whole batch's rows
     ok = np.isfinite(J_each).all(axis=(1, 2))
     assert ok.sum() >= 50
     scale = np.abs(J_each[ok]).max(axis=(0, 2))[None, :, None]

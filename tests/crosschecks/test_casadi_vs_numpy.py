@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 from cases import SMOOTH_DESIGNS, random_designs
+from oracles import evaluate_casadi
 
 from hdopt.model.design import seed_base
 from hdopt.model.wave import EllipticWave
@@ -9,13 +10,13 @@ from hdopt.model.wave import EllipticWave
 
 def test_casadi_backend_agrees_on_every_metric(obj):
     X = random_designs(6, seed=8)
-    a, b = obj.evaluate(X), obj.evaluate(X, backend="casadi")
+    a, b = obj.evaluate(X), evaluate_casadi(obj, X)
     assert np.array_equal(a.valid, b.valid)
     assert np.allclose(a.F, b.F, rtol=1e-9, atol=1e-9)       # atol in µm / mm: 1e-12 mm
 
 
 def test_smooth_values_from_casadi_agree(smooth):
-    a, b = smooth.evaluate(SMOOTH_DESIGNS), smooth.evaluate(SMOOTH_DESIGNS, backend="casadi")
+    a, b = smooth.evaluate(SMOOTH_DESIGNS), evaluate_casadi(smooth, SMOOTH_DESIGNS)
     assert np.allclose(a.F, b.F, rtol=1e-9, atol=1e-9)
 
 

@@ -6,6 +6,7 @@ import pytest
 from cases import SMOOTH_DESIGNS, random_designs
 from conftest import REPO
 from gradcheck import assert_gradient, roundoff
+from oracles import analysis_of, jacobian_each
 
 import hdopt
 from hdopt.model.contact import conjugate_residual
@@ -119,10 +120,10 @@ def test_margin_jacobian_on_clearance_and_interference(x, sign, kind):
     the design, or a stationary minimum; batched and per design, against central differences."""
     o = Objectives(hdopt.load_config({"optimise": {"objectives": ["interference_margin_um", "least_gap_um"]}}))
     x = np.array(x)
-    b = o._analyse(x)[0].backlash["fitted"]
+    b = analysis_of(o, x)[0].backlash["fitted"]
     assert np.sign(b.margin.value) == sign and b.margin.kind == kind
     J = o.jacobian(x)[0]
-    assert np.allclose(J, o.jacobian(x, backend="analyse")[0], rtol=1e-6, atol=1e-9)
+    assert np.allclose(J, jacobian_each(o, x)[0], rtol=1e-6, atol=1e-9)
     f = lambda P: o.evaluate(P).F[:, :1]  # noqa: E731
     worst, share = assert_gradient(f, J[:1], x, rtol=1e-5, noise=roundoff(o.names[:1]), batched=True)
     assert share == 1.0 and worst <= 1e-5

@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 
 from conftest import REPO
+from oracles import evaluate_casadi, evaluate_each
 from hdopt.config import load_config
 from hdopt.engine.analysis import analyse
 from hdopt.errors import ConfigError
@@ -222,8 +223,8 @@ def test_a_percentile_objective_is_the_metric_plus_z_sigma_lin():
     lg5 = s["nominal"]["least_gap_um"] + z(0.05) * s["metrics"]["least_gap_um"]["sd_linear"]
     assert ev.G[0, 0] == pytest.approx(-50.0 - lg5, abs=1e-8)      # max metric: bound - value <= 0
     # the backends agree; the percentile has no gradient, and says so
-    for backend in ("analyse", "casadi"):
-        np.testing.assert_allclose(obj.evaluate(np.array([[0.62, 0.62, 11.8]]), backend=backend).F, ev.F, atol=1e-7)
+    for oracle in (evaluate_each, evaluate_casadi):
+        np.testing.assert_allclose(oracle(obj, np.array([[0.62, 0.62, 11.8]])).F, ev.F, atol=1e-7)
     with pytest.raises(ConfigError, match="second"):
         obj.jacobian(np.array([[0.62, 0.62, 11.8]]))
     assert not obj.differentiable_variables()

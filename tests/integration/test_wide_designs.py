@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from oracles import engine_errors, evaluate_each, jacobian_each
 
 import hdopt
 from hdopt.engine.analysis import analyse
@@ -72,16 +73,11 @@ def test_any_design_is_valid_with_finite_metrics_or_invalid_with_a_rule(d):
 def test_objectives_never_raise_and_never_pass_nan_as_valid(ra, rf, g):
     obj = _objectives()
     ev = obj.evaluate([[ra, rf, g]])
-    assert not _batch_errors(obj)
+    assert not engine_errors(ev)
     if ev.valid[0]:
         assert np.all(np.isfinite(ev.F)) and np.all(np.isfinite(ev.G)) and ev.rule[0] is None
     else:
         assert isinstance(ev.rule[0], str) and RULE.match(ev.rule[0]) and np.all(np.isnan(ev.F))
-
-
-def _batch_errors(obj) -> dict:
-    """The designs of the latest batched call the engine raised an unexpected error on."""
-    return dict(obj.last_errors)
 
 
 @st.composite
@@ -111,15 +107,14 @@ def test_objectives_over_wide_basic_dimensions_flag_every_invalid_design_with_it
     cfg = load_config(data)
     obj = hdopt.Objectives(cfg)
     ev = obj.evaluate(X)
-    assert not _batch_errors(obj)
+    assert not engine_errors(ev)
     assert ev.F.shape == (len(X), len(cfg.optimise.objectives)) and len(ev.rule) == len(X)
     # the batched evaluate gives the numbers of analyse design by design, on these wide gears too
-    each = obj.evaluate(X, backend="analyse")
+    each = evaluate_each(obj, X)
     assert ev.rule == each.rule and np.array_equal(ev.valid, each.valid)
     assert np.allclose(ev.F, each.F, rtol=1e-9, atol=0.0, equal_nan=True), (ev.F, each.F)
     # and the batched Jacobian the derivatives of each design's batch of one
-    J, J_each = obj.jacobian(X), obj.jacobian(X, backend="analyse")
-    assert not obj.last_errors
+    J, J_each = obj.jacobian(X), jacobian_each(obj, X)
     assert np.array_equal(np.isnan(J), np.isnan(J_each))
     fin = np.isfinite(J_each)
     # floor: 1e-3 of the objective's largest derivative, and 1e-4 (um or mm per mm or deg): a design whose

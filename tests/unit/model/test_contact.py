@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import DESIGNS, cached_analysis
 
-from hdopt.model.contact import conjugate_residual, contact_on_segment
+from hdopt.model.contact import conjugate_residual, segment_contact
 
 
 @pytest.mark.parametrize("name", DESIGNS)
@@ -25,8 +25,12 @@ def test_every_contact_satisfies_the_condition_and_lies_in_the_band(name):
 def test_closed_form_root_per_segment(seed_analysis):
     a = seed_analysis
     phi1 = np.linspace(-0.05, 0.8, 300)
-    for seg, (lo, hi) in enumerate(((0, a.tooth.l1), (a.tooth.l1, a.tooth.l2), (a.tooth.l2, a.tooth.l3))):
-        u, _, _ = contact_on_segment(a.tooth, a.wave, seg, phi1)
+    t = a.tooth
+    kin = a.wave.kinematics(phi1, pose=False)
+    for seg, (lo, hi) in enumerate(((0, t.l1), (t.l1, t.l2), (t.l2, t.l3))):
+        mid = (0.5 * (t.gamma + t.psi_a), None, 0.5 * (t.gamma + t.psi_d))[seg]     # the arc's middle angle
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u, _, _ = segment_contact(seg, t, kin, mid)
         on = (u > lo) & (u < hi)
         assert on.any()
         assert np.max(np.abs(conjugate_residual(a.tooth, a.wave, u[on], phi1[on]))) < 1e-12

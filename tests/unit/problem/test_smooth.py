@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 from cases import SMOOTH_DESIGNS, TAU, smooth_objectives
+from oracles import smooth_elements
 
 import hdopt
 from hdopt.engine.analysis import analyse
-from hdopt.engine.backlash import smooth_elements
 
 def test_smooth_values_lie_within_tau_log_n_on_the_conservative_side(smooth, exact):
     S, E = smooth.evaluate(SMOOTH_DESIGNS), exact.evaluate(SMOOTH_DESIGNS)
