@@ -3,9 +3,8 @@
     python benchmarks/objectives.py [--n 1000] [--config configs/seed_base.yaml]
 
 Prints ms per design (wall and CPU) for obj.evaluate and obj.jacobian (both design-batched) over one batch
-of random designs across the optimisation bounds (rho 0.45-0.85 mm, gamma 7-16 deg): the jacobian right
-after evaluate (as an optimiser calls it) and on its own (the per-design analysis cache cleared: it only
-serves designs the batch hands to `analyse`), their ratios, the plain `analyse` path (both CS profiles)
+of random designs across the optimisation bounds (rho 0.45-0.85 mm, gamma 7-16 deg), their ratio, the
+plain `analyse` path (both CS profiles)
 per design and the speed-up of evaluate over it, all from this run; and evaluate of every metric of
 summary.json (both CS profiles, the engine's full mode). Targets (the one-engine issue): evaluate <= 1.5 ms
 a design at batch 1000, every metric <= 4 ms, jacobian <= 2.5 x evaluate. And evaluate of the default
@@ -47,8 +46,6 @@ def main() -> None:
     obj.evaluate(X[:2])
     obj.jacobian(X[:2])                                    # warm-up: imports, CasADi graphs
 
-    obj._cache.clear()
-
     def timed(fn):
         w, c = time.perf_counter(), time.process_time()
         out = fn()
@@ -60,14 +57,12 @@ def main() -> None:
     every.evaluate(X[:2])
     ev, t_eval, c_eval = timed(lambda: obj.evaluate(X))
     _, t_every, c_every = timed(lambda: every.evaluate(X))     # full mode, both profiles: every metric
-    _, t_warm, c_warm = timed(lambda: obj.jacobian(X))          # as an optimiser calls it: after evaluate
-    obj._cache.clear()
-    _, t_cold, c_cold = timed(lambda: obj.jacobian(X))          # designs not evaluated before
+    _, t_jac, c_jac = timed(lambda: obj.jacobian(X))
 
     def analyse_all():
         for x in X:
             try:
-                analyse(obj._design(x), obj.numerics)
+                analyse(obj.design(x), obj.numerics)
             except hdopt.InvalidDesign:
                 pass
 
@@ -89,9 +84,8 @@ def main() -> None:
           f"{'met' if t_eval <= 1.5e-3 else 'NOT met'}")
     print(f"every metric (full) : {t_every * 1e3:8.2f} ({c_every * 1e3:.2f})   target <= 4 ms: "
           f"{'met' if t_every <= 4e-3 else 'NOT met'}")
-    print(f"jacobian after it   : {t_warm * 1e3:8.2f} ({c_warm * 1e3:.2f})   ratio to evaluate {t_warm / t_eval:5.2f}")
-    print(f"jacobian on its own : {t_cold * 1e3:8.2f} ({c_cold * 1e3:.2f})   ratio to evaluate {t_cold / t_eval:5.2f} "
-          f"(target <= 2.5: {'met' if t_cold <= 2.5 * t_eval else 'NOT met'})")
+    print(f"jacobian            : {t_jac * 1e3:8.2f} ({c_jac * 1e3:.2f})   ratio to evaluate {t_jac / t_eval:5.2f} "
+          f"(target <= 2.5: {'met' if t_jac <= 2.5 * t_eval else 'NOT met'})")
     print(f"analyse (both CS)   : {t_an * 1e3:8.2f} ({c_an * 1e3:.2f})   speed-up of evaluate over analyse "
           f"{t_an / t_eval:5.2f} x")
     print(f"default objectives  : {statistics.median(a for a, _ in rounds) * 1e3:8.2f} against the old four "

@@ -1,5 +1,5 @@
 """The optimise page of a run folder before and after issue 26's change (curves of at most
-`report_front.CURVES_CAP` designs, parallel coordinates of at most `LINES_CAP` lines, the 3-D view and the
+`report.optimise.CURVES_CAP` designs, parallel coordinates of at most `LINES_CAP` lines, the 3-D view and the
 parallel coordinates drawn as they come near the view): build time, size and, with --browser, the time
 headless Chromium takes to draw it.
 

@@ -11,7 +11,8 @@ tooth pairs and the local least gaps of each CS profile. Their derivatives follo
 function theorem at the numeric solution - a minimum or maximum takes the derivative of its active
 element, a fit the optimality condition - with the model's partial derivatives from the CasADi graphs of
 `symbolic`, evaluated on all elements of all designs at once (`SymbolicModel.call`, one mapped call per
-graph and segment). The values come out of the same graphs: `Objectives.evaluate(backend="casadi")`.
+graph and segment). The values come out of the same graphs (the tests' CasADi oracle compares them with
+the engine's).
 
 p is the model's parameters (`SymbolicModel.fields`): the tooth's rho_a, rho_f, gamma, and any other field
 of the gear set; as those move, so do the wave generator (the poses at a fixed phi1, the tooth pairs'

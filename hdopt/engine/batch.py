@@ -814,7 +814,7 @@ class Batch:
         return cs, {k: v[keep] for k, v in prim.items()}
 
     def fit(self, cs, c) -> list:
-        """The fitted CS of every design (`spline.fit_cs`; None where it does not exist, the reason in
+        """The fitted CS of every design (MODEL.md §6; None where it does not exist, the reason in
         fitted_error), the circles of all designs by one batched Gauss-Newton (`circles.fit_circles`,
         each design's numbers its own); the deviations from the conjugate CS with full only. Where neither
         the backlash nor the full mode asks for it (a batch against a given CS only), none."""

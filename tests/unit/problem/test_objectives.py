@@ -1,4 +1,4 @@
-"""hdopt.Objectives: values equal to `analyse`, invalid designs, exact Jacobians, two backends."""
+"""hdopt.Objectives: values equal to `analyse`, invalid designs, exact Jacobians, the CasADi values (an oracle)."""
 
 import numpy as np
 import pytest
