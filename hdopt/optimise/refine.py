@@ -1,7 +1,7 @@
 """Gradient refinement of a Pareto front: ε-constraint problems solved by IPOPT with the exact Jacobian.
 
-    from hdopt.refine import refine_front
-    res = refine_front(obj, X_front, F_front, bounds, points=3, seed=1, max_iter=30)
+    from hdopt.optimise.refine import RefineSettings, refine_front
+    res = refine_front(obj, X_front, F_front, bounds, RefineSettings(points=3, seed=1, max_iter=30))
     res.X, res.F, res.G            # (p, v), (p, k), (p, c): the final point of each solve
     res.added                      # (p,) bool: joined the front (dominates its start or is non-dominated)
     res.kkt                        # (p,) first-order optimality residual at the final point (see below)
@@ -306,29 +306,42 @@ def kkt_residual(grad_f, grad_g, g, u, active_tol: float = ACTIVE_TOL) -> float:
 
 
 # -- the front ----------------------------------------------------------------------------------------------------
-def refine_front(objectives, X_front, F_front, bounds, points: int, seed: int = 1, max_iter: int = 30,
-                 ref_point=None, objective="room", start=None, tol: float = 1e-6,
-                 max_evaluations: int | None = None) -> RefineResult:
-    """Refine `points` rows of a front by ε-constraint IPOPT solves (module docstring).
+@dataclass(frozen=True)
+class RefineSettings:
+    """How `refine_front` refines a front (module docstring); every field has a default."""
+    points: int = 1                  # rows of the front to refine (farthest-point choice, unless start)
+    seed: int = 1                    # the farthest-point choice's first row
+    max_iter: int = 30               # IPOPT iterations per solve
+    ref_point: object = None         # (k,) for the hypervolume, units and senses of F (None: worst + 10 %)
+    objective: object = "room"       # "room", "cycle" or an objective's index
+    start: object = None             # rows of the front to refine, instead of the farthest-point choice
+    tol: float = 1e-6                # IPOPT tol (acceptable_tol 10 tol)
+    max_evaluations: int | None = None   # model evaluations per solve (None: 4 max_iter + 10)
 
-    objectives: hdopt.Objectives (or anything with names, senses, constraint_names, evaluate, jacobian,
-    constraint_jacobian). X_front (m, v) in the variables' units (default rho_a [mm], rho_f [mm], gamma_deg [deg]); F_front (m, k) in the
-    objectives' units and senses. bounds: ((lo, hi),) * v in the same units. ref_point: (k,) for the
-    hypervolume, units and senses of F (default: worst + 10 % of range). objective: "room", "cycle" or an
-    index. start: rows of the front to refine, instead of the farthest-point choice. max_evaluations:
-    model evaluations per solve (default 4 max_iter + 10), a bound on IPOPT's backtracking at the edge of
-    the valid designs, where each cut-back is a full evaluation.
-    """
-    X_front = np.atleast_2d(np.asarray(X_front, dtype=float))
-    F_front = np.atleast_2d(np.asarray(F_front, dtype=float))
-    senses = list(objectives.senses)
-    k, c = len(senses), len(objectives.constraint_names)
+
+@dataclass(frozen=True)
+class _FrontScale:
+    """The front in minimisation form with its normalisation (ideal, range) and the reference point."""
+    Fm: np.ndarray              # (m, k) F_front, 'max' objectives negated
+    finite: np.ndarray          # (m,) bool: rows with every objective finite
+    ideal: np.ndarray           # (k,)
+    rng: np.ndarray             # (k,) range per objective (a flat one still scales)
+    ref_m: np.ndarray           # (k,) reference point, minimisation form
+
+    @property
+    def Z(self) -> np.ndarray:
+        return (self.Fm - self.ideal) / self.rng
+
+
+def _check_front(X_front, F_front, bounds, k: int) -> None:
     nv = len(bounds)
     if X_front.shape[1] != nv or F_front.shape != (len(X_front), k):
         raise ValueError(f"X_front must be (m, {nv}) and F_front (m, {k}); got {X_front.shape}, {F_front.shape}")
     if any(not lo < hi for lo, hi in bounds):
         raise ValueError(f"bounds must be (lo, hi) with lo < hi; got {bounds}")
 
+
+def _front_scale(F_front, senses, ref_point) -> _FrontScale:
     Fm = _to_min(F_front, senses)
     finite = np.all(np.isfinite(Fm), axis=1)
     if not finite.any():
@@ -339,41 +352,45 @@ def refine_front(objectives, X_front, F_front, bounds, points: int, seed: int = 
     if ref_point is None:
         ref_m = worst + DEFAULT_MARGIN * rng
     else:
-        ref_m = _to_min(np.asarray(ref_point, dtype=float).reshape(1, k), senses)[0]
+        ref_m = _to_min(np.asarray(ref_point, dtype=float).reshape(1, len(senses)), senses)[0]
         if np.any(ref_m <= ideal):
             raise ValueError("ref_point must be worse than the front's best value in every objective")
-    hv_before = _hypervolume(Fm[finite], ideal, ref_m)
+    return _FrontScale(Fm=Fm, finite=finite, ideal=ideal, rng=rng, ref_m=ref_m)
 
-    Z = (Fm - ideal) / rng
+
+def _start_rows(fs: _FrontScale, settings: RefineSettings) -> np.ndarray:
+    start = settings.start
     if start is None:
-        order = np.flatnonzero(finite)
-        start = order[_farthest_points(Z[finite], points, seed)]
-    start = np.asarray(start, dtype=int)
+        order = np.flatnonzero(fs.finite)
+        start = order[_farthest_points(fs.Z[fs.finite], settings.points, settings.seed)]
+    return np.asarray(start, dtype=int)
 
-    # constraint scale: the front's range of the same metric when it is an objective
-    g_scale = np.array([rng[objectives.names.index(n)] if n in objectives.names else 1.0
-                        for n in objectives.constraint_names])
-    scale = np.concatenate([rng, g_scale])
 
+def _objective_index(objective, z, n: int, k: int) -> int:
+    """The objective improved from a start: "room" (farthest from the ideal), "cycle" or a fixed index."""
+    if objective == "room":
+        z = z if np.all(np.isfinite(z)) else np.zeros(k)
+        return int(np.argmax(z))
+    if objective == "cycle":
+        return n % k
+    return int(objective)
+
+
+def _solve_starts(model, X_front, fs: _FrontScale, start, senses, scale, bounds, settings: RefineSettings) -> dict:
+    """One ε-constraint solve from each start row: the arrays of RefineResult (without the front's)."""
+    k, c, nv, p = model.k, model.c, len(bounds), len(start)
+    max_evaluations = settings.max_evaluations
     if max_evaluations is None:
-        max_evaluations = 4 * max_iter + 10
-    model = _Model(objectives, nv)
-    p = len(start)
+        max_evaluations = 4 * settings.max_iter + 10
     X, F, G = np.full((p, nv), np.nan), np.full((p, k), np.nan), np.full((p, c), np.nan)
     kkt, added, seconds = np.full(p, np.nan), np.zeros(p, dtype=bool), np.zeros(p)
     which, status, counts = np.zeros(p, dtype=int), [], np.zeros((p, 2), dtype=int)
-    front_m = Fm[finite]
+    front_m, Z = fs.Fm[fs.finite], fs.Z
     for n, row in enumerate(start):
-        if objective == "room":
-            z = Z[row] if np.all(np.isfinite(Z[row])) else np.zeros(k)
-            i = int(np.argmax(z))
-        elif objective == "cycle":
-            i = n % k
-        else:
-            i = int(objective)
+        i = _objective_index(settings.objective, Z[row], n, k)
         e0, j0, t0 = model.n_eval, model.n_jac, time.perf_counter()
-        x, y, kkt[n], st, solved = _solve(model, X_front[row], i, senses, scale, bounds, max_iter,
-                                          max_evaluations, tol)
+        x, y, kkt[n], st, solved = _solve(model, X_front[row], i, senses, scale, bounds, settings.max_iter,
+                                          max_evaluations, settings.tol)
         seconds[n] = time.perf_counter() - t0
         counts[n] = (model.n_eval - e0, model.n_jac - j0)
         X[n], F[n], G[n], which[n] = x, y[:k], y[k:], i
@@ -381,14 +398,42 @@ def refine_front(objectives, X_front, F_front, bounds, points: int, seed: int = 
         if not solved:
             continue                                           # no solve, or its start was kept
         f = _to_min(F[n][None, :], senses)[0]
-        added[n] = _dominates(f, Fm[row]) if finite[row] else False
+        added[n] = _dominates(f, fs.Fm[row]) if fs.finite[row] else False
         added[n] = added[n] or not _weakly_dominated(f, front_m)
+    return {"X": X, "F": F, "G": G, "kkt": kkt, "added": added, "objective": which, "status": status,
+            "seconds": seconds, "evaluations": counts}
 
-    union_X = np.vstack([X_front[finite], X[added]])
-    union_m = np.vstack([front_m, _to_min(F[added], senses)])
+
+def refine_front(objectives, X_front, F_front, bounds, settings: RefineSettings = RefineSettings()) -> RefineResult:
+    """Refine `settings.points` rows of a front by ε-constraint IPOPT solves (module docstring).
+
+    objectives: hdopt.Objectives (or anything with names, senses, constraint_names, evaluate, jacobian,
+    constraint_jacobian). X_front (m, v) in the variables' units (default rho_a [mm], rho_f [mm], gamma_deg [deg]); F_front (m, k) in the
+    objectives' units and senses. bounds: ((lo, hi),) * v in the same units. settings: RefineSettings
+    (points, seed, max_iter, ref_point, objective, start, tol, max_evaluations; see its fields).
+    max_evaluations bounds IPOPT's backtracking at the edge of the valid designs, where each cut-back is a
+    full evaluation.
+    """
+    X_front = np.atleast_2d(np.asarray(X_front, dtype=float))
+    F_front = np.atleast_2d(np.asarray(F_front, dtype=float))
+    senses = list(objectives.senses)
+    k = len(senses)
+    _check_front(X_front, F_front, bounds, k)
+    fs = _front_scale(F_front, senses, settings.ref_point)
+    hv_before = _hypervolume(fs.Fm[fs.finite], fs.ideal, fs.ref_m)
+    start = _start_rows(fs, settings)
+
+    # constraint scale: the front's range of the same metric when it is an objective
+    g_scale = np.array([fs.rng[objectives.names.index(n)] if n in objectives.names else 1.0
+                        for n in objectives.constraint_names])
+    scale = np.concatenate([fs.rng, g_scale])
+    r = _solve_starts(_Model(objectives, len(bounds)), X_front, fs, start, senses, scale, bounds, settings)
+
+    added = r["added"]
+    union_X = np.vstack([X_front[fs.finite], r["X"][added]])
+    union_m = np.vstack([fs.Fm[fs.finite], _to_min(r["F"][added], senses)])
     keep = nondominated(union_m)
     front_X, front_F = union_X[keep], _to_min(union_m[keep], senses)   # negating twice restores the senses
-    hv_after = _hypervolume(union_m[keep], ideal, ref_m)
-    return RefineResult(X=X, F=F, G=G, kkt=kkt, hv_before=hv_before, hv_after=hv_after, added=added,
-                        ref_point=_to_min(ref_m[None, :], senses)[0], front_X=front_X, front_F=front_F,
-                        start=start, objective=which, status=status, seconds=seconds, evaluations=counts)
+    hv_after = _hypervolume(union_m[keep], fs.ideal, fs.ref_m)
+    return RefineResult(hv_before=hv_before, hv_after=hv_after, ref_point=_to_min(fs.ref_m[None, :], senses)[0],
+                        front_X=front_X, front_F=front_F, start=start, **r)

@@ -37,6 +37,7 @@ import platform
 import random
 import sys
 import time
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from typing import Callable
@@ -58,7 +59,7 @@ from .front import (
     nondominated,
     select,
 )
-from .refine import refine_front
+from .refine import RefineSettings, refine_front
 
 CHECKPOINT_VERSION = 1
 INVALID_CV = 1e9
@@ -178,13 +179,13 @@ def check_run_config(cfg) -> None:
                           "optimising over rho_a, rho_f, gamma_deg needs the standard construction")
 
 
-def _refine(cfg, obj, front: dict, bounds, m: dict | None) -> dict:
+def _refine(run: "RunContext", front: dict, m: dict | None) -> dict:
     """`refine.refine_front` on the front; its result as plain arrays and numbers."""
-    r = cfg.optimise.refine
-    s = signs(obj.senses)
+    r = run.cfg.optimise.refine
+    s = run.signs
     ref = m["reference"] if m is not None and np.all(m["reference"] * s > (front["F"] * s).min(axis=0)) else None
-    res = refine_front(obj, front["X"], front["F"], [tuple(b) for b in bounds], points=r.points,
-                       seed=cfg.optimise.seed, max_iter=r.max_iter, ref_point=ref)
+    settings = RefineSettings(points=r.points, seed=run.cfg.optimise.seed, max_iter=r.max_iter, ref_point=ref)
+    res = refine_front(run.obj, front["X"], front["F"], [tuple(b) for b in run.bounds], settings)
     return {"X": np.atleast_2d(res.X), "F": np.atleast_2d(res.F), "G": np.atleast_2d(res.G),
             "kkt": np.asarray(res.kkt, dtype=float), "added": np.asarray(res.added, dtype=bool),
             "status": [str(v) for v in res.status], "hv_before": float(res.hv_before),
@@ -240,107 +241,153 @@ def open_run(cfg, out, resume: bool, notes: list | None = None) -> dict | None:
     return state
 
 
+@dataclass(frozen=True)
+class RunContext:
+    """What a run knows from its config and folder, built once by run_optimise and read by the loop and
+    the end of the run (_finalise)."""
+    cfg: object                  # the validated config
+    obj: object                  # hdopt.Objectives of cfg
+    out: Path                    # the run's folder
+    names: list                  # objective names
+    senses: list                 # 'min' | 'max' per objective
+    signs: np.ndarray            # +1 / -1 per objective: F * signs is minimised
+    constraint_names: list
+    bounds: object               # obj.bounds, (lo, hi) per variable
+    metric_senses: dict          # constraint name -> its metric's sense
+    hv_ref: np.ndarray | None    # optimise.hv_reference per objective (None: the map's default)
+    table_schema: object         # the evaluations' table schema (run_store.schema)
+    figures: bool                # draw the Pareto figures at the end
+
+    @classmethod
+    def of(cls, cfg, out: Path, figures: bool) -> "RunContext":
+        from ..metrics import resolve
+        from ..problem.objectives import Objectives
+
+        o = cfg.optimise
+        obj = Objectives(cfg)
+        names, senses, cnames = list(obj.names), list(obj.senses), list(obj.constraint_names)
+        return cls(cfg=cfg, obj=obj, out=out, names=names, senses=senses, signs=signs(senses),
+                   constraint_names=cnames, bounds=obj.bounds,
+                   metric_senses={n: resolve(n, cfg.analysis.cs_profile)[2] for n in cnames},
+                   hv_ref=None if o.hv_reference is None else np.array([o.hv_reference[n] for n in names],
+                                                                        dtype=float),
+                   table_schema=store.schema(names, cnames, obj.variables), figures=figures)
+
+    @property
+    def variables(self):
+        return self.obj.variables
+
+
 def run_optimise(cfg, out, resume: bool = False, progress: Callable[[dict], None] | None = None,
                  figures: bool = True) -> dict:
     """Run (or continue) the optimisation of cfg.optimise into the folder out; returns run.json's content.
     Without figures, the Pareto figures are not drawn (`hdopt plot` draws them from the folder later)."""
-    from ..problem.objectives import Objectives
-
     out = Path(out)
     check_run_config(cfg)
     o = cfg.optimise
-    config = cfg.as_dict()
-    chash = config_hash(config)
-    obj = Objectives(cfg)
-    names, senses, cnames = list(obj.names), list(obj.senses), list(obj.constraint_names)
-    k, c = len(names), len(cnames)
-    s = signs(senses)
-    bounds = obj.bounds
-    from ..metrics import resolve
-
-    metric_senses = {n: resolve(n, cfg.analysis.cs_profile)[2] for n in cnames}
-    hv_ref = None if o.hv_reference is None else np.array([o.hv_reference[n] for n in names], dtype=float)
-
+    run = RunContext.of(cfg, out, figures)
+    k, c = len(run.names), len(run.constraint_names)
     state = open_run(cfg, out, resume)
     t_session = time.perf_counter()
-    table_schema = store.schema(names, cnames, obj.variables)
     with make_evaluator(cfg, k, c) as ev, store.Writer(out) as writer:
-        problem = DesignProblem(bounds, senses, c, ev)
         if state is None:
-            store.clean(out, 0)
-            np.random.seed(o.seed)
-            random.seed(o.seed)
-            algorithm = make_algorithm(o, k)
-            algorithm.setup(problem, seed=o.seed, termination=("n_gen", o.generations), verbose=False)
-            state = {"version": CHECKPOINT_VERSION, "config": config, "config_hash": chash, "algorithm": algorithm,
-                     "generation": 0, "generations": o.generations, "n_evals": 0, "hv_map": None,
-                     "archive": empty_archive(k, c, len(bounds)), "history": [], "feasible_seen": np.zeros((0, k)),
-                     "counts": {"ok": 0, "invalid": 0, "failed": 0, "feasible": 0},
-                     "wall_s": 0.0, "eval_s": 0.0, "sessions": 0}
+            state, algorithm, problem = _start(run, ev)
         else:
-            store.clean(out, state["generation"])
-            algorithm = state["algorithm"]
-            algorithm.problem.evaluator = ev
-            problem = algorithm.problem
-            np.random.set_state(state["np_random"])
-            random.setstate(state["py_random"])
+            algorithm, problem = _resume(run, state, ev)
         state["sessions"] += 1
         state["evaluator"] = ev.describe()
         resubmitted = state.get("resubmitted", 0)
         if progress:
-            progress(_report(state, names, s))
+            progress(_report(state, run.names, run.signs))
         while state["generation"] < o.generations:
-            t0 = time.perf_counter()
-            gen = state["generation"] + 1
-            pop = algorithm.ask()
-            problem.next_id = state["n_evals"]
-            problem.last = None
-            if len(pop):
-                algorithm.evaluator.eval(problem, pop)
-            t_eval = time.perf_counter() - t0
-            r = problem.last if problem.last is not None else BatchResult.concat([], k, c)
-            X = pop.get("X") if len(pop) else np.zeros((0, len(bounds)))
-            table = store.evaluation_table(r, X, gen, names, o.constraints, metric_senses, obj.variables)
-            algorithm.tell(infills=pop)
-
-            feas = table.column("feasible").to_numpy(zero_copy_only=False).astype(bool)
-            fixed_now = state["hv_map"] is None
-            if state["hv_map"] is None:             # fixed once, from the feasible designs so far
-                state["hv_map"] = hv_map(np.concatenate([state["feasible_seen"], r.F[feas]]), s, hv_ref)
-                state["feasible_seen"] = (np.concatenate([state["feasible_seen"], r.F[feas]])
-                                          if state["hv_map"] is None else np.zeros((0, k)))
-                if state["hv_map"] is not None:
-                    state["hv_map"]["generation"] = gen
-            state["closest"] = _closest_update(state.get("closest"), r, X, cnames, obj.variables)
-            before = state["archive"]["ids"]
-            state["archive"] = archive_update(state["archive"], r.ids[feas], X[feas], r.F[feas], r.G[feas], gen, s)
-            changed = not np.array_equal(before, state["archive"]["ids"])
-            cnt = state["counts"]
-            for st in r.status:
-                cnt[st] += 1
-            cnt["feasible"] += int(feas.sum())
-            state["n_evals"] += len(r)
-            state["generation"] = gen
-            dt = time.perf_counter() - t0
-            state["wall_s"] += dt
-            state["eval_s"] += t_eval
-            state["history"].append({
-                "generation": gen, "evaluations": state["n_evals"], "designs": len(r),
-                "feasible": int(feas.sum()), "invalid": int(sum(st == "invalid" for st in r.status)),
-                "failed": int(sum(st == "failed" for st in r.status)),
-                "feasible_share_total": cnt["feasible"] / max(1, state["n_evals"]),
-                "hv": (None if state["hv_map"] is None
-                       else hypervolume(state["archive"]["F"], s, state["hv_map"]) if changed or fixed_now
-                       else state["history"][-1]["hv"]),                  # same front, same volume
-                "front_size": len(state["archive"]["ids"]), "seconds": dt})
+            table = _generation(run, state, algorithm, problem)
             state["resubmitted"] = resubmitted + ev.resubmitted
             state["np_random"] = np.random.get_state()
             state["py_random"] = random.getstate()
-            writer.generation(gen, table, state)
+            writer.generation(state["generation"], table, state)
             if progress:
-                progress(_report(state, names, s))
-    return _finalise(cfg, obj, out, state, table_schema, bounds, metric_senses, time.perf_counter() - t_session,
-                     figures)
+                progress(_report(state, run.names, run.signs))
+    return _finalise(run, state, time.perf_counter() - t_session)
+
+
+def _start(run: RunContext, ev):
+    """A fresh run: the folder cleaned, the seeds set, the algorithm set up, the empty state."""
+    o = run.cfg.optimise
+    k, c = len(run.names), len(run.constraint_names)
+    config = run.cfg.as_dict()
+    problem = DesignProblem(run.bounds, run.senses, c, ev)
+    store.clean(run.out, 0)
+    np.random.seed(o.seed)
+    random.seed(o.seed)
+    algorithm = make_algorithm(o, k)
+    algorithm.setup(problem, seed=o.seed, termination=("n_gen", o.generations), verbose=False)
+    state = {"version": CHECKPOINT_VERSION, "config": config, "config_hash": config_hash(config),
+             "algorithm": algorithm, "generation": 0, "generations": o.generations, "n_evals": 0, "hv_map": None,
+             "archive": empty_archive(k, c, len(run.bounds)), "history": [], "feasible_seen": np.zeros((0, k)),
+             "counts": {"ok": 0, "invalid": 0, "failed": 0, "feasible": 0},
+             "wall_s": 0.0, "eval_s": 0.0, "sessions": 0}
+    return state, algorithm, problem
+
+
+def _resume(run: RunContext, state: dict, ev):
+    """A checkpointed run: the folder cleaned past its generation, its algorithm and RNG states back."""
+    store.clean(run.out, state["generation"])
+    algorithm = state["algorithm"]
+    algorithm.problem.evaluator = ev
+    np.random.set_state(state["np_random"])
+    random.setstate(state["py_random"])
+    return algorithm, algorithm.problem
+
+
+def _generation(run: RunContext, state: dict, algorithm, problem):
+    """One generation: ask, evaluate, tell; the HV map (once), archive, counts and history updated in
+    state; returns the generation's evaluation table (for the writer)."""
+    o, s = run.cfg.optimise, run.signs
+    k, c = len(run.names), len(run.constraint_names)
+    t0 = time.perf_counter()
+    gen = state["generation"] + 1
+    pop = algorithm.ask()
+    problem.next_id = state["n_evals"]
+    problem.last = None
+    if len(pop):
+        algorithm.evaluator.eval(problem, pop)
+    t_eval = time.perf_counter() - t0
+    r = problem.last if problem.last is not None else BatchResult.concat([], k, c)
+    X = pop.get("X") if len(pop) else np.zeros((0, len(run.bounds)))
+    table = store.evaluation_table(r, X, gen, run.names, o.constraints, run.metric_senses, run.variables)
+    algorithm.tell(infills=pop)
+
+    feas = table.column("feasible").to_numpy(zero_copy_only=False).astype(bool)
+    fixed_now = state["hv_map"] is None
+    if state["hv_map"] is None:             # fixed once, from the feasible designs so far
+        state["hv_map"] = hv_map(np.concatenate([state["feasible_seen"], r.F[feas]]), s, run.hv_ref)
+        state["feasible_seen"] = (np.concatenate([state["feasible_seen"], r.F[feas]])
+                                  if state["hv_map"] is None else np.zeros((0, k)))
+        if state["hv_map"] is not None:
+            state["hv_map"]["generation"] = gen
+    state["closest"] = _closest_update(state.get("closest"), r, X, run.constraint_names, run.variables)
+    before = state["archive"]["ids"]
+    state["archive"] = archive_update(state["archive"], r.ids[feas], X[feas], r.F[feas], r.G[feas], gen, s)
+    changed = not np.array_equal(before, state["archive"]["ids"])
+    cnt = state["counts"]
+    for st in r.status:
+        cnt[st] += 1
+    cnt["feasible"] += int(feas.sum())
+    state["n_evals"] += len(r)
+    state["generation"] = gen
+    dt = time.perf_counter() - t0
+    state["wall_s"] += dt
+    state["eval_s"] += t_eval
+    state["history"].append({
+        "generation": gen, "evaluations": state["n_evals"], "designs": len(r),
+        "feasible": int(feas.sum()), "invalid": int(sum(st == "invalid" for st in r.status)),
+        "failed": int(sum(st == "failed" for st in r.status)),
+        "feasible_share_total": cnt["feasible"] / max(1, state["n_evals"]),
+        "hv": (None if state["hv_map"] is None
+               else hypervolume(state["archive"]["F"], s, state["hv_map"]) if changed or fixed_now
+               else state["history"][-1]["hv"]),                  # same front, same volume
+        "front_size": len(state["archive"]["ids"]), "seconds": dt})
+    return table
 
 
 def _closest_update(closest: dict | None, r: BatchResult, X: np.ndarray, cnames, variables) -> dict:
@@ -405,113 +452,143 @@ def _front_frame(arc: dict, names, constraints: dict, metric_senses, source: str
     return df
 
 
-def _finalise(cfg, obj, out: Path, state: dict, table_schema, bounds, metric_senses, session_s: float,
-              figures: bool = True) -> dict:
-    """Write evaluations.*, pareto.csv, selected.json, the figures (unless not figures) and, last, run.json."""
-    o = cfg.optimise
-    names, senses = list(obj.names), list(obj.senses)
-    s = signs(senses)
-    arc = state["archive"]
-    rows = store.assemble(out, table_schema)
+def _finalise(run: RunContext, state: dict, session_s: float) -> dict:
+    """Write evaluations.*, pareto.csv, selected.json, the figures (unless not run.figures) and, last, run.json."""
+    rows = store.assemble(run.out, run.table_schema)
+    front, refine_info = _final_front(run, state)
+    store.write_frame_csv(run.out / "pareto.csv", front)
+    selected = _write_selection(run, front)
+    drawn = []
+    if run.figures:
+        from ..io.plots import write_optimise_figures
 
-    front = _front_frame(arc, names, o.constraints, metric_senses, "optimiser", obj.variables)
-    refine_info = None
+        drawn = write_optimise_figures(front, run.names, run.senses, selected, run.out, run.variables)
+    return _write_run_json(run, state, front, rows, refine_info, drawn, session_s)
+
+
+def _final_front(run: RunContext, state: dict) -> tuple[pd.DataFrame, dict | None]:
+    """The archive's front as pareto.csv's frame, with the refined points where optimise.refine asks for
+    them; and run.json's `refine` (None without refinement)."""
+    o, arc = run.cfg.optimise, state["archive"]
+    front = _front_frame(arc, run.names, o.constraints, run.metric_senses, "optimiser", run.variables)
     if o.refine.points > 0 and len(arc["X"]):
-        r = _refine(cfg, obj, arc, bounds, state["hv_map"])
-        added = r["added"] & np.all(np.isfinite(r["F"]), axis=1)
-        extra = {"ids": np.full(int(added.sum()), -1, dtype=np.int64), "X": r["X"][added], "F": r["F"][added],
-                 "G": r["G"][added].reshape(-1, len(o.constraints)),
-                 "generation": np.full(int(added.sum()), state["generation"], dtype=np.int64)}
-        union = pd.concat([front, _front_frame(extra, names, o.constraints, metric_senses, "refine", obj.variables)],
-                          ignore_index=True)
-        union.loc[union["source"] == "refine", "eval_id"] = pd.NA
-        keep = nondominated(union[names].to_numpy(dtype=float) * s)
-        hv_mine_after = hypervolume(union[names].to_numpy(dtype=float)[keep], s, state["hv_map"])
-        front = union.iloc[keep].reset_index(drop=True)
-        refine_info = {"points": o.refine.points, "max_iter": o.refine.max_iter,
-                       "hv_before": r["hv_before"], "hv_after": r["hv_after"],
-                       "hv_reference_point": r["ref_point"],
-                       "hv_before_run_map": None if state["hv_map"] is None else hypervolume(arc["F"], s, state["hv_map"]),
-                       "hv_after_run_map": None if state["hv_map"] is None else hv_mine_after,
-                       "added": int(added.sum()), "kept_on_front": int((front["source"] == "refine").sum()),
-                       "per_point": [{**dict(zip(obj.variables, x)), "kkt": kk, "added": bool(a),
-                                      "status": st, **{n: f for n, f in zip(names, fv)}}
-                                     for x, fv, kk, a, st in zip(r["X"], r["F"], r["kkt"], r["added"], r["status"])]}
-    elif o.refine.points > 0:
-        refine_info = {"points": o.refine.points, "note": "the front is empty: nothing to refine"}
-    store.write_frame_csv(out / "pareto.csv", front)
+        return _refined_front(run, state, front)
+    if o.refine.points > 0:
+        return front, {"points": o.refine.points, "note": "the front is empty: nothing to refine"}
+    return front, None
 
-    F = front[names].to_numpy(dtype=float)
+
+def _refined_front(run: RunContext, state: dict, front: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
+    """The non-dominated union of the front and the refined points that were added; run.json's `refine`."""
+    o, arc, names, s, m = run.cfg.optimise, state["archive"], run.names, run.signs, state["hv_map"]
+    r = _refine(run, arc, m)
+    added = r["added"] & np.all(np.isfinite(r["F"]), axis=1)
+    extra = {"ids": np.full(int(added.sum()), -1, dtype=np.int64), "X": r["X"][added], "F": r["F"][added],
+             "G": r["G"][added].reshape(-1, len(o.constraints)),
+             "generation": np.full(int(added.sum()), state["generation"], dtype=np.int64)}
+    union = pd.concat([front, _front_frame(extra, names, o.constraints, run.metric_senses, "refine", run.variables)],
+                      ignore_index=True)
+    union.loc[union["source"] == "refine", "eval_id"] = pd.NA
+    keep = nondominated(union[names].to_numpy(dtype=float) * s)
+    hv_mine_after = hypervolume(union[names].to_numpy(dtype=float)[keep], s, m)
+    front = union.iloc[keep].reset_index(drop=True)
+    info = {"points": o.refine.points, "max_iter": o.refine.max_iter,
+            "hv_before": r["hv_before"], "hv_after": r["hv_after"],
+            "hv_reference_point": r["ref_point"],
+            "hv_before_run_map": None if m is None else hypervolume(arc["F"], s, m),
+            "hv_after_run_map": None if m is None else hv_mine_after,
+            "added": int(added.sum()), "kept_on_front": int((front["source"] == "refine").sum()),
+            "per_point": [{**dict(zip(run.variables, x)), "kkt": kk, "added": bool(a),
+                           "status": st, **{n: f for n, f in zip(names, fv)}}
+                          for x, fv, kk, a, st in zip(r["X"], r["F"], r["kkt"], r["added"], r["status"])]}
+    return front, info
+
+
+def _write_selection(run: RunContext, front: pd.DataFrame) -> dict:
+    """The knee, the ASF choice and the representatives of the front: representatives.csv and
+    selected.json written; returns selected.json's content."""
+    from ..io.results import write_json
+
+    o, names = run.cfg.optimise, run.names
     weights = o.select.weights or [1.0] * len(names)
-    choice = select(F, s, weights, o.select.representatives)
+    choice = select(front[names].to_numpy(dtype=float), run.signs, weights, o.select.representatives)
     reps = front.iloc[choice["representatives"]].copy()
     reps.insert(0, "pareto_row", choice["representatives"])
     reps.insert(1, "role", ["knee" if i == choice["knee"] else "asf" if i == choice["asf"] else "spread"
                             for i in choice["representatives"]])
-    store.write_frame_csv(out / "representatives.csv", reps)
-
-    def entry(i, method):
-        if i is None:
-            return None
-        row = front.iloc[i]
-        x = [float(row[v]) for v in obj.variables]
-        eid = row["eval_id"]
-        return {"method": method, "pareto_row": int(i), "eval_id": None if pd.isna(eid) else int(eid),
-                "source": row["source"], "design": dict(zip(obj.variables, x)),
-                "objectives": {n: float(row[n]) for n in names}, "analysis": _analysed(cfg, obj, x)}
-
-    selected = {"objectives": names, "senses": senses, "weights": list(weights),
-                "knee": entry(choice["knee"], "pymoo HighTradeoffPoints on the front normalised to [0, 1]"),
+    store.write_frame_csv(run.out / "representatives.csv", reps)
+    selected = {"objectives": names, "senses": run.senses, "weights": list(weights),
+                "knee": _selected_entry(run, front, choice["knee"],
+                                        "pymoo HighTradeoffPoints on the front normalised to [0, 1]"),
                 "knee_note": choice["knee_note"], "high_tradeoff_rows": choice["high_tradeoff"],
-                "asf": entry(choice["asf"], "pymoo ASF with weights 1/w on the front normalised to [0, 1]"),
+                "asf": _selected_entry(run, front, choice["asf"],
+                                       "pymoo ASF with weights 1/w on the front normalised to [0, 1]"),
                 "representative_rows": choice["representatives"],
                 "representatives_method": "greedy farthest-point on the front normalised to [0, 1], from the knee "
                                           "and the ASF choice"}
+    write_json(run.out / "selected.json", selected)
+    return selected
+
+
+def _selected_entry(run: RunContext, front: pd.DataFrame, i, method: str) -> dict | None:
+    """One chosen row of the front with its full analyse metrics (None: no such row)."""
+    if i is None:
+        return None
+    row = front.iloc[i]
+    x = [float(row[v]) for v in run.variables]
+    eid = row["eval_id"]
+    return {"method": method, "pareto_row": int(i), "eval_id": None if pd.isna(eid) else int(eid),
+            "source": row["source"], "design": dict(zip(run.variables, x)),
+            "objectives": {n: float(row[n]) for n in run.names}, "analysis": _analysed(run.cfg, run.obj, x)}
+
+
+def _hypervolume_record(state: dict) -> dict:
+    """run.json's `hypervolume`: the final value, one entry a generation and the map."""
+    m = state["hv_map"]
+    return {"final": state["history"][-1]["hv"] if state["history"] else None,
+            "per_generation": [{"generation": h["generation"], "evaluations": h["evaluations"],
+                                "hv": h["hv"], "front_size": h["front_size"],
+                                "feasible": h["feasible"], "designs": h["designs"]}
+                               for h in state["history"]],
+            "map": None if m is None else {
+                "offset_min_form": m["offset"], "scale": m["scale"], "reference": m["reference"],
+                "reference_normalised": m["reference_normalised"], "source": m["source"],
+                "fixed_at_generation": m["generation"],
+                "rule": "z = (F * s - offset) / scale, s = +1 for min and -1 for max objectives; "
+                        "pymoo HV with the normalised reference point"},
+            "of": "the feasible non-dominated designs of all evaluations so far"}
+
+
+def _write_run_json(run: RunContext, state: dict, front: pd.DataFrame, rows, refine_info: dict | None,
+                    drawn, session_s: float) -> dict:
+    """run.json (written last: its `complete` says the folder is whole); returns its content."""
     from ..io.results import write_json
 
-    write_json(out / "selected.json", selected)
-
-    drawn = []
-    if figures:
-        from ..io.plots import write_optimise_figures
-
-        drawn = write_optimise_figures(front, names, senses, selected, out, obj.variables)
-
-    m = state["hv_map"]
+    o, out, names, variables = run.cfg.optimise, run.out, run.names, run.variables
     n = max(1, state["n_evals"])
-    run = {
+    result = {
         "command": "hdopt optimise", "complete": True, "versions": versions(),
         "config": state["config"], "config_hash": state["config_hash"],
         "config_hash_covers": "the config without optimise.parallel",
-        "seed": cfg.optimise.seed, "algorithm": o.algorithm, "pop_size": o.pop_size,
+        "seed": o.seed, "algorithm": o.algorithm, "pop_size": o.pop_size,
         "generations": state["generation"], "evaluations": state["n_evals"], "evaluation_rows": rows,
         "counts": state["counts"], "evaluator": state.get("evaluator"),
         "resubmitted_batches": state.get("resubmitted", 0),
-        "objectives": names, "senses": senses, "constraints": dict(o.constraints),
-        "variables": dict(zip(obj.variables, bounds)),
+        "objectives": names, "senses": run.senses, "constraints": dict(o.constraints),
+        "variables": dict(zip(variables, run.bounds)),
         "wall_time_s": state["wall_s"], "evaluation_time_s": state["eval_s"],
         "ms_per_evaluation": 1e3 * state["eval_s"] / n, "sessions": state["sessions"],
         "last_session_s": session_s,
-        "hypervolume": {"final": state["history"][-1]["hv"] if state["history"] else None,
-                        "per_generation": [{"generation": h["generation"], "evaluations": h["evaluations"],
-                                            "hv": h["hv"], "front_size": h["front_size"],
-                                            "feasible": h["feasible"], "designs": h["designs"]}
-                                           for h in state["history"]],
-                        "map": None if m is None else {
-                            "offset_min_form": m["offset"], "scale": m["scale"], "reference": m["reference"],
-                            "reference_normalised": m["reference_normalised"], "source": m["source"],
-                            "fixed_at_generation": m["generation"],
-                            "rule": "z = (F * s - offset) / scale, s = +1 for min and -1 for max objectives; "
-                                    "pymoo HV with the normalised reference point"},
-                        "of": "the feasible non-dominated designs of all evaluations so far"},
+        "hypervolume": _hypervolume_record(state),
         "front_size": len(front),
-        "front_diagnostics": front_diagnostics(F, names, front[obj.variables].to_numpy(dtype=float),
-                                               dict(zip(obj.variables, bounds)), senses),
+        "front_diagnostics": front_diagnostics(front[names].to_numpy(dtype=float), names,
+                                               front[variables].to_numpy(dtype=float),
+                                               dict(zip(variables, run.bounds)), run.senses),
         "refine": refine_info,
-        "infeasible": infeasible_summary(state, dict(o.constraints), metric_senses),
+        "infeasible": infeasible_summary(state, dict(o.constraints), run.metric_senses),
         "files": ["evaluations.parquet", "evaluations.csv", "pareto.csv", "representatives.csv", "selected.json",
                   *[p.name for p in drawn], "run.json", store.CHECKPOINT,
                   *([store.PREVIOUS] if (out / store.PREVIOUS).exists() else [])],
     }
-    write_json(out / "run.json", run)
-    return run
+    write_json(out / "run.json", result)
+    return result

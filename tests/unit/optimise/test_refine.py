@@ -10,6 +10,7 @@ import hdopt
 from conftest import REPO
 from hdopt.optimise.refine import (
     RefineResult,
+    RefineSettings,
     _farthest_points,
     kkt_residual,
     refine_front,
@@ -83,7 +84,7 @@ def test_smooth_problem_reaches_a_kkt_point():
     toy = Toy()
     X = toy_front(toy)
     F = toy.evaluate(X).F
-    res = refine_front(toy, X, F, BOUNDS, points=3, seed=1, max_iter=50)
+    res = refine_front(toy, X, F, BOUNDS, RefineSettings(points=3, seed=1, max_iter=50))
     assert isinstance(res, RefineResult)
     assert res.status == ["Solve_Succeeded"] * 3
     assert np.all(res.kkt < 1e-5), res.kkt
@@ -112,7 +113,7 @@ def test_the_reference_point_can_be_given():
     X = toy_front(toy)
     F = toy.evaluate(X).F
     ref = np.array([1.0, -1.0])                           # min 1.0, max -1.0: worse than every front point
-    res = refine_front(toy, X, F, BOUNDS, points=1, ref_point=ref, max_iter=20)
+    res = refine_front(toy, X, F, BOUNDS, RefineSettings(points=1, ref_point=ref, max_iter=20))
     assert np.allclose(res.ref_point, ref)
     assert 0.0 < res.hv_before <= res.hv_after
 
@@ -123,7 +124,7 @@ def test_an_invalid_start_and_the_edge_of_the_valid_designs():
     toy = Toy(p2=(1.2, 0.7, 14.0), edge=0.79)
     X = np.array([[0.8, 0.6, 10.0], [0.78, 0.6, 12.0]])  # invalid, valid near the edge
     F = toy.evaluate(X).F
-    res = refine_front(toy, X, F, BOUNDS, points=2, objective=1, start=[0, 1], max_iter=20)
+    res = refine_front(toy, X, F, BOUNDS, RefineSettings(points=2, objective=1, start=[0, 1], max_iter=20))
     assert res.status[0] == "invalid_start" and not res.added[0]
     assert np.array_equal(res.X[0], X[0]) and np.isnan(res.kkt[0])
     assert res.X[1, 0] < 0.79 and np.all(np.isfinite(res.F[1]))
@@ -149,7 +150,7 @@ def real_front():
 
 def test_refined_points_of_a_real_front(real_front):
     obj, X, F = real_front
-    res = refine_front(obj, X, F, BOUNDS, points=2, seed=1, max_iter=15)
+    res = refine_front(obj, X, F, BOUNDS, RefineSettings(points=2, seed=1, max_iter=15))
     assert res.X.shape == (2, 3) and res.F.shape == (2, 4) and res.G.shape == (2, len(obj.constraint_names))
     assert res.added.any(), res.status
     for n, row in enumerate(res.start):
@@ -167,7 +168,7 @@ def test_an_infeasible_start_keeps_its_point():
                                                 ["optimise.constraints.interference_margin_um=10"]))
     X = np.array([[0.8, 0.8, 8.0], [0.62, 0.62, 13.0]])  # margins about -40.6 and +6.3 µm: both infeasible
     F = strict.evaluate(X).F
-    res = refine_front(strict, X, F, BOUNDS, points=1, start=[0], max_iter=5)
+    res = refine_front(strict, X, F, BOUNDS, RefineSettings(points=1, start=[0], max_iter=5))
     assert not res.added[0]
     assert np.array_equal(res.X[0], X[0]) and "kept start" in res.status[0]
 
@@ -179,6 +180,6 @@ def test_refinement_over_four_variables_moves_w0_too():
     X = np.array([[0.5, 0.5, 12.0, 1.0], [0.55, 0.5, 13.0, 1.1], [0.5, 0.6, 14.0, 0.95]])
     ev = obj.evaluate(X)
     ok = ev.valid & np.all(ev.G <= 0.0, axis=1)
-    res = refine_front(obj, X[ok], ev.F[ok], obj.bounds, points=1, seed=1, max_iter=8)
+    res = refine_front(obj, X[ok], ev.F[ok], obj.bounds, RefineSettings(points=1, seed=1, max_iter=8))
     assert res.X.shape == (1, 4) and np.isfinite(res.X).all()
     assert np.allclose(obj.evaluate(res.X).F, res.F)
