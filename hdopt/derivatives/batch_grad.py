@@ -318,6 +318,11 @@ class BatchGradients:
         return th, dth, dR
 
     # -- the gap at poses ---------------------------------------------------------------------------------------
+    def source(self, prof):
+        """The engine's gap source of profile prof (`engine.gaps`: `ExactGap`, `SampledGap`), as its backlash
+        recorded it."""
+        return self.b.rec["backlash"][prof]["source"]
+
     def end_motion(self, d, u):
         """du/dp of flank points held at their place: the root end D moves with l3, every other point is held
         at fixed u (the tip end A is u = 0; elsewhere the point is stationary in what it serves)."""
@@ -331,7 +336,7 @@ class BatchGradients:
         is an angle times r_c, which moves too."""
         b = self.b
         if ex is None:
-            ex = b.fitted_gap(d, b.kin(phi1, d), ("u", "kind"), prof)
+            ex = self.source(prof).fields(d, b.kin(phi1, d), ("u", "kind"))
         u = ex["u"]
         span_end = np.where((ex["kind"] == 1)[:, None], self.dgear[d, 1], self.dgear[d, 2])
         return active_gap_grads(self.point_partials(d, u, phi1), ex["kind"] > 0, self.end_motion(d, u),
@@ -340,8 +345,9 @@ class BatchGradients:
     def samples_at(self, d, phi1, idx):
         """R, theta of the FS flank samples idx of designs d at poses phi1 (they move with l3), with d/dp and
         d/dphi1: (R, th, dR (N, n), dth (N, n), dRf, dthf)."""
-        n_u = self.b.su.shape[1]
-        R, th, Rp, thp, Ru, thu, dRf, dthf = self.point_partials(d, self.b.su[d, idx], phi1)
+        su = self.source("conjugate").su
+        n_u = su.shape[1]
+        R, th, Rp, thp, Ru, thu, dRf, dthf = self.point_partials(d, su[d, idx], phi1)
         du = (idx / (n_u - 1))[:, None] * self.dl[d, 2]
         return R, th, Rp + Ru[:, None] * du, thp + thu[:, None] * du, dRf, dthf
 
@@ -353,14 +359,14 @@ class BatchGradients:
     def sampled_gap(self, d, phi1, tabs):
         """gap_R (mm) of designs d at poses phi1 against the conjugate CS, from the FS flank samples, with its
         d/dp (N, n) and d/dphi1: the derivative of the candidate that is active in the numeric solution
-        (`Batch.sampled_active`) - a sample, the vertex of the parabola through the least sample and its
+        (`gaps.SampledGap.active`) - a sample, the vertex of the parabola through the least sample and its
         neighbours, or an end of the common span (the FS flank interpolated between two samples there)."""
-        b = self.b
+        b, src = self.b, self.source("conjugate")
         n = len(d)
-        kind, k, R_num = b.sampled_active(d, phi1)
+        kind, k, R_num = src.active(d, phi1)
         rows = np.arange(n)
         i_min, i_max = np.argmin(R_num, axis=1), np.argmax(R_num, axis=1)
-        lo_cs, hi_cs = b.s_lo[d], b.s_hi[d]
+        lo_cs, hi_cs = src.lo[d], src.hi[d]
         is_v, is_lo, is_hi = kind == 1, kind == 2, kind == 3
         own_lo, own_hi = R_num[rows, i_min] >= lo_cs, R_num[rows, i_max] <= hi_cs
         ext = np.where(is_lo, i_min, i_max)
@@ -411,19 +417,19 @@ class BatchGradients:
     def edge_pose(self, prof, d, phi1, ctx):
         """d(pose where the common span closes)/dp (N, n): overlap = min(R_fs_max, hi) - max(R_fs_min, lo) = 0;
         the fitted CS spans the band (which moves with the gear set only), the conjugate CS its end points."""
-        b, n = self.b, len(d)
+        b, n, src = self.b, len(d), self.source(prof)
         if prof in EXACT_PROFILES:
-            ex = b.fitted_gap(d, b.kin(phi1, d), ("u_rmin", "u_rmax"), prof)
+            ex = src.fields(d, b.kin(phi1, d), ("u_rmin", "u_rmax"))
             u = np.r_[ex["u_rmin"], ex["u_rmax"]]
             dd, ph = np.r_[d, d], np.r_[phi1, phi1]
             R, _, Rp, _, Ru, _, Rf, _ = self.point_partials(dd, u, ph)
             dR = Rp + Ru[:, None] * self.end_motion(dd, u)
-            lo, hi, d_lo, d_hi = b.exact[prof]["lo"][d], b.exact[prof]["hi"][d], self.dgear[d, 1], self.dgear[d, 2]
+            lo, hi, d_lo, d_hi = src.lo[d], src.hi[d], self.dgear[d, 1], self.dgear[d, 2]
         else:
-            _, _, R_num = b.sampled_active(d, phi1)
+            _, _, R_num = src.active(d, phi1)
             idx = np.r_[np.argmin(R_num, axis=1), np.argmax(R_num, axis=1)]
             R, _, dR, _, Rf, _ = self.samples_at(np.r_[d, d], np.r_[phi1, phi1], idx)
-            lo, hi = b.s_lo[d], b.s_hi[d]
+            lo, hi = src.lo[d], src.hi[d]
             d_lo, d_hi = self.span_motion(d, ctx)
         return edge_pose_grads(R[:n], R[n:], dR[:n], dR[n:], Rf[:n], Rf[n:], lo, hi, d_lo, d_hi)
 

@@ -13,7 +13,9 @@ formula functions of the model, the same circle fit `numerics.circles.fit_circle
 It computes every metric of summary.json for every design, against the CS profiles asked for: the
 zones, the conjugate CS (its undercut removed) and the fitted one, backlash per pair, the least gap and
 the margin; with full, also the fit's deviations, the double contact and each design's parts of an
-`analysis.Analysis` (`analysis.analyse` is this engine on a batch of one). The only designs without a
+`analysis.Analysis` (`analysis.analyse` is this engine on a batch of one). The gap against each CS
+profile comes from a source of `gaps` (`ExactGap` for the double-arc CS, `SampledGap` for the conjugate
+one), which `Batch.backlash` builds and uses through one interface. The only designs without a
 result are invalid ones, with their rule: no tooth, no wave generator, no conjugate profile (and no
 fitted CS, where the caller needs it).
 """
@@ -35,16 +37,7 @@ from ..model.contact import (
     hidden_intervals,
     segment_contact,
 )
-from ..model.gap import (
-    TOOTH_CONSTANTS,
-    active_candidate,
-    fitted_gap,
-    fitted_overlap,
-    gap_candidates,
-    sampled_gap,
-    sampled_overlap,
-    tooth_constants,
-)
+from ..model.gap import TOOTH_CONSTANTS, tooth_constants
 from ..model.profile import SEGMENT_FIELDS, FlexsplineTooth, by_segment, flank_rules, segment_point
 from ..model.strength import root_index, root_strengths
 from ..model.spline import (
@@ -69,27 +62,16 @@ from .backlash import (
     soft_extremes,
 )
 from .conjugate import Piece, Zones, teeth_in_contact
+from .gaps import ExactGap, SampledGap, take
 
 ZONE_KEYS = {"conjugate_length_mm": None, "conjugate_length_convex_mm": 0, "conjugate_length_tangent_mm": 1,
              "conjugate_length_concave_mm": 2, "secondary_length_mm": "sec"}
 FITTED_KEYS = {name: short for short, name in SUMMARY_METRICS.items()}
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma", "psi_a", "psi_d", "l1", "l2", "l3")
-GAP_BLOCK = 4096           # (design, pose) rows of the gap per block: 4096 x ~60 candidates, ~2 MB an array
-SAMPLED_BLOCK = 1024       # rows of the sampled gap per block: 1024 x n_gap_flank samples
-SAMPLED_SCREEN = 256       # rows from which the sampled gap screens out the poses not engaged (its fixed cost
-                           # is some 100 vectorised calls; a row not worked out saves n_gap_flank samples)
 CHUNK = 1000               # designs evaluated together (memory: the contact scan is 3 x 361 poses a design)
 
 KNOT_TURN = 5              # knot kinds: 0 a grid pose (a run's end: the pose range's), 1-4 END_KINDS + 1, 5 a turn
 KIND_NAMES = ("range", *END_KINDS, "turn")   # the knot kinds as `conjugate.Piece.kinds` names them
-
-
-def _take(kin: Kinematics, idx) -> Kinematics:
-    return Kinematics(*(None if f is None else f[idx] for f in kin))
-
-
-def _col(kin: Kinematics) -> Kinematics:
-    return Kinematics(*(None if f is None else f[:, None] for f in kin))
 
 
 def drive(numerics, designs, chunk: int, rule: list, prepare, put, require_fitted: bool = False,
@@ -230,7 +212,8 @@ class Batch:
     """The analysis of many designs (teeth) that share `shared`: profiles, the CS profiles whose backlash
     it computes; full, also the deviations of the fitted CS, the double contact and each design's parts
     of an `analysis.Analysis`; smoothing (mm), the smooth backlash maximum and margin instead of the exact
-    ones; record, what the derivatives need (`derivatives.batch_grad`); curves, each design's backlash per
+    ones; record, what the derivatives need (`derivatives.batch_grad`; each profile's gap source among
+    them); curves, each design's backlash per
     pair and gap over the path ("curves": for the report's figures)."""
 
     def __init__(self, shared: Shared, teeth: list[FlexsplineTooth], designs, record: bool = False,
@@ -255,7 +238,6 @@ class Batch:
         self.invalid: dict[int, str] = {}                  # designs without a result, and why
         self.fitted_error: dict[int, InvalidDesign] = {}   # designs without a fitted CS, and why
         self.given_error: dict[int, InvalidDesign] = {}    # designs without the given CS, and why
-        self.exact: dict[str, dict] = {}                   # the double-arc CS flanks the exact gap reads
         self.record, self.rec = record, {}
         self.profiles, self.full, self.tau, self.with_curves = tuple(profiles), full, float(smoothing), curves
 
@@ -295,8 +277,8 @@ class Batch:
         """The shared kinematics `name` (kin_pairs, kin_gap: per wave) of designs rows at pose indices pose."""
         if self.one_wave:
             kins = getattr(self.sh, name)
-            return _take(kins[self.widx[0]] if self.nd else kins[0], pose)
-        return _take(self.sh.stacked(name), (self.widx[rows], pose))
+            return take(kins[self.widx[0]] if self.nd else kins[0], pose)
+        return take(self.sh.stacked(name), (self.widx[rows], pose))
 
     def pair_phi1(self, rows, pose):
         """phi1 of the tooth pairs' poses (j, then -j) of designs rows at pair indices pose."""
@@ -481,7 +463,7 @@ class Batch:
         npose = len(sh.grid)
         g2 = np.arange(nd)[:, None]
         kin_grid = (Kinematics(*(None if f is None else f[None, :] for f in sh.kin_grid[self.widx[0]]))
-                    if self.one_wave else _take(sh.stacked("kin_grid"), self.widx))
+                    if self.one_wave else take(sh.stacked("kin_grid"), self.widx))
         u2, T2, A2 = self.terms(seg, g2, kin_grid, turn=True)
         G = np.repeat(np.arange(nd), npose)
         ph = np.tile(sh.grid, nd)
@@ -883,36 +865,18 @@ class Batch:
     def backlash(self, prof, flanks, basin):
         """The backlash metrics of every design against CS profile prof, whose flanks (a table or None per
         design) are given ("fitted", "given": double circular arcs, the exact gap; "conjugate": the sampled
-        one): (metrics {(name, prof): (nd,)}, what `parts` needs of them)."""
+        one; either a source of `gaps`, recorded as rec["backlash"][prof]["source"]): (metrics {(name, prof):
+        (nd,)}, what `parts` needs of them)."""
         nd, sh = self.nd, self.sh
         names = (*FITTED_KEYS, "interference_at_phi_deg", "least_gap_at_phi_deg", "engaged_pairs")
         out = {(name, prof): np.full(nd, np.nan) for name in names}
         dd = np.nonzero([f is not None for f in flanks])[0]
         if dd.size == 0:
             return out, None
-        exact = prof in EXACT_PROFILES
-        if exact:
-            self.set_exact(prof, flanks)
-
-            def gap_at(rd, x):
-                return self.gap(rd, self.kin(x, rd), prof)
-
-            def overlap(rd, x):
-                return self.overlap(rd, x, prof)
-
-            def zoom(rd, x):
-                return self.gap_slope(rd, x, prof)
-        else:
-            self.set_sampled(flanks)
-            gap_at, overlap, zoom = self.sampled_gap, self.sampled_overlap, self.sampled_gap
+        src = ExactGap(self, prof, flanks) if prof in EXACT_PROFILES else SampledGap(self, flanks)
         nj = len(sh.phi_j)
-        rd = np.repeat(dd, 2 * nj)
-        pose = np.tile(np.arange(2 * nj), len(dd))
-        if exact:
-            ex = self.fitted_gap(rd, self.kin_rows("kin_pairs", rd, pose), ("gap", "u", "seg", "kind"), prof)
-            gp = self.r_c[rd] * ex["gap"]
-        else:
-            gp = self.sampled_gap(rd, self.pair_phi1(rd, pose))
+        rd, pose = src.pair_rows(dd)
+        gp, fields = src.pairs(rd, pose)
         gp = gp.reshape(len(dd), 2 * nj)
         g_r, g_l = gp[:, :nj], gp[:, nj:]
         engaged = np.isfinite(g_r) & np.isfinite(g_l)
@@ -923,17 +887,11 @@ class Batch:
         out[("engaged_pairs", prof)][dd] = engaged.sum(axis=1)
         if self.record:
             self.rec.setdefault("backlash", {})[prof] = rec = {"dd": dd, "rows": rd, "pose": pose, "gap": gp.ravel(),
-                                                               **({k: ex[k] for k in ("u", "kind")} if exact else {})}
+                                                               "source": src, **fields}
         # over the path: the grid, the ends of engagement and the zoomed local minima
-        ng = len(sh.gap_grid)
-        rd = np.repeat(dd, ng)
-        if exact:
-            curve = self.gap(rd, self.kin_rows("kin_gap", rd, np.tile(np.arange(ng), len(dd))), prof)
-        else:
-            curve = self.sampled_gap(rd, np.tile(sh.gap_grid, len(dd)))
-        curve = curve.reshape(len(dd), ng)
+        curve = src.curve(dd)
         lg = least_gaps(sh.gap_grid, curve, basin[dd], sh.numerics.contact_tolerance,
-                        lambda r, x: gap_at(dd[r], x), lambda r, x: overlap(dd[r], x), lambda r, x: zoom(dd[r], x))
+                        lambda r, x: src.at(dd[r], x), lambda r, x: src.overlap(dd[r], x), lambda r, x: src.zoom(dd[r], x))
         for name, v in (("interference_margin_um", lg.margin), ("least_gap_um", lg.least),
                         ("interference_at_phi_deg", self.phi(lg.margin_phi1, dd)),
                         ("least_gap_at_phi_deg", self.phi(lg.least_phi1, dd))):
@@ -960,104 +918,6 @@ class Batch:
         for i, d in enumerate(r["dd"]):
             out[d] = {"backlash": r["g_r"][i] + r["g_l"][i], "gap_phi": phi[i], "gap": r["curve"][i]}
         return out
-
-    def set_exact(self, prof, tables):
-        """The double-arc CS flanks of profile prof ("fitted", "given") that the exact gap reads: their pieces'
-        constants (nd, 3, 5), tangent radii (nd, 2) and spans (a design without one takes another's, unused)."""
-        dummy = next(t for t in tables if t is not None)
-        tabs = [t if t is not None else dummy for t in tables]
-        self.exact[prof] = {"K": np.array([t.constants for t in tabs]), "rt": np.array([t.r_tangent for t in tabs]),
-                            "lo": np.array([t.span[0] for t in tabs]), "hi": np.array([t.span[1] for t in tabs])}
-
-    def fitted_gap(self, rd, kin, keys=("gap", "overlap"), prof="fitted") -> dict:
-        """`gap.fitted_gap` of design rd[i] at the pose of kin[i] against its CS of profile prof (a double
-        circular arc), in blocks of GAP_BLOCK rows."""
-        cs, out = self.exact[prof], []
-        for b0 in range(0, len(rd), GAP_BLOCK):
-            sl = slice(b0, b0 + GAP_BLOCK)
-            r = rd[sl]
-            out.append(fitted_gap(self.tooth(r), _take(kin, sl), cs["K"][r], cs["rt"][r], cs["lo"][r], cs["hi"][r],
-                                  keys))
-        return {k: out[0][k] if len(out) == 1 else np.concatenate([o[k] for o in out]) for k in keys}
-
-    def gap(self, rd, kin, prof="fitted"):
-        """gap_R (mm) of design rd[i] at the pose of kin[i] against its CS of profile prof (NaN: not engaged)."""
-        return self.r_c[rd] * self.fitted_gap(rd, kin, prof=prof)["gap"]
-
-    def overlap(self, rd, phi1, prof="fitted"):
-        """`gap.fitted_overlap` of designs rd at poses phi1."""
-        cs = self.exact[prof]
-        return fitted_overlap(self.tooth(rd), self.kin(phi1, rd), cs["lo"][rd], cs["hi"][rd])
-
-    def gap_slope(self, rd, phi1, prof="fitted"):
-        """(gap_R (mm), d gap_R / d phi1) of designs rd at poses phi1 against their CS of profile prof."""
-        out = self.fitted_gap(rd, self.kin(phi1, rd), ("gap", "slope"), prof)
-        return self.r_c[rd] * out["gap"], self.r_c[rd] * out["slope"]
-
-    def set_sampled(self, tables):
-        """The conjugate CS tables and the FS flank samples the sampled gap reads (n_gap_flank points
-        uniform in u: su)."""
-        n_u = self.sh.numerics.n_gap_flank
-        self.su = np.linspace(0.0, self.T["l3"], n_u, axis=-1)
-        _, self.sx1, self.sy1 = self.flank_point(np.repeat(np.arange(self.nd)[:, None], n_u, axis=1), self.su)
-        self.s_tab = tables
-        self.s_lo = np.array([t.span[0] if t is not None else np.nan for t in tables])
-        self.s_hi = np.array([t.span[1] if t is not None else np.nan for t in tables])
-
-    def sampled_xy(self, rd, kin):
-        """The flank samples of designs rd in S2 at the poses of kin (one a row: `kin` of rd's poses)."""
-        return to_s2(_col(kin), self.sx1[rd], self.sy1[rd])
-
-    def sampled_theta(self, r):
-        """theta_at(R, rows) of `gap.gap_candidates`: the conjugate CS of design r[rows[i]] at radii R[i], a
-        design's rows at a time (a slice of them where they come design after design, as they do here)."""
-        def theta_at(R, rows):
-            th = np.empty_like(R)
-            rr = r[rows]
-            if rr.size == 0:
-                return th
-            ordered = bool(np.all(rr[1:] >= rr[:-1]))
-            order = None if ordered else np.argsort(rr, kind="stable")
-            key = rr if ordered else rr[order]
-            cuts = np.concatenate(([0], np.flatnonzero(key[1:] != key[:-1]) + 1, [len(key)]))
-            for a, b in zip(cuts[:-1], cuts[1:]):
-                at = slice(a, b) if ordered else order[a:b]
-                th[at] = self.s_tab[key[a]].theta_at(R[at])
-            return th
-        return theta_at
-
-    def sampled_gap(self, rd, phi1):
-        """gap_R (mm) of design rd[i] at pose phi1[i] against its conjugate CS, from the flank samples
-        (`gap.gap_candidates`; NaN: not engaged), in blocks of rows. The samples lie on the flank, within
-        its radial span (`gap.fitted_overlap`, closed form): the poses where that misses the CS's span by
-        more than rounding are not engaged, and their samples are not worked out (from SAMPLED_SCREEN rows)."""
-        kin = self.kin(phi1, rd)
-        near = (np.nonzero(fitted_overlap(self.tooth(rd), kin, self.s_lo[rd], self.s_hi[rd]) >= -1e-9)[0]
-                if len(rd) >= SAMPLED_SCREEN else np.arange(len(rd)))
-        out = np.full(len(rd), np.nan)
-        for b0 in range(0, len(near), SAMPLED_BLOCK):
-            at = near[b0:b0 + SAMPLED_BLOCK]
-            r = rd[at]
-            x2, y2 = self.sampled_xy(r, _take(kin, at))
-            out[at] = sampled_gap(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r), self.r_c[r])
-        return out
-
-    def sampled_active(self, rd, phi1):
-        """(kind, index) of the candidate that is the sampled gap of design rd[i] at pose phi1[i]
-        (`gap.active_candidate`), and the samples' radii R (n, n_gap_flank) there."""
-        kin = self.kin(phi1, rd)
-        kind, idx, R = np.zeros(len(rd), int), np.zeros(len(rd), int), np.zeros((len(rd), self.sx1.shape[1]))
-        for b0 in range(0, len(rd), SAMPLED_BLOCK):
-            sl = slice(b0, b0 + SAMPLED_BLOCK)
-            r = rd[sl]
-            x2, y2 = self.sampled_xy(r, _take(kin, sl))
-            kind[sl], idx[sl] = active_candidate(*gap_candidates(x2, y2, self.s_lo[r], self.s_hi[r], self.sampled_theta(r)))
-            R[sl] = np.hypot(x2, y2)
-        return kind, idx, R
-
-    def sampled_overlap(self, rd, phi1):
-        """The common radial span of the flank samples and the conjugate CS of designs rd at poses phi1."""
-        return sampled_overlap(*self.sampled_xy(rd, self.kin(phi1, rd)), self.s_lo[rd], self.s_hi[rd])
 
     # -- the parts of an Analysis -------------------------------------------------------------------------
     def parts(self, P, KPH, KU, KK, zones, C, cs, fitted, given, results, roots) -> list:
