@@ -202,7 +202,7 @@ class BatchGradients:
         pe = np.nonzero(src >= n + 2)[0]
         if pe.size:
             col = src[pe] - n
-            piece = b.extra_piece[g[pe], col]
+            piece = rec["extra_piece"][g[pe], col]
             P, KU = rec["P"], rec["KU"]
             lo_is_start = KU[P["start"][piece]] <= KU[P["end"][piece]]
             is_lo = col % 2 == 0

@@ -74,6 +74,21 @@ KNOT_TURN = 5              # knot kinds: 0 a grid pose (a run's end: the pose ra
 KIND_NAMES = ("range", *END_KINDS, "turn")   # the knot kinds as `conjugate.Piece.kinds` names them
 
 
+@dataclasses.dataclass(frozen=True, slots=True)
+class FlankPoints:
+    """The flank points of every design at which contacts are reported (`Batch.flank_points`).
+
+    u: (nd, L) the points, each row ascending, padded with inf beyond its end; src: (nd, L) where each
+    comes from, a column of the row [grid (n_flank), l1, l2, piece ends] (-1 in the padding); extra_piece:
+    (nd, 2 + 2 * most pieces of a design) the piece whose lo (even columns from 2) or hi (odd) each piece-end
+    column is (-1: l1, l2 and unused columns). src and extra_piece are for the derivatives
+    (`derivatives.batch_grad`: rec["extra_piece"])."""
+
+    u: np.ndarray
+    src: np.ndarray
+    extra_piece: np.ndarray
+
+
 def drive(numerics, designs, chunk: int, rule: list, prepare, put, require_fitted: bool = False,
           **options) -> dict:
     """Run the engine over designs (Design, or None: not finite; any gear set, one number of flexspline
@@ -343,7 +358,8 @@ class Batch:
         out: dict = {"invalid": self.invalid, "fitted_error": self.fitted_error}
         zones = self.zones(P, KPH)
         out.update(zones["metrics"])
-        C = self.contacts(P, KPH, KU)
+        F = self.flank_points(P)
+        C = self.contacts(P, KPH, KU, F)
         prim = {k: v[C["branch"] == 1] for k, v in C.items()}
         cs, cs_pts = self.conjugate_profiles(C, prim)
         fitted = self.fit(cs, cs_pts)
@@ -374,7 +390,7 @@ class Batch:
                 [p["double_contact_length"] if p is not None else np.nan for p in out["parts"]])
         if self.record:
             self.rec.update(P=P, KPH=KPH, KU=KU, KK=KK, prim=cs_pts, zones=zones["zones"],
-                            tables={prof: flanks[prof] for prof in EXACT_PROFILES})
+                            tables={prof: flanks[prof] for prof in EXACT_PROFILES}, extra_piece=F.extra_piece)
         return out
 
     def pieces(self):
@@ -664,10 +680,10 @@ class Batch:
             out["teeth_in_contact"][d] = teeth_in_contact(self.sh.z_f, z.contact_poses)
         return {"metrics": {(k, None): v for k, v in out.items()}, "zones": zones}
 
-    def flank_points(self, P):
+    def flank_points(self, P) -> FlankPoints:
         """The flank points of every design at which contacts are reported: a uniform grid on the flank
         plus every junction and every end of a contact piece, as a padded (nd, L) array (inf beyond each
-        row's end)."""
+        row's end), with where each comes from (`FlankPoints`)."""
         nd, n = self.nd, self.sh.numerics.n_flank
         l3 = self.T["l3"]
         cnt = np.bincount(P["gid"], minlength=nd)
@@ -680,9 +696,9 @@ class Batch:
         extra[g, 2 + 2 * rank] = P["lo"][order]
         extra[g, 3 + 2 * rank] = P["hi"][order]
         # where each point comes from (for the derivatives): a column of [grid (n), l1, l2, piece ends]
-        self.extra_piece = np.full((nd, m), -1)
-        self.extra_piece[g, 2 + 2 * rank] = order
-        self.extra_piece[g, 3 + 2 * rank] = order
+        extra_piece = np.full((nd, m), -1)
+        extra_piece[g, 2 + 2 * rank] = order
+        extra_piece[g, 3 + 2 * rank] = order
         u = np.c_[np.linspace(0.0, l3, n, axis=-1), extra]
         src = np.argsort(u, axis=1, kind="stable")
         u = np.take_along_axis(u, src, axis=1)
@@ -692,16 +708,16 @@ class Batch:
         FP = np.full((nd, L.max()), np.inf)
         inside = np.arange(FP.shape[1])[None, :] < L[:, None]
         FP[inside] = u[keep]
-        self.FSRC = np.full(FP.shape, -1)
-        self.FSRC[inside] = src[keep]
-        return FP, L
+        FSRC = np.full(FP.shape, -1)
+        FSRC[inside] = src[keep]
+        return FlankPoints(FP, FSRC, extra_piece)
 
-    def contacts(self, P, KPH, KU):
-        """Every contact of every flank point of every design (the roots on each piece that covers it), as
-        flat arrays in (design, u, pose) order: gid, u, seg, branch (1: primary), phi1, x2, y2, curve (of its piece),
-        src (where its flank point comes from, for the derivatives), k (its flank point's index, in FP)."""
-        FP, L = self.flank_points(P)
-        self.FP, self.L = FP, L
+    def contacts(self, P, KPH, KU, F: FlankPoints):
+        """Every contact of every flank point F (`flank_points`) of every design (the roots on each piece
+        that covers it), as flat arrays in (design, u, pose) order: gid, u, seg, branch (1: primary), phi1,
+        x2, y2, curve (of its piece), src (where its flank point comes from, for the derivatives), k (its
+        flank point's index, in F.u's row)."""
+        FP = F.u
         rows = FP[P["gid"]]
         ilo = (rows < P["lo"][:, None]).sum(axis=1)
         ihi = (rows <= P["hi"][:, None]).sum(axis=1)
@@ -710,7 +726,7 @@ class Batch:
         qp = np.repeat(np.arange(npc), cnt)
         qk = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + ilo[qp]
         qu = FP[P["gid"][qp], qk]
-        qsrc = self.FSRC[P["gid"][qp], qk]
+        qsrc = F.src[P["gid"][qp], qk]
         # each piece's knots in ascending u
         nk = P["end"] - P["start"] + 1
         asc = KU[P["end"]] >= KU[P["start"]]
