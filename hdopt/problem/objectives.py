@@ -140,7 +140,6 @@ class Objectives:
 
         return design_from(self._sections, dict(zip(self._var_keys, (float(v) for v in x))))
 
-    _design = design
 
     def evaluate(self, X, chunk: int | None = None) -> Evaluation:
         """F, G, valid, rule of the designs X (n, v): the engine on all designs at once (`engine.batch`, in
@@ -162,7 +161,7 @@ class Objectives:
                 np.zeros(n, dtype=bool), [None] * n)
 
     def _designs(self, X) -> list:
-        return [self._design(x) if np.all(np.isfinite(x)) else None for x in X]
+        return [self.design(x) if np.all(np.isfinite(x)) else None for x in X]
 
     def _engine(self, record: bool = False) -> dict:
         """The options of `engine.batch.drive` these objectives need."""
@@ -172,7 +171,8 @@ class Objectives:
                 "require_fitted": bool(set(self._profiles) & set(EXACT_PROFILES))}
 
     def _put_row(self, i, value, F, G, valid, rule, spread=None) -> None:
-        """Row i of F and G from value(spec), valid; or rule "metric_undefined" if one is not finite.
+        """Row i of F and G from value(spec), valid; or, if one is not finite, its rule (`UNDEFINED_RULES`, e.g.
+        working_zone_not_engaged; else "metric_undefined").
         spread(spec): its sigma_lin, for the robust metrics (value + z sigma_lin)."""
         def at(s):
             return value(s) if s.z is None else value(s) + s.z * spread(s)

@@ -23,7 +23,7 @@ def test_values_equal_analyse(obj):
     ev = obj.evaluate(X)
     assert ev.F.shape == (4, 4) and ev.G.shape == (4, 2) and ev.valid.all()
     for x, f, g in zip(X, ev.F, ev.G):
-        m = flat_metrics(analyse(obj._design(x), obj.numerics))
+        m = flat_metrics(analyse(obj.design(x), obj.numerics))
         want = [m["fitted_backlash_working_mean_um"], m["fitted_backlash_cv"], m["fitted_interference_margin_um"],
                 m["teeth_in_contact"]]
         assert np.allclose(f, want, rtol=1e-12, atol=0)

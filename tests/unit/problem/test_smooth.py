@@ -13,7 +13,7 @@ def test_smooth_values_lie_within_tau_log_n_on_the_conservative_side(smooth, exa
     S, E = smooth.evaluate(SMOOTH_DESIGNS), exact.evaluate(SMOOTH_DESIGNS)
     assert S.valid.all() and E.valid.all()
     for x, s, e in zip(SMOOTH_DESIGNS, S.F, E.F):
-        b = analyse(smooth._design(x), smooth.numerics, profiles=("fitted",)).backlash["fitted"]
+        b = analyse(smooth.design(x), smooth.numerics, profiles=("fitted",)).backlash["fitted"]
         n_pairs = int(b.pairs.engaged.sum())
         n_poses = len(smooth_elements(b))
         assert e[0] <= s[0] <= e[0] + TAU * math.log(n_pairs) + 1e-12          # soft maximum: above
