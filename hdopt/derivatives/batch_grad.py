@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine.backlash import soft_extreme
-from ..engine.batch import KNOT_TURN, ZONE_KEYS, Batch
+from ..engine.batch import Record
+from ..engine.conjugate import KNOT_TURN, ZONE_KEYS
 from ..engine.conjugate import teeth_in_contact
 from ..metrics import EXACT_PROFILES, METRIC, SUMMARY_METRICS
 from ..numerics.intervals import measure_covered
@@ -34,12 +35,13 @@ POSE_TOL = 1e-13         # rad: the ends of pose intervals that are one end (`me
 
 
 class BatchGradients:
-    """The derivatives of one recorded batch (`Batch(..., record=True).run()`); fixed_cs: with the generated
-    CS profiles held where they are (as a given CS: only the flank offset moves the fitted one), the
-    sensitivities of MODEL.md §11."""
+    """The derivatives of one recorded batch (the `engine.batch.Record` of `Batch(..., record=True).run()`);
+    fixed_cs: with the generated CS profiles held where they are (as a given CS: only the flank offset
+    moves the fitted one), the sensitivities of MODEL.md §11."""
 
-    def __init__(self, b: Batch, model, fixed_cs: bool = False):
-        self.b, self.m, self.fixed_cs = b, model, fixed_cs
+    def __init__(self, rec: Record, model, fixed_cs: bool = False):
+        b = rec.designs
+        self.rec, self.b, self.m, self.fixed_cs = rec, b, model, fixed_cs
         n = self.n = model.n
         self.p = model.params(b.designs)                                          # (nd, n)
         self.turns = np.array([t.turns for t in b.teeth], dtype=float)          # (nd, 2)
@@ -103,20 +105,20 @@ class BatchGradients:
         """u (npieces, 2) from the graphs, du/dp and dphi1/dp (npieces, 2, n) of every piece's start and end
         knot: a grid pose or a turning point holds its pose, an end on a segment's bound holds u there, an
         end on the band holds the contact's radius on the band's edge."""
-        rec, n = self.b.rec, self.n
-        P = rec["P"]
-        npc = len(P["gid"])
+        rec, n = self.rec, self.n
+        P = rec.pieces
+        npc = len(P.gid)
         u, du, dphi1 = np.zeros((npc, 2)), np.zeros((npc, 2, n)), np.zeros((npc, 2, n))
         for e, key in enumerate(("start", "end")):
-            kn = P[key]
+            kn = getattr(P, key)
             for seg in range(3):
-                m = np.nonzero(P["seg"] == seg)[0]
+                m = np.nonzero(P.seg == seg)[0]
                 if m.size == 0:
                     continue
-                g = P["gid"][m]
-                r = self.contact(seg, g, rec["KPH"][kn[m]])
+                g = P.gid[m]
+                r = self.contact(seg, g, rec.pieces.knot_phi1[kn[m]])
                 du_dp, dR_dp, du_f, dR_f = r["du_dp"], r["dR_dp"], r["du_dphi1"], r["dR_dphi1"]
-                kind = rec["KK"][kn[m]][:, None]
+                kind = rec.pieces.knot_kind[kn[m]][:, None]
                 lo = self.dl[g, seg - 1] if seg > 0 else np.zeros((len(m), n))
                 hi = self.dl[g, seg]
                 bound = np.where(kind == 1, lo, hi)
@@ -134,7 +136,7 @@ class BatchGradients:
 
     def by_design(self):
         """The pieces of each design: a list of index arrays."""
-        gid = self.b.rec["P"]["gid"]
+        gid = self.rec.pieces.gid
         order = np.argsort(gid, kind="stable")
         bounds = np.searchsorted(gid[order], np.arange(self.b.nd + 1))
         return [order[bounds[d]:bounds[d + 1]] for d in range(self.b.nd)]
@@ -143,15 +145,15 @@ class BatchGradients:
         """{zone metric: (values from the graphs (nd,), d/dp (nd, n))} in mm and rad: the lengths covered once
         by each segment's pieces and twice by all (their u-intervals), the poses with contact and the blank
         zone (their pose intervals)."""
-        b, rec, nd, n = self.b, self.b.rec, self.b.nd, self.n
-        P, KPH = rec["P"], rec["KPH"]
+        b, rec, nd, n = self.b, self.rec, self.b.nd, self.n
+        P, KPH = rec.pieces, rec.pieces.knot_phi1
         names = ("conjugate_length_convex_mm", "conjugate_length_tangent_mm", "conjugate_length_concave_mm")
         out = {k: (np.zeros(nd), np.zeros((nd, n))) for k in (*ZONE_KEYS, "blank_zone_deg", "contact_poses_deg",
                                                                 "teeth_in_contact")}
-        ph = np.c_[KPH[P["start"]], KPH[P["end"]]]
-        g2 = np.repeat(P["gid"], 2)
+        ph = np.c_[KPH[P.start], KPH[P.end]]
+        g2 = np.repeat(P.gid, 2)
         dphi = self.phi_grads(g2, ph.ravel(), dphi1.reshape(-1, n)).reshape(-1, 2, n)
-        phi = b.phi(ph, P["gid"][:, None])
+        phi = b.phi(ph, P.gid[:, None])
         for d, ps in enumerate(self.by_design()):
             ivs, grads = [], []
             for q in ps:
@@ -161,7 +163,7 @@ class BatchGradients:
                 ivs.append((a, c))
                 grads.append((ga, gc))
             tol = 1e-12 * b.T["l3"][d]
-            segs = P["seg"][ps]
+            segs = P.seg[ps]
             for s in range(3):
                 sel = [i for i in range(len(ps)) if segs[i] == s]
                 out[names[s]][0][d] = measure_covered([ivs[i] for i in sel], 1)
@@ -173,7 +175,7 @@ class BatchGradients:
             # the pose intervals: phi ascending along a piece
             pivs = [(phi[q, 0], phi[q, 1]) for q in ps]
             pgrads = [(dphi[q, 0], dphi[q, 1]) for q in ps]
-            z = rec["zones"][d]
+            z = rec.zones[d]
             out["contact_poses_deg"][0][d] = z.contact_poses
             out["contact_poses_deg"][1][d] = measure_grad(pivs, pgrads, 1, POSE_TOL, n)
             for k in (0, 1):
@@ -190,9 +192,9 @@ class BatchGradients:
     def cs_points(self, du_ends) -> dict:
         """The primary contacts that make the conjugate CS of every design, from the graphs: gid, seg, x, y,
         R, th (N,) and their d/dp dP (N, 2, n) (x, y), dR, dth (N, n), through their contact poses."""
-        b, rec = self.b, self.b.rec
-        c = rec["prim"]
-        g, u, seg, phi1, src = c["gid"], c["u"], c["seg"], c["phi1"], c["src"]
+        b, rec = self.b, self.rec
+        c = rec.points
+        g, u, seg, phi1, src = c.gid, c.u, c.seg, c.phi1, c.src
         n = b.sh.numerics.n_flank
         du = np.zeros((len(g), self.n))
         grid = src < n
@@ -202,9 +204,9 @@ class BatchGradients:
         pe = np.nonzero(src >= n + 2)[0]
         if pe.size:
             col = src[pe] - n
-            piece = rec["extra_piece"][g[pe], col]
-            P, KU = rec["P"], rec["KU"]
-            lo_is_start = KU[P["start"][piece]] <= KU[P["end"][piece]]
+            piece = rec.extra_piece[g[pe], col]
+            P, KU = rec.pieces, rec.pieces.knot_u
+            lo_is_start = KU[P.start[piece]] <= KU[P.end[piece]]
             is_lo = col % 2 == 0
             du[pe] = du_ends[piece, np.where(is_lo == lo_is_start, 0, 1)]
         x, y = np.zeros(len(g)), np.zeros(len(g))
@@ -225,7 +227,7 @@ class BatchGradients:
         R = np.hypot(x, y)
         dR = (x[:, None] * dP[:, 0] + y[:, None] * dP[:, 1]) / R[:, None]
         dth = (y[:, None] * dP[:, 0] - x[:, None] * dP[:, 1]) / (R * R)[:, None]
-        return {"gid": g, "seg": seg, "x": c["x2"], "y": c["y2"], "R": R, "th": np.arctan2(x, y), "dP": dP,
+        return {"gid": g, "seg": seg, "x": c.x2, "y": c.y2, "R": R, "th": np.arctan2(x, y), "dP": dP,
                 "dR": dR, "dth": dth}
 
     def offset_motion(self, dc):
@@ -241,9 +243,9 @@ class BatchGradients:
     def circle_grads(self, pts):
         """dc/dp (nd, 6, n), c = (K1x, K1y, R1, K2x, K2y, R2): the implicit function theorem on each circle
         fit's optimum."""
-        b, rec = self.b, self.b.rec
+        b, rec = self.b, self.rec
         nd, n = b.nd, self.n
-        C = rec["circles"]                                                                     # (nd, 6)
+        C = rec.circles                                                                     # (nd, 6)
         m = np.nonzero(pts["seg"] != 1)[0]
         if m.size == 0:                                   # no design of the batch has a fitted CS
             return np.full((nd, 6, n), np.nan)
@@ -269,7 +271,7 @@ class BatchGradients:
     def fitted_theta(self, prof, d, R, dc):
         """theta_CS(R) of designs d at radii R against their double-arc CS of profile prof (whose circles
         move by dc (nd, 6, n)), d theta/dp at fixed R (N, n) and d theta/dR."""
-        tabs = self.b.rec["tables"][prof]
+        tabs = self.rec.tables[prof]
         rt = np.array([tabs[i].r_tangent for i in d]).reshape(-1, 2)
         piece = np.where(R >= rt[:, 0], 0, np.where(R >= rt[:, 1], 1, 2))
         th, dth, dR = np.zeros(len(R)), np.zeros((len(R), self.n)), np.zeros(len(R))
@@ -321,7 +323,7 @@ class BatchGradients:
     def source(self, prof):
         """The engine's gap source of profile prof (`engine.gaps`: `ExactGap`, `SampledGap`), as its backlash
         recorded it."""
-        return self.b.rec["backlash"][prof]["source"]
+        return self.rec.backlash[prof].source
 
     def end_motion(self, d, u):
         """du/dp of flank points held at their place: the root end D moves with l3, every other point is held
@@ -449,17 +451,17 @@ class BatchGradients:
         b, n, nd = self.b, self.n, self.b.nd
         out = {k: (np.full(nd, np.nan), np.full((nd, n), np.nan))
                for k in ("max", "mean", "std", "cv", "working_mean", "working_max", "margin", "least_gap")}
-        r = b.rec.get("backlash", {}).get(prof)
+        r = self.rec.backlash.get(prof)
         if r is None:
             return out
-        dd, rows, pose = r["dd"], r["rows"], r["pose"]
+        dd, rows, pose = r.dd, r.rows, r.pose
         nj = len(b.sh.phi_j)
         working = b.sh.working
         phi1 = b.pair_phi1(rows, pose)
         v, g = np.full(len(rows), np.nan), np.full((len(rows), n), np.nan)
-        f = np.nonzero(np.isfinite(r["gap"]))[0]
+        f = np.nonzero(np.isfinite(r.gap))[0]
         if f.size:
-            ex = {k: r[k][f] for k in ("u", "kind")} if prof in EXACT_PROFILES else None
+            ex = {k: r.active[k][f] for k in ("u", "kind")} if prof in EXACT_PROFILES else None
             v[f], g[f], gf = self.gap(prof, rows[f], phi1[f], ctx, ex)
             if self.moves:                      # a pair sits at a fixed phi: its phi1 moves with the wave
                 _, dphi = self.pose_motion(rows[f], phi1[f])
@@ -477,8 +479,8 @@ class BatchGradients:
             out["std"][0][d] = std
             out["std"][1][d] = ((Bv - mean)[:, None] * (dBv - d_mean)).mean(axis=0) / std if std > 0 else np.zeros(n)
             out["cv"][0][d], out["cv"][1][d] = std / mean, (out["std"][1][d] * mean - std * d_mean) / mean ** 2
-            if b.tau > 0.0:
-                out["max"][0][d], w = soft_extreme(Bv, b.tau, "max")
+            if self.rec.tau > 0.0:
+                out["max"][0][d], w = soft_extreme(Bv, self.rec.tau, "max")
                 out["max"][1][d] = w @ dBv
             else:
                 i = int(np.argmax(Bv))
@@ -489,16 +491,16 @@ class BatchGradients:
                 i = int(np.argmax(np.where(ew, B[row], -np.inf)))
                 out["working_max"][0][d], out["working_max"][1][d] = B[row, i], dB[row, i]
         for key in ("margin", "least_gap"):
-            x, kind = r[key]
+            x, kind = getattr(r, key)
             ok = np.nonzero(np.isfinite(x))[0]
             if ok.size:
                 out[key][0][dd[ok]], out[key][1][dd[ok]] = self.local_gaps(prof, dd[ok], x[ok], kind[ok], ctx)
-        if b.tau > 0.0:                          # the smooth margin: log-sum-exp of its elements
-            el_rows, x, kind = r["elements"]
+        if self.rec.tau > 0.0:                          # the smooth margin: log-sum-exp of its elements
+            el_rows, x, kind = r.elements
             val, grad = self.local_gaps(prof, dd[el_rows], x, kind, ctx)
             for row in np.unique(el_rows):
                 m = el_rows == row
-                out["margin"][0][dd[row]], w = soft_extreme(val[m], b.tau, "min")
+                out["margin"][0][dd[row]], w = soft_extreme(val[m], self.rec.tau, "min")
                 out["margin"][1][dd[row]] = w @ grad[m]
         return out
 
@@ -510,7 +512,7 @@ class BatchGradients:
         CS is held and double-arc)."""
         want = None if keys is None else set(keys)
         zones = want is None or any(prof is None and name != "root_stress_index" for name, prof in want)
-        profiles = [p for p in self.b.profiles if want is None or any(q == p for _, q in want)]
+        profiles = [p for p in self.rec.profiles if want is None or any(q == p for _, q in want)]
         points = "conjugate" in profiles or ("fitted" in profiles and not self.fixed_cs)
         out = {}
         if zones or points:

@@ -20,7 +20,8 @@ from ..model.spline import ConjugateCS, FittedCS
 from ..model.strength import RootStrength
 from ..model.wave import NeutralCurve
 from .backlash import BacklashResult
-from .batch import Batch, Shared
+from .batch import Batch
+from .grid import Shared
 from .conjugate import Piece, Zones, teeth_in_contact
 
 CS_PROFILES = PROFILES          # conjugate, fitted, given (MODEL.md §6, §10)
@@ -125,6 +126,6 @@ def analyse(design: Design, numerics: Numerics = Numerics(), profiles=None) -> A
     shared = Shared(numerics, design.z_f)
     wave = shared.waves[shared.wave_index(design)]
     res = Batch(shared, [tooth], [design], profiles=tuple(p for p in CS_PROFILES if p in profiles), full=True).run()
-    if 0 in res["invalid"]:
+    if 0 in res.invalid:
         raise InvalidDesign("no_conjugate_profile", "the flank has no primary contact inside the band")
-    return Analysis(design, numerics, wave=wave, **res["parts"][0])
+    return Analysis(design, numerics, wave=wave, **res.parts[0])

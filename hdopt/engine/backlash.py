@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..metrics import EXACT_PROFILES, METRIC
 from ..numerics.roots import (
     bounded_steps,
     bracketed_roots,
@@ -20,6 +21,7 @@ from ..numerics.roots import (
     lockstep,
     mapped,
 )
+from .gaps import ExactGap, SampledGap
 
 
 @dataclass(frozen=True)
@@ -67,7 +69,7 @@ def backlash_result(phi_j, g_r, g_l, stats, lg: "LeastGaps", row: int, own, phis
     the engaged pairs' backlash, and row `row` of the least gaps lg over the pose grid: own, the
     indices of its candidates (lg.cand) in their order; phis, phi (rad) of its least gap, margin, basin
     (2) and walls (2) (`least_gap_phis`); curve, its gap at the grid poses curve_phi (phi, rad). stats:
-    the row of `batch.pair_stats` (max, mean, std, cv, working mean, working max)."""
+    the row of `pair_stats` (max, mean, std, cv, working mean, working max)."""
     engaged = np.isfinite(g_r) & np.isfinite(g_l)
     pairs = PairBacklash(phi_j, g_l, g_r, np.where(engaged, g_r + g_l, np.nan), engaged)
     cd = lg.cand
@@ -378,3 +380,111 @@ def soft_extremes(rows, values, n: int, tau: float, sense: str) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         out = s * tau * (top + np.log(total))
     return np.where(np.isfinite(top), out, np.nan)
+
+
+# -- the backlash of every design against one CS profile (the stage) ------------------------------------------
+@dataclass(frozen=True)
+class ProfileBacklash:
+    """The backlash of a batch's designs against one CS profile (`profile_backlash`), what `parts` and the
+    derivatives read of it: the designs dd that have the CS; the gap source (`gaps.ExactGap`,
+    `gaps.SampledGap`); the tooth pairs' rows, pose indices and gaps (gap (rows,), mm; g_r, g_l (len(dd),
+    pairs)), with the active points' fields (`active`: u, kind of the exact gap; empty for the sampled
+    one); stats, the rows of `pair_stats`; curve (len(dd), n_gap_pose), the right flank's gap over the gap
+    grid; lg, the least gaps (`LeastGaps`); margin and least_gap, (phi1, kind) of each; elements, (rows of
+    dd, phi1, kind) of the smooth margin's elements (None without smoothing)."""
+
+    dd: np.ndarray
+    source: object
+    rows: np.ndarray
+    pose: np.ndarray
+    gap: np.ndarray
+    active: dict
+    g_r: np.ndarray
+    g_l: np.ndarray
+    stats: np.ndarray
+    curve: np.ndarray
+    lg: LeastGaps
+    margin: tuple
+    least_gap: tuple
+    elements: tuple | None
+
+
+def profile_backlash(ds, prof: str, tables, basin, tau: float):
+    """The backlash metrics of every design of ds (`grid.Designs`) against CS profile prof, whose flanks
+    (a `FlankTable` or None per design) are tables ("fitted", "given": double circular arcs, the exact gap;
+    "conjugate": the sampled one; either a source of `gaps`), basin (nd, 2) each design's primary contacts'
+    phi1 range; tau (mm) > 0: the smooth maximum and margin. Returns (metrics {(name, prof): (nd,)} in
+    reported units, the `ProfileBacklash`; None where no design has the CS)."""
+    nd, sh = ds.nd, ds.sh
+    names = (*PAIR_STATS, "interference_margin_um", "least_gap_um", "interference_at_phi_deg", "least_gap_at_phi_deg",
+             "engaged_pairs")
+    out = {(name, prof): np.full(nd, np.nan) for name in names}
+    dd = np.nonzero([f is not None for f in tables])[0]
+    if dd.size == 0:
+        return out, None
+    src = ExactGap(ds, prof, tables) if prof in EXACT_PROFILES else SampledGap(ds, tables)
+    nj = len(sh.phi_j)
+    rd, pose = src.pair_rows(dd)
+    gp, active = src.pairs(rd, pose)
+    g2 = gp.reshape(len(dd), 2 * nj)
+    g_r, g_l = g2[:, :nj], g2[:, nj:]
+    engaged = np.isfinite(g_r) & np.isfinite(g_l)
+    blash = np.where(engaged, g_r + g_l, np.nan)
+    stats = pair_stats(blash, engaged, sh.working)
+    for k, name in enumerate(PAIR_STATS):
+        out[(name, prof)][dd] = stats[:, k] * METRIC[name].scale
+    out[("engaged_pairs", prof)][dd] = engaged.sum(axis=1)
+    # over the path: the grid, the ends of engagement and the zoomed local minima
+    curve = src.curve(dd)
+    lg = least_gaps(sh.gap_grid, curve, basin[dd], sh.numerics.contact_tolerance,
+                    lambda r, x: src.at(dd[r], x), lambda r, x: src.overlap(dd[r], x), lambda r, x: src.zoom(dd[r], x))
+    for name, v in (("interference_margin_um", lg.margin), ("least_gap_um", lg.least),
+                    ("interference_at_phi_deg", ds.phi(lg.margin_phi1, dd)),
+                    ("least_gap_at_phi_deg", ds.phi(lg.least_phi1, dd))):
+        out[(name, prof)][dd] = v * METRIC[name].scale
+    elements = None
+    if tau > 0.0:
+        els = smooth_margin_elements(lg)
+        soft = {"backlash_max_um": soft_extremes(np.nonzero(engaged)[0], blash[engaged], len(dd), tau, "max"),
+                "interference_margin_um": soft_extremes(els[0], els[1], len(dd), tau, "min")}
+        for name, v in soft.items():
+            out[(name, prof)][dd] = v * METRIC[name].scale
+        elements = (els[0], els[2], els[3])      # rows of dd, phi1, kind
+    return out, ProfileBacklash(dd, src, rd, pose, gp, active, g_r, g_l, stats, curve, lg,
+                                (lg.margin_phi1, lg.margin_kind), (lg.least_phi1, lg.least_kind), elements)
+
+
+def design_curves(ds, r: ProfileBacklash | None) -> list:
+    """Per design (None without the CS profile): the backlash of each tooth pair (mm; NaN: not engaged) at
+    the pairs' phi, and the right flank's gap over the path (mm) at the gap grid's phi (rad)."""
+    out = [None] * ds.nd
+    if r is None:
+        return out
+    phi = ds.phi(np.broadcast_to(ds.sh.gap_grid, (len(r.dd), len(ds.sh.gap_grid))), r.dd[:, None])
+    for i, d in enumerate(r.dd):
+        out[d] = {"backlash": r.g_r[i] + r.g_l[i], "gap_phi": phi[i], "gap": r.curve[i]}
+    return out
+
+
+PAIR_STATS = ("backlash_max_um", "backlash_mean_um", "backlash_std_um", "backlash_cv", "backlash_working_mean_um",
+              "backlash_working_max_um")     # `pair_stats`' columns
+
+
+def pair_stats(backlash, engaged, working) -> np.ndarray:
+    """(rows, 6): `PAIR_STATS` of each row's engaged tooth pairs' backlash (rows, pairs) - max, mean, the
+    population std about the mean (as numpy's), cv = std / mean - and the mean and max of the engaged pairs
+    in the working zone (working (pairs,): MODEL.md §7); NaN where a row has no such pair."""
+    def top_mean(use):
+        n = use.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            top = np.max(np.where(use, backlash, -np.inf), axis=1)
+            mean = np.sum(np.where(use, backlash, 0.0), axis=1) / n
+        return np.where(n > 0, top, np.nan), np.where(n > 0, mean, np.nan), n
+
+    top, mean, n = top_mean(engaged)
+    w_top, w_mean, _ = top_mean(engaged & working[None, :])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dev = np.where(engaged, backlash - mean[:, None], 0.0)
+        std = np.where(n > 0, np.sqrt(np.sum(dev * dev, axis=1) / n), np.nan)
+        cv = std / mean
+    return np.column_stack((top, mean, std, cv, w_mean, w_top))

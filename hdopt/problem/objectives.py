@@ -151,7 +151,7 @@ class Objectives:
         if self.robust:                  # the values with the derivatives that propagate the tolerances
             return self._evaluate_recorded(X, chunk)
         F, G, valid, rule = self._empty(len(X))
-        drive(self.numerics, self._designs(X), chunk or CHUNK, rule, lambda b, res: res,
+        drive(self.numerics, self._designs(X), chunk or CHUNK, rule, lambda res: res.metrics,
               lambda i, j, res: self._put_row(i, lambda s: res[s.key][j], F, G, valid, rule), **self._engine())
         return Evaluation(F, G, valid, rule)
 
@@ -194,7 +194,7 @@ class Objectives:
         def put(i, j, out):
             res, m = out
             rates = self._field_rates(X[i], self._tol_keys)          # once a design
-            self._put_row(i, lambda s: res[s.key][j], F, G, valid, rule,
+            self._put_row(i, lambda s: res.metrics[s.key][j], F, G, valid, rule,
                           lambda s: self.spread(m[s.key][1][j], rates))
 
         keys = [s.key for s in self.specs + self.constraint_specs if s.z is not None]
@@ -265,7 +265,7 @@ class Objectives:
             res, m = out
             D = self._field_rates(X[i], keys)
             for q, s in enumerate(self.specs):
-                V[i, q] = res[s.key][j]
+                V[i, q] = res.metrics[s.key][j]
                 J[i, q] = m[s.key][1][j] @ D
 
         self._recorded(X, put, fixed_cs=fixed_cs, with_values=True, keys=[s.key for s in self.specs])
@@ -289,8 +289,8 @@ class Objectives:
         from ..derivatives.batch_grad import BatchGradients
         from ..engine.batch import CHUNK, drive
 
-        def prepare(b, res):
-            grads = BatchGradients(b, self.model, fixed_cs=fixed_cs).metrics(keys)
+        def prepare(res):
+            grads = BatchGradients(res.record, self.model, fixed_cs=fixed_cs).metrics(keys)
             return (res, grads) if with_values else grads
 
         drive(self.numerics, self._designs(X), chunk or CHUNK, [None] * len(X) if rule is None else rule,

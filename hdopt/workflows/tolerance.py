@@ -159,15 +159,15 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
     rule: list = [None] * (n + 1)
     done = [0]
 
-    def prepare(b, res):
-        done[0] += b.nd
+    def prepare(res):
+        done[0] += res.nd
         if progress is not None:
             progress(min(done[0], n), n)
         return res
 
     def put(i, j, res):
-        M[i] = [res[(name, None if name in ZONE_METRICS else "given")][j] for name in names]
-        pairs[i] = res["curves"]["given"][j]["backlash"] * UM_PER_MM
+        M[i] = [res.metrics[(name, None if name in ZONE_METRICS else "given")][j] for name in names]
+        pairs[i] = res.curves["given"][j]["backlash"] * UM_PER_MM
 
     drive(cfg.numerics(), designs, CHUNK, rule, prepare, put, profiles=("given",), curves=True, require_fitted=True)
     least_col, margin_col = names.index("least_gap_um"), names.index("interference_margin_um")

@@ -105,7 +105,8 @@ def test_any_design_parameter_may_vary_within_a_batch():
     from dataclasses import replace
 
     from hdopt.engine.analysis import analyse
-    from hdopt.engine.batch import Batch, Shared
+    from hdopt.engine.batch import Batch
+    from hdopt.engine.grid import Shared
     from hdopt.metrics import PROFILES, flat_metrics
     from hdopt.model.profile import FlexsplineTooth
 
@@ -127,9 +128,9 @@ def test_any_design_parameter_may_vary_within_a_batch():
         try:
             want = flat_metrics(analyse(d))
         except hdopt.InvalidDesign as exc:
-            assert res["invalid"][j] == exc.rule
+            assert res.invalid[j] == exc.rule
             continue
-        got = flat_metrics(hdopt.Analysis(d, hdopt.Numerics(), wave=sh.waves[sh.wave_index(d)], **res["parts"][j]))
+        got = flat_metrics(hdopt.Analysis(d, hdopt.Numerics(), wave=sh.waves[sh.wave_index(d)], **res.parts[j]))
         assert all(got[k] == want[k] or (np.isnan(got[k]) and np.isnan(want[k])) for k in want), d
         checked += 1
     assert checked >= 8

@@ -6,7 +6,8 @@ import pytest
 from conftest import cached_analysis
 
 from hdopt.engine.analysis import analyse
-from hdopt.engine.batch import Batch, Shared
+from hdopt.engine.batch import Batch
+from hdopt.engine.grid import Shared
 from hdopt.metrics import (
     DIFFERENTIABLE,
     METRICS,
@@ -30,7 +31,7 @@ def test_the_engine_reports_every_registered_metric():
     flat = flat_metrics(a)
     for m in METRICS:
         for prof in (PROFILES if m.per_profile else (None,)):
-            got = res[(m.name, prof)][0]
+            got = res.metrics[(m.name, prof)][0]
             assert np.isfinite(got) or m.name == "fitted_cs_max_dev_um", (m.name, prof)
             assert got == pytest.approx(flat[f"{prof}_{m.name}" if prof else m.name], rel=1e-15), (m.name, prof)
 

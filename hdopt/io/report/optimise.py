@@ -127,7 +127,7 @@ def _front_curves(obj, front: pd.DataFrame, ids: np.ndarray, of: int, progress) 
                                 "gap": np.round(c["gap"] * 1e3, CURVE_DECIMALS)}
             phis[int(ids[i])] = np.round(np.degrees(c["gap_phi"]), CURVE_DECIMALS)
 
-    errors = drive(obj.numerics, designs, CHUNK, [None] * len(designs), lambda b, res: res["curves"], put,
+    errors = drive(obj.numerics, designs, CHUNK, [None] * len(designs), lambda res: res.curves, put,
                    profiles=(prof,), curves=True)
     if errors:
         progress(f"the engine failed on {len(errors)} front designs (no backlash for them): {next(iter(errors.values()))}")

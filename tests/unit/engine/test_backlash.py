@@ -172,10 +172,10 @@ def test_exact_gap_of_a_few_poses_is_that_of_the_screened_many(name):
 
 
 def test_pair_statistics_are_those_of_the_engaged_pairs():
-    """`batch.pair_stats`: each row's max, mean, (population) std and cv over its engaged pairs only, and the
+    """`backlash.pair_stats`: each row's max, mean, (population) std and cv over its engaged pairs only, and the
     mean and max of its engaged pairs in the working zone, as numpy gives them for those pairs; NaN for a
     row with none (a row with engaged pairs but none in the working zone: NaN for those two only)."""
-    from hdopt.engine.batch import PAIR_STATS, pair_stats
+    from hdopt.engine.backlash import PAIR_STATS, pair_stats
 
     rng = np.random.default_rng(2)
     B = rng.normal(70.0, 3.0, (50, 41)) * 1e-3

@@ -116,7 +116,7 @@ def test_phi_series_given_per_element_is_each_curves_own():
     # the same numbers as the curve's own
     import dataclasses
 
-    from hdopt.engine.batch import Shared
+    from hdopt.engine.grid import Shared
     from hdopt.model.design import Numerics
 
     designs = [dataclasses.replace(seed_base(), w0=w0) for w0 in (0.05, 0.32, 1.5)]
