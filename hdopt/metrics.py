@@ -138,20 +138,22 @@ def resolve(name: str, cs_profile: str) -> tuple[str, str | None, str]:
 
 
 def flat_metrics(a) -> dict[str, float]:
-    """Every scalar metric of an Analysis under its flat name (NaN where it does not exist)."""
-    m = a.metrics()
-    out = {k: float(m[k]) for k in ("conjugate_length_mm", "secondary_length_mm", "double_contact_length_mm",
-                                    "blank_zone_deg", "contact_poses_deg", "teeth_in_contact", "root_stress_index")}
-    for seg, v in m["conjugate_length_by_segment_mm"].items():
-        out[f"conjugate_length_{seg}_mm"] = float(v)
+    """Every scalar metric of an Analysis under its flat name (NaN where it does not exist): the engine's
+    numbers of the design (`Analysis.values`), a CS profile's where the design has it."""
+    v = a.values
+
+    def one(name: str, prof: str | None = None) -> float:
+        return float(v.get((name, prof), math.nan)) if prof is None or a.backlash.get(prof) is not None else math.nan
+
+    out = {k: one(k) for k in ("conjugate_length_mm", "secondary_length_mm", "double_contact_length_mm",
+                               "blank_zone_deg", "contact_poses_deg", "teeth_in_contact", "root_stress_index")}
+    for seg in ("convex", "tangent", "concave"):
+        out[f"conjugate_length_{seg}_mm"] = one(f"conjugate_length_{seg}_mm")
     for p in PROFILES:
         for k in (x.name for x in METRICS if x.per_profile):
-            out[f"{p}_{k}"] = float(m[p][k]) if m.get(p) is not None else math.nan
-    f = a.fitted_summary()
-    out["fitted_cs_concave_radius"] = f["concave"]["radius"] if f else math.nan
-    out["fitted_cs_convex_radius"] = f["convex"]["radius"] if f else math.nan
-    out["fitted_cs_max_dev_um"] = f["max_dev_um"] if f else math.nan
-    out["cs_undercut"] = float(m["cs_undercut"])
+            out[f"{p}_{k}"] = one(k, p)
+    for k in ("fitted_cs_concave_radius", "fitted_cs_convex_radius", "fitted_cs_max_dev_um", "cs_undercut"):
+        out[k] = one(k)
     return out
 
 

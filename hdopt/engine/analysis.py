@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidDesign
-from ..metrics import METRIC, PROFILES, UM_PER_MM
+from ..metrics import PROFILES, UM_PER_MM
 from ..model.contact import Contacts
 from ..model.design import Design, Numerics
 from ..model.profile import SEGMENTS, FlexsplineTooth
@@ -22,9 +22,13 @@ from ..model.wave import NeutralCurve
 from .backlash import BacklashResult
 from .batch import Batch
 from .grid import Shared
-from .conjugate import Piece, Zones, teeth_in_contact
+from .conjugate import Piece, Zones
 
 CS_PROFILES = PROFILES          # conjugate, fitted, given (MODEL.md §6, §10)
+# a CS profile's metrics in summary.json, in their order there
+PROFILE_METRICS = ("backlash_max_um", "backlash_mean_um", "backlash_std_um", "interference_margin_um",
+                   "interference_at_phi_deg", "least_gap_um", "least_gap_at_phi_deg", "engaged_pairs", "backlash_cv",
+                   "backlash_working_mean_um", "backlash_working_max_um")
 
 
 @dataclass(frozen=True)
@@ -45,33 +49,25 @@ class Analysis:
     given_cs: FittedCS | None = None          # the given CS (circular.profile: given), offset
     given_error: InvalidDesign | None = None
     root: RootStrength | None = None          # the tooth root strength index and its parts (MODEL.md §7a)
+    values: dict | None = None                # the engine's metrics of this design {(metric, profile): value}
 
     def metrics(self) -> dict:
-        """The metrics of OUTPUTS.md (summary.json's `metrics`), in reported units."""
-        z = self.zones
-        out = {
-            "conjugate_length_mm": z.conjugate_length,
-            "conjugate_length_by_segment_mm": dict(zip(SEGMENTS, z.by_segment)),
-            "secondary_length_mm": z.secondary_length,
-            "double_contact_length_mm": self.double_contact_length,
-            "blank_zone_deg": math.degrees(z.blank_zone),
-            "contact_poses_deg": math.degrees(z.contact_poses),
-            "teeth_in_contact": teeth_in_contact(self.design.z_f, z.contact_poses),
-            "cs_undercut": self.conjugate_cs.undercut,
-            "root_stress_index": self.root.index,
-            "root_stress": self.root.summary(),
-        }
+        """The metrics of OUTPUTS.md (summary.json's `metrics`), in reported units: the engine's (`values`),
+        with the root strength's parts and each CS profile's basin and walls."""
+        v = self.values
+        out = {key: v[(key, None)] for key in ("conjugate_length_mm",)}
+        out["conjugate_length_by_segment_mm"] = {s: v[(f"conjugate_length_{s}_mm", None)] for s in SEGMENTS}
+        out.update({key: v[(key, None)] for key in ("secondary_length_mm", "double_contact_length_mm", "blank_zone_deg",
+                                                    "contact_poses_deg", "teeth_in_contact")})
+        out.update(cs_undercut=bool(v[("cs_undercut", None)]), root_stress_index=v[("root_stress_index", None)],
+                   root_stress=self.root.summary())
         for name in self.profiles():
             b = self.backlash.get(name)
             if b is None:
                 out[name] = None
                 continue
-            model = {"backlash_max_um": b.max, "backlash_mean_um": b.mean, "backlash_std_um": b.std,
-                     "interference_margin_um": b.margin.value, "interference_at_phi_deg": b.margin.phi,
-                     "least_gap_um": b.least_gap.value, "least_gap_at_phi_deg": b.least_gap.phi,
-                     "engaged_pairs": b.engaged_pairs, "backlash_cv": b.cv,
-                     "backlash_working_mean_um": b.working_mean, "backlash_working_max_um": b.working_max}
-            out[name] = {k: METRIC[k].reported(v) for k, v in model.items()}
+            out[name] = {k: v[(k, name)] for k in PROFILE_METRICS}
+            out[name]["engaged_pairs"] = int(out[name]["engaged_pairs"])
             out[name].update(contact_basin_deg=[math.degrees(v) for v in b.basin],
                              walls_deg=[_deg_or_none(v) for v in b.walls])
         return out

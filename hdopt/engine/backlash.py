@@ -183,7 +183,7 @@ def least_gaps(grid, curve, basin, tol, gap, overlap, zoom_gap, n_local: int = 3
     basin (nd, 2): phi1 of each design's first and last primary contact; tol (mm): how far above the
     basin's least gap a wall stands. gap(rows, x): gap_R (mm) of the designs rows at the poses x (NaN:
     not engaged); overlap(rows, x): the common radial span's length (negative: none); zoom_gap(rows, x):
-    gap(rows, x) or (gaps, slopes d gap/d phi1), as `zoom_minima` takes it (`batch.Batch.backlash`)."""
+    gap(rows, x) or (gaps, slopes d gap/d phi1), as `zoom_minima` takes it (`profile_backlash`)."""
     nd, ng = curve.shape
     basin = np.asarray(basin, dtype=float).reshape(nd, 2)
     finite = np.isfinite(curve)

@@ -70,7 +70,8 @@ class Record:
 class BatchResult:
     """A batch's results: metrics {(metric, profile or None): (nd,) values in reported units}; invalid
     {design: rule} (no conjugate profile); errors {"fitted" | "given": {design: InvalidDesign}} (no such
-    CS); with full, parts (per design the parts of an `analysis.Analysis`, None: invalid); with curves,
+    CS); with full, parts (per design the parts of an `analysis.Analysis`, its row of metrics among them;
+    None: invalid); with curves,
     curves ({profile: per design its backlash per pair and gap over the path, None without the CS}); with
     record, record (`Record`)."""
 
@@ -168,10 +169,13 @@ class Batch:
         if self.with_curves:
             out["curves"] = {prof: design_curves(ds, r) for prof, r in results.items()}
         if self.full:
-            out["parts"] = parts(ds, pieces, zone, C, cs, results,
-                                 root_strengths(SimpleNamespace(**ds.T), np.array([d.m for d in ds.designs])))
+            each = parts(ds, pieces, zone, C, cs, results,
+                         root_strengths(SimpleNamespace(**ds.T), np.array([d.m for d in ds.designs])))
             metrics[("double_contact_length_mm", None)] = np.array(
-                [p["double_contact_length"] if p is not None else np.nan for p in out["parts"]])
+                [p["double_contact_length"] if p is not None else np.nan for p in each])
+            # each Analysis reads its numbers from the batch's metrics: its row of them
+            out["parts"] = [None if p is None else {**p, "values": {k: float(v[d]) for k, v in metrics.items()}}
+                            for d, p in enumerate(each)]
         if self.record:
             out["record"] = Record(ds, self.profiles, self.tau, pieces, zone.zones, cs.points, F.extra_piece,
                                    cs.circles, {prof: cs.tables(prof) for prof in EXACT_PROFILES},

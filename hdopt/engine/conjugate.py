@@ -1,4 +1,4 @@
-"""The contact pieces and zones of the right flank (MODEL.md §5), as the engine (`batch`) finds them.
+"""The contact pieces and zones of the right flank (MODEL.md §5): the first stage of the engine (`batch`).
 
 The conjugate condition f(u, phi1) = n1 . (W21^T dM21/dphi1 r1) = 0 has, for a fixed pose, a closed
 form on every segment. The relative velocity of an S1 point r per radian of phi1 is beta' (y, -x) + V

@@ -1,8 +1,8 @@
 """The gap of a batch's designs against one CS profile, from either of two sources behind one interface
-(what `batch.Batch.backlash` and `derivatives.batch_grad` read):
+(what `backlash.profile_backlash` and `derivatives.batch_grad` read):
 
-    src = ExactGap(batch, prof, tables)      # "fitted", "given": double circular arcs, the exact gap
-    src = SampledGap(batch, tables)          # "conjugate": the gap from the FS flank's samples
+    src = ExactGap(ds, prof, tables)         # "fitted", "given": double circular arcs, the exact gap
+    src = SampledGap(ds, tables)             # "conjugate": the gap from the FS flank's samples
 
 Each is built in its constructor and frozen after it (no attribute set later; its arrays read-only). Both
 offer `at(rd, phi1)` (gap_R, mm, of design rd[i] at pose phi1[i]; NaN: not engaged), `overlap(rd, phi1)`
@@ -14,7 +14,7 @@ and the CS spans `lo`, `hi` (nd,). The exact source also gives the active point'
 (`active`: `gap.active_candidate`).
 
 What they need of the batch (its kinematics `kin`, `kin_rows`, `pair_phi1`, its tooth fields `tooth`,
-`flank_point`, r_c, l3, the shared pose grids) they read from the provider passed in, a `batch.Batch`;
+`flank_point`, r_c, l3, the shared pose grids) they read from the provider passed in, a `grid.Designs`;
 nothing is set on it. The formula functions are the model's (`model.gap`); the numbers are those the
 batch computed before the sources existed, in the same blocks of rows.
 """
@@ -54,7 +54,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 
 class GapSource:
-    """What both sources share: the provider (a `batch.Batch`), frozen after the constructor."""
+    """What both sources share: the provider (a `grid.Designs`), frozen after the constructor."""
 
     __slots__ = ("batch",)
 

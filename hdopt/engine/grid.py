@@ -222,9 +222,13 @@ class Designs:
         terms = np.array([u - lo, hi - u, r - self.band_lo[gid], self.band_hi[gid] - r])   # np.stack's
         if not turn:
             return u, terms
-        return u, terms, (None if seg == 1 else np.arctan2(*centre_velocity(seg, self.tooth(gid, ("O_a", "O_f")), kin)[::-1]))
+        if seg == 1:
+            return u, terms, None
+        return u, terms, np.arctan2(*centre_velocity(seg, self.tooth(gid, ("O_a", "O_f")), kin)[::-1])
 
     def on_segment(self, seg, gid, u):
+        """Flank points u of designs gid on segment seg, clipped to its bounds, and within 1e-12 l3 of a
+        bound put on it."""
         lo_b, hi_b = self.bounds[seg][0][gid], self.bounds[seg][1][gid]
         eps = 1e-12 * self.T["l3"][gid]
         u = np.minimum(np.maximum(u, lo_b), hi_b)                  # np.clip's
