@@ -7,7 +7,7 @@
 
 Values are those of `hdopt analyse` (the one engine, `engine.batch`). Derivatives come from the same
 engine run with record=True and `derivatives.batch_grad` on it, for every variable (any continuous
-config key: the chain rule through `config.design_partials`): the
+config key: the chain rule through the parameter map's rates, `config.parameters.design_rates`): the
 implicit function theorem at the numeric solution with the model's partial derivatives from CasADi;
 a minimum or maximum (over radii, poses, pairs) takes the derivative of its active element, so the
 Jacobian is exact where the metric is smooth and one-sided at a switch of the active element.
@@ -205,12 +205,13 @@ class Objectives:
     @property
     def model(self):
         """The CasADi graphs of the derivatives, with p = rho_a, rho_f, gamma and the other Design fields
-        that the variables move (`SymbolicModel.fields`)."""
+        that the variables and the toleranced keys move (`SymbolicModel.fields`: the fields of the parameter
+        map, `config.parameters.FIELDS`)."""
         if self._model is None:
-            from ..config import design_partials
+            from ..config import design_rates
             from ..derivatives.symbolic import EXTRA_FIELDS, SymbolicModel
 
-            moved = design_partials(self._sections, self._var_keys + self._tol_keys)
+            moved = design_rates(self._sections, self._var_keys + self._tol_keys)
             self._model = SymbolicModel(self.base, tuple(f for f in EXTRA_FIELDS if f in moved))
         return self._model
 
@@ -241,15 +242,16 @@ class Objectives:
         return np.einsum("nkf,nfv->nkv", J, D) * np.asarray(signs, dtype=float)[None, :, None]
 
     def _field_rates(self, x, keys) -> np.ndarray:
-        """d field / d key (len(fields), len(keys)) at the design of variables x (w0 = w0* m (Zc - Zf) / 2
-        moves with both where both vary); zeros where x is not finite."""
-        from ..config import design_partials
+        """d field / d key (len(fields), len(keys)) of the model's fields at the design of variables x, from
+        the parameter map (`config.design_rates`; w0 = w0* m (Zc - Zf) / 2 moves with both where both vary);
+        zeros where x is not finite."""
+        from ..config import design_rates
 
         fields = self.model.fields
         D = np.zeros((len(fields), len(keys)))
         if np.all(np.isfinite(x)):
             values = dict(zip(self._var_keys, (float(v) for v in x)))
-            for f, rates in design_partials(self._sections, keys, values).items():
+            for f, rates in design_rates(self._sections, keys, values).items():
                 D[fields.index(f)] = rates
         return D
 

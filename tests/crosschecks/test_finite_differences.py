@@ -177,7 +177,7 @@ def test_jacobian_columns_of_every_continuous_key(wave):
 
 def test_module_and_w0_coefficient_both_move_w0():
     """w0 = w0* m (Zc - Zf) / 2: with both varying, the Jacobian's columns are those of the chain rule at
-    each design (`config.design_partials` there), not at the config's values."""
+    each design (`config.design_rates` there), not at the config's values."""
     o = Objectives(hdopt.load_config(REPO / "configs" / "seed_pareto.yaml", [
         "optimise.variables.gear.module=[0.2, 0.5]", "optimise.variables.gear.w0_coefficient=[0.8, 1.2]"]))
     x = np.array([0.6, 0.64, 12.0, 0.4, 1.15])
