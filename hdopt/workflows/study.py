@@ -202,10 +202,18 @@ def margin_statements(df: pd.DataFrame, cs_profile: str) -> list[str]:
 
 
 def trends_markdown(df: pd.DataFrame, cs_profile: str) -> str:
-    p = f"{cs_profile}_"
+    """trends.md: the seed's three trend tables (conjugate zone, CS profile, backlash), each cell filled from
+    the study's designs df against the cs_profile CS, the margin statements and the invalid designs."""
+    lines = [*_trends_intro(df, cs_profile), "", *_zone_table(df), "", *_profile_table(df), "",
+             *_backlash_table(df, cs_profile), "", *margin_statements(df, cs_profile), *_invalid_lines(df)]
+    return "\n".join(lines) + "\n"
+
+
+def _trends_intro(df: pd.DataFrame, cs_profile: str) -> list[str]:
+    """The title of trends.md and what its cells say: the sweeps, the CS, the sizes of a change."""
     sweeps = ", ".join(f"{SYMBOL[v]} {df[df.sweep == v][v].min():g}–{df[df.sweep == v][v].max():g}"
                        for v in VARIABLES if (df.sweep == v).any())
-    lines = [
+    return [
         "# Trends of the seed's study, from this run",
         "",
         f"One-at-a-time sweeps ({sweeps}; γ in degrees, radii in mm), the other variables at the base "
@@ -216,7 +224,12 @@ def trends_markdown(df: pd.DataFrame, cs_profile: str) -> str:
         f"(a centre shift relative to the arc radius: < {SHIFT_NEGLIGIBLE:.0%}, < {SHIFT_MINOR:.0%}). "
         "\"Change\" in a statement accepts either direction; a bare \"increase\"/\"decrease\" needs at least a "
         "minor change. Nothing here is tuned to agree.",
-        "",
+    ]
+
+
+def _zone_table(df: pd.DataFrame) -> list[str]:
+    """Table 1 of the seed (the conjugate zones and the blank zone) and its statement on the secondary zone."""
+    lines = [
         "## 1. Conjugate zone",
         "",
         "| Parameter change | Conjugate zone (convex arc) | Conjugate zone (concave arc) | Blank zone |",
@@ -240,9 +253,14 @@ def trends_markdown(df: pd.DataFrame, cs_profile: str) -> str:
     lines += ["", "The seed also says a smaller ρa enlarges the *secondary* zone most: "
               + evaluate_check(df, Check("rho_a", False, "secondary_length_mm", "+", None, "mm"))[0]
               + " — " + _mark(evaluate_check(df, Check("rho_a", False, "secondary_length_mm", "+", None, "mm"))[1])
-              + ".", "",
-              "## 2. Circular spline profile (fitted double arc)", "",
-              "| Flexspline parameter changed | CS concave arc | CS convex arc |", "|---|---|---|"]
+              + "."]
+    return lines
+
+
+def _profile_table(df: pd.DataFrame) -> list[str]:
+    """Table 2 of the seed: how the fitted CS's arcs (radius, centre) follow the flexspline's parameters."""
+    lines = ["## 2. Circular spline profile (fitted double arc)", "",
+             "| Flexspline parameter changed | CS concave arc | CS convex arc |", "|---|---|---|"]
     rows2 = [
         ("Increase ρa", "rho_a", (("+", "significant"), "significant"), (((None, "negligible"), "significant")),
          "Radius increases significantly; center shifts.", "Radius nearly constant; center shifts noticeably."),
@@ -254,8 +272,15 @@ def trends_markdown(df: pd.DataFrame, cs_profile: str) -> str:
     for row_name, var, (r_cc, s_cc), (r_cv, s_cv), claim_cc, claim_cv in rows2:
         lines.append(f"| {row_name} | seed: *{claim_cc}*<br>{_shift_cell(df, var, 'concave', r_cc, s_cc)} | "
                      f"seed: *{claim_cv}*<br>{_shift_cell(df, var, 'convex', r_cv, s_cv)} |")
-    lines += ["", "## 3. Backlash", "",
-              "| Design objective | Recommended adjustment | Associated trade-off / risk |", "|---|---|---|"]
+    return lines
+
+
+def _backlash_table(df: pd.DataFrame, cs_profile: str) -> list[str]:
+    """Table 3 of the seed: each backlash objective's recommended adjustment and its trade-off, against the
+    cs_profile CS."""
+    p = f"{cs_profile}_"
+    lines = ["## 3. Backlash", "",
+             "| Design objective | Recommended adjustment | Associated trade-off / risk |", "|---|---|---|"]
     up_a, up_f, dn_g = ("rho_a", True), ("rho_f", True), ("gamma_deg", False)
     rows3 = [
         ("Reduce backlash magnitude", f"{p}backlash_mean_um", "-", [up_a, up_f, dn_g],
@@ -289,9 +314,13 @@ def trends_markdown(df: pd.DataFrame, cs_profile: str) -> str:
                 f"{'increase' if c.increase else 'decrease'} {SYMBOL[c.var]} → {label(c.metric)}: "
                 f"{evaluate_check(df, c)[0]} — {_mark(evaluate_check(df, c)[1])}" for c in risks)
         lines.append(f"| {name} ({label(metric)}) | seed: *{claim}*<br>{adj_text} | {risk_text} |")
-    lines += ["", *margin_statements(df, cs_profile)]
+    return lines
+
+
+def _invalid_lines(df: pd.DataFrame) -> list[str]:
+    """The invalid designs of the sweeps, each with its rule (none: no lines)."""
     invalid = df[~df["valid"].astype(bool)]
-    if len(invalid):
-        lines += ["", f"{len(invalid)} design(s) of the sweeps are invalid: "
-                  + ", ".join(f"{SYMBOL[r.sweep]} = {getattr(r, r.sweep):g} ({r.rule})" for r in invalid.itertuples())]
-    return "\n".join(lines) + "\n"
+    if not len(invalid):
+        return []
+    return ["", f"{len(invalid)} design(s) of the sweeps are invalid: "
+            + ", ".join(f"{SYMBOL[r.sweep]} = {getattr(r, r.sweep):g} ({r.rule})" for r in invalid.itertuples())]

@@ -141,17 +141,40 @@ def check_config(cfg: Config) -> None:
 def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
     """Monte Carlo of the tolerance model (every sample and the nominal in one engine run, chunks of
     CHUNK), and the first-order statistics at the nominal design; progress(done, total) after each chunk."""
-    from ..problem.objectives import Objectives, sigma_linear
-
     check_config(cfg)
-    t = cfg.tolerance
     circles, max_dev = fixed_cs(cfg)
     values = draw(cfg)
-    n = t.samples
+    n = cfg.tolerance.samples
+    M, pairs, rule = _run_samples(cfg, sample_designs(cfg, values, circles), progress)
+    valid = np.array([r is None for r in rule])
+    if not valid[-1]:
+        raise ConfigError("tolerance.cs", cfg.tolerance.cs,
+                          f"the nominal design does not mesh with the fixed CS ({rule[-1]})")
+    J = first_order(cfg, circles)
+    names = ZONE_METRICS + GAP_METRICS
+    samples = pd.DataFrame({"sample": np.arange(n), **{k: v for k, v in values.items()},
+                            **{name: M[:n, q] for q, name in enumerate(names)},
+                            "valid": valid[:n], "rule": [r or "" for r in rule[:n]]})
+    ok = valid[:n]
+    summary = _summary(cfg, circles, M, rule, J, max_dev)
+    return ToleranceResult(samples, backlash_band(cfg, pairs, ok), summary, pairs[:n])
+
+
+def sample_designs(cfg: Config, values: dict[str, np.ndarray], circles) -> list:
+    """The Designs of the samples ({config key: (samples,) values}, `draw`) and, the last, the nominal
+    one, each meshing with the fixed CS circles as a given profile."""
     sections = cfg.sections()
     designs = [replace(design_from(sections, {k: float(v[i]) for k, v in values.items()}), given_cs=circles)
-               for i in range(n)]
+               for i in range(cfg.tolerance.samples)]
     designs.append(replace(cfg.design(), given_cs=circles))            # the nominal, the last row
+    return designs
+
+
+def _run_samples(cfg: Config, designs: list, progress=None) -> tuple[np.ndarray, np.ndarray, list]:
+    """The metrics M (samples + 1, ZONE_METRICS + GAP_METRICS), the backlash of each pair (samples + 1,
+    Zf/4 + 1; um) and the rule of each design (None: valid; `mesh_rule` for one that does not mesh) of
+    one engine run of the designs (the nominal last); progress(done, total) after each chunk."""
+    n = cfg.tolerance.samples
     names = ZONE_METRICS + GAP_METRICS
     M = np.full((n + 1, len(names)), np.nan)
     nj = cfg.gear.z_flexspline // 4 + 1
@@ -174,24 +197,29 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
     for i in range(n + 1):
         if rule[i] is None:
             rule[i] = mesh_rule(M[i, least_col], M[i, margin_col])
-    valid = np.array([r is None for r in rule])
-    if not valid[-1]:
-        raise ConfigError("tolerance.cs", t.cs, f"the nominal design does not mesh with the fixed CS ({rule[-1]})")
-    # first order at the nominal: the exact Jacobian with the CS held (its flank offset moves it)
+    return M, pairs, rule
+
+
+def first_order(cfg: Config, circles) -> np.ndarray:
+    """(SENSITIVE, tolerance keys): the exact d metric / d key at the nominal design with the CS held
+    (its flank offset moves it), in the keys' config units."""
+    from ..problem.objectives import Objectives
+
     obj = Objectives(sensitivity_config(cfg, circles))
-    model = cfg.tolerances()
-    keys = [key for key, _ in model.values()]
-    sigma = np.array([s for _, s in model.values()])
+    keys = [key for key, _ in cfg.tolerances().values()]
     x0 = np.array([[cfg.flexspline.rho_a, cfg.flexspline.rho_f, cfg.flexspline.gamma_deg]])
     _, J = obj.sensitivities(x0, keys)
-    J = J[0]                                                           # (metrics, keys)
-    samples = pd.DataFrame({"sample": np.arange(n), **{k: v for k, v in values.items()},
-                            **{name: M[:n, q] for q, name in enumerate(names)},
-                            "valid": valid[:n], "rule": [r or "" for r in rule[:n]]})
-    nominal = dict(zip(names, M[n]))
-    ok = valid[:n]
+    return J[0]                                                        # (metrics, keys)
+
+
+def statistics(M: np.ndarray, ok: np.ndarray, J: np.ndarray, sigma: np.ndarray) -> dict:
+    """{metric: mean, sd, the PERCENTILES over the valid samples' finite values, and sd_linear of the
+    SENSITIVE ones (J: `first_order`; sigma: the keys' standard deviations)}."""
+    from ..problem.objectives import sigma_linear
+
+    n = len(ok)
     stats = {}
-    for q, name in enumerate(names):
+    for q, name in enumerate(ZONE_METRICS + GAP_METRICS):
         v = M[:n, q][ok]
         v = v[np.isfinite(v)]
         row = {"mean": v.mean(), "sd": v.std(ddof=1) if v.size > 1 else math.nan,
@@ -200,21 +228,42 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
             s = J[SENSITIVE.index(name)]
             row["sd_linear"] = sigma_linear(s, sigma)
         stats[name] = row
+    return stats
+
+
+def backlash_band(cfg: Config, pairs: np.ndarray, ok: np.ndarray) -> pd.DataFrame:
+    """backlash_band.csv: each pair j's angle, the nominal design's backlash (the last row of pairs) and
+    the 5th, 50th and 95th percentile over the valid samples (ok), um."""
+    n, nj = len(ok), pairs.shape[1]
     band = pd.DataFrame({"j": np.arange(nj), "phi_deg": np.arange(nj) * 360.0 / cfg.gear.z_flexspline,
                          "nominal_um": pairs[n]})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)           # a pair engaged in no sample: NaN
         for p in (5, 50, 95):
             band[f"p{p}_um"] = np.nanpercentile(pairs[:n][ok], p, axis=0) if ok.any() else np.nan
-    summary = {
+    return band
+
+
+def _summary(cfg: Config, circles, M: np.ndarray, rule: list, J: np.ndarray, max_dev: float) -> dict:
+    """tolerance.json of a run: the tolerance model, the fixed CS, the nominal's and the samples' statistics,
+    the probabilities, the sensitivities J (`first_order`) and the config (M, rule: `_run_samples`)."""
+    t = cfg.tolerance
+    n = t.samples
+    names = ZONE_METRICS + GAP_METRICS
+    least_col, margin_col = names.index("least_gap_um"), names.index("interference_margin_um")
+    model = cfg.tolerances()
+    keys = [key for key, _ in model.values()]
+    sigma = np.array([s for _, s in model.values()])
+    ok = np.array([r is None for r in rule[:n]], dtype=bool)
+    return {
         "hdopt_version": __version__,
         "samples": n, "seed": t.seed, "valid_samples": int(ok.sum()),
         "invalid_rules": dict(pd.Series([r for r in rule[:n] if r]).value_counts().astype(int)),
         "model": {name: {"key": key, **t.parameters[name].model_dump(exclude_none=True), "sigma": s}
                   for name, (key, s) in model.items()},
         "cs": {"source": t.cs, **given_arcs(circles), "flank_offset_um": cfg.circular.flank_offset_um},
-        "nominal": nominal,
-        "metrics": stats,
+        "nominal": dict(zip(names, M[n])),
+        "metrics": statistics(M, ok, J, sigma),
         **probabilities(M[:n, margin_col][ok], M[:n, least_col][ok], -max_dev * UM_PER_MM),
         "sensitivities": {name: dict(zip(keys, J[q])) for q, name in enumerate(SENSITIVE)},
         "sensitivity_units": {name: {key: f"{METRIC[name].unit or '1'} per {_unit(key)}" for key in keys}
@@ -222,7 +271,6 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
         "first_order": "sd_linear = sqrt(sum (dm/dp_i sigma_i)^2), exact derivatives at the nominal design, CS fixed",
         "config": cfg.as_dict(),
     }
-    return ToleranceResult(samples, band, summary, pairs[:n])
 
 
 def _unit(key: str) -> str:
