@@ -982,10 +982,13 @@ PAIR_STATS = ("backlash_max_um", "backlash_mean_um", "backlash_std_um", "backlas
               "backlash_working_max_um")     # `pair_stats`' columns
 
 
-def pair_stats(backlash, engaged, working) -> np.ndarray:
+def pair_stats(backlash, engaged, working, d_backlash=None):
     """(rows, 6): `PAIR_STATS` of each row's engaged tooth pairs' backlash (rows, pairs) - max, mean, the
     population std about the mean (as numpy's), cv = std / mean - and the mean and max of the engaged pairs
-    in the working zone (working (pairs,): MODEL.md §7); NaN where a row has no such pair."""
+    in the working zone (working (pairs,): MODEL.md §7); NaN where a row has no such pair.
+
+    d_backlash (rows, pairs, n): the pairs' d/dp; then (stats, d_stats (rows, 6, n)): a max takes its active
+    pair's derivative (the first of a tie), std's is 0 where std is 0, NaN where a row has no such pair."""
     def top_mean(use):
         n = use.sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -994,12 +997,33 @@ def pair_stats(backlash, engaged, working) -> np.ndarray:
         return np.where(n > 0, top, np.nan), np.where(n > 0, mean, np.nan), n
 
     top, mean, n = top_mean(engaged)
-    w_top, w_mean, _ = top_mean(engaged & working[None, :])
+    w_use = engaged & working[None, :]
+    w_top, w_mean, w_n = top_mean(w_use)
     with np.errstate(invalid="ignore", divide="ignore"):
         dev = np.where(engaged, backlash - mean[:, None], 0.0)
         std = np.where(n > 0, np.sqrt(np.sum(dev * dev, axis=1) / n), np.nan)
         cv = std / mean
-    return np.column_stack((top, mean, std, cv, w_mean, w_top))
+    stats = np.column_stack((top, mean, std, cv, w_mean, w_top))
+    if d_backlash is None:
+        return stats
+
+    def d_top_mean(use, count):
+        rows = np.arange(len(use))
+        active = np.argmax(np.where(use, backlash, -np.inf), axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d_mean = np.sum(np.where(use[..., None], d_backlash, 0.0), axis=1) / count[:, None]
+        none = (count == 0)[:, None]
+        return np.where(none, np.nan, d_backlash[rows, active]), np.where(none, np.nan, d_mean)
+
+    d_top, d_mean = d_top_mean(engaged, n)
+    d_w_top, d_w_mean = d_top_mean(w_use, w_n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        d_dev = np.where(engaged[..., None], d_backlash - d_mean[:, None, :], 0.0)
+        d_std = np.sum(dev[..., None] * d_dev, axis=1) / n[:, None] / std[:, None]
+        d_std = np.where((std == 0)[:, None], 0.0, d_std)
+        d_cv = (d_std * mean[:, None] - std[:, None] * d_mean) / (mean * mean)[:, None]
+    d_stats = np.stack((d_top, d_mean, d_std, d_cv, d_w_mean, d_w_top), axis=1)
+    return stats, np.where((n > 0)[:, None, None], d_stats, np.nan)
 
 
 def double_contacts(C, cs, tol: float):
