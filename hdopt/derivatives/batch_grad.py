@@ -5,9 +5,9 @@
 Every reported number is, at a given design, an explicit function of a few solved quantities: roots
 (contact poses, ends of contact runs, ends of engagement), extrema (turning points of the contact
 curves) and optima (the fitted circles). A batch run with record=True (`engine.batch.Batch`) returns
-every one of them for every design in its `engine.batch.Record`: the ends of the contact pieces (and what ends each), the primary
-contacts that make the conjugate CS (and where each flank point comes from), the fitted circles, the
-tooth pairs and the local least gaps of each CS profile. Their derivatives follow from the implicit
+every one of them for every design in its `engine.batch.Record`: the ends of the contact pieces (and
+what ends each), the primary contacts that make the conjugate CS (and where each flank point comes
+from), the fitted circles, the tooth pairs and the local least gaps of each CS profile. Their derivatives follow from the implicit
 function theorem at the numeric solution - a minimum or maximum takes the derivative of its active
 element, a fit the optimality condition - with the model's partial derivatives from the CasADi graphs of
 `symbolic`, evaluated on all elements of all designs at once (`SymbolicModel.call`, one mapped call per
@@ -38,13 +38,16 @@ from .zones import ZoneGrads
 
 
 class BatchGradients:
-    """The derivatives of one recorded batch (the `Record` of `Batch(..., record=True).run()`); fixed_cs: with the generated
-    CS profiles held where they are (as a given CS: only the flank offset moves the fitted one), the
-    sensitivities of MODEL.md §11. Its stages: graphs (`Graphs`), zones (`ZoneGrads`), profiles
-    (`ProfileGrads`), and each profile's backlash record and table (`backlash_rec`, `tables`)."""
+    """The derivatives of one recorded batch (the `Record` of `Batch(..., record=True).run()`); fixed_cs: with
+    the generated CS profiles held where they are (as a given CS: only the flank offset moves the fitted
+    one), the sensitivities of MODEL.md §11; given_motion (nd, 6, n): d/dp of each design's given CS
+    circles (K1x, K1y, R1, K2x, K2y, R2, before the flank offset; None: held), a CS that is another
+    design's fitted one (the face's sections meshing with the design section's, MODEL.md §12). Its
+    stages: graphs (`Graphs`), zones (`ZoneGrads`), profiles (`ProfileGrads`), and each profile's backlash
+    record and table (`backlash_rec`, `tables`)."""
 
-    def __init__(self, rec: Record, model, fixed_cs: bool = False):
-        self.rec, self.fixed_cs = rec, fixed_cs
+    def __init__(self, rec: Record, model, fixed_cs: bool = False, given_motion=None):
+        self.rec, self.fixed_cs, self.given_motion = rec, fixed_cs, given_motion
         self.graphs = Graphs(rec.designs, model)
         self.zones = ZoneGrads(self.graphs, rec.pieces, rec.zones)
         self.profiles = ProfileGrads(self.graphs, rec.points, rec.extra_piece, rec.pieces, rec.circles, fixed_cs)
@@ -61,9 +64,13 @@ class BatchGradients:
         pr = self.profiles
         if prof not in EXACT_PROFILES:
             return SampledGapGrad(self.graphs, r.source, pr.conjugate_tables(pts))
-        # a given CS is held; the fitted one moves with its fit unless held
-        dc = (pr.circle_grads(pts) if prof == "fitted" and not self.fixed_cs
-              else np.zeros((self.graphs.nd, 6, self.graphs.n)))
+        # the fitted CS moves with its fit unless held; a given one is held unless it moves by given_motion
+        if prof == "fitted" and not self.fixed_cs:
+            dc = pr.circle_grads(pts)
+        elif prof == "given" and self.given_motion is not None:
+            dc = np.asarray(self.given_motion, dtype=float)
+        else:
+            dc = np.zeros((self.graphs.nd, 6, self.graphs.n))
         return ExactGapGrad(self.graphs, r.source, self.tables[prof], pr.offset_motion(dc))
 
     def metrics(self, keys=None) -> dict:

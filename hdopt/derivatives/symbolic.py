@@ -28,7 +28,7 @@ from .backend import casadi_ns
 
 TOOTH_FIELDS = ("rho_a", "rho_f", "gamma")
 # the Design's other continuous fields, any of which may be a parameter of the derivatives
-EXTRA_FIELDS = ("m", "w0", "ha", "hf", "ks", "tb", "tc", "rim", "ha_c", "hf_c", "fs_offset", "cs_offset")
+EXTRA_FIELDS = ("m", "w0", "ha", "hf", "ks", "tb", "tc", "rim", "ha_c", "hf_c", "fs_offset", "cs_offset", "w0_scale")
 
 
 def _jac_function(name, inputs, names_in, outputs, names_out, wrt):

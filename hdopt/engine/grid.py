@@ -81,7 +81,7 @@ class Shared:
         where it does not exist). Its kinematics on the fixed pose grids follow in `complete`."""
         if d.z_f != self.z_f:
             raise ValueError(f"a batch has one number of flexspline teeth ({self.z_f}), not {d.z_f}")
-        key = (d.r_m, d.w0, d.z_f, d.z_c, d.wave_generator, d.kinematics)
+        key = (d.r_m, d.deflection, d.z_f, d.z_c, d.wave_generator, d.kinematics)
         if key not in self._index:
             self.waves.append(build_wave(d))
             self._index[key] = len(self.waves) - 1

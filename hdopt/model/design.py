@@ -34,6 +34,13 @@ class Design:
     fs_offset: float = 0.0   # mm, normal offset of the FS flank (+: material added, MODEL.md §10)
     cs_offset: float = 0.0   # mm, normal offset of the double-arc CS flanks (+: material removed)
     given_cs: tuple[float, ...] | None = None   # a CS that exists: K1x, K1y, R1 (concave), K2x, K2y, R2 (convex), S2
+    w0_scale: float = 1.0    # a face section's deflection over the design section's: (L + z) / L (MODEL.md §12)
+
+    @property
+    def deflection(self) -> float:
+        """The radial deformation on the major axis the wave generator gives this section, mm: w0 at the
+        design section, w0 (L + z) / L at a section z of a coned cup (MODEL.md §12)."""
+        return self.w0 * self.w0_scale
 
     @property
     def r_f(self) -> float:

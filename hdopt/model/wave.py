@@ -154,7 +154,7 @@ class EllipticWave(NeutralCurve):
     @classmethod
     def from_design(cls, d: Design) -> "EllipticWave":
         r_m = d.r_m
-        a = r_m + d.w0
+        a = r_m + d.deflection
         return cls(r_m=r_m, a=a, b=ellipse_minor_axis(a, r_m), ratio=d.z_f / d.z_c)
 
     @property
@@ -199,7 +199,7 @@ class CosineWave(NeutralCurve):
 
     @classmethod
     def from_design(cls, d: Design) -> "CosineWave":
-        r_m, w0 = d.r_m, d.w0
+        r_m, w0 = d.r_m, d.deflection
 
         def excess(e):
             return cls(r_m=r_m, r0=r_m + w0 - e, e=e, ratio=d.z_f / d.z_c).perimeter_excess(nodes=4096)
@@ -237,7 +237,7 @@ class SmallDeformationWave(NeutralCurve):
 
     @classmethod
     def from_design(cls, d: Design) -> "SmallDeformationWave":
-        return cls(r_m=d.r_m, w0=d.w0, ratio=d.z_f / d.z_c)
+        return cls(r_m=d.r_m, w0=d.deflection, ratio=d.z_f / d.z_c)
 
     def radius(self, phi, xp=np):
         c2, s2 = xp.cos(2.0 * phi), xp.sin(2.0 * phi)
@@ -287,9 +287,9 @@ def wave_formulas(d, free, xp=np) -> NeutralCurve:
     ratio = d.z_f / d.z_c
     if d.wave_generator == "cosine":
         if d.kinematics == "small_deformation":
-            return SmallDeformationWave(r_m=d.r_m, w0=d.w0, ratio=ratio)
-        return CosineWave(r_m=d.r_m, r0=d.r_m + d.w0 - free, e=free, ratio=ratio)
-    return EllipticWave(r_m=d.r_m, a=d.r_m + d.w0, b=free, ratio=ratio)
+            return SmallDeformationWave(r_m=d.r_m, w0=d.deflection, ratio=ratio)
+        return CosineWave(r_m=d.r_m, r0=d.r_m + d.deflection - free, e=free, ratio=ratio)
+    return EllipticWave(r_m=d.r_m, a=d.r_m + d.deflection, b=free, ratio=ratio)
 
 
 def ellipse_minor_axis(a: float, r_m: float) -> float:
