@@ -110,6 +110,30 @@ def headline_table(metrics: dict) -> Table:
     return t
 
 
+FACE_HEADLINE = ("interference_margin_um", "least_gap_um", "backlash_working_mean_um", "backlash_working_max_um",
+                 "backlash_cv", "teeth_in_contact")
+
+
+def face_table(t: Table, face) -> Table:
+    """The headline table with the face's worst sections (MODEL.md §12) added."""
+    from .metrics import metric_label
+
+    worst = face.worst()
+    cs = "the design section's fitted CS" if face.source == "fitted" else "the given CS"
+    t.add_row(f"face: {len(face.z)} sections over {face.face.width:g} mm against {cs}", "worst at z [mm]")
+    for name in FACE_HEADLINE:
+        value, z, _ = worst[name]
+        t.add_row(f"  {metric_label(name)}@face", f"{_fmt(value, 3)} at {z:+g}")
+    return t
+
+
+def _analyse_face(cfg, nominal):
+    """The face's sections against the design section's fitted (or the given) CS."""
+    from .workflows.face import analyse_face
+
+    return analyse_face(cfg, nominal)
+
+
 ConfigArg = typer.Argument(..., help="YAML configuration file", show_default=False)
 SetOpt = typer.Option(None, "--set", help="override a key, e.g. --set flexspline.rho_a=0.7 (repeatable)")
 NoReportOpt = typer.Option(False, "--no-report", help="do not write report.html")
@@ -132,9 +156,15 @@ def analyse(config: Path = ConfigArg,
 
     with folder_lock(out, "analyse"), out_console.status("analysing…"):
         a = run(cfg.design(), cfg.numerics())
-        files = write_analysis(a, out, cfg.as_dict())
+        face = _analyse_face(cfg, a) if cfg.face is not None else None
+        files = write_analysis(a, out, cfg.as_dict(), None if face is None else face.summary())
         files += write_figures(a, out, cfg.analysis.plot_pose_deg)
-    out_console.print(headline_table(a.metrics()))
+        if face is not None:
+            from .io.face import write_face
+            from .io.plots import write_face_figures
+
+            files += write_face(face, out) + write_face_figures(face, out, cfg.analysis.plot_pose_deg)
+    out_console.print(headline_table(a.metrics()) if face is None else face_table(headline_table(a.metrics()), face))
     if a.fitted_error is not None:
         out_console.print(f"[yellow]fitted CS does not exist:[/] {a.fitted_error.detail}")
     out_console.print(f"wrote {len(files)} files to {out}")
@@ -420,7 +450,12 @@ def _plot(folder: Path) -> None:
         except (ValueError, KeyError, TypeError) as exc:
             raise ConfigError("summary.json", str(folder / "summary.json"), f"unreadable ({exc})") from None
         cfg = load_config(config)
-        drawn += write_figures(run(cfg.design(), cfg.numerics()), folder, cfg.analysis.plot_pose_deg)
+        a = run(cfg.design(), cfg.numerics())
+        drawn += write_figures(a, folder, cfg.analysis.plot_pose_deg)
+        if cfg.face is not None:
+            from .io.plots import write_face_figures
+
+            drawn += write_face_figures(_analyse_face(cfg, a), folder, cfg.analysis.plot_pose_deg)
     if (folder / "study.csv").exists():
         drawn += write_study_figures(pd.read_csv(folder / "study.csv"), folder)
     if (folder / "pareto.csv").exists() and (folder / "run.json").exists():

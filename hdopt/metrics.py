@@ -123,6 +123,30 @@ def split_percentile(name: str) -> tuple[str, float | None]:
     return base, value
 
 
+FACE_SUFFIX = "@face"
+
+
+def split_face(name: str) -> tuple[str, bool]:
+    """'least_gap_um@face' -> ('least_gap_um', True): a metric at the face's worst section (MODEL.md §12: the
+    least value of a "max" metric, the largest of a "min" one over the sections); a plain name -> (name, False)."""
+    if name.endswith(FACE_SUFFIX):
+        return name[: -len(FACE_SUFFIX)], True
+    return name, False
+
+
+def worst_section(values, sense: str) -> int:
+    """The index of the worst of the sections' values of a metric of this sense ("max": the least, "min": the
+    largest; NaN counts as worst, as a metric undefined there); ValueError for no values."""
+    vals = [float(v) for v in values]
+    if not vals:
+        raise ValueError("no sections")
+    nan = [i for i, v in enumerate(vals) if math.isnan(v)]
+    if nan:
+        return nan[0]
+    pick = min if sense == "max" else max
+    return vals.index(pick(vals))
+
+
 def resolve(name: str, cs_profile: str) -> tuple[str, str | None, str]:
     """(registry name, profile or None, sense) of a metric name an objective uses (a percentile, `x@p5`,
     that of x); KeyError if unknown."""

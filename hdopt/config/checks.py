@@ -7,7 +7,7 @@ import math
 from pydantic import BaseModel, ValidationError
 
 from ..errors import ConfigError
-from ..metrics import split_percentile
+from ..metrics import split_face, split_percentile
 from ..model.design import Design
 from .messages import to_config_error
 from .parameters import CENTRES_KEYS, DESIGN_SECTIONS
@@ -86,7 +86,7 @@ def _tolerance_checks(cfg: "Config") -> None:
                cfg.gear)
     if t.cs == "given" and cfg.circular.profile != "given":
         raise ConfigError("tolerance.cs", t.cs, "needs circular.profile: given (with circular.given or given_from)")
-    robust = [n for n in (*cfg.optimise.objectives, *cfg.optimise.constraints) if split_percentile(n)[1] is not None]
+    robust = [n for n in (*cfg.optimise.objectives, *cfg.optimise.constraints) if split_percentile(split_face(n)[0])[1] is not None]
     if robust and not t.parameters:
         raise ConfigError("optimise.objectives" if robust[0] in cfg.optimise.objectives else "optimise.constraints",
                           robust[0], "a percentile needs the tolerance model: give tolerance.parameters")
@@ -113,6 +113,41 @@ def _circular_checks(cfg: "Config", d: Design) -> None:
             raise ConfigError("circular.given", c.given.model_dump(),
                               f"is not a double-arc CS flank across the band R = {lo:.6g} ... {hi:.6g} mm "
                               f"({exc.rule}: {exc.detail})") from None
+
+
+def _face_checks(cfg: "Config") -> None:
+    """The face (MODEL.md §12): the design section on the face, every section in front of the diaphragm;
+    `@face` metrics, and face keys as variables or tolerances, need a face section."""
+    f = cfg.face
+    named = [("optimise.objectives" if n in cfg.optimise.objectives else "optimise.constraints", n)
+             for n in (*cfg.optimise.objectives, *cfg.optimise.constraints) if split_face(n)[1]]
+    keys = [(f"{where}.{n}", n, v) for where, items in (("optimise.variables", cfg.optimise.variables),
+                                                        ("tolerance.parameters", cfg.tolerance.parameters))
+            for n, v in items.items() if v is not None and n.startswith("face.")]
+    if f is None:
+        if named:
+            raise ConfigError(named[0][0], named[0][1], "a metric @face needs a face section (face: {width, "
+                                                        "sections, diaphragm_distance, ...}, MODEL.md §12)")
+        if keys:
+            raise ConfigError(keys[0][0], keys[0][2] if not isinstance(keys[0][2], BaseModel)
+                              else keys[0][2].model_dump(exclude_none=True), "a face key needs a face section")
+        return
+    ds = f.design_z()
+    if not 0.0 <= ds <= f.width:
+        raise ConfigError("face.design_section", ds, f"must lie on the face: inside [0, {f.width:g}] mm (face.width) "
+                                                     "from its diaphragm-side edge")
+    L = f.diaphragm_distance
+    if L is not None and not L - ds > 0.0:
+        raise ConfigError("face.diaphragm_distance", L, f"puts a section at or behind the diaphragm: L + z = "
+                                                        f"{L - ds:g} mm <= 0 at the diaphragm-side edge "
+                                                        f"(z = {-ds:g} mm from the design section)")
+    for where, n, _ in keys:
+        if n == "face.diaphragm_distance" and L is None:
+            raise ConfigError(where, None, "face.diaphragm_distance is null (no coning): give it a value to vary it")
+    if cfg.analysis.cs_profile == "conjugate":
+        raise ConfigError("analysis.cs_profile", "conjugate",
+                          "a face meshes every section with one fixed double-arc CS; the engine cannot hold the "
+                          "design section's conjugate CS fixed for the other sections (use fitted or given)")
 
 
 def _study_checks(s: StudyConfig) -> None:
@@ -164,6 +199,7 @@ def cross_checks(cfg: Config) -> None:
     _variables_checks(cfg)
     _circular_checks(cfg, d)
     _tolerance_checks(cfg)
+    _face_checks(cfg)
 
 
 def _optimise_checks(o: OptimiseConfig) -> None:

@@ -3,7 +3,7 @@
 This is the one place where the user's degrees, micrometres and coefficients become the core's
 millimetres and radians. Every continuous key of the gear, flexspline and circular sections sets one
 Design field (`FIELDS`): a `Linear` field is scale · value of its key (γ = π/180 · gamma_deg,
-fs_offset = 1e-3 · flank_offset_um, ...); `W0` is w0, the config's gear.w0 (mm) or
+fs_offset = 1e-3 · flank_offset_um, taper = 1e-3 · face.taper_um_per_mm, ...); `W0` is w0, the config's gear.w0 (mm) or
 w0* · m · (Zc − Zf) / 2, so gear.module moves both m and w0. Each entry gives the value `design_from`
 puts in the Design and its rates d field / d key (`design_rates`) from the same terms. The Design
 fields are the names of the derivatives' parameters too (`derivatives.symbolic.SymbolicModel.fields`:
@@ -45,7 +45,7 @@ class Linear:
     def value(self, sections: dict[str, dict]) -> float:
         """The field of the sections' values."""
         sec, name = self.key.split(".", 1)
-        v = sections[sec][name] if self.default is None else sections[sec].get(name, self.default)
+        v = sections[sec][name] if self.default is None else sections.get(sec, {}).get(name, self.default)
         return v * self.scale
 
     def rates(self, sections: dict[str, dict]) -> dict[str, float]:
@@ -88,8 +88,10 @@ FIELDS = (
     Linear("ha_c", "circular.addendum", 1.0), Linear("hf_c", "circular.dedendum", 1.0),
     Linear("fs_offset", "flexspline.flank_offset_um", 1e-3, default=0.0),
     Linear("cs_offset", "circular.flank_offset_um", 1e-3, default=0.0),
+    Linear("taper", "face.taper_um_per_mm", 1e-3, default=0.0),     # mm per mm; no face section: 0
 )
-# every key the map knows: the continuous design keys (`sections.continuous_keys`)
+# every key the map knows: the continuous design keys (`sections.continuous_keys`) but the face's geometry
+# (width, design_section, diaphragm_distance: they place the sections, `model.face.Face`, and set no field)
 MAPPED_KEYS = ("gear.module", "gear.w0_coefficient", "gear.w0",
                *(p.key for p in FIELDS if isinstance(p, Linear) and p.key != "gear.module"))
 

@@ -10,9 +10,9 @@ import copy
 import math
 from typing import TYPE_CHECKING, Annotated, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from ..metrics import DEFAULT_CONSTRAINTS, DEFAULT_OBJECTIVES, SENSES, split_percentile
+from ..metrics import DEFAULT_CONSTRAINTS, DEFAULT_OBJECTIVES, SENSES, split_face, split_percentile
 from ..model.design import Design
 from .parameters import CENTRES_KEYS, DESIGN_SECTIONS, design_from
 
@@ -197,14 +197,15 @@ class OptimiseConfig(_Section):
 
 
 def _known_metric(name: str) -> None:
-    """ValueError unless name is a metric an objective may use, or one with a percentile (`x@p5`)."""
+    """ValueError unless name is a metric an objective may use, or one with a percentile (`x@p5`) or at the
+    face's worst section (`x@face`)."""
     try:
-        base, q = split_percentile(name)
+        base, q = split_percentile(split_face(name)[0])
     except ValueError as exc:
         raise ValueError(str(exc)) from None
     if base not in SENSES:
         raise ValueError(f"unknown metric '{base}' (known: {', '.join(SENSES)}; any of them with a percentile of "
-                         f"the tolerance model, e.g. least_gap_um@p1)")
+                         f"the tolerance model, e.g. least_gap_um@p1, or its worst section, e.g. least_gap_um@face)")
 
 
 class StudyBase(_Section):
@@ -240,6 +241,35 @@ class ToleranceConfig(_Section):
                                           "(rho_a, rho_f, gamma_deg stand for their flexspline keys)")
 
 
+class FaceConfig(_Section):
+    """The face width of a cup flexspline: sections along the tooth against one prismatic CS (MODEL.md §12)."""
+
+    width: float = Field(gt=0.0, le=1000.0, description="face width b, mm")
+    sections: int = Field(ge=2, le=1001, description="sections N, evenly spaced, both edges included")
+    design_section: float | None = Field(None, description="mm from the diaphragm-side edge where gear.w0 holds "
+                                                           "(default width / 2)")
+    diaphragm_distance: float | None = Field(None, le=10000.0,
+                                             description="L, mm from the diaphragm to the design section; null: no "
+                                                         "coning (a ring or hat flexspline)")
+    taper_um_per_mm: float = Field(0.0, ge=-1000.0, le=1000.0,
+                                   description="kappa: section z's FS tooth moved by -kappa z along its axis, um/mm")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_design_section(cls, data):
+        """design_section defaults to the face's middle, width / 2 (a number, as given, so a tolerance or a
+        variable of it has a nominal value)."""
+        if isinstance(data, dict) and data.get("design_section") is None:
+            w = data.get("width")
+            if isinstance(w, (int, float)) and not isinstance(w, bool) and math.isfinite(w):
+                data = {**data, "design_section": w / 2.0}
+        return data
+
+    def design_z(self) -> float:
+        """The design section's distance from the diaphragm-side edge, mm."""
+        return self.width / 2.0 if self.design_section is None else self.design_section
+
+
 class Config(_Section):
     gear: GearConfig = GearConfig()
     flexspline: FlexsplineConfig = FlexsplineConfig()
@@ -248,6 +278,7 @@ class Config(_Section):
     optimise: OptimiseConfig = OptimiseConfig()
     study: StudyConfig = StudyConfig()
     tolerance: ToleranceConfig = ToleranceConfig()
+    face: FaceConfig | None = Field(None, description="the face width's sections (MODEL.md §12); absent: planar")
 
     def tolerances(self) -> dict[str, tuple[str, float]]:
         """{name as written: (config key, standard deviation)} of the tolerance model, in order."""
@@ -267,8 +298,21 @@ class Config(_Section):
         return design_from(self.sections())
 
     def sections(self) -> dict[str, dict]:
-        """The values of the sections a design is made of (gear, flexspline, circular), as plain dicts."""
-        return {name: getattr(self, name).model_dump() for name in DESIGN_SECTIONS}
+        """The values of the sections a design is made of (gear, flexspline, circular; face where the config has
+        one), as plain dicts."""
+        out = {name: getattr(self, name).model_dump() for name in DESIGN_SECTIONS}
+        if self.face is not None:
+            out["face"] = self.face.model_dump()
+        return out
+
+    def face_geometry(self):
+        """The face's sections (`model.face.Face`), None where the config has no face section."""
+        from ..model.face import Face
+
+        f = self.face
+        if f is None:
+            return None
+        return Face(f.width, f.sections, f.design_z(), f.diaphragm_distance, f.taper_um_per_mm * 1e-3)
 
     def variables(self) -> dict[str, tuple[str, list[float]]]:
         """{name: (config key, bounds)} of the optimisation's variables, in order (the short names of
@@ -291,9 +335,12 @@ class Config(_Section):
 
 def continuous_keys() -> dict[str, tuple[type[BaseModel], str]]:
     """{config key: (its section model, its field)} of every continuous design input an optimisation
-    may vary (floats of gear, flexspline, circular; not the centre-based construction's)."""
+    may vary (floats of gear, flexspline, circular, face; not the centre-based construction's). Of the face's,
+    the taper sets a Design field (`parameters.FIELDS`); the width, the design section and the diaphragm
+    distance set the sections' positions and w0 (`model.face.Face`), no field of the design section's Design."""
     out = {}
-    for sec, model in (("gear", GearConfig), ("flexspline", FlexsplineConfig), ("circular", CircularConfig)):
+    for sec, model in (("gear", GearConfig), ("flexspline", FlexsplineConfig), ("circular", CircularConfig),
+                       ("face", FaceConfig)):
         for name, field in model.model_fields.items():
             if field.annotation in (float, Optional[float]) and name not in CENTRES_KEYS:
                 out[f"{sec}.{name}"] = (model, name)

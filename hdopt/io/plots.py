@@ -447,3 +447,62 @@ def write_tolerance_figures(samples, band, summary: dict, out) -> list[Path]:
     return [_save(tolerance_histograms(samples, summary), out / TOLERANCE_FIGURES[0]),
             _save(backlash_band_figure(band), out / TOLERANCE_FIGURES[1]),
             _save(tornado(summary), out / TOLERANCE_FIGURES[2])]
+
+
+FACE_FIGURES = ("face_metrics.png", "face_backlash.png", "face_tooth_pair.png")
+# the face's metrics along z, each in its own panel (MODEL.md §12)
+FACE_ALONG = ("interference_margin_um", "least_gap_um", "backlash_working_mean_um")
+
+
+def face_metrics(res):
+    """The margin, the least gap and the working backlash of each section along the face (z from the design
+    section, + toward the open end), against the face's one fixed CS; the worst section of each marked."""
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(1, len(FACE_ALONG), figsize=(11.0, 3.8), sharex=True)
+        worst = res.worst()
+        for ax, name in zip(axes, FACE_ALONG):
+            v = res.metrics[name]
+            ax.plot(res.z, v, "o-", color=COLOURS["given"], lw=1.2, ms=4)
+            value, z, _ = worst[name]
+            ax.plot([z], [value], "v", ms=9, color="k", label=f"worst {value:+.2f} µm at z = {z:g} mm")
+            ax.axhline(0.0, color="k", lw=0.6)
+            ax.axvline(0.0, color=COLOURS["band"], lw=0.7, ls=":")
+            ax.set_xlabel("z from the design section [mm]  (+: open end)")
+            ax.set_title(metric_label(name))
+            ax.legend(fontsize=8)
+        fig.suptitle(f"Along the face, against the {res.source} CS of the design section" if res.source == "fitted"
+                     else "Along the face, against the given CS")
+        fig.tight_layout()
+        return fig
+
+
+def face_backlash(res):
+    """The backlash of each tooth pair (pose phi_j) at each section (z) as a heatmap; pairs not engaged blank."""
+    with plt.rc_context({**STYLE, "axes.grid": False}):
+        fig, ax = plt.subplots(figsize=(7.4, 4.2))
+        B = np.array([np.where(a.backlash["given"].pairs.engaged, a.backlash["given"].pairs.backlash * 1e3, np.nan)
+                      for a in res.analyses])
+        phi = np.degrees(res.analyses[0].backlash["given"].pairs.phi)
+        z = np.asarray(res.z)
+        def edges(c):
+            c = np.asarray(c, dtype=float)
+            mid = 0.5 * (c[1:] + c[:-1])
+            return np.r_[c[0] - (mid[0] - c[0]), mid, c[-1] + (c[-1] - mid[-1])]
+        im = ax.pcolormesh(edges(phi), edges(z), B, cmap="viridis", shading="flat")
+        fig.colorbar(im, ax=ax, label="backlash [µm]  (< 0: overlap)")
+        ax.set_xlabel("pose of tooth pair φ_j [deg]")
+        ax.set_ylabel("z from the design section [mm]")
+        ax.set_title("Backlash per tooth pair and section")
+        fig.tight_layout()
+        return fig
+
+
+def write_face_figures(res, out, phi_deg: float = 0.0) -> list[Path]:
+    """The face's figures in out: along the face, the backlash heatmap, the tooth pair at the section of
+    least margin."""
+    out = Path(out)
+    k = res.worst_index()
+    fig = tooth_pair(res.analyses[k], phi_deg)
+    fig.axes[0].set_title(f"Tooth pair at the section of least margin, z = {res.z[k]:g} mm (S2)")
+    return [_save(face_metrics(res), out / FACE_FIGURES[0]), _save(face_backlash(res), out / FACE_FIGURES[1]),
+            _save(fig, out / FACE_FIGURES[2])]

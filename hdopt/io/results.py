@@ -132,13 +132,15 @@ def frames(a: Analysis) -> dict[str, pd.DataFrame]:
             "gap_curve.csv": gc}
 
 
-def write_analysis(a: Analysis, out: str | os.PathLike, config: dict | None = None) -> list[Path]:
+def write_analysis(a: Analysis, out: str | os.PathLike, config: dict | None = None,
+                   face: dict | None = None) -> list[Path]:
+    """The files of OUTPUTS.md for the analysis a in out; face: summary.json's `face` block (MODEL.md §12)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for name, frame in frames(a).items():
         write_csv(out / name, frame)
         written.append(out / name)
-    write_json(out / "summary.json", summary(a, config))
+    write_json(out / "summary.json", summary(a, config) if face is None else {**summary(a, config), "face": face})
     written.append(out / "summary.json")
     return written

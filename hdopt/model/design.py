@@ -34,6 +34,9 @@ class Design:
     fs_offset: float = 0.0   # mm, normal offset of the FS flank (+: material added, MODEL.md §10)
     cs_offset: float = 0.0   # mm, normal offset of the double-arc CS flanks (+: material removed)
     given_cs: tuple[float, ...] | None = None   # a CS that exists: K1x, K1y, R1 (concave), K2x, K2y, R2 (convex), S2
+    fs_shift: float = 0.0    # mm, rigid shift of the whole FS tooth along -y1, toward the gear centre (MODEL.md §12)
+    taper: float = 0.0       # mm per mm, the face's taper kappa (1e-3 face.taper_um_per_mm): a section at z has
+                             # fs_shift = taper z (`model.face`); the tooth itself reads fs_shift only
 
     @property
     def r_f(self) -> float:
@@ -74,7 +77,7 @@ class Design:
     def scaled(self, k: float) -> "Design":
         """The same design with every length multiplied by k (angles and coefficients unchanged)."""
         return replace(self, m=self.m * k, w0=self.w0 * k, rho_a=self.rho_a * k, rho_f=self.rho_f * k,
-                       fs_offset=self.fs_offset * k, cs_offset=self.cs_offset * k,
+                       fs_offset=self.fs_offset * k, cs_offset=self.cs_offset * k, fs_shift=self.fs_shift * k,
                        given_cs=None if self.given_cs is None else tuple(v * k for v in self.given_cs),
                        centres=None if self.centres is None else tuple(
                            v * k if i < 8 else v for i, v in enumerate(self.centres)))

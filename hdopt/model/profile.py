@@ -7,7 +7,7 @@ point D (l3): convex arc AB (centre O_a), common tangent BC, concave arc CD (cen
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -16,6 +16,7 @@ from ..errors import InvalidDesign
 from .design import Design
 
 SEGMENTS = ("convex", "tangent", "concave")
+SHIFTED = ("P", "B", "C", "O_a", "O_f")        # the tooth's points in S1: what a rigid shift along y1 moves
 
 
 def crossing_angle(dx, dy, radius, sign: float, target: float, xp=np):
@@ -61,7 +62,8 @@ math_ns = _MathNS()
 
 def tooth_formulas(d: Design, rho_a, rho_f, gamma, turns: tuple[int, int] | None, xp=np) -> SimpleNamespace:
     """MODEL.md §3 as formulas of (rho_a, rho_f, gamma): the right flank's construction in S1, offset by
-    d.fs_offset along its normal (the returned rho_a, rho_f are the offset flank's radii).
+    d.fs_offset along its normal (the returned rho_a, rho_f are the offset flank's radii) and moved rigidly by
+    -d.fs_shift along y1 (MODEL.md §12: the angles and lengths are the unshifted tooth's).
 
     `turns` (whole turns added to the crossing angles of A and D) selects the crossings that the
     numeric construction found (None: stop before A and D); any namespace `xp` (numpy, math, CasADi)
@@ -81,14 +83,24 @@ def tooth_formulas(d: Design, rho_a, rho_f, gamma, turns: tuple[int, int] | None
     O_a = (B[0] - rho_a * cg, B[1] - rho_a * sg)
     O_f = (C[0] + rho_f * cg, C[1] + rho_f * sg)
     if turns is None:
-        return SimpleNamespace(rho_a=rho_a, rho_f=rho_f, gamma=gamma, r_m=r_m, P=P, B=B, C=C, O_a=O_a, O_f=O_f)
+        return SimpleNamespace(rho_a=rho_a, rho_f=rho_f, gamma=gamma, r_m=r_m,
+                               **shifted_points(d.fs_shift, P=P, B=B, C=C, O_a=O_a, O_f=O_f))
     psi_a = crossing_angle(O_a[0], O_a[1] + r_m, rho_a, +1.0, d.r_tip, xp) + 2.0 * math.pi * turns[0]
     psi_d = crossing_angle(O_f[0], O_f[1] + r_m, rho_f, -1.0, d.r_root, xp) + 2.0 * math.pi * turns[1]
     l1 = rho_a * (psi_a - gamma)
     l2 = l1 + (d.tb + d.tc) * d.m
     l3 = l2 + rho_f * (psi_d - gamma)
-    return SimpleNamespace(rho_a=rho_a, rho_f=rho_f, gamma=gamma, r_m=r_m, P=P, B=B, C=C, O_a=O_a, O_f=O_f,
-                           psi_a=psi_a, psi_d=psi_d, l1=l1, l2=l2, l3=l3)
+    return SimpleNamespace(rho_a=rho_a, rho_f=rho_f, gamma=gamma, r_m=r_m, psi_a=psi_a, psi_d=psi_d, l1=l1, l2=l2,
+                           l3=l3, **shifted_points(d.fs_shift, P=P, B=B, C=C, O_a=O_a, O_f=O_f))
+
+
+def shifted_points(shift, **points) -> dict:
+    """The tooth's points (x1, y1) moved rigidly by -shift along y1 (MODEL.md §12's taper: the whole tooth,
+    tip and root circles with it, so its angles and lengths are the unshifted tooth's); unchanged, the very
+    same tuples, where shift is the number 0."""
+    if isinstance(shift, (int, float)) and shift == 0.0:
+        return points
+    return {name: (p[0], p[1] - shift) for name, p in points.items()}
 
 
 # the tooth fields a segment's points (`segment_point`) and its contact (`contact.segment_contact`) read
@@ -134,7 +146,10 @@ class FlexsplineTooth:
     def from_design(cls, d: Design, check: bool = True) -> "FlexsplineTooth":
         """The tooth of design d (InvalidDesign where it does not exist); without check, the flank's shape
         is not checked (`flank_rules`: the caller checks many teeth at once)."""
-        tooth = cls._from_centres(d) if d.centres is not None else cls._from_parameters(d)
+        flat = replace(d, fs_shift=0.0) if d.fs_shift != 0.0 else d
+        tooth = cls._from_centres(flat) if d.centres is not None else cls._from_parameters(flat)
+        if d.fs_shift != 0.0:                  # MODEL.md §12: the whole tooth moved along -y1
+            tooth = replace(tooth, **shifted_points(d.fs_shift, **{f: getattr(tooth, f) for f in SHIFTED}))
         if check and (err := flank_rules([tooth], [d])[0]) is not None:
             raise err
         return tooth

@@ -1,0 +1,47 @@
+"""The face width of a cup flexspline: its sections along the tooth (MODEL.md §12). Lengths in mm.
+
+Section k sits at z_k from the design section (positive toward the open end), the sections evenly spaced
+over the face, both edges included. Coning: the wave generator deflects section k by
+w0_k = w0 (L + z_k) / L, L the diaphragm's distance from the design section (None: no coning). The taper
+kappa (mm per mm) moves section k's flexspline tooth by -kappa z_k along y1 (`Design.fs_shift`). The rest
+of the gear set, and the one prismatic circular spline, are the design section's.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .design import Design
+
+
+@dataclass(frozen=True)
+class Face:
+    """The face: width b, n sections, the design section's distance from the diaphragm-side edge, the
+    diaphragm's distance L from the design section (None: no coning) and the taper kappa (mm per mm)."""
+
+    width: float
+    n: int
+    design_section: float
+    L: float | None = None
+    taper: float = 0.0
+
+    @property
+    def z(self) -> np.ndarray:
+        """The sections' axial positions z_k from the design section, diaphragm side first (n,)."""
+        return np.linspace(0.0, self.width, self.n) - self.design_section
+
+    def w0(self, w0: float) -> np.ndarray:
+        """Each section's radial deformation w0_k = w0 (L + z_k) / L (L None: w0), (n,)."""
+        if self.L is None:
+            return np.full(self.n, float(w0))
+        return w0 * (1.0 + self.z / self.L)          # (L + z) / L, exactly w0 at the design section
+
+    def shifts(self) -> np.ndarray:
+        """Each section's rigid shift of the flexspline tooth along -y1, kappa z_k (n,)."""
+        return self.taper * self.z
+
+    def sections(self, d: Design) -> list[Design]:
+        """The design of each section: design d (the design section's) with w0_k and the tooth's shift."""
+        return [replace(d, w0=float(w), fs_shift=float(s), taper=self.taper)
+                for w, s in zip(self.w0(d.w0), self.shifts())]

@@ -1,0 +1,157 @@
+"""The face width (MODEL.md §12): every section of a cup flexspline against one fixed circular spline.
+
+    res = analyse_face(cfg)                     # FaceResult: each section's metrics, the worst of each
+    res.summary()                               # summary.json's `face` block
+
+The fixed CS is the design section's fitted CS (held as a given CS, the mechanism of `hdopt tolerance`),
+or the config's given CS where `analysis.cs_profile` is given. The sections (`model.face.Face`: w0_k and
+the taper's shift of each) run in one batch of the engine against it, as the profile `given`; the CS flank
+offset (circular.flank_offset_um) is applied once, to the held circles, as for any given CS.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..config import Config
+from ..engine.analysis import PROFILE_METRICS, Analysis, analyse
+from ..engine.batch import Batch
+from ..engine.grid import Shared
+from ..errors import ConfigError, InvalidDesign
+from ..metrics import METRIC, worst_section
+from ..model.design import Design, Numerics
+from ..model.face import Face
+from ..model.profile import FlexsplineTooth
+
+FACE_PROFILE = "given"            # the engine's name of the fixed CS every section meshes with
+# §7's metrics of a section: the flexspline's own (zones, load sharing, root) and those against the fixed CS
+ZONE_METRICS = ("conjugate_length_mm", "conjugate_length_convex_mm", "conjugate_length_tangent_mm",
+                "conjugate_length_concave_mm", "secondary_length_mm", "double_contact_length_mm", "blank_zone_deg",
+                "contact_poses_deg", "teeth_in_contact", "root_stress_index")
+SECTION_METRICS = ZONE_METRICS + PROFILE_METRICS
+
+
+@dataclass(frozen=True)
+class FaceResult:
+    """The sections of a face against one fixed CS: the face, the CS's circles (K1x, K1y, R1, K2x, K2y, R2;
+    S2, mm, before the CS flank offset), its source (`fitted` of the design section, or `given`), each
+    section's Analysis (against the fixed CS, profile `given`) and its §7 metrics {metric: (n,) values} in
+    reported units."""
+
+    face: Face
+    circles: tuple[float, ...]
+    source: str
+    analyses: tuple[Analysis, ...]
+    metrics: dict[str, np.ndarray]
+
+    @property
+    def z(self) -> np.ndarray:
+        """The sections' positions from the design section, mm."""
+        return self.face.z
+
+    @property
+    def w0(self) -> np.ndarray:
+        """The sections' radial deformations, mm."""
+        return np.array([a.design.w0 for a in self.analyses])
+
+    def worst(self) -> dict[str, tuple[float, float, int]]:
+        """{metric: (value, z_mm, k)} of the worst section of each metric with a sense (MODEL.md §12)."""
+        out = {}
+        for name in SECTION_METRICS:
+            sense = METRIC[name].sense
+            if sense is None:
+                continue
+            k = worst_section(self.metrics[name], sense)
+            out[name] = (float(self.metrics[name][k]), float(self.z[k]), k)
+        return out
+
+    def worst_index(self) -> int:
+        """The section whose interference margin is the least (the tooth pair figure's)."""
+        return self.worst()["interference_margin_um"][2]
+
+    def summary(self) -> dict:
+        """summary.json's `face` block (OUTPUTS.md): the sections with their metrics, and each
+        "<metric>@face": {value, z_mm}."""
+        f = self.face
+        out = {"width_mm": f.width, "design_section_mm": f.design_section, "diaphragm_distance_mm": f.L,
+               "taper_um_per_mm": f.taper * 1e3, "cs": self.source,
+               "sections": [{"k": k, "z_mm": float(self.z[k]), "w0_mm": float(self.w0[k]),
+                             **{m: _number(self.metrics[m][k]) for m in SECTION_METRICS}}
+                            for k in range(f.n)]}
+        for name, (value, z, _) in self.worst().items():
+            out[f"{name}@face"] = {"value": _number(value), "z_mm": z}
+        return out
+
+
+def _number(v) -> float | None:
+    """A metric's value for JSON: NaN (undefined there) as None."""
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def fixed_circles(cfg: Config, nominal: Analysis | None = None) -> tuple[tuple[float, ...], str]:
+    """The circles of the CS every section meshes with (before the CS flank offset) and their source: the
+    config's given CS where analysis.cs_profile is given, else the design section's fitted CS (from
+    `nominal`, its planar analysis, where that has no CS flank offset; else analysed again without it)."""
+    d = cfg.design()
+    if cfg.analysis.cs_profile == "conjugate":
+        raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
+                                                              "section: use fitted or given")
+    if cfg.analysis.cs_profile == "given":
+        return tuple(float(v) for v in d.given_cs), "given"
+    if nominal is None or d.cs_offset != 0.0:
+        try:
+            nominal = analyse(replace(d, given_cs=None, cs_offset=0.0), cfg.numerics(), profiles=("fitted",))
+        except InvalidDesign as exc:
+            raise ConfigError("flexspline", cfg.study_base(), f"the design section is invalid: {exc}") from None
+    if nominal.fitted_cs is None:
+        err = nominal.fitted_error
+        raise ConfigError("face", cfg.face.model_dump(), "the design section has no fitted CS to hold for the "
+                                                         f"face ({err.rule}: {err.detail})")
+    return tuple(float(v) for v in nominal.fitted_cs.circles), "fitted"
+
+
+def section_designs(d: Design, face: Face, circles) -> list[Design]:
+    """Each section's design (`Face.sections`) meshing with the CS circles as its given CS."""
+    return face.sections(replace(d, given_cs=tuple(circles)))
+
+
+def run_sections(designs: list[Design], numerics: Numerics, face: Face) -> tuple[list[Analysis], dict]:
+    """The sections' designs in one batch of the engine against their given CS (full): each section's
+    Analysis and {metric: (n,) values}; ConfigError naming the section where one has no tooth or mesh."""
+    teeth = []
+    shared = Shared(numerics, designs[0].z_f)
+    for k, s in enumerate(designs):
+        try:
+            teeth.append(FlexsplineTooth.from_design(s))
+            shared.wave_index(s)
+        except InvalidDesign as exc:
+            raise ConfigError("face", _where(face, k), f"section {k} has no valid tooth or wave generator "
+                                                       f"({exc.rule}: {exc.detail})") from None
+    res = Batch(shared, teeth, designs, profiles=(FACE_PROFILE,), full=True).run()
+    for k in range(len(designs)):
+        if k in res.invalid or k in res.errors[FACE_PROFILE]:
+            why = res.invalid.get(k) or res.errors[FACE_PROFILE][k].rule
+            raise ConfigError("face", _where(face, k), f"section {k} does not mesh ({why})")
+    analyses = [Analysis(s, numerics, wave=shared.waves[shared.wave_index(s)], **res.parts[k])
+                for k, s in enumerate(designs)]
+    metrics = {m: np.asarray(res.metrics[(m, FACE_PROFILE if METRIC[m].per_profile else None)], dtype=float)
+               for m in SECTION_METRICS}
+    return analyses, metrics
+
+
+def _where(face: Face, k: int) -> str:
+    return f"section {k} at z = {face.z[k]:g} mm"
+
+
+def analyse_face(cfg: Config, nominal: Analysis | None = None) -> FaceResult:
+    """Every section of the config's face against one fixed CS (`fixed_circles`; nominal: the design
+    section's planar analysis, if at hand); ConfigError without a face section."""
+    face = cfg.face_geometry()
+    if face is None:
+        raise ConfigError("face", None, "the face width needs a face section (face: {width, sections, ...})")
+    circles, source = fixed_circles(cfg, nominal)
+    analyses, metrics = run_sections(section_designs(cfg.design(), face, circles), cfg.numerics(), face)
+    return FaceResult(face, circles, source, tuple(analyses), metrics)
