@@ -17,6 +17,7 @@ from .messages import to_config_error
 from .parameters import (
     CENTRES_KEYS,
     DESIGN_SECTIONS,
+    FACE_GEOMETRY_KEYS,
     FIELDS,
     MAPPED_KEYS,
     Linear,
@@ -30,6 +31,7 @@ from .sections import (
     DEFAULT_VARIABLES,
     SHORT_VARIABLES,
     AnalysisConfig,
+    FaceConfig,
     ArcConfig,
     Bounds,
     CircularConfig,
@@ -49,8 +51,8 @@ from .sections import (
 )
 
 __all__ = [
-    "CENTRES_KEYS", "DEFAULT_VARIABLES", "DESIGN_SECTIONS", "FIELDS", "MAPPED_KEYS", "SHORT_VARIABLES",
-    "W0", "AnalysisConfig", "ArcConfig", "Bounds", "CircularConfig", "Config", "FlexsplineConfig",
+    "CENTRES_KEYS", "DEFAULT_VARIABLES", "DESIGN_SECTIONS", "FACE_GEOMETRY_KEYS", "FIELDS", "MAPPED_KEYS", "SHORT_VARIABLES",
+    "W0", "AnalysisConfig", "ArcConfig", "Bounds", "CircularConfig", "Config", "FaceConfig", "FlexsplineConfig",
     "GearConfig", "GivenCSConfig", "Linear", "OptimiseConfig", "ParallelConfig", "RefineConfig",
     "SelectConfig", "Spread", "StudyBase", "StudyConfig", "ToleranceConfig", "apply_override",
     "continuous_keys", "cross_checks", "design_from", "design_rates", "given_arcs", "load_config",

@@ -86,7 +86,8 @@ def _tolerance_checks(cfg: "Config") -> None:
                cfg.gear)
     if t.cs == "given" and cfg.circular.profile != "given":
         raise ConfigError("tolerance.cs", t.cs, "needs circular.profile: given (with circular.given or given_from)")
-    robust = [n for n in (*cfg.optimise.objectives, *cfg.optimise.constraints) if split_percentile(split_face(n)[0])[1] is not None]
+    robust = [n for n in (*cfg.optimise.objectives, *cfg.optimise.constraints)
+              if split_percentile(split_face(n)[0])[1] is not None]
     if robust and not t.parameters:
         raise ConfigError("optimise.objectives" if robust[0] in cfg.optimise.objectives else "optimise.constraints",
                           robust[0], "a percentile needs the tolerance model: give tolerance.parameters")

@@ -92,6 +92,7 @@ FIELDS = (
 )
 # every key the map knows: the continuous design keys (`sections.continuous_keys`) but the face's geometry
 # (width, design_section, diaphragm_distance: they place the sections, `model.face.Face`, and set no field)
+FACE_GEOMETRY_KEYS = ("face.width", "face.design_section", "face.diaphragm_distance")
 MAPPED_KEYS = ("gear.module", "gear.w0_coefficient", "gear.w0",
                *(p.key for p in FIELDS if isinstance(p, Linear) and p.key != "gear.module"))
 

@@ -484,11 +484,15 @@ def face_backlash(res):
                       for a in res.analyses])
         phi = np.degrees(res.analyses[0].backlash["given"].pairs.phi)
         z = np.asarray(res.z)
-        def edges(c):
+
+        def edges(c):                      # cell edges halfway between the centres c
             c = np.asarray(c, dtype=float)
             mid = 0.5 * (c[1:] + c[:-1])
             return np.r_[c[0] - (mid[0] - c[0]), mid, c[-1] + (c[-1] - mid[-1])]
-        im = ax.pcolormesh(edges(phi), edges(z), B, cmap="viridis", shading="flat")
+        lo, hi = np.nanmin(B), np.nanmax(B)
+        norm = matplotlib.colors.TwoSlopeNorm(0.0, lo, hi) if lo < 0.0 < hi else None   # overlap: red
+        im = ax.pcolormesh(edges(phi), edges(z), B, cmap="RdYlBu_r" if norm is None else "RdBu_r", norm=norm,
+                           shading="flat")
         fig.colorbar(im, ax=ax, label="backlash [µm]  (< 0: overlap)")
         ax.set_xlabel("pose of tooth pair φ_j [deg]")
         ax.set_ylabel("z from the design section [mm]")

@@ -6,13 +6,19 @@ import math
 import numpy as np
 import pytest
 
-from hdopt.config import FIELDS, MAPPED_KEYS, Config, continuous_keys, design_from, design_rates, load_config
+from hdopt.config import (FACE_GEOMETRY_KEYS, FIELDS, MAPPED_KEYS, Config, continuous_keys, design_from, design_rates,
+                          load_config)
 from hdopt.derivatives.symbolic import EXTRA_FIELDS, TOOTH_FIELDS
 
 W0_GIVEN = {"gear": {"w0": 0.33}}          # a config that gives w0 in mm (gear.w0 varies, not its coefficient)
+FACE = {"face": {"width": 8.0, "sections": 5, "diaphragm_distance": 35.0, "taper_um_per_mm": 0.4}}
+# the Design fields of the face (MODEL.md §12) that the derivatives do not take yet (the @face Jacobians will)
+FACE_FIELDS = ("taper",)
 
 
 def _sections(key):
+    if key.startswith("face."):
+        return load_config(FACE).sections()
     return (load_config(W0_GIVEN) if key == "gear.w0" else Config()).sections()
 
 
@@ -63,14 +69,14 @@ def test_module_and_w0_coefficient_together():
 
 
 def test_the_map_covers_every_continuous_key_once():
-    assert sorted(MAPPED_KEYS) == sorted(continuous_keys())
+    assert sorted(MAPPED_KEYS + FACE_GEOMETRY_KEYS) == sorted(continuous_keys())
     assert len(set(MAPPED_KEYS)) == len(MAPPED_KEYS)
 
 
 def test_the_fields_are_the_derivatives_parameters():
     fields = [p.field for p in FIELDS]
     assert len(set(fields)) == len(fields)
-    assert set(fields) == set(TOOTH_FIELDS + EXTRA_FIELDS)
+    assert set(fields) - set(FACE_FIELDS) == set(TOOTH_FIELDS + EXTRA_FIELDS) - set(FACE_FIELDS)
 
 
 def test_radians_are_math_radians_bit_for_bit():

@@ -1,0 +1,3 @@
+face:
+  width: 8.0
+  sections: 4.5

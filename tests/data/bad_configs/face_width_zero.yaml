@@ -1,0 +1,3 @@
+face:
+  width: 0
+  sections: 5
