@@ -24,7 +24,9 @@ from .parameters import (
     W0,
     design_from,
     design_rates,
+    face_from,
     given_arcs,
+    section_rates,
     with_values,
 )
 from .sections import (
@@ -55,6 +57,6 @@ __all__ = [
     "W0", "AnalysisConfig", "ArcConfig", "Bounds", "CircularConfig", "Config", "FaceConfig", "FlexsplineConfig",
     "GearConfig", "GivenCSConfig", "Linear", "OptimiseConfig", "ParallelConfig", "RefineConfig",
     "SelectConfig", "Spread", "StudyBase", "StudyConfig", "ToleranceConfig", "apply_override",
-    "continuous_keys", "cross_checks", "design_from", "design_rates", "given_arcs", "load_config",
-    "read_yaml", "to_config_error", "with_values",
+    "continuous_keys", "cross_checks", "design_from", "design_rates", "face_from", "given_arcs", "load_config",
+    "read_yaml", "section_rates", "to_config_error", "with_values",
 ]

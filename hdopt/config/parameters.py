@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 from ..model.design import Design
+from ..model.face import Face
 
 CENTRES_KEYS = ("r1", "c1", "e1", "r2", "c2", "e2", "ha", "hf", "mu_s", "mu_t")
 DESIGN_SECTIONS = ("gear", "flexspline", "circular")
@@ -126,6 +127,43 @@ def design_rates(sections: dict[str, dict], keys, values: dict[str, float] | Non
         rates = p.rates(s)
         if any(k in rates for k in keys):
             out[p.field] = [rates.get(k, 0.0) for k in keys]
+    return out
+
+
+def face_from(sections: dict[str, dict], values: dict[str, float] | None = None) -> Face | None:
+    """The face (`model.face.Face`) of the sections' values with `values` in place; None without a face
+    section (planar)."""
+    f = with_values(sections, values).get("face")
+    if f is None:
+        return None
+    design_z = f["width"] / 2.0 if f.get("design_section") is None else f["design_section"]
+    return Face(f["width"], f["sections"], design_z, f.get("diaphragm_distance"),
+                f.get("taper_um_per_mm", 0.0) * 1e-3)
+
+
+def section_rates(sections: dict[str, dict], keys, values: dict[str, float] | None = None,
+                  k: int | None = None) -> dict[str, list[float]]:
+    """{Design field: [d field / d key for each key]} of the design section (k None) or of the face's section
+    k, at the sections' values with `values` in place: the fields the design keys move (`design_rates`; the
+    face's geometry keys move none of the design section's), and a section's `model.face.SECTION_FIELDS`,
+    w0_scale = 1 + z_k / L and fs_shift = taper z_k with z_k = k width / (n - 1) - design_section."""
+    mapped = [key for key in keys if key not in FACE_GEOMETRY_KEYS]
+    out = {field: [0.0] * len(keys) for field in design_rates(sections, mapped, values)}
+    for field, rates in design_rates(sections, mapped, values).items():
+        for key, r in zip(mapped, rates):
+            out[field][keys.index(key)] = r
+    if k is None:
+        return out
+    face = face_from(sections, values)
+    z, at = float(face.z[k]), k / (face.n - 1)          # z_k, and dz_k / d width
+    dz = {"face.width": at, "face.design_section": -1.0}
+    moves = {"fs_shift": {"face.taper_um_per_mm": 1e-3 * z, **{key: face.taper * v for key, v in dz.items()}}}
+    if face.L is not None:
+        moves["w0_scale"] = {"face.diaphragm_distance": -z / face.L ** 2, **{key: v / face.L for key, v in dz.items()}}
+    for field, rates in moves.items():
+        row = [rates.get(key, 0.0) for key in keys]
+        if any(row):
+            out[field] = row
     return out
 
 

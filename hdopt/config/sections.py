@@ -14,7 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from ..metrics import DEFAULT_CONSTRAINTS, DEFAULT_OBJECTIVES, SENSES, split_face, split_percentile
 from ..model.design import Design
-from .parameters import CENTRES_KEYS, DESIGN_SECTIONS, design_from
+from .parameters import CENTRES_KEYS, DESIGN_SECTIONS, design_from, face_from
 
 if TYPE_CHECKING:                      # the core loads when a config is turned into numerics, not to read one
     from ..model.design import Numerics
@@ -307,12 +307,7 @@ class Config(_Section):
 
     def face_geometry(self):
         """The face's sections (`model.face.Face`), None where the config has no face section."""
-        from ..model.face import Face
-
-        f = self.face
-        if f is None:
-            return None
-        return Face(f.width, f.sections, f.design_z(), f.diaphragm_distance, f.taper_um_per_mm * 1e-3)
+        return face_from(self.sections())
 
     def variables(self) -> dict[str, tuple[str, list[float]]]:
         """{name: (config key, bounds)} of the optimisation's variables, in order (the short names of

@@ -73,6 +73,11 @@ class BatchGradients:
             dc = np.zeros((self.graphs.nd, 6, self.graphs.n))
         return ExactGapGrad(self.graphs, r.source, self.tables[prof], pr.offset_motion(dc))
 
+    def circle_motion(self) -> np.ndarray:
+        """d/dp (nd, 6, n) of each design's fitted CS circles (K1x, K1y, R1, K2x, K2y, R2, before the flank
+        offset): the implicit function theorem on each fit's optimum (`ProfileGrads.circle_grads`)."""
+        return self.profiles.circle_grads(self.profiles.cs_points(self.zones.piece_ends()[1]))
+
     def metrics(self, keys=None) -> dict:
         """{(name, profile or None): (values from the graphs (nd,), d/dp (nd, n))} of every differentiable
         metric, in the metrics' units (mm, deg; um for the backlash metrics); keys: only those (name,

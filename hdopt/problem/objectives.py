@@ -43,6 +43,7 @@ from ..metrics import (
     UM_PER_MM,
     UNDEFINED_RULES,
     resolve,
+    split_face,
     split_percentile,
 )
 
@@ -64,12 +65,18 @@ class ObjectiveSpec:
     percentile: float | None    # of the tolerance model (`x@pN`), None for the plain metric
     z: float | None             # the standard normal quantile of the percentile (p1 -> -2.326)
     bound: float | None = None  # a constraint's bound (G <= 0 feasible), None for an objective
+    face: bool = False          # the face's worst section (`x@face`, MODEL.md §12): profile given, the fixed CS
 
     @classmethod
     def of(cls, name: str, cs_profile: str, bound: float | None = None) -> ObjectiveSpec:
-        metric, profile, sense = resolve(name, cs_profile)
-        q = split_percentile(name)[1]
-        return cls(name, metric, profile, sense, q, None if q is None else NormalDist().inv_cdf(q / 100.0), bound)
+        base, face = split_face(name)
+        metric, profile, sense = resolve(base, "given" if face else cs_profile)
+        q = split_percentile(base)[1]
+        if face and q is not None:
+            raise ConfigError("optimise.objectives", name, "a face metric (x@face) has no percentile: use x@face "
+                              "or x@pN")
+        return cls(name, metric, profile, sense, q, None if q is None else NormalDist().inv_cdf(q / 100.0), bound,
+                   face)
 
     @property
     def key(self) -> tuple[str, str | None]:
@@ -124,6 +131,12 @@ class Objectives:
         self._tol_sigma = np.array([s for _, s in tol.values()], dtype=float)
         # the CS profiles the objectives and constraints read: the only ones analysed and differentiated
         self._profiles = tuple(sorted({s.profile for s in self.specs + self.constraint_specs if s.profile}))
+        # face metrics (`x@face`): the sections against the design section's fitted CS, or the given CS
+        self.has_face = any(s.face for s in self.specs + self.constraint_specs)
+        self.face_cs = "given" if self.cfg.analysis.cs_profile == "given" else "fitted"
+        if self.has_face and self.robust:
+            raise ConfigError("optimise.objectives", self.names, "face metrics (x@face) and percentiles (x@pN) "
+                              "do not mix in one run")
         self._model = None
 
     def __getstate__(self):
@@ -141,6 +154,20 @@ class Objectives:
         return design_from(self._sections, dict(zip(self._var_keys, (float(v) for v in x))))
 
 
+    def face_of(self, x):
+        """The face (`model.face.Face`) of the variables' values x (a face key may be a variable)."""
+        from ..config import face_from
+
+        return face_from(self._sections, dict(zip(self._var_keys, (float(v) for v in x))))
+
+    def plain_specs(self) -> list:
+        """The objectives and constraints of one section (the design section's)."""
+        return [s for s in self.specs + self.constraint_specs if not s.face]
+
+    def face_specs(self) -> list:
+        """The objectives and constraints at the face's worst section (`x@face`)."""
+        return [s for s in self.specs + self.constraint_specs if s.face]
+
     def evaluate(self, X, chunk: int | None = None) -> Evaluation:
         """F, G, valid, rule of the designs X (n, v): the engine on all designs at once (`engine.batch`, in
         batches of chunk designs, default `engine.batch.CHUNK`); with robust metrics through a recorded run
@@ -151,6 +178,15 @@ class Objectives:
         if self.robust:                  # the values with the derivatives that propagate the tolerances
             return self._evaluate_recorded(X, chunk)
         F, G, valid, rule = self._empty(len(X))
+        if self.has_face:                # the design sections, then every section (`problem.face`)
+            from .face import FaceRun
+
+            run = FaceRun(self, X, chunk=chunk).run()
+            for i, r in enumerate(run.rule):
+                rule[i] = r
+                if r is None:
+                    self._put_row(i, lambda s: run.value(i, s), F, G, valid, rule)
+            return Evaluation(F, G, valid, rule)
         drive(self.numerics, self._designs(X), chunk or CHUNK, rule, lambda res: res.metrics,
               lambda i, j, res: self._put_row(i, lambda s: res[s.key][j], F, G, valid, rule), **self._engine())
         return Evaluation(F, G, valid, rule)
@@ -193,7 +229,7 @@ class Objectives:
 
         def put(i, j, out):
             res, m = out
-            rates = self._field_rates(X[i], self._tol_keys)          # once a design
+            rates = self.field_rates(X[i], self._tol_keys)          # once a design
             self._put_row(i, lambda s: res.metrics[s.key][j], F, G, valid, rule,
                           lambda s: self.spread(m[s.key][1][j], rates))
 
@@ -211,7 +247,13 @@ class Objectives:
             from ..config import design_rates
             from ..derivatives.symbolic import EXTRA_FIELDS, SymbolicModel
 
-            moved = design_rates(self._sections, self._var_keys + self._tol_keys)
+            from ..config import FACE_GEOMETRY_KEYS
+            from ..model.face import SECTION_FIELDS
+
+            moved = set(design_rates(self._sections, [k for k in self._var_keys + self._tol_keys
+                                                      if k not in FACE_GEOMETRY_KEYS]))
+            if self.has_face:            # the sections' own parameters
+                moved |= set(SECTION_FIELDS)
             self._model = SymbolicModel(self.base, tuple(f for f in EXTRA_FIELDS if f in moved))
         return self._model
 
@@ -236,23 +278,35 @@ class Objectives:
             if s.metric not in DIFFERENTIABLE:
                 raise ConfigError("optimise.objectives", s.metric, "has no exact derivative in hdopt (yet)")
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        J = self._jacobian_batched(X, specs)                            # (n, k, len(fields))
-        D = np.stack([self._field_rates(x, self._var_keys) for x in X]) if len(X) else \
-            np.zeros((0, self.model.n, len(self.variables)))
-        return np.einsum("nkf,nfv->nkv", J, D) * np.asarray(signs, dtype=float)[None, :, None]
+        signs = np.asarray(signs, dtype=float)
+        if self.has_face:                # the design section's or the worst section's (`problem.face`)
+            from .face import FaceRun
 
-    def _field_rates(self, x, keys) -> np.ndarray:
-        """d field / d key (len(fields), len(keys)) of the model's fields at the design of variables x, from
-        the parameter map (`config.design_rates`; w0 = w0* m (Zc - Zf) / 2 moves with both where both vary);
-        zeros where x is not finite."""
-        from ..config import design_rates
+            run = FaceRun(self, X, jacobian=True).run()
+            J = np.full((len(X), len(specs), len(self.variables)), np.nan)
+            for i in (i for i, r in enumerate(run.rule) if r is None):
+                J[i] = [run.gradient(i, s) for s in specs]
+            return J * signs[None, :, None]
+        J = self._jacobian_batched(X, specs)                            # (n, k, len(fields))
+        D = np.stack([self.field_rates(x, self._var_keys) for x in X]) if len(X) else \
+            np.zeros((0, self.model.n, len(self.variables)))
+        return np.einsum("nkf,nfv->nkv", J, D) * signs[None, :, None]
+
+    def field_rates(self, x, keys, section: int | None = None) -> np.ndarray:
+        """d field / d key (len(fields), len(keys)) of the model's fields at the design of variables x (of the
+        face's section `section`: its w0_scale and fs_shift too), from the parameter map
+        (`config.section_rates`; w0 = w0* m (Zc - Zf) / 2 moves with both where both vary); zeros where x is
+        not finite."""
+        from ..config import section_rates
+        from .face import NOT_PARAMETERS
 
         fields = self.model.fields
         D = np.zeros((len(fields), len(keys)))
         if np.all(np.isfinite(x)):
             values = dict(zip(self._var_keys, (float(v) for v in x)))
-            for f, rates in design_rates(self._sections, keys, values).items():
-                D[fields.index(f)] = rates
+            for f, rates in section_rates(self._sections, list(keys), values, section).items():
+                if f not in NOT_PARAMETERS:
+                    D[fields.index(f)] = rates
         return D
 
     def sensitivities(self, X, keys, fixed_cs: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -265,7 +319,7 @@ class Objectives:
 
         def put(i, j, out):
             res, m = out
-            D = self._field_rates(X[i], keys)
+            D = self.field_rates(X[i], keys)
             for q, s in enumerate(self.specs):
                 V[i, q] = res.metrics[s.key][j]
                 J[i, q] = m[s.key][1][j] @ D
@@ -275,7 +329,7 @@ class Objectives:
 
     def spread(self, grad, rates) -> float:
         """`sigma_linear` over the tolerance model's keys p_i of a metric whose d/d(model fields) is grad, at a
-        design whose d field / d p_i are rates (`_field_rates`)."""
+        design whose d field / d p_i are rates (`field_rates`)."""
         return sigma_linear(grad @ rates, self._tol_sigma)
 
     def differentiable_variables(self) -> bool:

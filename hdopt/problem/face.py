@@ -1,0 +1,165 @@
+"""The face's worst sections as objectives and constraints (MODEL.md §12: `metric@face`): their values and
+exact Jacobians, for many designs at once (what `Objectives` runs where one of its metrics is `@face`).
+
+    run = FaceRun(obj, X, jacobian=True).run()      # each design's design-section and sections' numbers
+    run.value(i, spec), run.gradient(i, spec)       # a plain metric or the worst section's
+
+Each design is analysed at its design section first (the plain metrics, and the fixed CS: the design
+section's fitted circles before the flank offset, or the config's given CS), then every section of every
+design (`model.face.Face.sections`: the design section's w0 with its section's scale, the taper's shift)
+meshes with its design's fixed CS as the given profile, all in batches of the engine. A `metric@face` is
+the worst section's value (`metrics.worst_section`). Its derivative is that section's: the section's own
+(its w0_scale and fs_shift among the model's parameters) and, where the CS is the design section's fitted
+one, the CS's motion with the design section (`BatchGradients`' given_motion: the fitted circles'
+derivative, their dependence on w0_scale and fs_shift zero, as the design section's are constants);
+each chained to the variables by its own rates (`config.section_rates`).
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..metrics import EXACT_PROFILES, FULL_ONLY, UM_PER_MM, worst_section
+from ..model.face import SECTION_FIELDS
+
+FACE_PROFILE = "given"          # the engine's name of the fixed CS every section meshes with
+NOT_PARAMETERS = ("taper",)     # Design fields of the map that are no parameter of the derivatives (`Face`)
+
+
+class FaceRun:
+    """The numbers of designs X (n, v) of Objectives obj whose metrics include `@face` ones: after `run`,
+    rule (n,) (None: valid), per design its plain metrics and its sections' metrics {(metric, profile):
+    value, or (sections,) values}; with jacobian, also their derivatives in the model's parameters."""
+
+    def __init__(self, obj, X, jacobian: bool = False, chunk: int | None = None):
+        from ..engine.batch import CHUNK
+
+        self.obj, self.X, self.jacobian = obj, np.atleast_2d(np.asarray(X, dtype=float)), jacobian
+        self.chunk = chunk or CHUNK
+        n = len(self.X)
+        self.rule = [None] * n
+        self.plain = [None] * n              # {key: value} of the design section
+        self.plain_grad = [None] * n         # {key: (n_p,)} of the design section
+        self.circles = [None] * n            # the fixed CS's circles of each design (before the offset)
+        self.motion = [None] * n             # d circles / dp (6, n_p), None: held
+        self.sections = [None] * n           # {key: (sections,)} of each design's sections
+        self.section_grad = [None] * n       # [{key: (n_p,)} per section]
+
+    # -- the runs ----------------------------------------------------------------------------------------
+    def run(self) -> "FaceRun":
+        """The design sections, then all sections; returns self."""
+        self.design_sections()
+        self.all_sections()
+        return self
+
+    def design_sections(self) -> None:
+        """Each design at its design section: its plain metrics and its fixed CS (and their derivatives)."""
+        from ..derivatives.batch_grad import BatchGradients
+        from ..engine.batch import drive
+
+        obj, fitted = self.obj, self.obj.face_cs == "fitted"
+        plain = [s.key for s in obj.plain_specs()]
+        profiles = tuple(sorted({p for _, p in plain if p} | ({"fitted"} if fitted else set())))
+
+        def prepare(res):
+            if not self.jacobian:
+                return res, None
+            bg = BatchGradients(res.record, obj.model)
+            return res, (bg.metrics(plain), bg.circle_motion() if fitted else None)
+
+        def put(i, j, out):
+            res, grads = out
+            self.plain[i] = {key: res.metrics[key][j] for key in plain}
+            self.circles[i] = tuple(res.record.circles[j]) if fitted else obj.base.given_cs
+            if grads is not None:
+                self.plain_grad[i] = {key: grads[0][key][1][j] for key in plain}
+                if grads[1] is not None:
+                    self.motion[i] = held_section_fields(grads[1][j], obj.model.fields)
+
+        names = {s.metric for s in obj.plain_specs()}
+        drive(obj.numerics, obj._designs(self.X), self.chunk, self.rule, prepare, put, profiles=profiles,
+              full=bool(names & FULL_ONLY), record=True, smoothing=obj.smoothing_um / UM_PER_MM,
+              require_fitted=bool(set(profiles) & set(EXACT_PROFILES)))
+
+    def all_sections(self) -> None:
+        """Every section of every valid design against its fixed CS, as the given profile, in batches of
+        whole designs' sections; a design with an invalid section is invalid (its rule and "@face")."""
+        from ..derivatives.batch_grad import BatchGradients
+        from ..engine.batch import drive
+
+        obj = self.obj
+        keys = [s.key for s in obj.face_specs()]
+        names = {s.metric for s in obj.face_specs()}
+        owners, designs = [], []
+        for i in (i for i, r in enumerate(self.rule) if r is None):
+            face = obj.face_of(self.X[i])
+            base = obj.design(self.X[i])
+            for k, d in enumerate(face.sections(base)):
+                owners.append((i, k))
+                designs.append(_with_cs(d, self.circles[i]))
+        rule = [None] * len(designs)
+        values = [None] * len(designs)
+        grads = [None] * len(designs)
+        index = {id(d): q for q, d in enumerate(designs)}
+
+        def prepare(res):
+            if not self.jacobian:
+                return res, None
+            rows = [index[id(d)] for d in res.record.designs.designs]
+            motion = None
+            if obj.face_cs == "fitted":
+                motion = np.stack([self.motion[owners[q][0]] for q in rows])
+            return res, BatchGradients(res.record, obj.model, fixed_cs=True, given_motion=motion).metrics(keys)
+
+        def put(q, j, out):
+            res, g = out
+            values[q] = {key: res.metrics[key][j] for key in keys}
+            if g is not None:
+                grads[q] = {key: g[key][1][j] for key in keys}
+
+        drive(obj.numerics, designs, self.chunk, rule, prepare, put, profiles=(FACE_PROFILE,),
+              full=bool(names & FULL_ONLY), record=self.jacobian, smoothing=obj.smoothing_um / UM_PER_MM,
+              require_fitted=True)
+        for q, (i, k) in enumerate(owners):
+            if rule[q] is not None and self.rule[i] is None:
+                self.rule[i] = f"{rule[q]}@face"
+            if self.rule[i] is not None:
+                continue
+            if self.sections[i] is None:
+                self.sections[i] = {key: [] for key in keys}
+                self.section_grad[i] = []
+            for key in keys:
+                self.sections[i][key].append(values[q][key])
+            self.section_grad[i].append(grads[q])
+
+    # -- the numbers ---------------------------------------------------------------------------------------
+    def value(self, i: int, spec) -> float:
+        """Design i's value of spec: the worst section's for a `@face` spec, else the design section's."""
+        if not spec.face:
+            return self.plain[i][spec.key]
+        v = self.sections[i][spec.key]
+        return float(v[worst_section(v, spec.sense)])
+
+    def gradient(self, i: int, spec) -> np.ndarray:
+        """d value / d variables (v,) of design i's spec: the worst section's derivative through its rates."""
+        obj, x = self.obj, self.X[i]
+        if not spec.face:
+            return self.plain_grad[i][spec.key] @ obj.field_rates(x, obj._var_keys)
+        k = worst_section(self.sections[i][spec.key], spec.sense)
+        return self.section_grad[i][k][spec.key] @ obj.field_rates(x, obj._var_keys, section=k)
+
+
+def held_section_fields(dc: np.ndarray, fields) -> np.ndarray:
+    """dc (6, n) of the design section's fitted circles with the columns of the section fields (w0_scale,
+    fs_shift) zero: the design section's are constants (1, 0), so the CS does not move with a section's."""
+    out = np.array(dc, dtype=float)
+    for f in SECTION_FIELDS:
+        if f in fields:
+            out[:, fields.index(f)] = 0.0
+    return out
+
+
+def _with_cs(d, circles):
+    """Section design d meshing with the fixed CS circles (as its given CS)."""
+    return replace(d, given_cs=tuple(float(v) for v in circles))
