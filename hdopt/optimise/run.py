@@ -484,7 +484,7 @@ def _refined_front(run: RunContext, state: dict, front: pd.DataFrame) -> tuple[p
     r = _refine(run, arc, m)
     added = r["added"] & np.all(np.isfinite(r["F"]), axis=1)
     extra = {"ids": np.full(int(added.sum()), -1, dtype=np.int64), "X": r["X"][added], "F": r["F"][added],
-             "G": r["G"][added].reshape(-1, len(o.constraints)),
+             "G": r["G"][added].reshape(int(added.sum()), len(o.constraints)),
              "generation": np.full(int(added.sum()), state["generation"], dtype=np.int64)}
     union = pd.concat([front, _front_frame(extra, names, o.constraints, run.metric_senses, "refine", run.variables)],
                       ignore_index=True)

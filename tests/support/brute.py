@@ -29,7 +29,7 @@ class BruteMesh:
     def __post_init__(self):
         d = self.design
         self.r_m = d.r_m
-        self.a = self.r_m + d.w0
+        self.a = self.r_m + d.deflection              # w0, or a face section's w0 (L + z) / L
         t = np.linspace(0.0, 2 * math.pi, 4097)[:-1]       # trapezoid rule: exact for a periodic integrand
         if d.wave_generator == "cosine":
             # rho = r0 + e cos 2 phi1 with r0 + e = a; the perimeter by finite differences of the points
