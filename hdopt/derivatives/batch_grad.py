@@ -40,24 +40,21 @@ from .zones import ZoneGrads
 class BatchGradients:
     """The derivatives of one recorded batch (the `Record` of `Batch(..., record=True).run()`); fixed_cs: with
     the generated CS profiles held where they are (as a given CS: only the flank offset moves the fitted
-    one), the sensitivities of MODEL.md §11; given_motion (nd, 6, n): d/dp of each design's given CS
-    circles (K1x, K1y, R1, K2x, K2y, R2, before the flank offset; None: held), a CS that is another
-    design's fitted one (the face's sections meshing with the design section's, MODEL.md §12). Its
-    stages: graphs (`Graphs`), zones (`ZoneGrads`), profiles (`ProfileGrads`), and each profile's backlash
+    one), the sensitivities of MODEL.md §11. Its stages: graphs (`Graphs`), zones (`ZoneGrads`), profiles (`ProfileGrads`), and each profile's backlash
     record and table (`backlash_rec`, `tables`)."""
 
-    def __init__(self, rec: Record, model, fixed_cs: bool = False, given_motion=None):
-        self.rec, self.fixed_cs, self.given_motion = rec, fixed_cs, given_motion
+    def __init__(self, rec: Record, model, fixed_cs: bool = False):
+        self.rec, self.fixed_cs = rec, fixed_cs
         self.graphs = Graphs(rec.designs, model)
         self.zones = ZoneGrads(self.graphs, rec.pieces, rec.zones)
         self.profiles = ProfileGrads(self.graphs, rec.points, rec.extra_piece, rec.pieces, rec.circles, fixed_cs)
         self.backlash_rec = rec.backlash
         self.tables = rec.tables
 
-    def gap_grad(self, prof, pts):
+    def gap_grad(self, prof, pts, given_motion=None):
         """The gap's derivative against CS profile prof (`gaps.ExactGapGrad`, `gaps.SampledGapGrad`), from the
-        conjugate CS points pts (`ProfileGrads.cs_points`; None where not needed); None where no design has
-        the profile."""
+        conjugate CS points pts (`ProfileGrads.cs_points`; None where not needed), a given CS moving by
+        given_motion (see `metrics`); None where no design has the profile."""
         r = self.backlash_rec.get(prof)
         if r is None:
             return None
@@ -67,8 +64,8 @@ class BatchGradients:
         # the fitted CS moves with its fit unless held; a given one is held unless it moves by given_motion
         if prof == "fitted" and not self.fixed_cs:
             dc = pr.circle_grads(pts)
-        elif prof == "given" and self.given_motion is not None:
-            dc = np.asarray(self.given_motion, dtype=float)
+        elif prof == "given" and given_motion is not None:
+            dc = np.asarray(given_motion, dtype=float)
         else:
             dc = np.zeros((self.graphs.nd, 6, self.graphs.n))
         return ExactGapGrad(self.graphs, r.source, self.tables[prof], pr.offset_motion(dc))
@@ -78,11 +75,13 @@ class BatchGradients:
         offset): the implicit function theorem on each fit's optimum (`ProfileGrads.circle_grads`)."""
         return self.profiles.circle_grads(self.profiles.cs_points(self.zones.piece_ends()[1]))
 
-    def metrics(self, keys=None) -> dict:
+    def metrics(self, keys=None, given_motion=None) -> dict:
         """{(name, profile or None): (values from the graphs (nd,), d/dp (nd, n))} of every differentiable
         metric, in the metrics' units (mm, deg; um for the backlash metrics); keys: only those (name,
         profile) pairs (and what they need: no zones without a zone metric, no conjugate CS points where the
-        CS is held and double-arc)."""
+        CS is held and double-arc); given_motion (nd, 6, n): d/dp of each design's given CS circles (K1x,
+        K1y, R1, K2x, K2y, R2, before the flank offset; None: held), a CS that moves with another analysis
+        (a face section meshing with its design section's fitted CS, MODEL.md §12)."""
         want = None if keys is None else set(keys)
         zones = want is None or any(prof is None and name != "root_stress_index" for name, prof in want)
         profiles = [p for p in self.rec.profiles if want is None or any(q == p for _, q in want)]
@@ -98,7 +97,7 @@ class BatchGradients:
             out[("root_stress_index", None)] = self.graphs.root()
         pts = self.profiles.cs_points(du) if points else None
         for prof in profiles:
-            gap = self.gap_grad(prof, pts)
+            gap = self.gap_grad(prof, pts, given_motion)
             bl = BacklashGrads(self.graphs, gap, self.backlash_rec.get(prof) if gap is not None else None, self.rec.tau)
             for short, (v, g) in bl.metrics().items():
                 name = SUMMARY_METRICS[short]

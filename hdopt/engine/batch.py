@@ -114,7 +114,8 @@ def drive(numerics, designs, chunk: int, rule: list, prepare, put, require_fitte
             rule[i] = err.rule
     teeth = [t for t, err in zip(teeth, shape) if err is None]
     idx = [i for i, err in zip(idx, shape) if err is None]
-    needed = [p for p in EXACT_PROFILES if p in options.get("profiles", ("fitted",))] if require_fitted else []
+    asked = (*options.get("profiles", ("fitted",)), *(("fitted",) if options.get("fit") else ()))
+    needed = [p for p in EXACT_PROFILES if p in asked] if require_fitted else []
     errors: dict[int, str] = {}
     for s in range(0, len(idx), chunk):
         ids = idx[s:s + chunk]
@@ -143,12 +144,15 @@ class Batch:
     it computes; full, also the deviations of the fitted CS, the double contact and each design's parts
     of an `analysis.Analysis`; smoothing (mm), the smooth backlash maximum and margin instead of the exact
     ones; record, what the derivatives need (`Record`); curves, each design's backlash per pair and gap
-    over the path (for the report's figures)."""
+    over the path (for the report's figures); fit, the fitted CS (its circles in the record) where the
+    backlash against it is not asked for; own_cs, each design's own fitted circles as its given CS (the
+    face's fixed CS at its design section, MODEL.md §12)."""
 
     def __init__(self, shared: Shared, teeth: list[FlexsplineTooth], designs, record: bool = False,
-                 profiles=("fitted",), full: bool = False, smoothing: float = 0.0, curves: bool = False):
+                 profiles=("fitted",), full: bool = False, smoothing: float = 0.0, curves: bool = False,
+                 fit: bool = False, own_cs: bool = False):
         self.designs = Designs(shared, teeth, designs)
-        self.record, self.profiles, self.full = record, tuple(profiles), full
+        self.record, self.profiles, self.full, self.fit, self.own_cs = record, tuple(profiles), full, fit, own_cs
         self.tau, self.with_curves = float(smoothing), curves
 
     def run(self) -> BatchResult:
@@ -158,7 +162,7 @@ class Batch:
         zone = zones(ds, pieces)
         F = flank_points(ds, pieces)
         C = contacts(ds, pieces, F)
-        cs = cs_profiles(ds, C, self.profiles, self.full)
+        cs = cs_profiles(ds, C, self.profiles, self.full, self.fit, self.own_cs)
         metrics = dict(zone.metrics)
         results = {}
         for prof in self.profiles:

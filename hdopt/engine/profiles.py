@@ -12,6 +12,7 @@ their deviations from the conjugate CS (`spline.many_with_deviations`).
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import replace
 
 import numpy as np
 
@@ -44,16 +45,19 @@ class Profiles:
         return [f.table if f is not None else None for f in getattr(self, prof)]
 
 
-def cs_profiles(ds, C: ContactTable, profiles, full: bool) -> Profiles:
+def cs_profiles(ds, C: ContactTable, profiles, full: bool, fit_cs: bool = False, own_cs: bool = False) -> Profiles:
     """The CS profiles of every design of ds (`grid.Designs`) from its contacts C: the conjugate one always;
-    the fitted one where profiles holds it or full; the given one where profiles holds it."""
+    the fitted one where profiles holds it, or full, or fit_cs; the given one where profiles holds it - with
+    own_cs, each design's own fitted circles as its given CS (a face's design section meshing with the CS
+    it holds for every section, MODEL.md §12)."""
     prim = C.select(C.branch == 1)
     cs, points, invalid = conjugate(ds, prim, full)
     errors: dict = {"fitted": {}, "given": {}}
     fitted, circles = [None] * ds.nd, None
-    if "fitted" in profiles or full:
+    if "fitted" in profiles or full or fit_cs or own_cs:
         fitted, circles = fit(ds, cs, points, full, errors["fitted"])
-    given = given_cs(ds, cs, full, errors["given"]) if "given" in profiles else [None] * ds.nd
+    held = circles if own_cs else None
+    given = given_cs(ds, cs, full, errors["given"], held) if "given" in profiles else [None] * ds.nd
     return Profiles(tuple(cs), points, tuple(fitted), tuple(given), circles, invalid, errors, basin(ds.nd, prim))
 
 
@@ -119,17 +123,19 @@ def placed(ok, flanks, cs, out, errors, full: bool) -> list:
     return out
 
 
-def given_cs(ds, cs, full: bool, errors: dict) -> list:
-    """The given CS of every design (MODEL.md §10: `Design.given_cs`, offset by its cs_offset), None where
-    the design has none or it does not make a flank in the design's band (the reason in errors); with full,
-    its deviations from the design's conjugate CS."""
+def given_cs(ds, cs, full: bool, errors: dict, circles=None) -> list:
+    """The given CS of every design (MODEL.md §10: `Design.given_cs`, or the rows of circles (nd, 6) where
+    given; offset by its cs_offset), None where the design has none or it does not make a flank in the
+    design's band (the reason in errors); with full, its deviations from the design's conjugate CS."""
     ok = []
     for d, design in enumerate(ds.designs):
-        if cs[d] is not None and design.given_cs is None:
+        if cs[d] is not None and design.given_cs is None and circles is None:
             errors[d] = InvalidDesign("no_given_cs", "analysis against a given CS needs circular.given")
         elif cs[d] is not None:
             ok.append(d)
-    return placed(ok, given_flanks([ds.designs[d] for d in ok]), cs, [None] * ds.nd, errors, full)
+    designs = [ds.designs[d] if circles is None else
+               replace(ds.designs[d], given_cs=tuple(float(v) for v in circles[d])) for d in ok]
+    return placed(ok, given_flanks(designs), cs, [None] * ds.nd, errors, full)
 
 
 def basin(nd: int, c: ContactTable) -> np.ndarray:

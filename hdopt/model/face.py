@@ -35,6 +35,12 @@ class Face:
         """The sections' axial positions z_k from the design section, diaphragm side first (n,)."""
         return np.linspace(0.0, self.width, self.n) - self.design_section
 
+    def design_index(self) -> int | None:
+        """The section at the design section (z = 0 exactly: the design section itself), None where no section
+        sits there."""
+        at = np.nonzero(self.z == 0.0)[0]
+        return int(at[0]) if at.size else None
+
     def scales(self) -> np.ndarray:
         """Each section's deflection over the design section's, (L + z_k) / L (L None: 1), (n,): exactly 1 at
         the design section."""

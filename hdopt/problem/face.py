@@ -20,7 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..metrics import EXACT_PROFILES, FULL_ONLY, UM_PER_MM, worst_section
+from ..metrics import FULL_ONLY, UM_PER_MM, worst_section
 from ..model.face import SECTION_FIELDS
 
 FACE_PROFILE = "given"          # the engine's name of the fixed CS every section meshes with
@@ -39,106 +39,118 @@ class FaceRun:
         self.chunk = chunk or CHUNK
         n = len(self.X)
         self.rule = [None] * n
+        self.faces = [obj.face_of(x) if np.all(np.isfinite(x)) else None for x in self.X]   # `model.face.Face`
         self.plain = [None] * n              # {key: value} of the design section
         self.plain_grad = [None] * n         # {key: (n_p,)} of the design section
         self.circles = [None] * n            # the fixed CS's circles of each design (before the offset)
         self.motion = [None] * n             # d circles / dp (6, n_p), None: held
-        self.sections = [None] * n           # {key: (sections,)} of each design's sections
-        self.section_grad = [None] * n       # [{key: (n_p,)} per section]
+        self.values = [{} for _ in range(n)]     # {section: {key: value}} of each design
+        self.grads = [{} for _ in range(n)]      # {section: {key: (n_p,)}} of each design
 
     # -- the runs ----------------------------------------------------------------------------------------
     def run(self) -> "FaceRun":
-        """The design sections, then all sections; returns self."""
+        """The design sections (with the section at z = 0, where the face has one), then the other sections;
+        returns self."""
         self.design_sections()
-        self.all_sections()
+        self.other_sections()
         return self
 
     def design_sections(self) -> None:
-        """Each design at its design section: its plain metrics and its fixed CS (and their derivatives)."""
+        """Each design at its design section: its plain metrics and its fixed CS (and their derivatives),
+        and the section at z = 0 against that CS as the given profile (the design section's own: with the
+        fitted CS, its own fitted circles held, `Batch`'s own_cs)."""
         from ..derivatives.batch_grad import BatchGradients
         from ..engine.batch import drive
 
         obj, fitted = self.obj, self.obj.face_cs == "fitted"
         plain = [s.key for s in obj.plain_specs()]
-        profiles = tuple(sorted({p for _, p in plain if p} | ({"fitted"} if fitted else set())))
+        keys = self.face_keys()
+        profiles = tuple(sorted({p for _, p in plain if p} | {FACE_PROFILE}))
 
         def prepare(res):
             if not self.jacobian:
                 return res, None
             bg = BatchGradients(res.record, obj.model)
-            return res, (bg.metrics(plain), bg.circle_motion() if fitted else None)
+            dc = bg.circle_motion() if fitted else None
+            motion = held_section_fields(dc, obj.model.fields) if fitted else None
+            return res, (bg.metrics(plain + keys, given_motion=motion), motion)
 
         def put(i, j, out):
             res, grads = out
             self.plain[i] = {key: res.metrics[key][j] for key in plain}
             self.circles[i] = tuple(res.record.circles[j]) if fitted else obj.base.given_cs
+            k0 = self.faces[i].design_index()
+            if k0 is not None:
+                self.values[i][k0] = {key: res.metrics[key][j] for key in keys}
             if grads is not None:
                 self.plain_grad[i] = {key: grads[0][key][1][j] for key in plain}
-                if grads[1] is not None:
-                    self.motion[i] = held_section_fields(grads[1][j], obj.model.fields)
+                self.motion[i] = None if grads[1] is None else grads[1][j]
+                if k0 is not None:
+                    self.grads[i][k0] = {key: grads[0][key][1][j] for key in keys}
 
-        names = {s.metric for s in obj.plain_specs()}
+        names = {s.metric for s in obj.plain_specs() + obj.face_specs()}
         drive(obj.numerics, obj._designs(self.X), self.chunk, self.rule, prepare, put, profiles=profiles,
-              full=bool(names & FULL_ONLY), record=True, smoothing=obj.smoothing_um / UM_PER_MM,
-              require_fitted=bool(set(profiles) & set(EXACT_PROFILES)))
+              full=bool(names & FULL_ONLY), record=True, smoothing=obj.smoothing_um / UM_PER_MM, fit=fitted,
+              own_cs=fitted, require_fitted=True)
 
-    def all_sections(self) -> None:
-        """Every section of every valid design against its fixed CS, as the given profile, in batches of
-        whole designs' sections; a design with an invalid section is invalid (its rule and "@face")."""
+    def other_sections(self) -> None:
+        """Every other section of every valid design against its fixed CS, as the given profile, one section
+        after another (a batch of one section of many designs shares one wave generator: the engine's
+        kinematics on the fixed pose grids, once); a design with an invalid section is invalid (its rule
+        and "@face")."""
+        obj = self.obj
+        for k in range(max((f.n for f in self.faces if f is not None), default=0)):
+            owners = [i for i, r in enumerate(self.rule) if r is None and k < self.faces[i].n
+                      and k != self.faces[i].design_index()]
+            designs = [_with_cs(self.faces[i].sections(obj.design(self.X[i]))[k], self.circles[i]) for i in owners]
+            rule = self.section_run(designs, owners, k)
+            for i, r in zip(owners, rule):
+                if r is not None and self.rule[i] is None:
+                    self.rule[i] = f"{r}@face"
+
+    def section_run(self, designs, owners, k: int) -> list:
+        """Section k of the designs owners (`designs`: their section designs) in batches of the engine; their
+        rules."""
         from ..derivatives.batch_grad import BatchGradients
         from ..engine.batch import drive
 
-        obj = self.obj
-        keys = [s.key for s in obj.face_specs()]
-        names = {s.metric for s in obj.face_specs()}
-        owners, designs = [], []
-        for i in (i for i, r in enumerate(self.rule) if r is None):
-            face = obj.face_of(self.X[i])
-            base = obj.design(self.X[i])
-            for k, d in enumerate(face.sections(base)):
-                owners.append((i, k))
-                designs.append(_with_cs(d, self.circles[i]))
+        obj, keys = self.obj, self.face_keys()
         rule = [None] * len(designs)
-        values = [None] * len(designs)
-        grads = [None] * len(designs)
         index = {id(d): q for q, d in enumerate(designs)}
 
         def prepare(res):
             if not self.jacobian:
                 return res, None
-            rows = [index[id(d)] for d in res.record.designs.designs]
-            motion = None
-            if obj.face_cs == "fitted":
-                motion = np.stack([self.motion[owners[q][0]] for q in rows])
-            return res, BatchGradients(res.record, obj.model, fixed_cs=True, given_motion=motion).metrics(keys)
+            rows = [owners[index[id(d)]] for d in res.record.designs.designs]
+            motion = np.stack([self.motion[i] for i in rows]) if obj.face_cs == "fitted" else None
+            return res, BatchGradients(res.record, obj.model, fixed_cs=True).metrics(keys, given_motion=motion)
 
         def put(q, j, out):
             res, g = out
-            values[q] = {key: res.metrics[key][j] for key in keys}
+            self.values[owners[q]][k] = {key: res.metrics[key][j] for key in keys}
             if g is not None:
-                grads[q] = {key: g[key][1][j] for key in keys}
+                self.grads[owners[q]][k] = {key: g[key][1][j] for key in keys}
 
+        names = {s.metric for s in obj.face_specs()}
         drive(obj.numerics, designs, self.chunk, rule, prepare, put, profiles=(FACE_PROFILE,),
               full=bool(names & FULL_ONLY), record=self.jacobian, smoothing=obj.smoothing_um / UM_PER_MM,
               require_fitted=True)
-        for q, (i, k) in enumerate(owners):
-            if rule[q] is not None and self.rule[i] is None:
-                self.rule[i] = f"{rule[q]}@face"
-            if self.rule[i] is not None:
-                continue
-            if self.sections[i] is None:
-                self.sections[i] = {key: [] for key in keys}
-                self.section_grad[i] = []
-            for key in keys:
-                self.sections[i][key].append(values[q][key])
-            self.section_grad[i].append(grads[q])
+        return rule
+
+    def face_keys(self) -> list:
+        """The (metric, profile) keys of the face metrics."""
+        return [s.key for s in self.obj.face_specs()]
 
     # -- the numbers ---------------------------------------------------------------------------------------
+    def sections(self, i: int, key) -> list:
+        """Design i's values of key (metric, profile) at each section, diaphragm side first."""
+        return [self.values[i][k][key] for k in range(self.faces[i].n)]
+
     def value(self, i: int, spec) -> float:
         """Design i's value of spec: the worst section's for a `@face` spec, else the design section's."""
         if not spec.face:
             return self.plain[i][spec.key]
-        v = self.sections[i][spec.key]
+        v = self.sections(i, spec.key)
         return float(v[worst_section(v, spec.sense)])
 
     def gradient(self, i: int, spec) -> np.ndarray:
@@ -146,17 +158,17 @@ class FaceRun:
         obj, x = self.obj, self.X[i]
         if not spec.face:
             return self.plain_grad[i][spec.key] @ obj.field_rates(x, obj._var_keys)
-        k = worst_section(self.sections[i][spec.key], spec.sense)
-        return self.section_grad[i][k][spec.key] @ obj.field_rates(x, obj._var_keys, section=k)
+        k = worst_section(self.sections(i, spec.key), spec.sense)
+        return self.grads[i][k][spec.key] @ obj.field_rates(x, obj._var_keys, section=k)
 
 
 def held_section_fields(dc: np.ndarray, fields) -> np.ndarray:
-    """dc (6, n) of the design section's fitted circles with the columns of the section fields (w0_scale,
+    """dc (..., 6, n) of the design section's fitted circles with the columns of the section fields (w0_scale,
     fs_shift) zero: the design section's are constants (1, 0), so the CS does not move with a section's."""
     out = np.array(dc, dtype=float)
     for f in SECTION_FIELDS:
         if f in fields:
-            out[:, fields.index(f)] = 0.0
+            out[..., fields.index(f)] = 0.0
     return out
 
 
