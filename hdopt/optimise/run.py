@@ -158,7 +158,7 @@ def versions() -> dict:
 # ----------------------------------------------------------------------------------- refinement
 def check_run_config(cfg) -> None:
     """Rules that need more than the config file (fail before any work)."""
-    from ..metrics import DIFFERENTIABLE, resolve
+    from ..metrics import DIFFERENTIABLE
     from ..problem.objectives import Objectives
 
     obj = Objectives(cfg) if cfg.optimise.refine.points > 0 else None
@@ -169,8 +169,7 @@ def check_run_config(cfg) -> None:
                           f"percentile's ({', '.join(robust)}) would need second derivatives, which hdopt does not "
                           f"have: set refine.points to 0, or refine with plain metrics")
     if obj is not None and not obj.differentiable_variables():
-        plain = [n for n in (*cfg.optimise.objectives, *cfg.optimise.constraints)
-                 if resolve(n, cfg.analysis.cs_profile)[0] not in DIFFERENTIABLE]
+        plain = [s.name for s in obj.specs + obj.constraint_specs if s.metric not in DIFFERENTIABLE]
         raise ConfigError("optimise.refine.points", cfg.optimise.refine.points,
                           f"gradient refinement needs exact derivatives of every objective and constraint; "
                           f"{', '.join(plain)} has none (set 0, or change the objectives)")
@@ -260,7 +259,6 @@ class RunContext:
 
     @classmethod
     def of(cls, cfg, out: Path, figures: bool) -> "RunContext":
-        from ..metrics import resolve
         from ..problem.objectives import Objectives
 
         o = cfg.optimise
@@ -268,7 +266,7 @@ class RunContext:
         names, senses, cnames = list(obj.names), list(obj.senses), list(obj.constraint_names)
         return cls(cfg=cfg, obj=obj, out=out, names=names, senses=senses, signs=signs(senses),
                    constraint_names=cnames, bounds=obj.bounds,
-                   metric_senses={n: resolve(n, cfg.analysis.cs_profile)[2] for n in cnames},
+                   metric_senses={s.name: s.sense for s in obj.constraint_specs},
                    hv_ref=None if o.hv_reference is None else np.array([o.hv_reference[n] for n in names],
                                                                         dtype=float),
                    table_schema=store.schema(names, cnames, obj.variables), figures=figures)

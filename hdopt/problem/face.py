@@ -36,6 +36,7 @@ class FaceRun:
         from ..engine.batch import CHUNK
 
         self.obj, self.X, self.jacobian = obj, np.atleast_2d(np.asarray(X, dtype=float)), jacobian
+        obj.check_columns(self.X)
         self.chunk = chunk or CHUNK
         n = len(self.X)
         self.rule = [None] * n
@@ -89,7 +90,7 @@ class FaceRun:
                     self.grads[i][k0] = {key: grads[0][key][1][j] for key in keys}
 
         names = {s.metric for s in obj.plain_specs() + obj.face_specs()}
-        drive(obj.numerics, obj._designs(self.X), self.chunk, self.rule, prepare, put, profiles=profiles,
+        drive(obj.numerics, obj.designs(self.X), self.chunk, self.rule, prepare, put, profiles=profiles,
               full=bool(names & FULL_ONLY), record=True, smoothing=obj.smoothing_um / UM_PER_MM, fit=fitted,
               own_cs=fitted, require_fitted=True)
 
@@ -157,9 +158,9 @@ class FaceRun:
         """d value / d variables (v,) of design i's spec: the worst section's derivative through its rates."""
         obj, x = self.obj, self.X[i]
         if not spec.face:
-            return self.plain_grad[i][spec.key] @ obj.field_rates(x, obj._var_keys)
+            return self.plain_grad[i][spec.key] @ obj.field_rates(x, obj.variable_keys)
         k = worst_section(self.sections(i, spec.key), spec.sense)
-        return self.grads[i][k][spec.key] @ obj.field_rates(x, obj._var_keys, section=k)
+        return self.grads[i][k][spec.key] @ obj.field_rates(x, obj.variable_keys, section=k)
 
 
 def held_section_fields(dc: np.ndarray, fields) -> np.ndarray:

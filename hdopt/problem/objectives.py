@@ -115,7 +115,7 @@ class Objectives:
         self._sections = self.cfg.sections()
         var = self.cfg.variables()
         self.variables = list(var)                     # their names: X's columns
-        self._var_keys = [key for key, _ in var.values()]
+        self.variable_keys = [key for key, _ in var.values()]    # their config keys
         self.bounds = [list(b) for _, b in var.values()]
         # each objective and constraint resolved once (metric, profile, sense, percentile)
         prof = self.cfg.analysis.cs_profile
@@ -127,7 +127,7 @@ class Objectives:
         # robust metrics (`x@p5`): the percentile of the tolerance model by first-order propagation
         self.robust = any(s.z is not None for s in self.specs + self.constraint_specs)
         tol = self.cfg.tolerances()
-        self._tol_keys = [key for key, _ in tol.values()]
+        self.tolerance_keys = [key for key, _ in tol.values()]
         self._tol_sigma = np.array([s for _, s in tol.values()], dtype=float)
         # the CS profiles the objectives and constraints read: the only ones analysed and differentiated
         self._profiles = tuple(sorted({s.profile for s in self.specs + self.constraint_specs if s.profile}))
@@ -151,14 +151,14 @@ class Objectives:
         """The Design of the variables' values x (in their config units: mm, deg, coefficients)."""
         from ..config import design_from
 
-        return design_from(self._sections, dict(zip(self._var_keys, (float(v) for v in x))))
+        return design_from(self._sections, dict(zip(self.variable_keys, (float(v) for v in x))))
 
 
     def face_of(self, x):
         """The face (`model.face.Face`) of the variables' values x (a face key may be a variable)."""
         from ..config import face_from
 
-        return face_from(self._sections, dict(zip(self._var_keys, (float(v) for v in x))))
+        return face_from(self._sections, dict(zip(self.variable_keys, (float(v) for v in x))))
 
     def plain_specs(self) -> list:
         """The objectives and constraints of one section (the design section's)."""
@@ -187,7 +187,7 @@ class Objectives:
                 if r is None:
                     self._put_row(i, lambda s: run.value(i, s), F, G, valid, rule)
             return Evaluation(F, G, valid, rule)
-        drive(self.numerics, self._designs(X), chunk or CHUNK, rule, lambda res: res.metrics,
+        drive(self.numerics, self.designs(X), chunk or CHUNK, rule, lambda res: res.metrics,
               lambda i, j, res: self._put_row(i, lambda s: res[s.key][j], F, G, valid, rule), **self._engine())
         return Evaluation(F, G, valid, rule)
 
@@ -196,8 +196,16 @@ class Objectives:
         return (np.full((n, len(self.specs)), np.nan), np.full((n, len(self.constraint_specs)), np.nan),
                 np.zeros(n, dtype=bool), [None] * n)
 
-    def _designs(self, X) -> list:
+    def designs(self, X) -> list:
+        """The Design of each row of X (None where a value is not finite)."""
+        self.check_columns(X)
         return [self.design(x) if np.all(np.isfinite(x)) else None for x in X]
+
+    def check_columns(self, X) -> None:
+        """X's columns must be the variables, in order (a ValueError that names them, not another design)."""
+        if np.shape(X)[-1] != len(self.variables):
+            raise ValueError(f"X has {np.shape(X)[-1]} columns, the variables are {len(self.variables)}: "
+                             f"{', '.join(self.variables)}")
 
     def _engine(self, record: bool = False) -> dict:
         """The options of `engine.batch.drive` these objectives need."""
@@ -229,7 +237,7 @@ class Objectives:
 
         def put(i, j, out):
             res, m = out
-            rates = self.field_rates(X[i], self._tol_keys)          # once a design
+            rates = self.field_rates(X[i], self.tolerance_keys)          # once a design
             self._put_row(i, lambda s: res.metrics[s.key][j], F, G, valid, rule,
                           lambda s: self.spread(m[s.key][1][j], rates))
 
@@ -250,7 +258,7 @@ class Objectives:
             from ..config import FACE_GEOMETRY_KEYS
             from ..model.face import SECTION_FIELDS
 
-            moved = set(design_rates(self._sections, [k for k in self._var_keys + self._tol_keys
+            moved = set(design_rates(self._sections, [k for k in self.variable_keys + self.tolerance_keys
                                                       if k not in FACE_GEOMETRY_KEYS]))
             if self.has_face:            # the sections' own parameters
                 moved |= set(SECTION_FIELDS)
@@ -288,7 +296,7 @@ class Objectives:
                 J[i] = [run.gradient(i, s) for s in specs]
             return J * signs[None, :, None]
         J = self._jacobian_batched(X, specs)                            # (n, k, len(fields))
-        D = np.stack([self.field_rates(x, self._var_keys) for x in X]) if len(X) else \
+        D = np.stack([self.field_rates(x, self.variable_keys) for x in X]) if len(X) else \
             np.zeros((0, self.model.n, len(self.variables)))
         return np.einsum("nkf,nfv->nkv", J, D) * signs[None, :, None]
 
@@ -303,7 +311,7 @@ class Objectives:
         fields = self.model.fields
         D = np.zeros((len(fields), len(keys)))
         if np.all(np.isfinite(x)):
-            values = dict(zip(self._var_keys, (float(v) for v in x)))
+            values = dict(zip(self.variable_keys, (float(v) for v in x)))
             for f, rates in section_rates(self._sections, list(keys), values, section).items():
                 if f not in NOT_PARAMETERS:
                     D[fields.index(f)] = rates
@@ -349,7 +357,7 @@ class Objectives:
             grads = BatchGradients(res.record, self.model, fixed_cs=fixed_cs).metrics(keys)
             return (res, grads) if with_values else grads
 
-        drive(self.numerics, self._designs(X), chunk or CHUNK, [None] * len(X) if rule is None else rule,
+        drive(self.numerics, self.designs(X), chunk or CHUNK, [None] * len(X) if rule is None else rule,
               prepare, put, **self._engine(record=True))
 
     def _jacobian_batched(self, X, specs) -> np.ndarray:

@@ -39,7 +39,7 @@ def test_face_objectives_are_the_worst_sections_of_the_face_analysis():
     ev = obj.evaluate(X)
     assert ev.valid.all()
     for x, f in zip(X, ev.F):
-        values = dict(zip(obj._var_keys, x))
+        values = dict(zip(obj.variable_keys, x))
         over = [f"{k}={float(v)!r}" for k, v in values.items()]
         cfg = hdopt.load_config(FACE, over)
         res = analyse_face(cfg)
@@ -105,7 +105,7 @@ def test_a_face_aware_optimisation_with_the_taper_a_variable(tmp_path):
 
     cfg = hdopt.load_config(FACE, [
         "optimise.objectives=[interference_margin_um@face, backlash_working_mean_um@face]",
-        "optimise.constraints={}", "optimise.variables.face.taper_um_per_mm=[-5, 5]",
+        "optimise.constraints={least_gap_um@face: -60.0}", "optimise.variables.face.taper_um_per_mm=[-5, 5]",
         "optimise.pop_size=8", "optimise.generations=3", "optimise.refine.points=1", "optimise.refine.max_iter=3",
         "analysis.pose_samples=361", "analysis.flank_samples=121", "analysis.gap_flank_samples=81",
         "analysis.gap_pose_samples=91"])
@@ -118,3 +118,10 @@ def test_a_face_aware_optimisation_with_the_taper_a_variable(tmp_path):
     obj = hdopt.Objectives(cfg)
     F = obj.evaluate(front[obj.variables].to_numpy()).F
     np.testing.assert_allclose(F, front[obj.names].to_numpy(), rtol=1e-9, atol=1e-9)
+
+
+def test_the_variables_columns_are_checked():
+    """X must have a column a variable: a face key among the variables does not take the others' places."""
+    obj = face_objectives()
+    with pytest.raises(ValueError, match="columns"):
+        obj.evaluate(np.array([[0.5]]))

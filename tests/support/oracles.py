@@ -93,7 +93,7 @@ def evaluate_casadi(obj, X) -> Evaluation:
     F, G, valid, rule = obj._empty(len(X))
 
     def put(i, j, m):
-        rates = obj.field_rates(X[i], obj._tol_keys) if obj.robust else None
+        rates = obj.field_rates(X[i], obj.tolerance_keys) if obj.robust else None
         obj._put_row(i, lambda s: m[s.key][0][j], F, G, valid, rule, lambda s: obj.spread(m[s.key][1][j], rates))
 
     obj._recorded(X, put, rule, fixed_cs=True, keys=[s.key for s in obj.specs + obj.constraint_specs])
