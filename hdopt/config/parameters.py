@@ -16,7 +16,6 @@ import math
 from dataclasses import dataclass
 
 from ..model.design import Design
-from ..model.face import Face
 
 CENTRES_KEYS = ("r1", "c1", "e1", "r2", "c2", "e2", "ha", "hf", "mu_s", "mu_t")
 DESIGN_SECTIONS = ("gear", "flexspline", "circular")
@@ -130,9 +129,11 @@ def design_rates(sections: dict[str, dict], keys, values: dict[str, float] | Non
     return out
 
 
-def face_from(sections: dict[str, dict], values: dict[str, float] | None = None) -> Face | None:
+def face_from(sections: dict[str, dict], values: dict[str, float] | None = None):
     """The face (`model.face.Face`) of the sections' values with `values` in place; None without a face
     section (planar)."""
+    from ..model.face import Face               # numpy: not before a config is read (fail fast)
+
     f = with_values(sections, values).get("face")
     if f is None:
         return None
