@@ -251,6 +251,25 @@ def tolerance_probability_lines(s: dict) -> list[str]:
             "pushed deeper included (a preload)"]
 
 
+def tolerance_face_lines(s: dict) -> list[str]:
+    """tolerance.json's face block (none without a face): the two probabilities anywhere on the face, each with
+    its count, and how often each section is the worst of the margin (rich markup)."""
+    f = s.get("face")
+    if not f:
+        return []
+    n = f["probability_samples"]
+
+    def share(p, k):
+        return f"[bold]{p:.1%}[/] ({k} of {n} samples valid at every section)" if math.isfinite(p) else "— (none valid)"
+
+    worst = ", ".join(f"z = {z} mm: {c}" for z, c in f["worst_section"]["interference_margin_um"].items())
+    return [f"on the face ({f['sections']} sections, z = {', '.join(f'{z:g}' for z in f['z_mm'])} mm): interference "
+            f"probability P(least margin over the sections < {f['interference_threshold_um']:.4g} µm): "
+            f"{share(f['interference_probability'], f['interfering_samples'])}; overlap probability P(least gap over "
+            f"the sections < {f['overlap_threshold_um']:.4g} µm): {share(f['overlap_probability'], f['overlapping_samples'])}",
+            f"worst section of the margin: {worst or '—'}"]
+
+
 def _tolerance(cfg, out: Path, no_report: bool) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -258,10 +277,12 @@ def _tolerance(cfg, out: Path, no_report: bool) -> None:
     from .metrics import TOLERANCE_SUMMARY, metric_label
     from .workflows.tolerance import run_tolerance, write_tolerance
 
-    columns = (TextColumn("samples"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
     with Progress(*columns, console=out_console, transient=True) as bar:
         task = bar.add_task("samples", total=cfg.tolerance.samples)
-        r = run_tolerance(cfg, progress=lambda done, total: bar.update(task, completed=done))
+        face = bar.add_task("sections", total=cfg.tolerance.samples, visible=cfg.face is not None)
+        r = run_tolerance(cfg, progress=lambda done, total: bar.update(task, completed=done),
+                          face_progress=lambda done, total: bar.update(face, completed=done))
     files = write_tolerance(r, out)
     files += write_tolerance_figures(r.samples, r.band, r.summary, out)
     s = r.summary
@@ -273,8 +294,14 @@ def _tolerance(cfg, out: Path, no_report: bool) -> None:
         st = s["metrics"][name]
         t.add_row(escape(metric_label(name)), _fmt(s["nominal"][name], 3), _fmt(st.get("p5"), 3), _fmt(st.get("p95"), 3),
                   _fmt(st.get("sd"), 3), _fmt(st.get("sd_linear"), 3))
+    for name in ("least_gap_um", "interference_margin_um") if s.get("face") else ():
+        st = s["metrics"][f"{name}@face"]
+        t.add_row(escape(f"{metric_label(name)} @ worst section"), _fmt(s["nominal"][f"{name}@face"], 3),
+                  _fmt(st.get("p5"), 3), _fmt(st.get("p95"), 3), _fmt(st.get("sd"), 3), "—")
     out_console.print(t)
     for line in tolerance_probability_lines(s):
+        out_console.print(line)
+    for line in tolerance_face_lines(s):
         out_console.print(line)
     out_console.print(f"wrote {len(files)} files to {out}")
     if not no_report:

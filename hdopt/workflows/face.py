@@ -155,3 +155,79 @@ def analyse_face(cfg: Config, nominal: Analysis | None = None) -> FaceResult:
     circles, source = fixed_circles(cfg, nominal)
     analyses, metrics = run_sections(section_designs(cfg.design(), face, circles), cfg.numerics(), face)
     return FaceResult(face, circles, source, tuple(analyses), metrics)
+
+
+# the "<metric>@face" a batch of faces gives (`face_batch`): §7's with a sense that a batch without the full
+# analysis computes (those against the CS, and the zone metrics with derivatives: tolerance's ZONE_METRICS)
+WORST_METRICS = tuple(m for m in SECTION_METRICS
+                      if METRIC[m].sense is not None and (METRIC[m].per_profile or METRIC[m].differentiable))
+
+
+@dataclass(frozen=True)
+class FaceBatch:
+    """Many designs' faces run as one engine job: values (designs, sections, SECTION_METRICS) in reported
+    units (NaN where a section has no result), the sections' z (designs, sections; mm) and each design's
+    rule (None: every section meshes; else the first failing section's rule, `section k: rule`)."""
+
+    values: np.ndarray
+    z: np.ndarray
+    rule: list
+
+    def worst(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """{metric: ((designs,) worst section's value, (designs,) its z mm)} of each WORST_METRICS metric
+        (NaN for a design whose face has a rule)."""
+        n = len(self.rule)
+        out = {}
+        for name in WORST_METRICS:
+            q = SECTION_METRICS.index(name)
+            value, z = np.full(n, np.nan), np.full(n, np.nan)
+            for i in range(n):
+                if self.rule[i] is None:
+                    k = worst_section(self.values[i, :, q], METRIC[name].sense)
+                    value[i], z[i] = self.values[i, k, q], self.z[i, k]
+            out[name] = (value, z)
+        return out
+
+
+def face_batch(numerics: Numerics, designs: list, faces: list, chunk: int, progress=None) -> FaceBatch:
+    """Each design (a design section meshing with its given CS; None: none) at every section of its face
+    (`model.face.Face`, one a design; all with the same number of sections), every section of every design in
+    one `engine.batch.drive` (chunks of `chunk` sections); progress(done, total) in designs after each chunk.
+    A section the engine rejects, or whose flank never engages the CS or has no margin, gives its design the
+    rule `section k: ...`. The metrics only a full analysis gives (the double contact) are NaN."""
+    from ..engine.batch import drive
+
+    ns = faces[0].n if faces else 0
+    flat: list = []
+    for d, f in zip(designs, faces):
+        flat += [None] * ns if d is None else section_designs(d, f, d.given_cs)
+    names = [(m, FACE_PROFILE if METRIC[m].per_profile else None) for m in SECTION_METRICS]
+    values = np.full((len(flat), len(names)), np.nan)
+    rules: list = [None] * len(flat)
+    done = [0]
+
+    def prepare(res):
+        done[0] += res.nd
+        if progress is not None:
+            progress(min(done[0] // max(ns, 1), len(designs)), len(designs))
+        return res
+
+    def put(i, j, res):
+        values[i] = [res.metrics[key][j] if key in res.metrics else np.nan for key in names]
+
+    drive(numerics, flat, chunk, rules, prepare, put, profiles=(FACE_PROFILE,))
+    from .tolerance import mesh_rule
+
+    least, margin = SECTION_METRICS.index("least_gap_um"), SECTION_METRICS.index("interference_margin_um")
+    rule = []
+    for i, d in enumerate(designs):
+        why = "not_finite" if d is None else None
+        for k in range(ns if d is not None else 0):
+            r = rules[i * ns + k] or mesh_rule(values[i * ns + k, least], values[i * ns + k, margin])
+            if r is not None:
+                why = f"section {k}: {r}"
+                break
+        rule.append(why)
+    z = np.array([f.z for f in faces]).reshape(len(designs), ns)
+    return FaceBatch(values.reshape(len(designs), ns, len(names)), z, rule)
+

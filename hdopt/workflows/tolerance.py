@@ -138,9 +138,12 @@ def check_config(cfg: Config) -> None:
                           "tolerances need the standard construction (rho_a, rho_f, gamma_deg)")
 
 
-def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
+def run_tolerance(cfg: Config, progress=None, face_progress=None) -> ToleranceResult:
     """Monte Carlo of the tolerance model (every sample and the nominal in one engine run, chunks of
-    CHUNK), and the first-order statistics at the nominal design; progress(done, total) after each chunk."""
+    CHUNK), and the first-order statistics at the nominal design; progress(done, total) after each chunk.
+    With a face section, also every sample at every section against the same fixed CS (`face_samples`, a
+    second engine run; face_progress(done, total) in samples), its `@face` columns and tolerance.json's
+    `face` block; the planar part is the same as without a face."""
     check_config(cfg)
     circles, max_dev = fixed_cs(cfg)
     values = draw(cfg)
@@ -157,6 +160,12 @@ def run_tolerance(cfg: Config, progress=None) -> ToleranceResult:
                             "valid": valid[:n], "rule": [r or "" for r in rule[:n]]})
     ok = valid[:n]
     summary = _summary(cfg, circles, M, rule, J, max_dev)
+    if cfg.face is not None:
+        columns, block = face_samples(cfg, values, circles, max_dev, face_progress)
+        samples = pd.concat([samples, pd.DataFrame({k: v[:n] for k, v in columns.items()})], axis=1)
+        summary["nominal"].update({k: float(v[n]) for k, v in columns.items() if k in block["metrics"]})
+        summary["metrics"].update(block.pop("metrics"))
+        summary["face"] = block
     return ToleranceResult(samples, backlash_band(cfg, pairs, ok), summary, pairs[:n])
 
 
@@ -299,3 +308,74 @@ def write_tolerance(r: ToleranceResult, out) -> list:
     write_csv(out / "backlash_band.csv", r.band)
     return [out / "samples.parquet", out / "tolerance.json", out / "backlash_band.csv"]
 
+
+
+def sample_faces(cfg: Config, values: dict[str, np.ndarray], designs: list) -> list:
+    """The face (`model.face.Face`) of each sample design (`sample_designs`, the nominal last): the config's,
+    with the sample's taper (Design.taper) and its values of the face's geometry keys where toleranced."""
+    from ..model.face import Face
+
+    f, n = cfg.face, cfg.tolerance.samples
+    faces = []
+    for i, d in enumerate(designs):
+        def key(name, nominal):
+            return float(values[f"face.{name}"][i]) if i < n and f"face.{name}" in values else nominal
+        faces.append(Face(key("width", f.width), f.sections, key("design_section", f.design_z()),
+                          key("diaphragm_distance", f.diaphragm_distance) if f.diaphragm_distance is not None
+                          else None, d.taper))
+    return faces
+
+
+def face_samples(cfg: Config, values: dict[str, np.ndarray], circles, max_dev: float,
+                 progress=None) -> tuple[dict[str, np.ndarray], dict]:
+    """Every sample and the nominal (the last row) at every section of its face against the fixed CS, in one
+    engine run (`workflows.face.face_batch`): the columns {"<metric>@face", "<metric>@face_z_mm" (the worst
+    section's value and z, mm), face_valid, face_rule: (samples + 1,)} and tolerance.json's `face` block
+    (the face; the valid samples and the rules of the others; MODEL.md §11's probabilities anywhere on the
+    face: of the least margin over the sections below 0, of the least least-gap below minus the fit's max
+    deviation, with their counts; how often each section is the worst of the margin and of the least gap;
+    `metrics`, each "<metric>@face"'s statistics over the face-valid samples, which the caller merges into
+    tolerance.json's metrics)."""
+    from ..workflows.face import WORST_METRICS, face_batch
+
+    n = cfg.tolerance.samples
+    designs = sample_designs(cfg, values, circles)
+    faces = sample_faces(cfg, values, designs)
+    fb = face_batch(cfg.numerics(), designs, faces, CHUNK, progress)
+    if fb.rule[n] is not None:
+        raise ConfigError("face", cfg.face.model_dump(), f"the nominal design does not mesh with the fixed CS at "
+                                                         f"every section ({fb.rule[n]})")
+    worst = fb.worst()
+    columns = {}
+    for name in WORST_METRICS:
+        columns[f"{name}@face"], columns[f"{name}@face_z_mm"] = worst[name]
+    ok = np.array([r is None for r in fb.rule[:n]], dtype=bool)
+    columns["face_valid"] = np.array([r is None for r in fb.rule])
+    columns["face_rule"] = np.array([r or "" for r in fb.rule], dtype=object)
+    margin, least = worst["interference_margin_um"][0][:n][ok], worst["least_gap_um"][0][:n][ok]
+    f = cfg.face
+    block = {"width_mm": f.width, "sections": f.sections, "design_section_mm": f.design_z(),
+             "diaphragm_distance_mm": f.diaphragm_distance, "taper_um_per_mm": f.taper_um_per_mm,
+             "z_mm": [float(z) for z in faces[n].z],
+             "valid_samples": int(ok.sum()),
+             "invalid_rules": dict(pd.Series([r for r in fb.rule[:n] if r]).value_counts().astype(int)),
+             **probabilities(margin, least, -max_dev * UM_PER_MM),
+             "worst_section": {name: _section_counts(worst[name][1][:n][ok])
+                               for name in ("interference_margin_um", "least_gap_um")},
+             "metrics": {f"{name}@face": _percentiles(worst[name][0][:n][ok]) for name in WORST_METRICS}}
+    return columns, block
+
+
+def _section_counts(z: np.ndarray) -> dict[str, int]:
+    """{z (mm, as "%g"): how many samples' worst section it is}, z ascending."""
+    zs, counts = np.unique(z, return_counts=True)
+    return {f"{v:g}": int(c) for v, c in zip(zs, counts)}
+
+
+def _percentiles(v: np.ndarray) -> dict:
+    """mean, sd and the PERCENTILES of a metric's finite values ({} without any), as `statistics` writes them."""
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return {}
+    return {"mean": v.mean(), "sd": v.std(ddof=1) if v.size > 1 else math.nan,
+            **{f"p{p}": np.percentile(v, p) for p in PERCENTILES}}

@@ -307,8 +307,46 @@ def _stats_rows(summary: dict) -> list[dict]:
     """One row a metric: nominal, Monte Carlo mean, σ and percentiles, first order σ (the summary metrics first)."""
     stats, nominal = summary["metrics"], summary["nominal"]
     order = [n for n in TOLERANCE_SUMMARY if n in stats] + [n for n in stats if n not in TOLERANCE_SUMMARY]
-    return [{"metric": n, "label": label(n), "nominal": nominal.get(n),
+    return [{"metric": n, "label": _label(n), "nominal": nominal.get(n),
              **{k: (stats[n] or {}).get(k) for k in STAT_COLUMNS[1:]}} for n in order]
+
+
+def _label(name: str) -> str:
+    """A metric's label; of a "<metric>@face" (MODEL.md §12), the metric's at the worst section."""
+    base, at, where = name.partition("@")
+    return f"{label(base)} @ worst section" if at and where == "face" else label(name)
+
+
+def _face_facts(summary: dict) -> tuple[list, str]:
+    """The facts and the headline's sentence of tolerance.json's `face` block (none without one): the two
+    probabilities anywhere on the face, with their counts, and how often each section is the worst."""
+    f = summary.get("face")
+    if not isinstance(f, dict):
+        return [], ""
+    valid = f.get("probability_samples")
+
+    def share(kind, count):
+        p, k = f.get(f"{kind}_probability"), f.get(f"{count}_samples")
+        return f"{p:.1%} ({k} of {valid} samples valid at every section)" if _finite(p) else "—"
+
+    def worst(metric):
+        counts = (f.get("worst_section") or {}).get(metric) or {}
+        return ", ".join(f"z = {z} mm: {c}" for z, c in counts.items()) or "—"
+
+    zs = ", ".join(f"{z:g}" for z in f.get("z_mm", []))
+    facts = [("face sections", f"{f.get('sections')} at z = {zs} mm (width {f.get('width_mm'):g} mm)"),
+             ("face: interference probability", f"{share('interference', 'interfering')}: least margin over the "
+                                                f"sections < {f.get('interference_threshold_um', 0):.4g} µm"),
+             ("face: overlap probability", f"{share('overlap', 'overlapping')}: least gap over the sections < "
+                                           f"{f.get('overlap_threshold_um', math.nan):.4g} µm"),
+             ("face: worst section of the margin", worst("interference_margin_um")),
+             ("face: worst section of the least gap", worst("least_gap_um"))]
+    if f.get("invalid_rules"):
+        facts.append(("face: invalid samples by rule", ", ".join(f"{k}: {v}" for k, v in f["invalid_rules"].items())))
+    p = f.get("interference_probability")
+    sentence = (f" Anywhere on the face ({f.get('sections')} sections, the same fixed CS): interference probability "
+                f"{p:.1%}, overlap probability {f.get('overlap_probability', math.nan):.1%}." if _finite(p) else "")
+    return facts, sentence
 
 
 def _stats_table(table: dict) -> str:
@@ -367,6 +405,9 @@ def tolerance_page(folder: Path, progress) -> dict:
                 f"probability {text['overlap'][0]}: the share whose least gap is below {text['overlap'][1]} (minus the "
                 "largest deviation of the nominal design's fitted CS from its conjugate) — any overlap, the designed "
                 "contact pushed deeper included (a preload).")
+    face_facts, face_sentence = _face_facts(summary)
+    facts[6:6] = face_facts
+    headline += face_sentence
     rows = _stats_rows(summary)
     return {"kind": "tolerance", "title": f"hdopt tolerance — {folder.name}", "facts": facts, "figures": figures,
             "headline": headline,
