@@ -185,6 +185,9 @@ def study(config: Path = ConfigArg,
                           "with construction: centres gamma follows from the centres; sweep rho_a (r1) or rho_f (r2)")
     if not cfg.study.sweeps:
         raise ConfigError("study.sweeps", {}, "name at least one sweep, e.g. study: {sweeps: {rho_a: [0.5, 0.6, 0.7]}}")
+    if cfg.face is not None and cfg.analysis.cs_profile == "conjugate":
+        raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
+                                                              "section: use fitted or given")
     prepare_out(out)
     from .io.lock import folder_lock
 
@@ -203,7 +206,8 @@ def _study(cfg, out: Path, no_report: bool) -> None:
     n = len(study_designs(base, cfg.study.sweeps))
     with Progress(console=out_console, transient=True) as bar:
         task = bar.add_task("designs", total=n)
-        df = run_study(cfg.design(), cfg.numerics(), base, cfg.study.sweeps, progress=lambda: bar.advance(task))
+        df = run_study(cfg.design(), cfg.numerics(), base, cfg.study.sweeps, progress=lambda: bar.advance(task),
+                       face=cfg.face_geometry(), cs_profile=cfg.analysis.cs_profile)
     atomic_write(out / "study.csv", lambda tmp: df.to_csv(tmp, index=False, float_format="%.12g"))
     text = trends_markdown(df, cfg.analysis.cs_profile)
     atomic_write(out / "trends.md", lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))

@@ -15,13 +15,14 @@ import numpy as np
 import pandas as pd
 
 from ..engine.analysis import analyse
-from ..errors import InvalidDesign
+from ..errors import ConfigError, InvalidDesign
 from ..metrics import flat_metrics
 
 VARIABLES = ("rho_a", "rho_f", "gamma_deg")
 SYMBOL = {"rho_a": "ρa", "rho_f": "ρf", "gamma_deg": "γ"}
 NEGLIGIBLE, MINOR = 0.02, 0.10          # |relative change| below: negligible; below: minor; else significant
 SHIFT_NEGLIGIBLE, SHIFT_MINOR = 0.01, 0.05   # centre shift / arc radius
+FACE_CHUNK = 500                        # sections a batch of the engine, with a face
 
 
 def study_designs(base: dict, sweeps: dict) -> list[tuple[str, dict]]:
@@ -33,9 +34,12 @@ def study_designs(base: dict, sweeps: dict) -> list[tuple[str, dict]]:
     return out
 
 
-def run_study(design0, numerics, base: dict, sweeps: dict, progress: Callable[[], None] | None = None) -> pd.DataFrame:
-    """study.csv as a DataFrame: one row a design; invalid designs have valid False and their rule."""
-    rows = []
+def run_study(design0, numerics, base: dict, sweeps: dict, progress: Callable[[], None] | None = None,
+              face=None, cs_profile: str = "fitted") -> pd.DataFrame:
+    """study.csv as a DataFrame: one row a design; invalid designs have valid False and their rule. With a
+    face (`model.face.Face`), also each design's `<metric>@face` and `<metric>@face_z_mm` columns and its
+    face_rule (`face_columns`: its sections against its own fixed CS, cs_profile's)."""
+    rows, held = [], []
     for sweep, x in study_designs(base, sweeps):
         d = replace(design0, rho_a=x["rho_a"], rho_f=x["rho_f"], gamma=math.radians(x["gamma_deg"]))
         if design0.centres is not None:            # Liu's construction: rho_a, rho_f are r1, r2; gamma follows
@@ -51,14 +55,49 @@ def run_study(design0, numerics, base: dict, sweeps: dict, progress: Callable[[]
             if f is not None:
                 row.update(fitted_cs_concave_centre_x=f.concave_centre[0], fitted_cs_concave_centre_y=f.concave_centre[1],
                            fitted_cs_convex_centre_x=f.convex_centre[0], fitted_cs_convex_centre_y=f.convex_centre[1])
+            held.append(held_design(d, a, numerics, cs_profile) if face is not None else None)
         except InvalidDesign as exc:
             row.update(valid=False, rule=exc.rule)
             if design0.centres is not None:
                 row["gamma_deg"] = math.nan          # derived from the centres; there is none
+            held.append(None)
         rows.append(row)
         if progress:
             progress()
-    return pd.DataFrame(rows)
+    df = pd.DataFrame(rows)
+    return df if face is None else pd.concat([df, pd.DataFrame(face_columns(held, face, numerics))], axis=1)
+
+
+def held_design(d, a, numerics, cs_profile: str):
+    """Design d (analysed: a) meshing with the CS its face holds fixed (MODEL.md §12) as its given CS: the
+    config's given CS (cs_profile given), else d's own fitted CS before the CS flank offset; None where d
+    has none. ConfigError for a conjugate cs_profile (a face holds a double-arc CS)."""
+    if cs_profile == "conjugate":
+        raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
+                                                              "section: use fitted or given")
+    if cs_profile == "given":
+        return d
+    if d.cs_offset != 0.0:
+        try:
+            a = analyse(replace(d, given_cs=None, cs_offset=0.0), numerics, profiles=("fitted",))
+        except InvalidDesign:
+            return None
+    return None if a.fitted_cs is None else replace(d, given_cs=tuple(float(v) for v in a.fitted_cs.circles))
+
+
+def face_columns(designs: list, face, numerics) -> dict[str, np.ndarray]:
+    """The face's columns of study.csv for the designs (each meshing with its held CS, `held_design`; None: no
+    face): "<metric>@face", "<metric>@face_z_mm" (the worst section's value and z, mm) of every §7 metric
+    with a sense, NaN where the design or one of its sections does not mesh, and face_rule (why not)."""
+    from .face import WORST_METRICS, face_batch
+
+    fb = face_batch(numerics, designs, [face] * len(designs), FACE_CHUNK)
+    worst = fb.worst()
+    out = {}
+    for name in WORST_METRICS:
+        out[f"{name}@face"], out[f"{name}@face_z_mm"] = worst[name]
+    out["face_rule"] = [r or "" if d is not None else "no_fixed_cs" for r, d in zip(fb.rule, designs)]
+    return out
 
 
 # ------------------------------------------------------------------------------------ classification
