@@ -328,13 +328,20 @@ def export(config: Path = ConfigArg,
         raise ConfigError("--dxf", str(dxf), "is a folder; give the DXF file to write, e.g. design.dxf")
     prepare_out(dxf.parent if str(dxf.parent) else Path("."), "--dxf")
     from .engine.analysis import analyse as run
-    from .io.export import write_dxf
+    from .io.export import face_teeth, write_dxf
 
+    face = cfg.face_geometry()
+    if face is not None and cfg.analysis.cs_profile == "conjugate":
+        raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
+                                                              "section: use fitted or given")
+    sections = face_teeth(cfg.design(), face) if face is not None else []
     a = run(cfg.design(), cfg.numerics())
-    write_dxf(a, dxf, None if teeth == "all" else int(teeth))
+    write_dxf(a, dxf, None if teeth == "all" else int(teeth), sections)
     note = "" if a.fitted_cs is not None else f" (no fitted CS: {a.fitted_error.detail})"
     layers = ["FS", "CS_CONJUGATE", *(["CS_FITTED"] if a.fitted_cs is not None else []),
-              *(["CS_GIVEN"] if a.given_cs is not None else [])]
+              *(["CS_GIVEN"] if a.given_cs is not None else []), *(name for name, _, _ in sections)]
+    if sections:
+        note += f"; the face's sections mesh with CS_{cfg.analysis.cs_profile.upper()}"
     out_console.print(f"wrote {dxf}: layers {', '.join(layers)}{note}")
 
 

@@ -2,8 +2,15 @@
 
 Layers: FS (the undeformed flexspline tooth, both flanks, tip and root, arcs as true ARCs with the exact
 radii), CS_CONJUGATE (the conjugate CS flanks as dense polylines), CS_FITTED (the fitted double arc as
-ARCs and LINEs with its tip and root lands). Millimetres; both gears centred at the origin, the tooth
-(space) under study on +y.
+ARCs and LINEs with its tip and root lands), CS_GIVEN (a given CS). Millimetres; both gears centred at the
+origin, the tooth (space) under study on +y.
+
+With a face (MODEL.md §12, `face_teeth`): each section's flexspline tooth on its own layer `FS_Z<z>`, z the
+section's axial position from the design section in mm written with its sign, `f"{z:+g}"` (FS_Z-4, FS_Z+0,
+FS_Z+2.5), the tooth of the section's Design (`FlexsplineTooth.from_design`: moved by its taper's shift
+along -y1, its tip and root lands about the moved tooth's centre). The one CS every section meshes with
+is drawn once, on the layer of the profile the face holds: CS_FITTED (the design section's fitted CS) or
+CS_GIVEN.
 """
 from __future__ import annotations
 
@@ -13,6 +20,8 @@ from pathlib import Path
 import ezdxf
 
 from ..engine.analysis import Analysis
+from ..errors import ConfigError, InvalidDesign
+from ..model.profile import FlexsplineTooth
 from .results import atomic_write
 
 LAYERS = {"FS": 5, "CS_CONJUGATE": 1, "CS_FITTED": 3, "CS_GIVEN": 6}
@@ -43,9 +52,26 @@ class _Sheet:
         self.msp.add_lwpolyline([_rot(p, self.angle) for p in pts], dxfattribs={"layer": self.layer})
 
 
-def _fs_tooth(sheet: _Sheet, a: Analysis) -> None:
-    """The flexspline tooth about its gear centre: S1 shifted by (0, r_m)."""
-    t, d = a.tooth, a.design
+def section_layer(z: float) -> str:
+    """The layer of the face section at z (mm from the design section): FS_Z-4, FS_Z+0, FS_Z+2.5."""
+    return f"FS_Z{z + 0.0:+g}"
+
+
+def face_teeth(d, face) -> list[tuple[str, FlexsplineTooth, object]]:
+    """(layer, tooth, Design) of each section of the face (`model.face.Face`) of design d (the design
+    section's), diaphragm side first; ConfigError naming a section without a tooth."""
+    out = []
+    for z, s in zip(face.z, face.sections(d)):
+        try:
+            out.append((section_layer(float(z)), FlexsplineTooth.from_design(s), s))
+        except InvalidDesign as exc:
+            raise ConfigError("face", f"section at z = {z:g} mm", f"has no tooth ({exc.rule}: {exc.detail})") from None
+    return out
+
+
+def _fs_tooth(sheet: _Sheet, t: FlexsplineTooth, d) -> None:
+    """The flexspline tooth t of design d about its gear centre: S1 shifted by (0, r_m); its tip and root
+    lands about the centre moved with the tooth (by -fs_shift along y1)."""
     sh = lambda p: (p[0], p[1] + t.r_m)                          # noqa: E731
     mirror = lambda p: (-p[0], p[1])                             # noqa: E731
     Oa, Of, B, C, A, D = sh(t.O_a), sh(t.O_f), sh(t.B), sh(t.C), sh(t.A), sh(t.D)
@@ -60,13 +86,14 @@ def _fs_tooth(sheet: _Sheet, a: Analysis) -> None:
     sheet.arc(mirror(Of), t.rho_f, -pd, -g)
     # tip land: the tip circle (Liu's construction: the tip line) between the two A
     if d.centres is None:
-        th = math.atan2(A[1], A[0])
-        sheet.arc((0.0, 0.0), math.hypot(*A), th, math.pi - th)
+        o = (0.0, -d.fs_shift)
+        th = math.atan2(A[1] - o[1], A[0])
+        sheet.arc(o, math.hypot(A[0], A[1] - o[1]), th, math.pi - th)
         # root lands: from D to the axes of the neighbouring tooth spaces
-        thd = math.atan2(D[1], D[0])
+        thd = math.atan2(D[1] - o[1], D[0])
         space = math.pi / 2 - math.pi / d.z_f
-        sheet.arc((0.0, 0.0), math.hypot(*D), space, thd)
-        sheet.arc((0.0, 0.0), math.hypot(*D), math.pi - thd, math.pi - space)
+        sheet.arc(o, math.hypot(D[0], D[1] - o[1]), space, thd)
+        sheet.arc(o, math.hypot(D[0], D[1] - o[1]), math.pi - thd, math.pi - space)
     else:
         sheet.line(A, mirror(A))
         sheet.line(D, (D[0] + 0.25 * math.pi * d.m, D[1]))
@@ -104,13 +131,16 @@ def _cs_fitted(sheet: _Sheet, a: Analysis, f=None) -> None:
     sheet.arc((0.0, 0.0), math.hypot(*bot), math.pi - tb, math.pi - tooth_axis)
 
 
-def tooth_pair_dxf(a: Analysis, teeth: int | None = 1):
-    """An ezdxf document: `teeth` teeth (spaces) centred on +y; None: whole gears."""
+def tooth_pair_dxf(a: Analysis, teeth: int | None = 1, sections=()):
+    """An ezdxf document: `teeth` teeth (spaces) centred on +y; None: whole gears; sections: (layer, tooth,
+    Design) of each face section (`face_teeth`), each on its layer."""
     doc = ezdxf.new("R2010", setup=True)
     doc.units = ezdxf.units.MM
     doc.header["$MEASUREMENT"] = 1
     for name, colour in LAYERS.items():
         doc.layers.add(name, color=colour)
+    for k, (name, _, _) in enumerate(sections):
+        doc.layers.add(name, color=10 + 20 * (k % 12))
     msp = doc.modelspace()
     d = a.design
 
@@ -119,7 +149,9 @@ def tooth_pair_dxf(a: Analysis, teeth: int | None = 1):
         return [2 * math.pi * (k - (n - 1) // 2) / z for k in range(n)]
 
     for ang in copies(d.z_f):
-        _fs_tooth(_Sheet(msp, "FS", ang), a)
+        _fs_tooth(_Sheet(msp, "FS", ang), a.tooth, a.design)
+        for name, tooth, s in sections:
+            _fs_tooth(_Sheet(msp, name, ang), tooth, s)
     for ang in copies(d.z_c):
         _cs_conjugate(_Sheet(msp, "CS_CONJUGATE", ang), a)
         if a.fitted_cs is not None:
@@ -129,9 +161,10 @@ def tooth_pair_dxf(a: Analysis, teeth: int | None = 1):
     return doc
 
 
-def write_dxf(a: Analysis, path, teeth: int | None = 1) -> Path:
+def write_dxf(a: Analysis, path, teeth: int | None = 1, sections=()) -> Path:
+    """The DXF of `tooth_pair_dxf`, written atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    doc = tooth_pair_dxf(a, teeth)
+    doc = tooth_pair_dxf(a, teeth, sections)
     atomic_write(path, lambda tmp: doc.saveas(tmp))
     return path
