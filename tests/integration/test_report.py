@@ -63,7 +63,12 @@ def folders(tmp_path_factory):
     assert code == 0 and "report.html" in out, out        # tolerance writes its report itself
     code, out = cli("report", root / "an")                 # analyse writes none: the command does
     assert code == 0 and "report.html" in out, out
-    return {"optimise": root / "opt", "analyse": root / "an", "study": root / "st", "tolerance": root / "tol"}
+    code, out = cli("analyse", REPO / "configs" / "seed_face.yaml", "--out", root / "face", *sets(FAST))
+    assert code == 0, out
+    code, out = cli("report", root / "face")
+    assert code == 0 and "report.html" in out, out
+    return {"optimise": root / "opt", "analyse": root / "an", "study": root / "st", "tolerance": root / "tol",
+            "face": root / "face"}
 
 
 def test_every_kind_gets_one_self_contained_page(folders):
@@ -121,6 +126,33 @@ def test_analyse_and_study_pages_hold_the_folder_files(folders):
     assert data["study"]["rho_a"] == df["rho_a"].tolist()
     assert set(data["figures"]) == {"sweep-rho_a", "sweep-gamma_deg"}
     assert "<table class='trend'>" in data["trends_html"]
+
+
+def test_the_face_page_holds_the_sections_and_a_planar_page_none(folders):
+    """With a face (MODEL.md §12): the margin, least gap and working backlash along the face are sections.csv's,
+    the heatmap sections_backlash.csv's, the worst section named; without one, no face figure or fact."""
+    data = embedded(folders["face"] / "report.html")
+    sec = pd.read_csv(folders["face"] / "sections.csv")
+    summary = json.loads((folders["face"] / "summary.json").read_text())
+    along = data["figures"]["face-metrics"]
+    for name, label in (("interference_margin_um", "interference margin"), ("least_gap_um", "least gap"),
+                        ("backlash_working_mean_um", "working backlash mean")):
+        (t,) = traces(along, label)
+        assert np.allclose(values(t["x"]), sec["z_mm"]) and np.allclose(values(t["y"]), sec[name], rtol=1e-12)
+    worst = summary["face"]["interference_margin_um@face"]
+    (w,) = traces(along, "worst section (margin)")
+    assert values(w["x"])[0] == worst["z_mm"] and values(w["y"])[0] == pytest.approx(worst["value"])
+    facts = dict(data["facts"])
+    assert f"at z = {worst['z_mm']:g} mm" in facts["face: worst section of the margin"]
+    heat = data["figures"]["face-backlash"]["data"][0]
+    pairs = pd.read_csv(folders["face"] / "sections_backlash.csv")
+    z = np.array(values(heat["z"]), dtype=float).reshape(len(sec), -1)
+    b = pairs[pairs["k"] == 0].sort_values("j")
+    want = np.where(b["engaged"], b["backlash_um"], np.nan)
+    assert np.allclose(z[0], want, equal_nan=True, rtol=1e-12)
+    plain = embedded(folders["analyse"] / "report.html")
+    assert not {"face-metrics", "face-backlash"} & set(plain["figures"]) and "face" not in plain
+    assert not any(str(k).startswith("face") for k, _ in plain["facts"])
 
 
 def test_the_tolerance_page_holds_the_folder_files(folders):
@@ -342,7 +374,7 @@ def _not_blank(png: bytes) -> float:
     return float(img[..., :3].std())
 
 
-@pytest.mark.parametrize("kind", ["optimise", "analyse", "study", "tolerance"])
+@pytest.mark.parametrize("kind", ["optimise", "analyse", "study", "tolerance", "face"])
 def test_in_a_browser_every_plot_is_drawn_without_errors(folders, kind, tmp_path):
     with browser_page() as (page, errors):
         _open(page, folders[kind] / "report.html")

@@ -1,7 +1,7 @@
 """The analyse page: one design (summary.json, fs_profile.csv, conjugate.csv, cs_conjugate.csv, backlash.csv,
 gap_curve.csv): the tooth pair at the figure's pose, the contact map, the backlash per tooth pair and the
-gap over the path of both CS profiles, and the headline metrics as facts (`analyse_page`); its HTML body
-(`analyse_body`).
+gap over the path of both CS profiles, and the headline metrics as facts (`analyse_page`); with a face (MODEL.md
+§12), also the face's figures and worst sections (`face.face_part`); its HTML body (`analyse_body`).
 """
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from ...metrics import PROFILES
+from .face import face_part
 from .frame import axis, divs, figure_json, read_json, titled
 
 
@@ -154,11 +155,17 @@ def analyse_page(folder: Path, progress) -> dict:
                "backlash": _backlash_figure(cfg, bl)}
     if gc is not None:
         figures["gap"] = _gap_figure(m, gc)
-    return {"kind": "analyse", "title": f"hdopt analyse — {folder.name}", "facts": _facts(summary), "figures": figures,
+    page = {"kind": "analyse", "title": f"hdopt analyse — {folder.name}", "facts": _facts(summary), "figures": figures,
             "summary": summary["metrics"],
             "backlash": {c: bl[c].tolist() for c in ("cs_profile", "j", "phi_deg", "backlash_um", "engaged")}}
+    face = face_part(folder, summary)
+    if face is not None:                    # a face's sections (MODEL.md §12): their figures, the worst named
+        figures.update(face[0])
+        page["facts"] += face[1]
+        page["face"] = face[2]
+    return page
 
 
 def analyse_body(p: dict) -> str:
-    """The analyse page's HTML body: its four figures."""
-    return divs(p, ["tooth-pair", "contact-map", "backlash", "gap"])
+    """The analyse page's HTML body: its four figures (and a face's two)."""
+    return divs(p, ["tooth-pair", "contact-map", "backlash", "gap", "face-metrics", "face-backlash"])
