@@ -316,13 +316,12 @@ def sample_faces(cfg: Config, values: dict[str, np.ndarray], designs: list) -> l
     from ..model.face import Face
 
     f, n = cfg.face, cfg.tolerance.samples
+    nominal = {"width": f.width, "design_section": f.design_z(), "diaphragm_distance": f.diaphragm_distance}
     faces = []
     for i, d in enumerate(designs):
-        def key(name, nominal):
-            return float(values[f"face.{name}"][i]) if i < n and f"face.{name}" in values else nominal
-        faces.append(Face(key("width", f.width), f.sections, key("design_section", f.design_z()),
-                          key("diaphragm_distance", f.diaphragm_distance) if f.diaphragm_distance is not None
-                          else None, d.taper))
+        g = {name: float(values[f"face.{name}"][i]) if i < n and f"face.{name}" in values and v is not None else v
+             for name, v in nominal.items()}
+        faces.append(Face(g["width"], f.sections, g["design_section"], g["diaphragm_distance"], d.taper))
     return faces
 
 
