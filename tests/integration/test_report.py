@@ -63,12 +63,18 @@ def folders(tmp_path_factory):
     assert code == 0 and "report.html" in out, out        # tolerance writes its report itself
     code, out = cli("report", root / "an")                 # analyse writes none: the command does
     assert code == 0 and "report.html" in out, out
-    code, out = cli("analyse", REPO / "configs" / "seed_face.yaml", "--out", root / "face", *sets(FAST))
-    assert code == 0, out
-    code, out = cli("report", root / "face")
-    assert code == 0 and "report.html" in out, out
-    return {"optimise": root / "opt", "analyse": root / "an", "study": root / "st", "tolerance": root / "tol",
-            "face": root / "face"}
+    return {"optimise": root / "opt", "analyse": root / "an", "study": root / "st", "tolerance": root / "tol"}
+
+
+@pytest.fixture(scope="module")
+def face_folder(tmp_path_factory):
+    """An analyse folder with a face (configs/seed_face.yaml) and its report."""
+    out = tmp_path_factory.mktemp("report_face") / "face"
+    code, text = cli("analyse", REPO / "configs" / "seed_face.yaml", "--out", out, *sets(FAST))
+    assert code == 0, text
+    code, text = cli("report", out)
+    assert code == 0 and "report.html" in text, text
+    return out
 
 
 def test_every_kind_gets_one_self_contained_page(folders):
@@ -128,12 +134,12 @@ def test_analyse_and_study_pages_hold_the_folder_files(folders):
     assert "<table class='trend'>" in data["trends_html"]
 
 
-def test_the_face_page_holds_the_sections_and_a_planar_page_none(folders):
+def test_the_face_page_holds_the_sections_and_a_planar_page_none(folders, face_folder):
     """With a face (MODEL.md §12): the margin, least gap and working backlash along the face are sections.csv's,
     the heatmap sections_backlash.csv's, the worst section named; without one, no face figure or fact."""
-    data = embedded(folders["face"] / "report.html")
-    sec = pd.read_csv(folders["face"] / "sections.csv")
-    summary = json.loads((folders["face"] / "summary.json").read_text())
+    data = embedded(face_folder / "report.html")
+    sec = pd.read_csv(face_folder / "sections.csv")
+    summary = json.loads((face_folder / "summary.json").read_text())
     along = data["figures"]["face-metrics"]
     for name, label in (("interference_margin_um", "interference margin"), ("least_gap_um", "least gap"),
                         ("backlash_working_mean_um", "working backlash mean")):
@@ -145,7 +151,7 @@ def test_the_face_page_holds_the_sections_and_a_planar_page_none(folders):
     facts = dict(data["facts"])
     assert f"at z = {worst['z_mm']:g} mm" in facts["face: worst section of the margin"]
     heat = data["figures"]["face-backlash"]["data"][0]
-    pairs = pd.read_csv(folders["face"] / "sections_backlash.csv")
+    pairs = pd.read_csv(face_folder / "sections_backlash.csv")
     z = np.array(values(heat["z"]), dtype=float).reshape(len(sec), -1)
     b = pairs[pairs["k"] == 0].sort_values("j")
     want = np.where(b["engaged"], b["backlash_um"], np.nan)
@@ -375,9 +381,10 @@ def _not_blank(png: bytes) -> float:
 
 
 @pytest.mark.parametrize("kind", ["optimise", "analyse", "study", "tolerance", "face"])
-def test_in_a_browser_every_plot_is_drawn_without_errors(folders, kind, tmp_path):
+def test_in_a_browser_every_plot_is_drawn_without_errors(folders, kind, tmp_path, request):
+    folder = request.getfixturevalue("face_folder") if kind == "face" else folders[kind]   # face: an analyse one
     with browser_page() as (page, errors):
-        _open(page, folders[kind] / "report.html")
+        _open(page, folder / "report.html")
         ids = page.evaluate("Object.keys(window.hdoptData.figures)")
         assert ids
         for fid in ids:
