@@ -118,12 +118,13 @@ def test_a_sample_that_does_not_mesh_is_invalid_and_counted_in_no_probability(mo
 
     def drive(numerics, designs, chunk, rule, prepare, put, **kw):
         def put_blanked(i, j, res):
-            if i in blank:
-                res = dict(res)
+            if i in blank:                       # the engine's BatchResult, its metrics blanked there
+                metrics = dict(res.metrics)
                 for name in blank[i]:
-                    v = np.array(res[(name, "given")], dtype=float)
+                    v = np.array(metrics[(name, "given")], dtype=float)
                     v[j] = np.nan
-                    res[(name, "given")] = v
+                    metrics[(name, "given")] = v
+                res = replace(res, metrics=metrics)
             put(i, j, res)
 
         return real(numerics, designs, chunk, rule, prepare, put_blanked, **kw)
