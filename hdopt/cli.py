@@ -185,6 +185,9 @@ def study(config: Path = ConfigArg,
                           "with construction: centres gamma follows from the centres; sweep rho_a (r1) or rho_f (r2)")
     if not cfg.study.sweeps:
         raise ConfigError("study.sweeps", {}, "name at least one sweep, e.g. study: {sweeps: {rho_a: [0.5, 0.6, 0.7]}}")
+    if cfg.face is not None and cfg.analysis.cs_profile == "conjugate":
+        raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
+                                                              "section: use fitted or given")
     prepare_out(out)
     from .io.lock import folder_lock
 
@@ -203,7 +206,8 @@ def _study(cfg, out: Path, no_report: bool) -> None:
     n = len(study_designs(base, cfg.study.sweeps))
     with Progress(console=out_console, transient=True) as bar:
         task = bar.add_task("designs", total=n)
-        df = run_study(cfg.design(), cfg.numerics(), base, cfg.study.sweeps, progress=lambda: bar.advance(task))
+        df = run_study(cfg.design(), cfg.numerics(), base, cfg.study.sweeps, progress=lambda: bar.advance(task),
+                       face=cfg.face_geometry(), cs_profile=cfg.analysis.cs_profile)
     atomic_write(out / "study.csv", lambda tmp: df.to_csv(tmp, index=False, float_format="%.12g"))
     text = trends_markdown(df, cfg.analysis.cs_profile)
     atomic_write(out / "trends.md", lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
@@ -251,6 +255,25 @@ def tolerance_probability_lines(s: dict) -> list[str]:
             "pushed deeper included (a preload)"]
 
 
+def tolerance_face_lines(s: dict) -> list[str]:
+    """tolerance.json's face block (none without a face): the two probabilities anywhere on the face, each with
+    its count, and how often each section is the worst of the margin (rich markup)."""
+    f = s.get("face")
+    if not f:
+        return []
+    n = f["probability_samples"]
+
+    def share(p, k):
+        return f"[bold]{p:.1%}[/] ({k} of {n} samples valid at every section)" if math.isfinite(p) else "— (none valid)"
+
+    worst = ", ".join(f"z = {z} mm: {c}" for z, c in f["worst_section"]["interference_margin_um"].items())
+    return [f"on the face ({f['sections']} sections, z = {', '.join(f'{z:g}' for z in f['z_mm'])} mm): interference "
+            f"probability P(least margin over the sections < {f['interference_threshold_um']:.4g} µm): "
+            f"{share(f['interference_probability'], f['interfering_samples'])}; overlap probability P(least gap over "
+            f"the sections < {f['overlap_threshold_um']:.4g} µm): {share(f['overlap_probability'], f['overlapping_samples'])}",
+            f"worst section of the margin: {worst or '—'}"]
+
+
 def _tolerance(cfg, out: Path, no_report: bool) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -258,10 +281,12 @@ def _tolerance(cfg, out: Path, no_report: bool) -> None:
     from .metrics import TOLERANCE_SUMMARY, metric_label
     from .workflows.tolerance import run_tolerance, write_tolerance
 
-    columns = (TextColumn("samples"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
     with Progress(*columns, console=out_console, transient=True) as bar:
         task = bar.add_task("samples", total=cfg.tolerance.samples)
-        r = run_tolerance(cfg, progress=lambda done, total: bar.update(task, completed=done))
+        face = bar.add_task("sections", total=cfg.tolerance.samples, visible=cfg.face is not None)
+        r = run_tolerance(cfg, progress=lambda done, total: bar.update(task, completed=done),
+                          face_progress=lambda done, total: bar.update(face, completed=done))
     files = write_tolerance(r, out)
     files += write_tolerance_figures(r.samples, r.band, r.summary, out)
     s = r.summary
@@ -273,8 +298,14 @@ def _tolerance(cfg, out: Path, no_report: bool) -> None:
         st = s["metrics"][name]
         t.add_row(escape(metric_label(name)), _fmt(s["nominal"][name], 3), _fmt(st.get("p5"), 3), _fmt(st.get("p95"), 3),
                   _fmt(st.get("sd"), 3), _fmt(st.get("sd_linear"), 3))
+    for name in ("least_gap_um", "interference_margin_um") if s.get("face") else ():
+        st = s["metrics"][f"{name}@face"]
+        t.add_row(escape(f"{metric_label(name)} @ worst section"), _fmt(s["nominal"][f"{name}@face"], 3),
+                  _fmt(st.get("p5"), 3), _fmt(st.get("p95"), 3), _fmt(st.get("sd"), 3), "—")
     out_console.print(t)
     for line in tolerance_probability_lines(s):
+        out_console.print(line)
+    for line in tolerance_face_lines(s):
         out_console.print(line)
     out_console.print(f"wrote {len(files)} files to {out}")
     if not no_report:
@@ -297,13 +328,20 @@ def export(config: Path = ConfigArg,
         raise ConfigError("--dxf", str(dxf), "is a folder; give the DXF file to write, e.g. design.dxf")
     prepare_out(dxf.parent if str(dxf.parent) else Path("."), "--dxf")
     from .engine.analysis import analyse as run
-    from .io.export import write_dxf
+    from .io.export import face_teeth, write_dxf
 
+    face = cfg.face_geometry()
+    if face is not None and cfg.analysis.cs_profile == "conjugate":
+        raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
+                                                              "section: use fitted or given")
+    sections = face_teeth(cfg.design(), face) if face is not None else []
     a = run(cfg.design(), cfg.numerics())
-    write_dxf(a, dxf, None if teeth == "all" else int(teeth))
+    write_dxf(a, dxf, None if teeth == "all" else int(teeth), sections)
     note = "" if a.fitted_cs is not None else f" (no fitted CS: {a.fitted_error.detail})"
     layers = ["FS", "CS_CONJUGATE", *(["CS_FITTED"] if a.fitted_cs is not None else []),
-              *(["CS_GIVEN"] if a.given_cs is not None else [])]
+              *(["CS_GIVEN"] if a.given_cs is not None else []), *(name for name, _, _ in sections)]
+    if sections:
+        note += f"; the face's sections mesh with CS_{cfg.analysis.cs_profile.upper()}"
     out_console.print(f"wrote {dxf}: layers {', '.join(layers)}{note}")
 
 
