@@ -329,8 +329,8 @@ assert k_margin < k_gap, "the margin (diaphragm edge's exit) wants the taper the
 # budget printed below, twice: **planar** (the file's objectives, κ = 0) and **face-aware**
 # (`backlash_working_mean_um@face` and `interference_margin_um@face` in place of their planar metrics, and
 # `face.taper_um_per_mm` ∈ [−5, 5] a fourth variable). The constraints are the file's in both runs (the
-# design section's margin ≥ 0, the root index ≤ 2.06): `hdopt optimise` does not accept an `@face`
-# *constraint* today (its run context resolves constraint names as percentiles and raises). The planar
+# design section's margin ≥ 0, the root index ≤ 2.06), so that the two fronts differ in their objectives and
+# the taper only (an `@face` constraint, e.g. `interference_margin_um@face: 0`, is accepted too). The planar
 # front's designs are then evaluated with the face-aware objectives at κ = 0, and the face-aware front's at κ = 0
 # too: what the taper buys.
 
