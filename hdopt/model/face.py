@@ -56,8 +56,11 @@ class Face:
         """Each section's rigid shift of the flexspline tooth along -y1, kappa z_k (n,)."""
         return self.taper * self.z
 
-    def sections(self, d: Design) -> list[Design]:
+    def sections(self, d: Design, circles=None) -> list[Design]:
         """The design of each section: design d (the design section's) with its deflection's scale (w0_k / w0)
-        and the tooth's shift."""
+        and the tooth's shift; with circles (K1x, K1y, R1, K2x, K2y, R2), each meshing with them as its
+        given CS (the one fixed CS of MODEL.md §12)."""
+        if circles is not None:
+            d = replace(d, given_cs=tuple(float(v) for v in circles))
         return [replace(d, w0_scale=float(k), fs_shift=float(s), taper=self.taper)
                 for k, s in zip(self.scales(), self.shifts())]

@@ -16,8 +16,6 @@ each chained to the variables by its own rates (`config.section_rates`).
 """
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from ..metrics import FULL_ONLY, UM_PER_MM, worst_section
@@ -103,7 +101,7 @@ class FaceRun:
         for k in range(max((f.n for f in self.faces if f is not None), default=0)):
             owners = [i for i, r in enumerate(self.rule) if r is None and k < self.faces[i].n
                       and k != self.faces[i].design_index()]
-            designs = [_with_cs(self.faces[i].sections(obj.design(self.X[i]))[k], self.circles[i]) for i in owners]
+            designs = [self.faces[i].sections(obj.design(self.X[i]), self.circles[i])[k] for i in owners]
             rule = self.section_run(designs, owners, k)
             for i, r in zip(owners, rule):
                 if r is not None and self.rule[i] is None:
@@ -171,8 +169,3 @@ def held_section_fields(dc: np.ndarray, fields) -> np.ndarray:
         if f in fields:
             out[..., fields.index(f)] = 0.0
     return out
-
-
-def _with_cs(d, circles):
-    """Section design d meshing with the fixed CS circles (as its given CS)."""
-    return replace(d, given_cs=tuple(float(v) for v in circles))

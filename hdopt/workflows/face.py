@@ -115,7 +115,7 @@ def fixed_circles(cfg: Config, nominal: Analysis | None = None) -> tuple[tuple[f
 
 def section_designs(d: Design, face: Face, circles) -> list[Design]:
     """Each section's design (`Face.sections`) meshing with the CS circles as its given CS."""
-    return face.sections(replace(d, given_cs=tuple(circles)))
+    return face.sections(d, circles)
 
 
 def run_sections(designs: list[Design], numerics: Numerics, face: Face) -> tuple[list[Analysis], dict]:
