@@ -2,12 +2,11 @@
 sections' analyses, the exact Jacobian's columns (the tooth, w0*, the face's geometry and the taper, with
 the fixed CS moving with the design section) against central differences, the gap of two sections against
 the brute force, and a face-aware optimisation run with refinement."""
-import math
 from dataclasses import replace
 
 import numpy as np
 import pytest
-from brute import BruteMesh, margin_beyond_walls
+from brute import assert_brute_backlash
 from conftest import REPO
 from gradcheck import assert_gradient, roundoff
 
@@ -83,19 +82,8 @@ def test_two_sections_against_the_brute_force():
     for k in (0, len(res.z) - 1):
         a = res.analyses[k]
         assert a.design.fs_shift == pytest.approx(1.5e-3 * res.z[k]) and a.design.w0_scale != 1.0
-        bm = BruteMesh(a.design, FlexsplineTooth.from_design(a.design))
-        b = a.backlash["given"]
-        p = b.pairs
-        g_r, g_l = bm.gap_right(p.phi, cx, cy), bm.gap_right(-p.phi, cx, cy)
-        e = p.engaged & np.isfinite(g_r) & np.isfinite(g_l)
-        assert e.sum() >= p.engaged.sum() - 1
-        assert np.max(np.abs(g_r[e] + g_l[e] - p.backlash[e])) < 0.3e-3
-        phi = np.linspace(-math.pi / 2, math.pi / 2, 6001)
-        gap = bm.gap_right(phi, cx, cy, n_flank=801)
-        assert np.nanmin(gap) == pytest.approx(b.least_gap.value, abs=0.3e-3)
-        _, bphi, _, _ = bm.primary(np.linspace(0.0, a.tooth.l3, 241), refine=80)
-        margin, _ = margin_beyond_walls(phi, gap, (bphi.min(), bphi.max()), a.numerics.contact_tolerance)
-        assert margin == pytest.approx(b.margin.value, abs=0.3e-3)
+        assert a.tooth == FlexsplineTooth.from_design(a.design)           # the shifted flank the brute force takes
+        assert_brute_backlash(a, a.backlash["given"], cx, cy)
 
 
 def test_a_face_aware_optimisation_with_the_taper_a_variable(tmp_path):

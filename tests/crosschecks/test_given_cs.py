@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from brute import BruteMesh, margin_beyond_walls
+from brute import assert_brute_backlash
 from conftest import DESIGNS, cached_analysis
 
 from hdopt.engine.analysis import analyse
@@ -120,7 +120,6 @@ def test_offset_flanks_against_a_given_cs_agree_with_the_brute_force(name):
     c = base.fitted_cs.circles
     fs_off, cs_off = 1.5e-3, -2.0e-3
     g = analyse(replace(base.design, given_cs=c, fs_offset=fs_off, cs_offset=cs_off))
-    bm = BruteMesh(g.design, g.tooth)
     # the given CS without its offset, densely, moved by cs_off along the normal into the tooth space
     x, y = base.fitted_cs.polyline(3000)
     tx, ty = np.gradient(x), np.gradient(y)
@@ -130,17 +129,7 @@ def test_offset_flanks_against_a_given_cs_agree_with_the_brute_force(name):
         nx, ny = -nx, -ny
     cx, cy = x + cs_off * nx, y + cs_off * ny
     res = g.backlash["given"]
-    p = res.pairs
-    g_r, g_l = bm.gap_right(p.phi, cx, cy), bm.gap_right(-p.phi, cx, cy)
-    e = p.engaged & np.isfinite(g_r) & np.isfinite(g_l)
-    assert e.sum() >= p.engaged.sum() - 1
-    assert np.max(np.abs(g_r[e] + g_l[e] - p.backlash[e])) < 0.3e-3
-    phi = np.linspace(-math.pi / 2, math.pi / 2, 6001)
-    gap = bm.gap_right(phi, cx, cy, n_flank=801)
-    assert np.nanmin(gap) == pytest.approx(res.least_gap.value, abs=0.3e-3)
-    us, bphi, _, _ = bm.primary(np.linspace(0.0, g.tooth.l3, 241), refine=80)
-    margin, _ = margin_beyond_walls(phi, gap, (bphi.min(), bphi.max()), g.numerics.contact_tolerance)
-    assert margin == pytest.approx(res.margin.value, abs=0.3e-3)
+    assert_brute_backlash(g, res, cx, cy)
     # the offsets moved the numbers by micrometres, not nothing
     assert abs(res.least_gap.value - base.backlash["fitted"].least_gap.value) > 1e-3
 

@@ -203,3 +203,21 @@ def margin_beyond_walls(phi, gap, basin, tol):
             if gap[j] < best[0]:
                 best = (float(gap[j]), float(phi[j]))
     return best
+
+
+def assert_brute_backlash(a, result, cs_x, cs_y, tol: float = 0.3e-3) -> None:
+    """The brute force (a `BruteMesh` of Analysis a's design and tooth) against result, a's BacklashResult
+    against the CS polyline (cs_x, cs_y) in S2: per engaged pair, the least gap over a dense pose grid and
+    the margin beyond the walls, each within tol (mm)."""
+    bm = BruteMesh(a.design, a.tooth)
+    p = result.pairs
+    g_r, g_l = bm.gap_right(p.phi, cs_x, cs_y), bm.gap_right(-p.phi, cs_x, cs_y)
+    e = p.engaged & np.isfinite(g_r) & np.isfinite(g_l)
+    assert e.sum() >= p.engaged.sum() - 1
+    assert np.max(np.abs(g_r[e] + g_l[e] - p.backlash[e])) < tol
+    phi = np.linspace(-math.pi / 2, math.pi / 2, 6001)
+    gap = bm.gap_right(phi, cs_x, cs_y, n_flank=801)
+    assert abs(np.nanmin(gap) - result.least_gap.value) <= tol
+    _, bphi, _, _ = bm.primary(np.linspace(0.0, a.tooth.l3, 241), refine=80)
+    margin, _ = margin_beyond_walls(phi, gap, (bphi.min(), bphi.max()), a.numerics.contact_tolerance)
+    assert abs(margin - result.margin.value) <= tol
