@@ -113,6 +113,18 @@ def fixed_circles(cfg: Config, nominal: Analysis | None = None) -> tuple[tuple[f
     return tuple(float(v) for v in nominal.fitted_cs.circles), "fitted"
 
 
+def mesh_rule(least_gap_um: float, margin_um: float) -> str | None:
+    """The rule of a sample the engine analysed that still does not mesh with the fixed CS, None where it
+    does: `flank_not_engaged` where its flank never engages (no least gap: no radius both flanks span at
+    any pose), `margin_undefined` where it engages but has no margin (no pose at or beyond the contact
+    basin's walls, MODEL.md §7)."""
+    if not math.isfinite(least_gap_um):
+        return "flank_not_engaged"
+    if not math.isfinite(margin_um):
+        return "margin_undefined"
+    return None
+
+
 def section_designs(d: Design, face: Face, circles) -> list[Design]:
     """Each section's design (`Face.sections`) meshing with the CS circles as its given CS."""
     return face.sections(d, circles)
@@ -216,7 +228,6 @@ def face_batch(numerics: Numerics, designs: list, faces: list, chunk: int, progr
         values[i] = [res.metrics[key][j] if key in res.metrics else np.nan for key in names]
 
     drive(numerics, flat, chunk, rules, prepare, put, profiles=(FACE_PROFILE,))
-    from .tolerance import mesh_rule
 
     least, margin = SECTION_METRICS.index("least_gap_um"), SECTION_METRICS.index("interference_margin_um")
     rule = []

@@ -31,6 +31,7 @@ from ..engine.analysis import analyse
 from ..engine.batch import drive
 from ..errors import ConfigError, InvalidDesign
 from ..metrics import METRIC, METRICS, UM_PER_MM
+from .face import mesh_rule
 
 PERCENTILES = (1, 5, 50, 95, 99)
 # the metrics of every sample: the zones (of the flexspline alone) and §7's against the fixed CS
@@ -83,18 +84,6 @@ def draw(cfg: Config) -> dict[str, np.ndarray]:
         else:
             out[key] = nominal + spread.plus_minus * rng.uniform(-1.0, 1.0, t.samples)
     return out
-
-
-def mesh_rule(least_gap_um: float, margin_um: float) -> str | None:
-    """The rule of a sample the engine analysed that still does not mesh with the fixed CS, None where it
-    does: `flank_not_engaged` where its flank never engages (no least gap: no radius both flanks span at
-    any pose), `margin_undefined` where it engages but has no margin (no pose at or beyond the contact
-    basin's walls, MODEL.md §7)."""
-    if not math.isfinite(least_gap_um):
-        return "flank_not_engaged"
-    if not math.isfinite(margin_um):
-        return "margin_undefined"
-    return None
 
 
 def probabilities(margin_um, least_gap_um, overlap_threshold_um: float) -> dict:
