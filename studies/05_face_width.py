@@ -58,9 +58,9 @@ REPO = HERE.parent
 OUT = Path(os.environ.get("HDOPT_STUDY_OUT", HERE / "figures"))
 OUT.mkdir(parents=True, exist_ok=True)
 SMALL = os.environ.get("HDOPT_NOTEBOOK_SMALL", "") not in ("", "0")
-BUDGET = {"pop_size": 24, "generations": 6} if SMALL else {"pop_size": 40, "generations": 20}
-FRONT_TAPERS = np.linspace(-5.0, 5.0, 11)                    # µm/mm, the planar front retapered (section 4)
-TAPER_GRID = np.linspace(-15.0, 10.0, 26 if SMALL else 101)     # µm/mm, the coarse grid of section 3
+BUDGET = {"pop_size": 16, "generations": 4} if SMALL else {"pop_size": 40, "generations": 20}
+FRONT_TAPERS = np.linspace(-5.0, 5.0, 5 if SMALL else 11)    # µm/mm, the planar front retapered (section 4)
+TAPER_GRID = np.linspace(-15.0, 10.0, 11 if SMALL else 101)     # µm/mm, the coarse grid of section 3
 WIDTHS, LS = (4.0, 8.0, 12.0), (20.0, 35.0, 60.0)               # mm, the sweeps of section 2
 FACE = {"width": 8.0, "sections": 5, "diaphragm_distance": 35.0, "taper_um_per_mm": 0.0}
 OPTIMUM = {"rho_a": 0.45, "rho_f": 0.45, "gamma_deg": 12.2}     # MODEL.md §12's planar optimum
@@ -260,7 +260,7 @@ def best_kappa(col: int) -> float:
     i = int(np.argmax(ev.F[:, col]))
     lo, hi = TAPER_GRID[max(i - 1, 0)], TAPER_GRID[min(i + 1, len(TAPER_GRID) - 1)]
     r = minimize_scalar(lambda k: -taper_obj.evaluate([[k]]).F[0, col], bounds=(lo, hi), method="bounded",
-                        options={"xatol": 1e-4})
+                        options={"xatol": 1e-3 if SMALL else 1e-4})
     return float(r.x)
 
 
