@@ -91,26 +91,35 @@ def _number(v) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def fixed_circles(cfg: Config, nominal: Analysis | None = None) -> tuple[tuple[float, ...], str]:
-    """The circles of the CS every section meshes with (before the CS flank offset) and their source: the
-    config's given CS where analysis.cs_profile is given, else the design section's fitted CS (from
-    `nominal`, its planar analysis, where that has no CS flank offset; else analysed again without it)."""
-    d = cfg.design()
-    if cfg.analysis.cs_profile == "conjugate":
+def held_circles(d: Design, numerics: Numerics, cs_profile: str, analysis: Analysis | None = None):
+    """The circles (before the CS flank offset) of the CS the face of design d holds for every section: d's
+    given CS where cs_profile is given, else d's fitted CS (from `analysis`, d's own, where d has no CS
+    flank offset; else analysed again without it); the fit's InvalidDesign where d has no fitted CS.
+    Raises InvalidDesign where d itself is invalid, ConfigError for a conjugate cs_profile."""
+    if cs_profile == "conjugate":
         raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
                                                               "section: use fitted or given")
-    if cfg.analysis.cs_profile == "given":
-        return tuple(float(v) for v in d.given_cs), "given"
-    if nominal is None or d.cs_offset != 0.0:
-        try:
-            nominal = analyse(replace(d, given_cs=None, cs_offset=0.0), cfg.numerics(), profiles=("fitted",))
-        except InvalidDesign as exc:
-            raise ConfigError("flexspline", cfg.study_base(), f"the design section is invalid: {exc}") from None
-    if nominal.fitted_cs is None:
-        err = nominal.fitted_error
+    if cs_profile == "given":
+        return tuple(float(v) for v in d.given_cs)
+    if analysis is None or d.cs_offset != 0.0:
+        analysis = analyse(replace(d, given_cs=None, cs_offset=0.0), numerics, profiles=("fitted",))
+    if analysis.fitted_cs is None:
+        return analysis.fitted_error
+    return tuple(float(v) for v in analysis.fitted_cs.circles)
+
+
+def fixed_circles(cfg: Config, nominal: Analysis | None = None) -> tuple[tuple[float, ...], str]:
+    """The circles of the CS every section meshes with (before the CS flank offset) and their source: the
+    config's given CS where analysis.cs_profile is given, else the design section's fitted CS
+    (`held_circles`; nominal: its planar analysis, if at hand)."""
+    try:
+        held = held_circles(cfg.design(), cfg.numerics(), cfg.analysis.cs_profile, nominal)
+    except InvalidDesign as exc:
+        raise ConfigError("flexspline", cfg.study_base(), f"the design section is invalid: {exc}") from None
+    if isinstance(held, InvalidDesign):
         raise ConfigError("face", cfg.face.model_dump(), "the design section has no fitted CS to hold for the "
-                                                         f"face ({err.rule}: {err.detail})")
-    return tuple(float(v) for v in nominal.fitted_cs.circles), "fitted"
+                                                         f"face ({held.rule}: {held.detail})")
+    return held, ("given" if cfg.analysis.cs_profile == "given" else "fitted")
 
 
 def mesh_rule(least_gap_um: float, margin_um: float) -> str | None:
@@ -123,11 +132,6 @@ def mesh_rule(least_gap_um: float, margin_um: float) -> str | None:
     if not math.isfinite(margin_um):
         return "margin_undefined"
     return None
-
-
-def section_designs(d: Design, face: Face, circles) -> list[Design]:
-    """Each section's design (`Face.sections`) meshing with the CS circles as its given CS."""
-    return face.sections(d, circles)
 
 
 def run_sections(designs: list[Design], numerics: Numerics, face: Face) -> tuple[list[Analysis], dict]:
@@ -165,7 +169,7 @@ def analyse_face(cfg: Config, nominal: Analysis | None = None) -> FaceResult:
     if face is None:
         raise ConfigError("face", None, "the face width needs a face section (face: {width, sections, ...})")
     circles, source = fixed_circles(cfg, nominal)
-    analyses, metrics = run_sections(section_designs(cfg.design(), face, circles), cfg.numerics(), face)
+    analyses, metrics = run_sections(face.sections(cfg.design(), circles), cfg.numerics(), face)
     return FaceResult(face, circles, source, tuple(analyses), metrics)
 
 
@@ -204,7 +208,8 @@ class FaceBatch:
 def face_batch(numerics: Numerics, designs: list, faces: list, chunk: int, progress=None) -> FaceBatch:
     """Each design (a design section meshing with its given CS; None: none) at every section of its face
     (`model.face.Face`, one a design; all with the same number of sections), every section of every design in
-    one `engine.batch.drive` (chunks of `chunk` sections); progress(done, total) in designs after each chunk.
+    one `engine.batch.drive` (chunks of `chunk` sections, section after section: a chunk of one section of many
+    designs shares their wave generator); progress(done, total) in designs after each chunk.
     A section the engine rejects, or whose flank never engages the CS or has no margin, gives its design the
     rule `section k: ...`. The metrics only a full analysis gives (the double contact) are NaN."""
     from ..engine.batch import drive
@@ -212,10 +217,9 @@ def face_batch(numerics: Numerics, designs: list, faces: list, chunk: int, progr
     ns = faces[0].n if faces else 0
     flat: list = []
     for d, f in zip(designs, faces):
-        flat += [None] * ns if d is None else section_designs(d, f, d.given_cs)
+        flat += [None] * ns if d is None else f.sections(d, d.given_cs)
     names = [(m, FACE_PROFILE if METRIC[m].per_profile else None) for m in SECTION_METRICS]
     values = np.full((len(flat), len(names)), np.nan)
-    rules: list = [None] * len(flat)
     done = [0]
 
     def prepare(res):
@@ -224,10 +228,16 @@ def face_batch(numerics: Numerics, designs: list, faces: list, chunk: int, progr
             progress(min(done[0] // max(ns, 1), len(designs)), len(designs))
         return res
 
-    def put(i, j, res):
-        values[i] = [res.metrics[key][j] if key in res.metrics else np.nan for key in names]
+    order = np.arange(len(flat)).reshape(len(designs), ns).T.ravel()       # flat's rows, section after section
 
-    drive(numerics, flat, chunk, rules, prepare, put, profiles=(FACE_PROFILE,))
+    def put(q, j, res):
+        values[order[q]] = [res.metrics[key][j] if key in res.metrics else np.nan for key in names]
+
+    by_section: list = [None] * len(flat)
+    drive(numerics, [flat[i] for i in order], chunk, by_section, prepare, put, profiles=(FACE_PROFILE,))
+    rules: list = [None] * len(flat)
+    for q, i in enumerate(order):
+        rules[i] = by_section[q]
 
     least, margin = SECTION_METRICS.index("least_gap_um"), SECTION_METRICS.index("interference_margin_um")
     rule = []

@@ -15,8 +15,9 @@ import numpy as np
 import pandas as pd
 
 from ..engine.analysis import analyse
-from ..errors import ConfigError, InvalidDesign
+from ..errors import InvalidDesign
 from ..metrics import flat_metrics
+from .face import WORST_METRICS, face_batch, held_circles
 
 VARIABLES = ("rho_a", "rho_f", "gamma_deg")
 SYMBOL = {"rho_a": "ρa", "rho_f": "ρf", "gamma_deg": "γ"}
@@ -69,28 +70,20 @@ def run_study(design0, numerics, base: dict, sweeps: dict, progress: Callable[[]
 
 
 def held_design(d, a, numerics, cs_profile: str):
-    """Design d (analysed: a) meshing with the CS its face holds fixed (MODEL.md §12) as its given CS: the
-    config's given CS (cs_profile given), else d's own fitted CS before the CS flank offset; None where d
-    has none. ConfigError for a conjugate cs_profile (a face holds a double-arc CS)."""
-    if cs_profile == "conjugate":
-        raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
-                                                              "section: use fitted or given")
-    if cs_profile == "given":
-        return d
-    if d.cs_offset != 0.0:
-        try:
-            a = analyse(replace(d, given_cs=None, cs_offset=0.0), numerics, profiles=("fitted",))
-        except InvalidDesign:
-            return None
-    return None if a.fitted_cs is None else replace(d, given_cs=tuple(float(v) for v in a.fitted_cs.circles))
+    """Design d (analysed: a) meshing with the CS its face holds fixed (MODEL.md §12, `face.held_circles`) as
+    its given CS: the config's given CS (cs_profile given), else d's own fitted CS before the CS flank
+    offset; None where d has none. ConfigError for a conjugate cs_profile (a face holds a double-arc CS)."""
+    try:
+        held = held_circles(d, numerics, cs_profile, a)
+    except InvalidDesign:
+        return None
+    return None if isinstance(held, InvalidDesign) else replace(d, given_cs=held)
 
 
 def face_columns(designs: list, face, numerics) -> dict[str, np.ndarray]:
     """The face's columns of study.csv for the designs (each meshing with its held CS, `held_design`; None: no
     face): "<metric>@face", "<metric>@face_z_mm" (the worst section's value and z, mm) of every §7 metric
     with a sense, NaN where the design or one of its sections does not mesh, and face_rule (why not)."""
-    from .face import WORST_METRICS, face_batch
-
     fb = face_batch(numerics, designs, [face] * len(designs), FACE_CHUNK)
     worst = fb.worst()
     out = {}
