@@ -3,22 +3,17 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import ezdxf
 import pandas as pd
 import pytest
 
+from commands import cli
 from conftest import REPO
 
 BASE = REPO / "configs" / "seed_base.yaml"
 
 
-def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "hdopt.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=600, cwd=cwd, env={**os.environ, "COLUMNS": "200"})
 
 
 @pytest.fixture(scope="module")

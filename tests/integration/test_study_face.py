@@ -3,13 +3,10 @@ design's equal to `analyse_face` of that design (its own fitted CS held), the pl
 study without a face."""
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 import pandas as pd
 import pytest
 
+from commands import cli
 from conftest import REPO
 from hdopt.config import load_config
 from hdopt.workflows.face import WORST_METRICS, analyse_face
@@ -18,9 +15,6 @@ CONFIG = REPO / "configs" / "seed_face.yaml"
 SWEEPS = ["--set", "study.sweeps={rho_a: [0.5, 0.62], gamma_deg: [10.0, 14.0]}"]
 
 
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "hdopt.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=600, env={**os.environ, "COLUMNS": "200"})
 
 
 @pytest.fixture(scope="module")

@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
-import sys
 from dataclasses import replace
 from statistics import NormalDist
 
@@ -15,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from commands import cli
 from conftest import REPO
 from oracles import evaluate_casadi, evaluate_each
 from hdopt.config import load_config
@@ -35,9 +33,6 @@ def cfg_of(samples=300, model=MODEL, **sections):
     return load_config({"tolerance": {"samples": samples, "seed": 7, "parameters": model}, **sections})
 
 
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "hdopt.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=600, env={**os.environ, "COLUMNS": "200"})
 
 
 @pytest.fixture(scope="module")

@@ -4,14 +4,12 @@ one fixed CS; the `@face` columns and the face block of tolerance.json, each sam
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from commands import cli
 from conftest import REPO
 from hdopt.config import given_arcs, load_config
 from hdopt.workflows.face import WORST_METRICS, analyse_face
@@ -20,9 +18,6 @@ from hdopt.workflows.tolerance import fixed_cs, run_tolerance
 CONFIG = REPO / "configs" / "seed_face_tolerance.yaml"
 
 
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "hdopt.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=600, env={**os.environ, "COLUMNS": "200"})
 
 
 @pytest.fixture(scope="module")
