@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
-from ..config import Config, design_from, given_arcs, load_config
+from ..config import Config, design_from, face_from, given_arcs, load_config
 from ..engine.analysis import analyse
 from ..engine.batch import drive
 from ..errors import ConfigError, InvalidDesign
@@ -300,18 +300,12 @@ def write_tolerance(r: ToleranceResult, out) -> list:
 
 
 def sample_faces(cfg: Config, values: dict[str, np.ndarray], designs: list) -> list:
-    """The face (`model.face.Face`) of each sample design (`sample_designs`, the nominal last): the config's,
-    with the sample's taper (Design.taper) and its values of the face's geometry keys where toleranced."""
-    from ..model.face import Face
-
-    f, n = cfg.face, cfg.tolerance.samples
-    nominal = {"width": f.width, "design_section": f.design_z(), "diaphragm_distance": f.diaphragm_distance}
-    faces = []
-    for i, d in enumerate(designs):
-        g = {name: float(values[f"face.{name}"][i]) if i < n and f"face.{name}" in values and v is not None else v
-             for name, v in nominal.items()}
-        faces.append(Face(g["width"], f.sections, g["design_section"], g["diaphragm_distance"], d.taper))
-    return faces
+    """The face (`model.face.Face`) of each sample design (`sample_designs`, the nominal last): the config's
+    with the sample's values of the toleranced keys in place (`config.face_from`: its taper, and its face
+    geometry where toleranced), as its design has them."""
+    sections, n = cfg.sections(), cfg.tolerance.samples
+    return [face_from(sections, {k: float(v[i]) for k, v in values.items()} if i < n else None)
+            for i in range(len(designs))]
 
 
 def face_samples(cfg: Config, values: dict[str, np.ndarray], circles, max_dev: float,
