@@ -185,9 +185,6 @@ def study(config: Path = ConfigArg,
                           "with construction: centres gamma follows from the centres; sweep rho_a (r1) or rho_f (r2)")
     if not cfg.study.sweeps:
         raise ConfigError("study.sweeps", {}, "name at least one sweep, e.g. study: {sweeps: {rho_a: [0.5, 0.6, 0.7]}}")
-    if cfg.face is not None and cfg.analysis.cs_profile == "conjugate":
-        raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
-                                                              "section: use fitted or given")
     prepare_out(out)
     from .io.lock import folder_lock
 
@@ -331,9 +328,6 @@ def export(config: Path = ConfigArg,
     from .io.export import face_teeth, write_dxf
 
     face = cfg.face_geometry()
-    if face is not None and cfg.analysis.cs_profile == "conjugate":
-        raise ConfigError("analysis.cs_profile", "conjugate", "a face holds one double-arc CS fixed for every "
-                                                              "section: use fitted or given")
     sections = face_teeth(cfg.design(), face) if face is not None else []
     a = run(cfg.design(), cfg.numerics())
     write_dxf(a, dxf, None if teeth == "all" else int(teeth), sections)
