@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine.backlash import ProfileBacklash, pair_stats, soft_extreme
+from ..engine.backlash import PAIR_STATS, ProfileBacklash, pair_stats, soft_extreme
+from ..metrics import METRIC
 from .graphs import Graphs
 
-STATS = ("max", "mean", "std", "cv", "working_mean", "working_max")    # `pair_stats`' columns, short names
+STATS = tuple(METRIC[name].summary for name in PAIR_STATS)    # `pair_stats`' columns, short names
 
 
 class BacklashGrads:
