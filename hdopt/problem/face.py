@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..metrics import FULL_ONLY, UM_PER_MM, worst_section
+from ..metrics import worst_section
 from ..model.face import SECTION_FIELDS
 
 FACE_PROFILE = "given"          # the engine's name of the fixed CS every section meshes with
@@ -87,10 +87,9 @@ class FaceRun:
                 if k0 is not None:
                     self.grads[i][k0] = {key: grads[0][key][1][j] for key in keys}
 
-        names = {s.metric for s in obj.plain_specs() + obj.face_specs()}
-        drive(obj.numerics, obj.designs(self.X), self.chunk, self.rule, prepare, put, profiles=profiles,
-              full=bool(names & FULL_ONLY), record=True, smoothing=obj.smoothing_um / UM_PER_MM, fit=fitted,
-              own_cs=fitted, require_fitted=True)
+        drive(obj.numerics, obj.designs(self.X), self.chunk, self.rule, prepare, put,
+              **obj.engine_options(record=True, specs=obj.plain_specs() + obj.face_specs(), profiles=profiles,
+                                   fit=fitted, own_cs=fitted, require_fitted=True))
 
     def other_sections(self) -> None:
         """Every other section of every valid design against its fixed CS, as the given profile, one section
@@ -130,10 +129,8 @@ class FaceRun:
             if g is not None:
                 self.grads[owners[q]][k] = {key: g[key][1][j] for key in keys}
 
-        names = {s.metric for s in obj.face_specs()}
-        drive(obj.numerics, designs, self.chunk, rule, prepare, put, profiles=(FACE_PROFILE,),
-              full=bool(names & FULL_ONLY), record=self.jacobian, smoothing=obj.smoothing_um / UM_PER_MM,
-              require_fitted=True)
+        drive(obj.numerics, designs, self.chunk, rule, prepare, put,
+              **obj.engine_options(record=self.jacobian, specs=obj.face_specs(), profiles=(FACE_PROFILE,)))
         return rule
 
     def face_keys(self) -> list:

@@ -188,7 +188,7 @@ class Objectives:
                     self._put_row(i, lambda s: run.value(i, s), F, G, valid, rule)
             return Evaluation(F, G, valid, rule)
         drive(self.numerics, self.designs(X), chunk or CHUNK, rule, lambda res: res.metrics,
-              lambda i, j, res: self._put_row(i, lambda s: res[s.key][j], F, G, valid, rule), **self._engine())
+              lambda i, j, res: self._put_row(i, lambda s: res[s.key][j], F, G, valid, rule), **self.engine_options())
         return Evaluation(F, G, valid, rule)
 
     def _empty(self, n: int):
@@ -207,12 +207,14 @@ class Objectives:
             raise ValueError(f"X has {np.shape(X)[-1]} columns, the variables are {len(self.variables)}: "
                              f"{', '.join(self.variables)}")
 
-    def _engine(self, record: bool = False) -> dict:
-        """The options of `engine.batch.drive` these objectives need."""
-        names = {s.metric for s in self.specs + self.constraint_specs}
-        return {"profiles": self._profiles, "full": bool(names & FULL_ONLY), "record": record,
+    def engine_options(self, record: bool = False, specs=None, profiles=None, **more) -> dict:
+        """The options of `engine.batch.drive` for the metrics of specs (default all the objectives and
+        constraints) against the CS profiles (default theirs); more: other options (`Batch`'s)."""
+        specs = self.specs + self.constraint_specs if specs is None else specs
+        profiles = self._profiles if profiles is None else tuple(profiles)
+        return {"profiles": profiles, "full": bool({s.metric for s in specs} & FULL_ONLY), "record": record,
                 "smoothing": self.smoothing_um / UM_PER_MM,
-                "require_fitted": bool(set(self._profiles) & set(EXACT_PROFILES))}
+                "require_fitted": bool(set(profiles) & set(EXACT_PROFILES)), **more}
 
     def _put_row(self, i, value, F, G, valid, rule, spread=None) -> None:
         """Row i of F and G from value(spec), valid; or, if one is not finite, its rule (`UNDEFINED_RULES`, e.g.
@@ -358,7 +360,7 @@ class Objectives:
             return (res, grads) if with_values else grads
 
         drive(self.numerics, self.designs(X), chunk or CHUNK, [None] * len(X) if rule is None else rule,
-              prepare, put, **self._engine(record=True))
+              prepare, put, **self.engine_options(record=True))
 
     def _jacobian_batched(self, X, specs) -> np.ndarray:
         """(n, len(specs), np) d metric/dp (p: `SymbolicModel.fields`, mm and rad), many designs at once."""
